@@ -1,0 +1,40 @@
+# Quickstart: `make run` (set up + the main job) and `make test` (set up + the whole test suite).
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+BENCH_VENV := .venv-bench
+BENCH_STAMP := $(BENCH_VENV)/.installed
+
+.PHONY: run test bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "Python 3.10+ is required"'
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	touch $(STAMP)
+
+## run: set up and run the main job (the gridworld expert demo)
+run: $(STAMP)
+	$(BIN)/apprenticeship gridworld
+
+## test: set up and run the whole suite: pytest (exit code 5, "no tests", is an error), ruff, mypy
+test: $(STAMP)
+	$(BIN)/python -m pytest
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/mypy
+
+$(BENCH_STAMP): pyproject.toml
+	$(PYTHON) -m venv $(BENCH_VENV)
+	$(BENCH_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(BENCH_VENV)/bin/python -m pip install --quiet -e . pymdptoolbox
+	touch $(BENCH_STAMP)
+
+## bench: planning/feature-expectation benchmark against pymdptoolbox (its own virtualenv)
+bench: $(BENCH_STAMP)
+	$(BENCH_VENV)/bin/python benchmarks/bench_planning.py
+
+clean:
+	rm -rf $(VENV) $(BENCH_VENV)

@@ -1,0 +1,77 @@
+"""apprenticeship: apprenticeship learning via inverse reinforcement learning (Abbeel & Ng 2004).
+
+The public API is re-exported here; nothing is defined in this module. Only numpy and scipy are
+imported on ``import apprenticeship``.
+"""
+
+from apprenticeship._linear import DIRECT_SOLVER_MAX_STATES
+from apprenticeship._validation import PROBABILITY_ATOL
+from apprenticeship.demonstrations import (
+    DemonstrationFormatError,
+    Demonstrations,
+    Trajectory,
+    load_demonstrations,
+    rollout,
+    save_demonstrations,
+)
+from apprenticeship.feature_expectations import (
+    MonteCarloEstimate,
+    discounted_feature_sums,
+    empirical_feature_expectations,
+    expected_return,
+    feature_expectations,
+    monte_carlo_feature_expectations,
+    occupancy_measure,
+    truncation_error_bound,
+    truncation_horizon,
+)
+from apprenticeship.mdp import FeatureWeights, StateRewards, TabularMDP, normalize_features
+from apprenticeship.planning import PlanningResult, policy_iteration, policy_values, value_iteration
+from apprenticeship.policies import MixturePolicy, TabularPolicy
+from apprenticeship.worlds import (
+    from_gymnasium,
+    gridworld,
+    macrocell_features,
+    macrocell_of_states,
+    random_mdp,
+    sample_sparse_weights,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "DIRECT_SOLVER_MAX_STATES",
+    "PROBABILITY_ATOL",
+    "DemonstrationFormatError",
+    "Demonstrations",
+    "FeatureWeights",
+    "MixturePolicy",
+    "MonteCarloEstimate",
+    "PlanningResult",
+    "StateRewards",
+    "TabularMDP",
+    "TabularPolicy",
+    "Trajectory",
+    "__version__",
+    "discounted_feature_sums",
+    "empirical_feature_expectations",
+    "expected_return",
+    "feature_expectations",
+    "from_gymnasium",
+    "gridworld",
+    "load_demonstrations",
+    "macrocell_features",
+    "macrocell_of_states",
+    "monte_carlo_feature_expectations",
+    "normalize_features",
+    "occupancy_measure",
+    "policy_iteration",
+    "policy_values",
+    "random_mdp",
+    "rollout",
+    "sample_sparse_weights",
+    "save_demonstrations",
+    "truncation_error_bound",
+    "truncation_horizon",
+    "value_iteration",
+]

@@ -1,0 +1,116 @@
+"""Shared input checks: every public entry point validates through these helpers.
+
+Each check raises :class:`ValueError` whose message names the offending argument, what is wrong
+with it and how to fix it. All checks are O(size of the input); none builds dense S x S arrays.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+import numpy.typing as npt
+
+#: Absolute tolerance on ``sum(row) - 1`` for probability vectors (transition rows, policy rows,
+#: initial distributions, mixture weights). Inputs within it are rescaled to sum to 1 exactly.
+PROBABILITY_ATOL = 1e-6
+
+#: Slack allowed on feature bounds (``0 <= phi <= 1`` and ``||phi(s)||_2 <= 1``) for round-off.
+FEATURE_ATOL = 1e-9
+
+SeedLike = int | np.random.Generator | None
+
+
+def as_generator(seed: SeedLike) -> np.random.Generator:
+    """Return ``seed`` if it is a Generator, else a new ``numpy.random.default_rng(seed)``.
+
+    ``None`` gives fresh OS entropy (not reproducible); pass an int or a Generator for
+    reproducible results. The global NumPy RNG is never used.
+    """
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if seed is None or (isinstance(seed, numbers.Integral) and not isinstance(seed, bool)):
+        return np.random.default_rng(seed)
+    raise TypeError(
+        f"expected a numpy.random.Generator, an int seed or None, got {type(seed).__name__}; "
+        "pass e.g. numpy.random.default_rng(0)"
+    )
+
+
+def check_gamma(gamma: float) -> float:
+    """Validate a discount factor in [0, 1)."""
+    if isinstance(gamma, bool) or not isinstance(gamma, numbers.Real):
+        raise ValueError(f"gamma must be a real number in [0, 1), got {gamma!r}")
+    value = float(gamma)
+    if not np.isfinite(value) or not 0.0 <= value < 1.0:
+        raise ValueError(
+            f"gamma must lie in [0, 1), got {value}; the discounted sums this library computes "
+            "diverge at gamma >= 1 (use e.g. gamma=0.99 for a long effective horizon)"
+        )
+    return value
+
+
+def check_positive_int(value: int, name: str, *, minimum: int = 1) -> int:
+    """Validate an integer count such as a horizon or a number of episodes."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if int(value) < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value}")
+    return int(value)
+
+
+def check_finite(array: npt.NDArray[np.floating], name: str) -> None:
+    """Raise if ``array`` holds NaN or infinite entries, naming the first bad index."""
+    bad = ~np.isfinite(array)
+    if bad.any():
+        first = np.unravel_index(int(np.argmax(bad)), array.shape) if array.ndim else ()
+        raise ValueError(
+            f"{name} contains NaN or infinite values (first at index {tuple(int(i) for i in first)}); "
+            "replace or drop them before building the model"
+        )
+
+
+def as_float_vector(values: npt.ArrayLike, name: str, length: int | None = None) -> np.ndarray:
+    """Convert to a finite 1-D float64 array, optionally of a given length."""
+    try:
+        array = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be a 1-D array of numbers: {error}") from error
+    if array.ndim != 1:
+        raise ValueError(f"{name} must be 1-D, got shape {array.shape}; flatten it or pass one row")
+    if length is not None and array.shape[0] != length:
+        raise ValueError(f"{name} must have length {length}, got {array.shape[0]}")
+    check_finite(array, name)
+    return array
+
+
+def check_probability_rows(
+    row_sums: np.ndarray, name: str, *, row_label: str = "row", fix: str = ""
+) -> None:
+    """Raise unless every entry of ``row_sums`` is within :data:`PROBABILITY_ATOL` of 1."""
+    error = np.abs(row_sums - 1.0)
+    if row_sums.size and error.max() > PROBABILITY_ATOL:
+        worst = int(np.argmax(error))
+        count = int((error > PROBABILITY_ATOL).sum())
+        raise ValueError(
+            f"{name}: {count} {row_label}(s) do not sum to 1 (tolerance {PROBABILITY_ATOL:g}); "
+            f"the worst is {row_label} {worst} with sum {row_sums[worst]:.12g}. "
+            + (fix or "Normalise each row by its sum.")
+        )
+
+
+def as_distribution(values: npt.ArrayLike, name: str, length: int) -> np.ndarray:
+    """Validate a probability vector of the given length and rescale it to sum to exactly 1."""
+    array = as_float_vector(values, name, length)
+    if (array < 0).any():
+        raise ValueError(
+            f"{name} has negative entries (first at index {int(np.argmax(array < 0))}); "
+            "a probability distribution must be non-negative"
+        )
+    total = float(array.sum())
+    if abs(total - 1.0) > PROBABILITY_ATOL:
+        raise ValueError(
+            f"{name} must sum to 1 (tolerance {PROBABILITY_ATOL:g}), got {total:.12g}; "
+            f"divide it by its sum"
+        )
+    return array / total

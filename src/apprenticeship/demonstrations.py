@@ -1,0 +1,436 @@
+"""Demonstrations: trajectories, datasets of them, rollouts in tabular MDPs, and file IO.
+
+A trajectory of ``T`` steps holds ``T + 1`` observations ``o_0 .. o_T`` (the last one is the
+observation after the final action), ``T`` actions, optional ``T`` rewards, and the Gymnasium flags
+``terminated`` (the episode ended in a terminal state: nothing after ``o_T`` counts) and
+``truncated`` (it was cut off, e.g. at a horizon: the future after ``o_T`` is unknown). For
+tabular MDPs observations are state indices.
+
+File format (``.npz``, read with ``allow_pickle=False``, so loading never executes code):
+
+=================  ==========================  =============================================
+key                dtype / shape               meaning
+=================  ==========================  =============================================
+``format``         str, ()                     ``"apprenticeship.demonstrations"``
+``version``        int64, ()                   ``1``
+``observations``   int or float, (N + m, ...)  all observations, trajectory after trajectory
+``actions``        int or float, (N, ...)      all actions
+``offsets``        int64, (m + 1,)             trajectory ``i`` owns actions
+                                               ``offsets[i]:offsets[i+1]`` and observations
+                                               ``offsets[i]+i : offsets[i+1]+i+1``
+``terminated``     bool, (m,)                  per trajectory
+``truncated``      bool, (m,)                  per trajectory
+``rewards``        float64, (N,)               optional
+``metadata``       str, ()                     optional JSON object (e.g. environment, seed)
+=================  ==========================  =============================================
+
+Any file that is not exactly this (truncated, corrupted, wrong keys, wrong dtypes or shapes,
+inconsistent offsets, non-finite values) raises :class:`DemonstrationFormatError`.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import zipfile
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from apprenticeship._validation import check_positive_int
+from apprenticeship.mdp import TabularMDP
+from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
+
+FORMAT_NAME = "apprenticeship.demonstrations"
+FORMAT_VERSION = 1
+_REQUIRED_KEYS = {"format", "version", "observations", "actions", "offsets", "terminated", "truncated"}
+_OPTIONAL_KEYS = {"rewards", "metadata"}
+#: Members larger than this (uncompressed) are refused rather than read into memory.
+MAX_MEMBER_BYTES = 8 * 2**30
+
+
+class DemonstrationFormatError(ValueError):
+    """A demonstration file or array set does not follow the documented format."""
+
+
+def _check_values(array: np.ndarray, name: str, *, allow_float: bool = True) -> None:
+    kind = array.dtype.kind
+    if kind not in ("i", "u") and not (allow_float and kind == "f"):
+        allowed = "integer or floating" if allow_float else "integer"
+        raise DemonstrationFormatError(f"{name} must have an {allowed} dtype, got {array.dtype}")
+    if kind == "f" and not np.isfinite(array).all():
+        raise DemonstrationFormatError(f"{name} contains NaN or infinite values")
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """One episode: ``T + 1`` observations, ``T`` actions, flags and optional rewards.
+
+    Example:
+        >>> import apprenticeship as ap
+        >>> trajectory = ap.Trajectory(observations=[0, 1, 1], actions=[1, 0])
+        >>> len(trajectory), trajectory.truncated
+        (2, True)
+    """
+
+    observations: np.ndarray
+    actions: np.ndarray
+    terminated: bool = False
+    truncated: bool = True
+    rewards: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        observations = np.asarray(self.observations)
+        actions = np.asarray(self.actions)
+        _check_values(observations, "observations")
+        _check_values(actions, "actions")
+        if observations.ndim < 1 or actions.ndim < 1:
+            raise DemonstrationFormatError("observations and actions must be arrays, not scalars")
+        if observations.shape[0] != actions.shape[0] + 1:
+            raise DemonstrationFormatError(
+                f"a trajectory with {actions.shape[0]} actions needs {actions.shape[0] + 1} "
+                f"observations (o_0 .. o_T), got {observations.shape[0]}"
+            )
+        object.__setattr__(self, "observations", observations)
+        object.__setattr__(self, "actions", actions)
+        object.__setattr__(self, "terminated", bool(self.terminated))
+        object.__setattr__(self, "truncated", bool(self.truncated))
+        if self.rewards is not None:
+            rewards = np.asarray(self.rewards, dtype=np.float64)
+            if rewards.shape != (actions.shape[0],) or not np.isfinite(rewards).all():
+                raise DemonstrationFormatError(
+                    f"rewards must be {actions.shape[0]} finite numbers, one per action"
+                )
+            object.__setattr__(self, "rewards", rewards)
+
+    def __len__(self) -> int:
+        return int(self.actions.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Demonstrations(Sequence[Trajectory]):
+    """A dataset of trajectories, stored column-wise (concatenated arrays plus offsets).
+
+    Build one with :meth:`from_trajectories` or :func:`rollout`; index it to get
+    :class:`Trajectory` views. The constructor validates the layout documented in this module and
+    raises :class:`DemonstrationFormatError` on any inconsistency.
+    """
+
+    observations: np.ndarray
+    actions: np.ndarray
+    offsets: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    rewards: np.ndarray | None = None
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        observations = np.asarray(self.observations)
+        actions = np.asarray(self.actions)
+        offsets = np.asarray(self.offsets)
+        _check_values(observations, "observations")
+        _check_values(actions, "actions")
+        _check_values(offsets, "offsets", allow_float=False)
+        if observations.ndim < 1 or actions.ndim < 1 or offsets.ndim != 1 or offsets.size < 1:
+            raise DemonstrationFormatError(
+                "observations and actions must be arrays and offsets a non-empty 1-D array"
+            )
+        offsets = offsets.astype(np.int64)
+        n_trajectories = offsets.shape[0] - 1
+        if offsets[0] != 0 or (np.diff(offsets) < 0).any() or offsets[-1] != actions.shape[0]:
+            raise DemonstrationFormatError(
+                f"offsets must start at 0, never decrease and end at the number of actions "
+                f"({actions.shape[0]})"
+            )
+        if observations.shape[0] != actions.shape[0] + n_trajectories:
+            raise DemonstrationFormatError(
+                f"{n_trajectories} trajectories with {actions.shape[0]} actions need "
+                f"{actions.shape[0] + n_trajectories} observations, got {observations.shape[0]}"
+            )
+        flags = {}
+        for name in ("terminated", "truncated"):
+            flag = np.asarray(getattr(self, name))
+            if flag.dtype != np.bool_ or flag.shape != (n_trajectories,):
+                raise DemonstrationFormatError(
+                    f"{name} must be a bool array with one entry per trajectory "
+                    f"({n_trajectories}), got {flag.dtype} {flag.shape}"
+                )
+            flags[name] = flag
+        rewards = self.rewards
+        if rewards is not None:
+            rewards = np.asarray(rewards)
+            if rewards.dtype.kind != "f" or rewards.shape != (actions.shape[0],):
+                raise DemonstrationFormatError(
+                    f"rewards must be a float array with one entry per action ({actions.shape[0]})"
+                )
+            if not np.isfinite(rewards).all():
+                raise DemonstrationFormatError("rewards contain NaN or infinite values")
+            rewards = rewards.astype(np.float64)
+        if not isinstance(self.metadata, Mapping):
+            raise DemonstrationFormatError("metadata must be a mapping")
+        for name, value in (
+            ("observations", observations),
+            ("actions", actions),
+            ("offsets", offsets),
+            ("terminated", flags["terminated"]),
+            ("truncated", flags["truncated"]),
+            ("rewards", rewards),
+        ):
+            if value is not None:
+                value = np.array(value)
+                value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "metadata", dict(self.metadata))
+
+    @classmethod
+    def from_trajectories(
+        cls, trajectories: Sequence[Trajectory], metadata: Mapping[str, Any] | None = None
+    ) -> Demonstrations:
+        """Concatenate trajectories into a dataset (rewards kept only if every one has them)."""
+        items = list(trajectories)
+        if not items:
+            raise DemonstrationFormatError("a dataset needs at least one trajectory")
+        lengths = np.array([len(item) for item in items], dtype=np.int64)
+        have_rewards = all(item.rewards is not None for item in items)
+        return cls(
+            observations=np.concatenate([item.observations for item in items]),
+            actions=np.concatenate([item.actions for item in items]),
+            offsets=np.concatenate(([0], np.cumsum(lengths))),
+            terminated=np.array([item.terminated for item in items], dtype=bool),
+            truncated=np.array([item.truncated for item in items], dtype=bool),
+            rewards=np.concatenate([item.rewards for item in items])  # type: ignore[misc]
+            if have_rewards
+            else None,
+            metadata=metadata or {},
+        )
+
+    # ------------------------------------------------------------------ sequence protocol
+    def __len__(self) -> int:
+        return int(self.offsets.shape[0] - 1)
+
+    def __getitem__(self, index: int) -> Trajectory:  # type: ignore[override]
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"trajectory index {index} out of range for {len(self)} trajectories")
+        index %= len(self)
+        start, stop = int(self.offsets[index]), int(self.offsets[index + 1])
+        return Trajectory(
+            observations=self.observations[start + index : stop + index + 1],
+            actions=self.actions[start:stop],
+            terminated=bool(self.terminated[index]),
+            truncated=bool(self.truncated[index]),
+            rewards=None if self.rewards is None else self.rewards[start:stop],
+        )
+
+    def __iter__(self) -> Iterator[Trajectory]:
+        return (self[index] for index in range(len(self)))
+
+    @property
+    def n_transitions(self) -> int:
+        return int(self.actions.shape[0])
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Number of actions in each trajectory."""
+        return np.diff(self.offsets)
+
+    def observation_trajectory_index(self) -> tuple[np.ndarray, np.ndarray]:
+        """For every observation: the trajectory it belongs to and its time step ``t``."""
+        counts = self.lengths + 1
+        trajectory = np.repeat(np.arange(len(self)), counts)
+        starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+        time = np.arange(self.observations.shape[0]) - np.repeat(starts, counts)
+        return trajectory, time
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Demonstrations):
+            return NotImplemented
+        arrays = ("observations", "actions", "offsets", "terminated", "truncated")
+        same = all(np.array_equal(getattr(self, name), getattr(other, name)) for name in arrays)
+        rewards_same = (self.rewards is None and other.rewards is None) or (
+            self.rewards is not None
+            and other.rewards is not None
+            and np.array_equal(self.rewards, other.rewards)
+        )
+        return same and rewards_same and dict(self.metadata) == dict(other.metadata)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return (
+            f"Demonstrations(n_trajectories={len(self)}, n_transitions={self.n_transitions}, "
+            f"observation_shape={self.observations.shape[1:]})"
+        )
+
+    # ------------------------------------------------------------------ file IO
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the dataset as a compressed ``.npz`` file (see the module docstring)."""
+        save_demonstrations(self, path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Demonstrations:
+        """Read a dataset written by :meth:`save`; raises :class:`DemonstrationFormatError`."""
+        return load_demonstrations(path)
+
+
+def save_demonstrations(demonstrations: Demonstrations, path: str | os.PathLike[str]) -> None:
+    """Write ``demonstrations`` to ``path`` in the documented ``.npz`` format."""
+    arrays: dict[str, np.ndarray] = {
+        "format": np.array(FORMAT_NAME),
+        "version": np.array(FORMAT_VERSION, dtype=np.int64),
+        "observations": demonstrations.observations,
+        "actions": demonstrations.actions,
+        "offsets": demonstrations.offsets,
+        "terminated": demonstrations.terminated,
+        "truncated": demonstrations.truncated,
+    }
+    if demonstrations.rewards is not None:
+        arrays["rewards"] = demonstrations.rewards
+    if demonstrations.metadata:
+        try:
+            arrays["metadata"] = np.array(json.dumps(dict(demonstrations.metadata)))
+        except TypeError as error:
+            raise ValueError(f"metadata must be JSON-serialisable: {error}") from error
+    with open(path, "wb") as handle:
+        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
+
+
+def load_demonstrations(path: str | os.PathLike[str]) -> Demonstrations:
+    """Read a dataset in the documented format without pickle.
+
+    Raises:
+        DemonstrationFormatError: the file is missing, not a zip of ``.npy`` arrays, corrupted,
+            truncated, or its arrays do not follow the format.
+    """
+    arrays = _read_npz(path)
+    missing = _REQUIRED_KEYS - arrays.keys()
+    unknown = arrays.keys() - _REQUIRED_KEYS - _OPTIONAL_KEYS
+    if missing or unknown:
+        raise DemonstrationFormatError(
+            f"{os.fspath(path)!r} is not an apprenticeship demonstrations file: "
+            + (f"missing {sorted(missing)}" if missing else "")
+            + (" " if missing and unknown else "")
+            + (f"unexpected {sorted(unknown)}" if unknown else "")
+        )
+    _check_scalar(arrays["format"], "format", "U")
+    if str(arrays["format"]) != FORMAT_NAME:
+        raise DemonstrationFormatError(f"format must be {FORMAT_NAME!r}, got {arrays['format']!s}")
+    _check_scalar(arrays["version"], "version", "i")
+    if int(arrays["version"]) != FORMAT_VERSION:
+        raise DemonstrationFormatError(
+            f"unsupported format version {int(arrays['version'])}; this library reads version "
+            f"{FORMAT_VERSION}"
+        )
+    metadata: dict[str, Any] = {}
+    if "metadata" in arrays:
+        _check_scalar(arrays["metadata"], "metadata", "U")
+        try:
+            decoded = json.loads(str(arrays["metadata"]))
+        except ValueError as error:
+            raise DemonstrationFormatError(f"metadata is not valid JSON: {error}") from error
+        if not isinstance(decoded, dict):
+            raise DemonstrationFormatError("metadata must be a JSON object")
+        metadata = decoded
+    return Demonstrations(
+        observations=arrays["observations"],
+        actions=arrays["actions"],
+        offsets=arrays["offsets"],
+        terminated=arrays["terminated"],
+        truncated=arrays["truncated"],
+        rewards=arrays.get("rewards"),
+        metadata=metadata,
+    )
+
+
+def _check_scalar(array: np.ndarray, name: str, kind: str) -> None:
+    if array.shape != () or array.dtype.kind != kind:
+        raise DemonstrationFormatError(f"{name} must be a scalar of kind {kind!r}")
+
+
+def _read_npz(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """Read every ``.npy`` member of a zip fully into memory, refusing anything unexpected."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            arrays: dict[str, np.ndarray] = {}
+            for info in archive.infolist():
+                if not info.filename.endswith(".npy"):
+                    raise DemonstrationFormatError(f"unexpected member {info.filename!r}")
+                if info.file_size > MAX_MEMBER_BYTES:
+                    raise DemonstrationFormatError(f"member {info.filename!r} is too large")
+                payload = archive.read(info)
+                arrays[info.filename[: -len(".npy")]] = np.load(
+                    io.BytesIO(payload), allow_pickle=False
+                )
+            return arrays
+    except DemonstrationFormatError:
+        raise
+    except FileNotFoundError as error:
+        raise DemonstrationFormatError(f"no demonstrations file at {os.fspath(path)!r}") from error
+    except Exception as error:  # zip, zlib, npy header and data errors of every kind
+        raise DemonstrationFormatError(
+            f"{os.fspath(path)!r} is not a readable demonstrations file "
+            f"({type(error).__name__}: {error})"
+        ) from error
+
+
+# ---------------------------------------------------------------------- rollouts
+def rollout(
+    mdp: TabularMDP,
+    policy: Policy,
+    n_episodes: int,
+    horizon: int,
+    rng: np.random.Generator,
+) -> Demonstrations:
+    """Sample ``n_episodes`` trajectories of ``horizon`` steps from ``s_0 ~ D`` (vectorised).
+
+    Every trajectory has ``horizon`` actions and ``horizon + 1`` states, and is marked
+    ``truncated`` (tabular MDPs have no terminal states; absorbing states simply repeat). A
+    :class:`MixturePolicy` draws one component per episode at ``t = 0``; the component of each
+    episode is stored in ``metadata["components"]``.
+
+    Example:
+        >>> import numpy as np
+        >>> import apprenticeship as ap
+        >>> mdp = ap.gridworld(size=8, macrocell_size=4)
+        >>> policy = ap.TabularPolicy.uniform(mdp.n_states, mdp.n_actions)
+        >>> demos = ap.rollout(mdp, policy, n_episodes=3, horizon=5, rng=np.random.default_rng(0))
+        >>> len(demos), demos.n_transitions
+        (3, 15)
+    """
+    n_episodes = check_positive_int(n_episodes, "n_episodes")
+    horizon = check_positive_int(horizon, "horizon", minimum=0)
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError("rng must be a numpy.random.Generator, e.g. numpy.random.default_rng(0)")
+    if isinstance(policy, MixturePolicy):
+        components = policy.sample_components(n_episodes, rng)
+        groups = [
+            (np.flatnonzero(components == index), component)
+            for index, component in enumerate(policy.policies)
+            if (components == index).any()
+        ]
+        metadata: dict[str, Any] = {"components": components.tolist()}
+    elif isinstance(policy, TabularPolicy):
+        groups = [(np.arange(n_episodes), policy)]
+        metadata = {}
+    else:
+        raise TypeError(f"policy must be a TabularPolicy or MixturePolicy, got {type(policy)}")
+    for _, component in groups:
+        mdp.check_policy(component)
+    states = np.empty((n_episodes, horizon + 1), dtype=np.int64)
+    actions = np.empty((n_episodes, horizon), dtype=np.int64)
+    states[:, 0] = mdp.sample_initial_states(n_episodes, rng)
+    for t in range(horizon):
+        for episodes, component in groups:
+            actions[episodes, t] = component.sample_actions(states[episodes, t], rng)
+        states[:, t + 1] = mdp.sample_next_states(states[:, t], actions[:, t], rng)
+    return Demonstrations(
+        observations=states.ravel(),
+        actions=actions.ravel(),
+        offsets=np.arange(n_episodes + 1, dtype=np.int64) * horizon,
+        terminated=np.zeros(n_episodes, dtype=bool),
+        truncated=np.ones(n_episodes, dtype=bool),
+        metadata=metadata,
+    )
+

@@ -1,0 +1,313 @@
+"""Exact planning for known tabular models: the forward-RL inner loop of apprenticeship learning.
+
+One loop serves three classical planners (Puterman, *Markov Decision Processes*, ch. 6):
+
+* value iteration: ``V <- T V`` (:func:`value_iteration`);
+* modified policy iteration: greedy step, then ``m`` sweeps ``V <- R + gamma P_pi V``
+  (:func:`policy_iteration` with ``evaluation_sweeps=m``), the fastest on large MDPs;
+* Howard's policy iteration: greedy step, then an exact linear solve for ``V^pi``
+  (:func:`policy_iteration`, the default).
+
+**Stopping.** Value iteration and modified policy iteration stop when the span of the Bellman
+residual ``sp(T V - V) = max(T V - V) - min(T V - V)`` falls to ``tol (1 - gamma) / gamma``. By
+the MacQueen bounds, ``T V + gamma/(1-gamma) min(T V - V) <= V^greedy <= V* <= T V +
+gamma/(1-gamma) max(T V - V)``, so the greedy policy is then ``tol``-optimal in every state, and
+the returned values (``T V`` shifted to the middle of the bounds) are within ``tol / 2`` of ``V*``.
+Howard's policy iteration stops when the greedy policy no longer changes, which makes it optimal.
+The default ``tol`` is ``1e-6 * max|R| / (1 - gamma)``: one part per million of the largest value
+any policy can have.
+
+**Ties.** The greedy step keeps the current action of a state whenever its Q-value is within
+``tie_tolerance`` of the best; otherwise it takes the lowest-index action within ``tie_tolerance``
+of the best. An action therefore changes only when the change improves its Q-value by more than
+the tolerance, so policy iteration cannot cycle between tied actions (the failure of
+pymdptoolbox's policy iteration on symmetric grids). The default tolerance is
+``1e-12 * max|R| / (1 - gamma)`` plus the evaluation error, negligible against ``tol``.
+
+**Warm starts.** When the reward changes a little, as between apprenticeship iterations, pass
+the previous solution's ``policy`` as ``initial_policy``: it is evaluated exactly under the *new*
+reward to give ``V_0``, so only the states whose best action changed still need work (on the
+128 x 128 gridworld this halves the re-planning time of modified policy iteration). Passing
+``initial_values`` (e.g. the previous ``values``) instead also helps, but less: value errors
+only shrink geometrically, at rate ``gamma``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import scipy.sparse as sp
+
+from apprenticeship._linear import SolveMethod, solve_discounted
+from apprenticeship._validation import as_float_vector, check_positive_int
+from apprenticeship.mdp import RewardLike, TabularMDP
+from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
+
+#: Progress callback: ``callback(iteration, suboptimality_bound)`` after every greedy step.
+PlanningCallback = Callable[[int, float], None]
+
+#: Relative default tolerance on values, in units of ``max|R| / (1 - gamma)``.
+DEFAULT_RELATIVE_TOLERANCE = 1e-6
+
+#: Tolerance of exact policy evaluation inside Howard's policy iteration, relative as above.
+EVALUATION_RELATIVE_TOLERANCE = 1e-12
+
+
+@dataclass(frozen=True, repr=False)
+class PlanningResult:
+    """What a planner returns.
+
+    Attributes:
+        values: ``V``, shape ``(S,)``: ``V*`` within ``suboptimality_bound / 2`` (value and
+            modified policy iteration) or exactly ``V^policy`` (Howard's policy iteration).
+        q_values: ``Q(s, a) = R(s) + gamma sum_s2 P(s2|s,a) V(s2)``, shape ``(S, A)``.
+        policy: the deterministic greedy policy, tie-broken as documented in this module.
+        iterations: greedy (improvement) steps taken.
+        residual: ``max |T V - V|`` at the last step (the Bellman residual, sup norm).
+        suboptimality_bound: ``gamma / (1 - gamma) * sp(T V - V)``, bounding
+            ``V*(s) - V^policy(s)`` for every state (up to the tie tolerance).
+        converged: whether the stopping rule was met within ``max_iterations``.
+        method: ``"value_iteration"``, ``"modified_policy_iteration"`` or ``"policy_iteration"``.
+        evaluation_sweeps: total partial-evaluation sweeps (modified policy iteration) or
+            linear solves (policy iteration).
+    """
+
+    values: np.ndarray
+    q_values: np.ndarray
+    policy: TabularPolicy
+    iterations: int
+    residual: float
+    suboptimality_bound: float
+    converged: bool
+    method: str
+    evaluation_sweeps: int = field(default=0)
+
+    def __repr__(self) -> str:
+        return (
+            f"PlanningResult(method={self.method!r}, iterations={self.iterations}, "
+            f"converged={self.converged}, residual={self.residual:.3g}, "
+            f"suboptimality_bound={self.suboptimality_bound:.3g})"
+        )
+
+
+def value_iteration(
+    mdp: TabularMDP,
+    reward: RewardLike,
+    *,
+    tol: float | None = None,
+    max_iterations: int = 100_000,
+    initial_values: npt.ArrayLike | None = None,
+    initial_policy: TabularPolicy | None = None,
+    tie_tolerance: float | None = None,
+    callback: PlanningCallback | None = None,
+) -> PlanningResult:
+    """Value iteration with span-based stopping (see the module docstring for the guarantee).
+
+    Args:
+        mdp: the model.
+        reward: state rewards ``(S,)`` or feature weights ``(k,)`` meaning ``R = Phi w``.
+        tol: the greedy policy is ``tol``-optimal on return (default: relative ``1e-6``).
+        max_iterations: cap on Bellman backups; ``converged`` is False if it is reached.
+        initial_values: warm start ``V_0`` (default 0, or ``V^initial_policy``).
+        initial_policy: warm start policy, used for tie-breaking and, without
+            ``initial_values``, evaluated exactly to give ``V_0``.
+        tie_tolerance: see the module docstring.
+        callback: called as ``callback(iteration, suboptimality_bound)`` after each backup.
+
+    Example:
+        >>> import apprenticeship as ap
+        >>> mdp = ap.gridworld(size=8, macrocell_size=4)
+        >>> result = ap.value_iteration(mdp, [1.0, 0.0, 0.0, 0.0])
+        >>> result.converged, result.policy.probabilities.shape
+        (True, (64, 4))
+    """
+    return _plan(
+        mdp, reward, sweeps=0, tol=tol, max_iterations=max_iterations,
+        initial_values=initial_values, initial_policy=initial_policy,
+        tie_tolerance=tie_tolerance, callback=callback,
+    )  # fmt: skip
+
+
+def policy_iteration(
+    mdp: TabularMDP,
+    reward: RewardLike,
+    *,
+    evaluation_sweeps: int | None = None,
+    tol: float | None = None,
+    max_iterations: int = 10_000,
+    initial_policy: TabularPolicy | None = None,
+    initial_values: npt.ArrayLike | None = None,
+    tie_tolerance: float | None = None,
+    callback: PlanningCallback | None = None,
+) -> PlanningResult:
+    """Howard's policy iteration, or modified policy iteration with ``evaluation_sweeps=m``.
+
+    With ``evaluation_sweeps=None`` (default) each policy is evaluated exactly by a sparse linear
+    solve and iteration stops when the policy is stable: the result is optimal. With an integer
+    ``m >= 1`` each policy is evaluated by ``m`` sweeps of ``V <- R + gamma P_pi V`` and the
+    value-iteration stopping rule applies (``tol``-optimal); on large MDPs (10^5+ states) this is
+    the fastest planner here (``m = 20`` is a good default).
+
+    Arguments are as for :func:`value_iteration`.
+
+    Example:
+        >>> import apprenticeship as ap
+        >>> mdp = ap.gridworld(size=8, macrocell_size=4)
+        >>> exact = ap.policy_iteration(mdp, [1.0, 0.0, 0.0, 0.0])
+        >>> fast = ap.policy_iteration(mdp, [1.0, 0.0, 0.0, 0.0], evaluation_sweeps=20)
+        >>> bool(abs(exact.values - fast.values).max() < fast.suboptimality_bound)
+        True
+    """
+    if evaluation_sweeps is not None:
+        evaluation_sweeps = check_positive_int(evaluation_sweeps, "evaluation_sweeps")
+    return _plan(
+        mdp, reward, sweeps=evaluation_sweeps, tol=tol, max_iterations=max_iterations,
+        initial_values=initial_values, initial_policy=initial_policy,
+        tie_tolerance=tie_tolerance, callback=callback,
+    )  # fmt: skip
+
+
+def policy_values(
+    mdp: TabularMDP,
+    policy: Policy,
+    reward: RewardLike,
+    *,
+    tol: float | None = None,
+    method: SolveMethod = "auto",
+) -> np.ndarray:
+    """Exact policy evaluation: ``V^pi = (I - gamma P_pi)^-1 R``, shape ``(S,)``.
+
+    For a :class:`MixturePolicy` (one component drawn per episode) this is
+    ``sum_i lambda_i V^{pi_i}``. ``tol`` bounds the sup-norm error when the iterative solver is
+    used (default: ``1e-12 * max|R| / (1 - gamma)``).
+    """
+    rewards = mdp.state_rewards(reward)
+    if isinstance(policy, MixturePolicy):
+        return np.asarray(
+            sum(
+                weight * policy_values(mdp, component, rewards, tol=tol, method=method)
+                for weight, component in zip(policy.weights, policy.policies, strict=True)
+                if weight > 0
+            )
+        )
+    if tol is None:
+        tol = EVALUATION_RELATIVE_TOLERANCE * _value_scale(rewards, mdp.gamma)
+    matrix = mdp.policy_transition_matrix(policy)
+    return solve_discounted(matrix, rewards, mdp.gamma, tol=tol, method=method).x
+
+
+def _value_scale(rewards: np.ndarray, gamma: float) -> float:
+    """``max|R| / (1 - gamma)``, the largest value any policy can have (1 if ``R = 0``)."""
+    largest = float(np.abs(rewards).max()) if rewards.size else 0.0
+    return largest / (1.0 - gamma) if largest > 0 else 1.0
+
+
+def _greedy(q_values: np.ndarray, current: np.ndarray | None, tie_tolerance: float) -> np.ndarray:
+    """Tie-broken greedy actions: keep ``current`` within the tolerance, else lowest index."""
+    best = q_values.max(axis=1)
+    near_best = q_values >= (best - tie_tolerance)[:, None]
+    lowest = near_best.argmax(axis=1)
+    if current is None:
+        return lowest
+    keep = near_best[np.arange(q_values.shape[0]), current]
+    return np.where(keep, current, lowest)
+
+
+def _plan(
+    mdp: TabularMDP,
+    reward: RewardLike,
+    *,
+    sweeps: int | None,
+    tol: float | None,
+    max_iterations: int,
+    initial_values: npt.ArrayLike | None,
+    initial_policy: TabularPolicy | None,
+    tie_tolerance: float | None,
+    callback: PlanningCallback | None,
+) -> PlanningResult:
+    """The shared loop: ``sweeps=0`` is VI, ``m`` is modified PI, ``None`` is Howard's PI."""
+    rewards = mdp.state_rewards(reward)
+    max_iterations = check_positive_int(max_iterations, "max_iterations")
+    n_states, n_actions, gamma = mdp.n_states, mdp.n_actions, mdp.gamma
+    scale = _value_scale(rewards, gamma)
+    tol = DEFAULT_RELATIVE_TOLERANCE * scale if tol is None else float(tol)
+    if not np.isfinite(tol) or tol <= 0:
+        raise ValueError(f"tol must be a positive number, got {tol}")
+    evaluation_tol = EVALUATION_RELATIVE_TOLERANCE * scale
+    if tie_tolerance is None:
+        tie_tolerance = 1e-12 * scale + (2 * evaluation_tol if sweeps is None else 0.0)
+    span_threshold = tol * (1.0 - gamma) / gamma if gamma > 0 else np.inf
+    bound_factor = gamma / (1.0 - gamma)
+
+    current: np.ndarray | None = None
+    # Howard's stopping rule needs V to be exactly V^current.
+    values_are_exact = False
+    if initial_policy is not None:
+        mdp.check_policy(initial_policy)
+        current = initial_policy.probabilities.argmax(axis=1)
+    if initial_values is not None:
+        values = as_float_vector(initial_values, "initial_values", n_states)
+    elif initial_policy is not None:
+        values = policy_values(mdp, initial_policy, rewards, tol=evaluation_tol)
+        values_are_exact = initial_policy.deterministic_actions is not None
+    else:
+        values = np.zeros(n_states)
+
+    transitions = mdp.transitions
+    matrix: sp.csr_matrix | None = None
+    method = {0: "value_iteration", None: "policy_iteration"}.get(sweeps, "modified_policy_iteration")
+    evaluation_count = 0
+    converged = False
+    residual = bound = np.inf
+    q_values = np.empty((n_states, n_actions))
+    actions = np.zeros(n_states, dtype=np.int64)
+    iteration = 0
+    for iteration in range(1, max_iterations + 1):  # noqa: B007 - used after the loop
+        q_values = rewards[:, None] + gamma * (transitions @ values).reshape(n_states, n_actions)
+        actions = _greedy(q_values, current, tie_tolerance)
+        backed_up = q_values.max(axis=1)
+        change = backed_up - values
+        residual = float(np.abs(change).max())
+        low, high = float(change.min()), float(change.max())
+        bound = bound_factor * (high - low)
+        if callback is not None:
+            callback(iteration, bound)
+        if sweeps is None:
+            if values_are_exact and np.array_equal(actions, current):
+                converged = True
+                break
+        elif high - low <= span_threshold:
+            converged = True
+            # Centre the values between the MacQueen bounds; Q shifts by gamma times that.
+            shift = bound_factor * (high + low) / 2.0
+            values = backed_up + shift
+            q_values = q_values + gamma * shift
+            break
+        if sweeps != 0 and (
+            matrix is None or current is None or not np.array_equal(actions, current)
+        ):
+            matrix = mdp.transitions_for_actions(actions)
+        current = actions
+        if sweeps is None:
+            values = solve_discounted(matrix, rewards, gamma, tol=evaluation_tol, x0=values).x
+            values_are_exact = True
+            evaluation_count += 1
+            continue
+        values = backed_up
+        for _ in range(sweeps):
+            values = rewards + gamma * (matrix @ values)
+        evaluation_count += sweeps
+    return PlanningResult(
+        values=values,
+        q_values=q_values,
+        policy=TabularPolicy.deterministic(actions, n_actions),
+        iterations=iteration,
+        residual=residual,
+        suboptimality_bound=float(bound),
+        converged=converged,
+        method=method,
+        evaluation_sweeps=evaluation_count,
+    )

@@ -1,0 +1,56 @@
+"""Shared fixtures and brute-force references used across the test suite."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import apprenticeship as ap
+
+
+def dense_transitions(mdp: ap.TabularMDP) -> np.ndarray:
+    """The (A, S, S) dense transition array of a small MDP."""
+    stacked = mdp.transitions.toarray().reshape(mdp.n_states, mdp.n_actions, mdp.n_states)
+    return stacked.transpose(1, 0, 2)
+
+
+def dense_features(mdp: ap.TabularMDP) -> np.ndarray:
+    features = mdp.features
+    return features.toarray() if hasattr(features, "toarray") else np.asarray(features)
+
+
+def brute_force_policy_values(mdp: ap.TabularMDP, probabilities: np.ndarray, rewards: np.ndarray) -> np.ndarray:
+    """V^pi by a dense inverse (I - gamma P_pi)^-1 R."""
+    P = dense_transitions(mdp)
+    P_pi = np.einsum("sa,ast->st", probabilities, P)
+    return np.linalg.solve(np.eye(mdp.n_states) - mdp.gamma * P_pi, rewards)
+
+
+def brute_force_feature_expectations(mdp: ap.TabularMDP, probabilities: np.ndarray) -> np.ndarray:
+    """mu = Phi^T (I - gamma P_pi^T)^-1 D with a dense inverse."""
+    P = dense_transitions(mdp)
+    P_pi = np.einsum("sa,ast->st", probabilities, P)
+    occupancy = np.linalg.inv(np.eye(mdp.n_states) - mdp.gamma * P_pi.T) @ mdp.initial
+    return dense_features(mdp).T @ occupancy
+
+
+def brute_force_optimum(mdp: ap.TabularMDP, rewards: np.ndarray) -> tuple[np.ndarray, list[tuple[int, ...]]]:
+    """V* by enumerating every deterministic policy (tiny MDPs only), and the optimal ones."""
+    best = None
+    optimal: list[tuple[int, ...]] = []
+    for actions in itertools.product(range(mdp.n_actions), repeat=mdp.n_states):
+        probabilities = np.eye(mdp.n_actions)[list(actions)]
+        values = brute_force_policy_values(mdp, probabilities, rewards)
+        if best is None or values.sum() > best.sum() + 1e-9:
+            best, optimal = values, [actions]
+        elif abs(values.sum() - best.sum()) <= 1e-9:
+            optimal.append(actions)
+    assert best is not None
+    return best, optimal
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)
