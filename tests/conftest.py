@@ -21,7 +21,9 @@ def dense_features(mdp: ap.TabularMDP) -> np.ndarray:
     return features.toarray() if hasattr(features, "toarray") else np.asarray(features)
 
 
-def brute_force_policy_values(mdp: ap.TabularMDP, probabilities: np.ndarray, rewards: np.ndarray) -> np.ndarray:
+def brute_force_policy_values(
+    mdp: ap.TabularMDP, probabilities: np.ndarray, rewards: np.ndarray
+) -> np.ndarray:
     """V^pi by a dense inverse (I - gamma P_pi)^-1 R."""
     P = dense_transitions(mdp)
     P_pi = np.einsum("sa,ast->st", probabilities, P)
@@ -36,7 +38,9 @@ def brute_force_feature_expectations(mdp: ap.TabularMDP, probabilities: np.ndarr
     return dense_features(mdp).T @ occupancy
 
 
-def brute_force_optimum(mdp: ap.TabularMDP, rewards: np.ndarray) -> tuple[np.ndarray, list[tuple[int, ...]]]:
+def brute_force_optimum(
+    mdp: ap.TabularMDP, rewards: np.ndarray
+) -> tuple[np.ndarray, list[tuple[int, ...]]]:
     """V* by enumerating every deterministic policy (tiny MDPs only), and the optimal ones."""
     best = None
     optimal: list[tuple[int, ...]] = []

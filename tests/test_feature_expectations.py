@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import brute_force_feature_expectations, brute_force_policy_values
 
 import apprenticeship as ap
+from conftest import brute_force_feature_expectations, brute_force_policy_values
 
 
 def random_policy(mdp: ap.TabularMDP, rng: np.random.Generator) -> ap.TabularPolicy:
@@ -17,7 +17,10 @@ def random_policy(mdp: ap.TabularMDP, rng: np.random.Generator) -> ap.TabularPol
 def test_exact_mu_matches_dense_inverse(seed: int) -> None:
     rng = np.random.default_rng(seed)
     mdp = ap.random_mdp(40, 3, 6, branching=4, gamma=0.95, seed=seed)
-    for policy in (random_policy(mdp, rng), ap.TabularPolicy.deterministic(rng.integers(0, 3, 40), 3)):
+    for policy in (
+        random_policy(mdp, rng),
+        ap.TabularPolicy.deterministic(rng.integers(0, 3, 40), 3),
+    ):
         expected = brute_force_feature_expectations(mdp, policy.probabilities)
         for method in ("direct", "iterative"):
             mu = ap.feature_expectations(mdp, policy, method=method)
@@ -51,10 +54,14 @@ def test_mixture_mu_is_the_weighted_sum(rng: np.random.Generator) -> None:
     components = [random_policy(mdp, rng) for _ in range(3)]
     weights = np.array([0.2, 0.5, 0.3])
     mixture = ap.MixturePolicy(components, weights)
-    expected = sum(w * ap.feature_expectations(mdp, p) for w, p in zip(weights, components, strict=True))
+    expected = sum(
+        w * ap.feature_expectations(mdp, p) for w, p in zip(weights, components, strict=True)
+    )
     np.testing.assert_allclose(ap.feature_expectations(mdp, mixture), expected, atol=1e-12)
     reward = rng.random(4)
-    assert ap.expected_return(mdp, mixture, reward) == pytest.approx(float(reward @ expected), abs=1e-10)
+    assert ap.expected_return(mdp, mixture, reward) == pytest.approx(
+        float(reward @ expected), abs=1e-10
+    )
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -67,7 +74,9 @@ def test_monte_carlo_agrees_within_four_standard_errors(seed: int) -> None:
     estimate = ap.monte_carlo_feature_expectations(mdp, policy, 4000, horizon, rng)
     assert estimate.truncation_bound <= 1e-6
     assert (estimate.standard_error > 0).all()
-    assert (np.abs(estimate.mean - exact) <= 4 * estimate.standard_error + estimate.truncation_bound).all()
+    assert (
+        np.abs(estimate.mean - exact) <= 4 * estimate.standard_error + estimate.truncation_bound
+    ).all()
 
 
 def test_monte_carlo_of_a_mixture_draws_one_component_per_episode() -> None:
@@ -79,7 +88,9 @@ def test_monte_carlo_of_a_mixture_draws_one_component_per_episode() -> None:
     components = np.asarray(demos.metadata["components"])
     for trajectory, component in zip(demos, components, strict=True):
         assert (trajectory.actions == (0 if component == 0 else 2)).all()
-    estimate = ap.monte_carlo_feature_expectations(mdp, mixture, 4000, 200, np.random.default_rng(1))
+    estimate = ap.monte_carlo_feature_expectations(
+        mdp, mixture, 4000, 200, np.random.default_rng(1)
+    )
     exact = ap.feature_expectations(mdp, mixture)
     assert (np.abs(estimate.mean - exact) <= 4 * estimate.standard_error + 1e-6).all()
 

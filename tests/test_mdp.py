@@ -52,7 +52,10 @@ def test_memory_report_counts_sparse_storage() -> None:
         (lambda P, F, D, g: (np.where(P == 0.9, np.inf, P), F, D, g), "NaN or infinite"),
         (lambda P, F, D, g: (np.where(P == 0.1, -0.1, P), F, D, g), "negative"),
         (lambda P, F, D, g: (P * 0.5, F, D, g), "do not sum to 1"),
-        (lambda P, F, D, g: (np.where(P > 0, 0, P) + np.eye(2)[None] * [[[1], [0]]], F, D, g), "no outgoing"),
+        (
+            lambda P, F, D, g: (np.where(P > 0, 0, P) + np.eye(2)[None] * [[[1], [0]]], F, D, g),
+            "no outgoing",
+        ),
         (lambda P, F, D, g: (P, F, D, 1.0), r"gamma must lie in \[0, 1\)"),
         (lambda P, F, D, g: (P, F, D, -0.1), r"gamma must lie in \[0, 1\)"),
         (lambda P, F, D, g: (P, F, D, float("nan")), "gamma"),
@@ -62,7 +65,10 @@ def test_memory_report_counts_sparse_storage() -> None:
         (lambda P, F, D, g: (P, F, [np.nan, 1.0], g), "NaN"),
         (lambda P, F, D, g: (P, F * 2.0, D, g), r"\[0, 1\].*normalize_features"),
         (lambda P, F, D, g: (P, F - 0.5, D, g), r"\[0, 1\].*normalize_features"),
-        (lambda P, F, D, g: (P, np.ones((2, 2)), D, g), r"\|\|phi\(s\)\|\|_2 <= 1.*normalize_features"),
+        (
+            lambda P, F, D, g: (P, np.ones((2, 2)), D, g),
+            r"\|\|phi\(s\)\|\|_2 <= 1.*normalize_features",
+        ),
         (lambda P, F, D, g: (P, np.ones((3, 2)) / 2, D, g), "features have 3 rows"),
         (lambda P, F, D, g: (P, np.ones(2) / 2, D, g), r"shape \(S, k\)"),
         (lambda P, F, D, g: (P, np.array([[np.nan, 0], [0, 1]]), D, g), "features contains NaN"),
@@ -92,7 +98,9 @@ def test_sparse_input_errors() -> None:
     with pytest.raises(ValueError, match=r"\(S \* A, S\)"):
         ap.TabularMDP(sp.csr_matrix(np.ones((3, 2)) / 2), np.eye(2), [0.5, 0.5], 0.9)
     with pytest.raises(ValueError, match="square"):
-        ap.TabularMDP([sp.identity(2), sp.csr_matrix(np.ones((2, 3)) / 3)], np.eye(2), [0.5, 0.5], 0.9)
+        ap.TabularMDP(
+            [sp.identity(2), sp.csr_matrix(np.ones((2, 3)) / 3)], np.eye(2), [0.5, 0.5], 0.9
+        )
     sparse_features = sp.csr_matrix(np.array([[2.0, 0.0], [0.0, 1.0]]))
     with pytest.raises(ValueError, match="normalize_features"):
         ap.TabularMDP(two_state_dense(), sparse_features, [0.5, 0.5], 0.9)
@@ -125,7 +133,9 @@ def test_reward_resolution_and_ambiguity() -> None:
     with pytest.raises(ValueError, match=r"ap.StateRewards\(r\) or ap.FeatureWeights\(w\)"):
         mdp.state_rewards(np.ones(4))
     weights = np.array([0.1, 0.2, 0.3, 0.4])
-    np.testing.assert_allclose(mdp.state_rewards(ap.FeatureWeights(weights)), mdp.features @ weights)
+    np.testing.assert_allclose(
+        mdp.state_rewards(ap.FeatureWeights(weights)), mdp.features @ weights
+    )
     np.testing.assert_array_equal(mdp.state_rewards(ap.StateRewards(weights)), weights)
     one_hot = ap.TabularMDP(np.ones((2, 3, 3)) / 3, np.eye(3), np.ones(3) / 3, 0.5)
     np.testing.assert_array_equal(one_hot.state_rewards([1.0, 2.0, 3.0]), [1.0, 2.0, 3.0])

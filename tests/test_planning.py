@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import brute_force_optimum, brute_force_policy_values
 
 import apprenticeship as ap
+from conftest import brute_force_optimum, brute_force_policy_values
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -90,9 +90,14 @@ def test_warm_start_needs_fewer_iterations() -> None:
     assert warm.converged
     assert warm.iterations < fresh.iterations / 2
     # Old values as V_0 help too, if less (value errors only shrink geometrically).
-    warm_values = ap.policy_iteration(mdp, perturbed, evaluation_sweeps=20, initial_values=cold.values)
+    warm_values = ap.policy_iteration(
+        mdp, perturbed, evaluation_sweeps=20, initial_values=cold.values
+    )
     assert warm_values.iterations < fresh.iterations
-    assert np.abs(warm.values - fresh.values).max() <= fresh.suboptimality_bound + warm.suboptimality_bound
+    assert (
+        np.abs(warm.values - fresh.values).max()
+        <= fresh.suboptimality_bound + warm.suboptimality_bound
+    )
     howard_warm = ap.policy_iteration(mdp, perturbed, initial_policy=cold.policy)
     howard_cold = ap.policy_iteration(mdp, perturbed)
     assert howard_warm.iterations < howard_cold.iterations

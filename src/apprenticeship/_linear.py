@@ -50,7 +50,7 @@ def solve_discounted(
     method: SolveMethod = "auto",
     x0: np.ndarray | None = None,
 ) -> DiscountedSolve:
-    """Solve ``(I - gamma M) x = rhs`` (or with ``M^T`` when ``transpose``) for row-stochastic ``M``.
+    """Solve ``(I - gamma M) x = rhs`` (``M^T`` if ``transpose``) for a row-stochastic ``M``.
 
     ``tol`` bounds the error of ``x`` in the sup norm (``transpose=False``) or the l1 norm
     (``transpose=True``) when the iterative method is used; the direct method is exact to

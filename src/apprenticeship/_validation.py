@@ -21,7 +21,7 @@ FEATURE_ATOL = 1e-9
 SeedLike = int | np.random.Generator | None
 
 
-def as_generator(seed: SeedLike) -> np.random.Generator:
+def as_generator(seed: object) -> np.random.Generator:
     """Return ``seed`` if it is a Generator, else a new ``numpy.random.default_rng(seed)``.
 
     ``None`` gives fresh OS entropy (not reproducible); pass an int or a Generator for
@@ -29,15 +29,17 @@ def as_generator(seed: SeedLike) -> np.random.Generator:
     """
     if isinstance(seed, np.random.Generator):
         return seed
-    if seed is None or (isinstance(seed, numbers.Integral) and not isinstance(seed, bool)):
-        return np.random.default_rng(seed)
+    if seed is None:
+        return np.random.default_rng()
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        return np.random.default_rng(int(seed))
     raise TypeError(
         f"expected a numpy.random.Generator, an int seed or None, got {type(seed).__name__}; "
         "pass e.g. numpy.random.default_rng(0)"
     )
 
 
-def check_gamma(gamma: float) -> float:
+def check_gamma(gamma: object) -> float:
     """Validate a discount factor in [0, 1)."""
     if isinstance(gamma, bool) or not isinstance(gamma, numbers.Real):
         raise ValueError(f"gamma must be a real number in [0, 1), got {gamma!r}")
@@ -50,7 +52,7 @@ def check_gamma(gamma: float) -> float:
     return value
 
 
-def check_positive_int(value: int, name: str, *, minimum: int = 1) -> int:
+def check_positive_int(value: object, name: str, *, minimum: int = 1) -> int:
     """Validate an integer count such as a horizon or a number of episodes."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
@@ -64,8 +66,9 @@ def check_finite(array: npt.NDArray[np.floating], name: str) -> None:
     bad = ~np.isfinite(array)
     if bad.any():
         first = np.unravel_index(int(np.argmax(bad)), array.shape) if array.ndim else ()
+        index = tuple(int(i) for i in first)
         raise ValueError(
-            f"{name} contains NaN or infinite values (first at index {tuple(int(i) for i in first)}); "
+            f"{name} contains NaN or infinite values (first at index {index}); "
             "replace or drop them before building the model"
         )
 

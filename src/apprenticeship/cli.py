@@ -29,7 +29,9 @@ from apprenticeship.planning import PlanningCallback, policy_iteration
 from apprenticeship.worlds.gridworld import gridworld, sample_sparse_weights
 
 
-def _progress(enabled: bool, description: str) -> tuple[AbstractContextManager[Any], PlanningCallback | None]:
+def _progress(
+    enabled: bool, description: str
+) -> tuple[AbstractContextManager[Any], PlanningCallback | None]:
     """A rich spinner with the planner's current bound, when rich is installed and enabled."""
     if not enabled:
         return nullcontext(), None
@@ -43,7 +45,9 @@ def _progress(enabled: bool, description: str) -> tuple[AbstractContextManager[A
     task = progress.add_task(description, total=None)
 
     def update(iteration: int, bound: float) -> None:
-        progress.update(task, description=f"{description}: iteration {iteration}, bound {bound:.2e}")
+        progress.update(
+            task, description=f"{description}: iteration {iteration}, bound {bound:.2e}"
+        )
 
     return progress, update
 
@@ -110,14 +114,16 @@ def _print_report(
     planning = summary["planning"]
     emit(
         f"expert: {planning['method']} in {planning['iterations']} iterations "
-        f"(suboptimality <= {planning['suboptimality_bound']:.1e}), value {summary['expert_value']:.4f}"
+        f"(suboptimality <= {planning['suboptimality_bound']:.1e}), "
+        f"value {summary['expert_value']:.4f}"
     )
-    emit(
-        f"demonstrations: {summary['demonstrations']} trajectories of {summary['horizon']} steps"
-    )
+    emit(f"demonstrations: {summary['demonstrations']} trajectories of {summary['horizon']} steps")
     emit("")
     emit("(1 - gamma)-scaled feature expectations of the expert, features with true weight > 0")
-    emit(f"{'feature':>8} {'weight':>8} {'exact':>10} {'empirical':>10} {'monte carlo':>12} {'+- s.e.':>9}")
+    emit(
+        f"{'feature':>8} {'weight':>8} {'exact':>10} {'empirical':>10} {'monte carlo':>12} "
+        f"{'+- s.e.':>9}"
+    )
     exact = np.asarray(summary["mu_exact"])
     empirical = np.asarray(summary["mu_empirical"])
     carlo = np.asarray(summary["mu_monte_carlo"])
@@ -125,7 +131,8 @@ def _print_report(
     for index in summary["true_weights_nonzero"]:
         emit(
             f"{index:>8} {weights[index]:>8.4f} {scale * exact[index]:>10.4f} "
-            f"{scale * empirical[index]:>10.4f} {scale * carlo[index]:>12.4f} {scale * error[index]:>9.4f}"
+            f"{scale * empirical[index]:>10.4f} {scale * carlo[index]:>12.4f} "
+            f"{scale * error[index]:>9.4f}"
         )
     emit("")
     emit(f"||mu_empirical - mu_exact||_2 (scaled): {summary['empirical_error_l2_scaled']:.4f}")
@@ -136,7 +143,7 @@ def _print_report(
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="apprenticeship",
-        description="Apprenticeship learning via inverse reinforcement learning (Abbeel & Ng 2004).",
+        description="Apprenticeship learning via inverse RL (Abbeel & Ng 2004).",
     )
     commands = parser.add_subparsers(dest="command", required=True)
     grid = commands.add_parser(
@@ -168,7 +175,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.handler(args))
     except ValueError as error:
         parser.exit(2, f"apprenticeship: error: {error}\n")
-    return 2
 
 
 if __name__ == "__main__":

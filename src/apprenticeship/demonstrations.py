@@ -46,7 +46,15 @@ from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
 
 FORMAT_NAME = "apprenticeship.demonstrations"
 FORMAT_VERSION = 1
-_REQUIRED_KEYS = {"format", "version", "observations", "actions", "offsets", "terminated", "truncated"}
+_REQUIRED_KEYS = {
+    "format",
+    "version",
+    "observations",
+    "actions",
+    "offsets",
+    "terminated",
+    "truncated",
+}
 _OPTIONAL_KEYS = {"rewards", "metadata"}
 #: Members larger than this (uncompressed) are refused rather than read into memory.
 MAX_MEMBER_BYTES = 8 * 2**30
@@ -201,7 +209,7 @@ class Demonstrations(Sequence[Trajectory]):
             offsets=np.concatenate(([0], np.cumsum(lengths))),
             terminated=np.array([item.terminated for item in items], dtype=bool),
             truncated=np.array([item.truncated for item in items], dtype=bool),
-            rewards=np.concatenate([item.rewards for item in items])  # type: ignore[misc]
+            rewards=np.concatenate([item.rewards for item in items if item.rewards is not None])
             if have_rewards
             else None,
             metadata=metadata or {},
@@ -433,4 +441,3 @@ def rollout(
         truncated=np.ones(n_episodes, dtype=bool),
         metadata=metadata,
     )
-

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -201,7 +202,7 @@ def discounted_feature_sums(
             shape=(n_trajectories, observations.shape[0]),
         )
         return np.asarray(weights @ mapped)
-    matrix = features if sp.issparse(features) else np.asarray(features, dtype=np.float64)
+    matrix: Any = features if sp.issparse(features) else np.asarray(features, dtype=np.float64)
     if matrix.ndim != 2:
         raise ValueError(f"features must be an (S, k) matrix, got shape {matrix.shape}")
     n_states = matrix.shape[0]
@@ -234,7 +235,7 @@ def truncation_error_bound(gamma: float, horizon: int) -> float:
 
 
 def truncation_horizon(gamma: float, eps: float) -> int:
-    """The smallest ``H`` with ``gamma^H / (1 - gamma) <= eps``: ``H = ceil(log_gamma(eps (1-gamma)))``.
+    """The smallest ``H`` with ``gamma^H / (1 - gamma) <= eps``, ``ceil(log_gamma(eps (1-gamma)))``.
 
     Rollouts or demonstrations of ``H`` steps then miss at most ``gamma * eps <= eps`` per feature
     (Abbeel & Ng: ``gamma = 0.99``, ``eps = 0.01`` gives ``H = 917``).

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
@@ -29,8 +29,9 @@ from apprenticeship._validation import (
 if TYPE_CHECKING:
     from apprenticeship.policies import TabularPolicy
 
-#: Features: a dense ``(S, k)`` array or a scipy sparse ``(S, k)`` matrix (kept as CSR).
-Features = np.ndarray | sp.csr_matrix
+#: Features: a dense ``(S, k)`` array or a scipy sparse ``(S, k)`` CSR matrix (scipy is untyped,
+#: hence ``Any``).
+Features: TypeAlias = Any
 
 
 @dataclass(frozen=True)
@@ -321,7 +322,9 @@ def _as_stacked_transitions(
     return stacked, n_actions
 
 
-def _interleave_actions(action_major: sp.csr_matrix, n_states: int, n_actions: int) -> sp.csr_matrix:
+def _interleave_actions(
+    action_major: sp.csr_matrix, n_states: int, n_actions: int
+) -> sp.csr_matrix:
     """Reorder rows ``a * S + s`` to state-major ``s * A + a`` (an O(nnz) row gather)."""
     order = (np.arange(n_actions)[None, :] * n_states + np.arange(n_states)[:, None]).ravel()
     return action_major[order]
@@ -336,7 +339,8 @@ def _validate_stochastic(stacked: sp.csr_matrix, n_actions: int) -> None:
         entry = int(np.argmax(data < 0))
         row = int(np.searchsorted(stacked.indptr, entry, side="right") - 1)
         raise ValueError(
-            f"transitions hold a negative probability {data[entry]:.6g} at state {row // n_actions}, "
+            f"transitions hold a negative probability {data[entry]:.6g} at state "
+            f"{row // n_actions}, "
             f"action {row % n_actions}, next state {int(stacked.indices[entry])}; probabilities "
             "must be >= 0"
         )

@@ -258,14 +258,16 @@ def _plan(
 
     transitions = mdp.transitions
     matrix: sp.csr_matrix | None = None
-    method = {0: "value_iteration", None: "policy_iteration"}.get(sweeps, "modified_policy_iteration")
+    method = {0: "value_iteration", None: "policy_iteration"}.get(
+        sweeps, "modified_policy_iteration"
+    )
     evaluation_count = 0
     converged = False
     residual = bound = np.inf
     q_values = np.empty((n_states, n_actions))
     actions = np.zeros(n_states, dtype=np.int64)
     iteration = 0
-    for iteration in range(1, max_iterations + 1):  # noqa: B007 - used after the loop
+    for iteration in range(1, max_iterations + 1):
         q_values = rewards[:, None] + gamma * (transitions @ values).reshape(n_states, n_actions)
         actions = _greedy(q_values, current, tie_tolerance)
         backed_up = q_values.max(axis=1)
@@ -276,7 +278,7 @@ def _plan(
         if callback is not None:
             callback(iteration, bound)
         if sweeps is None:
-            if values_are_exact and np.array_equal(actions, current):
+            if values_are_exact and current is not None and np.array_equal(actions, current):
                 converged = True
                 break
         elif high - low <= span_threshold:

@@ -38,7 +38,9 @@ class TabularPolicy:
         try:
             table = np.array(probabilities, dtype=np.float64)
         except (TypeError, ValueError) as error:
-            raise ValueError(f"policy probabilities must be a numeric (S, A) array: {error}") from error
+            raise ValueError(
+                f"policy probabilities must be a numeric (S, A) array: {error}"
+            ) from error
         if table.ndim != 2 or 0 in table.shape:
             raise ValueError(
                 f"policy probabilities must have shape (S, A) with S, A >= 1, got {table.shape}"
@@ -46,7 +48,9 @@ class TabularPolicy:
         check_finite(table, "policy probabilities")
         if (table < 0).any():
             state = int(np.argmax((table < 0).any(axis=1)))
-            raise ValueError(f"policy probabilities are negative in state {state}; they must be >= 0")
+            raise ValueError(
+                f"policy probabilities are negative in state {state}; they must be >= 0"
+            )
         row_sums = table.sum(axis=1)
         check_probability_rows(
             row_sums, "policy probabilities", row_label="state", fix="Normalise each state's row."
@@ -61,9 +65,13 @@ class TabularPolicy:
         n_actions = check_positive_int(n_actions, "n_actions")
         chosen = np.asarray(actions)
         if chosen.ndim != 1 or not np.issubdtype(chosen.dtype, np.integer):
-            raise ValueError(f"actions must be a 1-D integer array, got {chosen.dtype} {chosen.shape}")
+            raise ValueError(
+                f"actions must be a 1-D integer array, got {chosen.dtype} {chosen.shape}"
+            )
         if chosen.size and (chosen.min() < 0 or chosen.max() >= n_actions):
-            raise ValueError(f"actions must lie in [0, {n_actions}), got [{chosen.min()}, {chosen.max()}]")
+            raise ValueError(
+                f"actions must lie in [0, {n_actions}), got [{chosen.min()}, {chosen.max()}]"
+            )
         table = np.zeros((chosen.shape[0], n_actions))
         table[np.arange(chosen.shape[0]), chosen] = 1.0
         return cls(table)

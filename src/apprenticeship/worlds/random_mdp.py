@@ -59,9 +59,7 @@ def random_mdp(
     )
     features = rng.random((n_states, n_features)) / math.sqrt(n_features)
     initial = (
-        np.full(n_states, 1.0 / n_states)
-        if uniform_initial
-        else rng.dirichlet(np.ones(n_states))
+        np.full(n_states, 1.0 / n_states) if uniform_initial else rng.dirichlet(np.ones(n_states))
     )
     return TabularMDP(transitions, features=features, initial=initial, gamma=gamma)
 

@@ -139,7 +139,9 @@ def _toy_text_features(
     if sp.issparse(features):
         matrix = sp.csr_matrix(features, dtype=np.float64)
         if matrix.shape[0] != n_states:
-            raise ValueError(f"features need {n_states} rows (one per state), got {matrix.shape[0]}")
+            raise ValueError(
+                f"features need {n_states} rows (one per state), got {matrix.shape[0]}"
+            )
         padding = sp.csr_matrix((total_states - n_states, matrix.shape[1]))
         return sp.csr_matrix(sp.vstack([matrix, padding]))
     dense = np.asarray(features, dtype=np.float64)
