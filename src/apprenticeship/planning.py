@@ -251,7 +251,10 @@ def _plan(
     if initial_values is not None:
         values = as_float_vector(initial_values, "initial_values", n_states)
     elif initial_policy is not None:
-        values = policy_values(mdp, initial_policy, rewards, tol=evaluation_tol)
+        # Howard's rule needs V^pi exactly; the span-stopped planners only need a start within
+        # their own tolerance (a much cheaper solve on large models).
+        start_tol = evaluation_tol if sweeps is None else tol
+        values = policy_values(mdp, initial_policy, rewards, tol=start_tol)
         values_are_exact = initial_policy.deterministic_actions is not None
     else:
         values = np.zeros(n_states)
