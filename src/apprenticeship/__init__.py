@@ -6,6 +6,20 @@ imported on ``import apprenticeship``.
 
 from apprenticeship._linear import DIRECT_SOLVER_MAX_STATES
 from apprenticeship._validation import PROBABILITY_ATOL
+from apprenticeship.algorithms import (
+    ApprenticeshipResult,
+    HullProjection,
+    IterationRecord,
+    MaxMarginStep,
+    ProjectionStep,
+    apprenticeship_learning,
+    max_margin,
+    max_margin_step,
+    nearest_point_in_hull,
+    projection,
+    projection_step,
+)
+from apprenticeship.bounds import Bounds, achieved_accuracy, bounds, iteration_bound, sample_bound
 from apprenticeship.demonstrations import (
     DemonstrationFormatError,
     Demonstrations,
@@ -25,6 +39,12 @@ from apprenticeship.feature_expectations import (
     truncation_error_bound,
     truncation_horizon,
 )
+from apprenticeship.inner_loops import (
+    InnerLoop,
+    InnerLoopResponse,
+    ReplayInnerLoop,
+    TabularInnerLoop,
+)
 from apprenticeship.mdp import FeatureWeights, StateRewards, TabularMDP, normalize_features
 from apprenticeship.planning import PlanningResult, policy_iteration, policy_values, value_iteration
 from apprenticeship.policies import MixturePolicy, TabularPolicy
@@ -42,33 +62,53 @@ __version__ = "0.1.0"
 __all__ = [
     "DIRECT_SOLVER_MAX_STATES",
     "PROBABILITY_ATOL",
+    "ApprenticeshipResult",
+    "Bounds",
     "DemonstrationFormatError",
     "Demonstrations",
     "FeatureWeights",
+    "HullProjection",
+    "InnerLoop",
+    "InnerLoopResponse",
+    "IterationRecord",
+    "MaxMarginStep",
     "MixturePolicy",
     "MonteCarloEstimate",
     "PlanningResult",
+    "ProjectionStep",
+    "ReplayInnerLoop",
     "StateRewards",
+    "TabularInnerLoop",
     "TabularMDP",
     "TabularPolicy",
     "Trajectory",
     "__version__",
+    "achieved_accuracy",
+    "apprenticeship_learning",
+    "bounds",
     "discounted_feature_sums",
     "empirical_feature_expectations",
     "expected_return",
     "feature_expectations",
     "from_gymnasium",
     "gridworld",
+    "iteration_bound",
     "load_demonstrations",
     "macrocell_features",
     "macrocell_of_states",
+    "max_margin",
+    "max_margin_step",
     "monte_carlo_feature_expectations",
+    "nearest_point_in_hull",
     "normalize_features",
     "occupancy_measure",
     "policy_iteration",
     "policy_values",
+    "projection",
+    "projection_step",
     "random_mdp",
     "rollout",
+    "sample_bound",
     "sample_sparse_weights",
     "save_demonstrations",
     "truncation_error_bound",

@@ -16,7 +16,7 @@ Both exact policy evaluation, ``(I - gamma P_pi) V = R``, and the discounted occ
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
@@ -40,6 +40,46 @@ class DiscountedSolve:
     error_bound: float
 
 
+class DiscountedSystem:
+    """``(I - gamma M)`` for one row-stochastic ``M``, solvable for many right-hand sides.
+
+    With the direct method the LU factorisation is computed once, on first use, and serves
+    both ``(I - gamma M) x = b`` and the transposed system (SuperLU's ``trans="T"``): so one
+    factorisation gives a policy's values for any reward *and* its occupancy measure.
+    """
+
+    def __init__(self, matrix: sp.csr_matrix, gamma: float, method: SolveMethod = "auto") -> None:
+        if method == "auto":
+            method = "direct" if matrix.shape[0] <= DIRECT_SOLVER_MAX_STATES else "iterative"
+        if method not in ("direct", "iterative"):
+            raise ValueError(f"method must be 'auto', 'direct' or 'iterative', got {method!r}")
+        self.matrix = matrix
+        self.gamma = gamma
+        self.method = method
+        self._factor: Any = None
+
+    def solve(
+        self,
+        rhs: np.ndarray,
+        *,
+        transpose: bool = False,
+        tol: float = 1e-10,
+        x0: np.ndarray | None = None,
+    ) -> DiscountedSolve:
+        """Solve the system (or its transpose); ``tol`` applies to the iterative method only."""
+        if self.method == "direct":
+            if self._factor is None:
+                from scipy.sparse.linalg import splu  # imported here: it is slow to import
+
+                n_states = self.matrix.shape[0]
+                system = sp.identity(n_states, format="csc") - self.gamma * self.matrix.tocsc()
+                self._factor = splu(system, permc_spec="COLAMD")
+            rhs = np.ascontiguousarray(rhs, dtype=np.float64)
+            x = self._factor.solve(rhs, trans="T" if transpose else "N")
+            return DiscountedSolve(np.asarray(x), "direct", 1, 0.0)
+        return _fixed_point(self.matrix, rhs, self.gamma, transpose=transpose, tol=tol, x0=x0)
+
+
 def solve_discounted(
     matrix: sp.csr_matrix,
     rhs: np.ndarray,
@@ -56,18 +96,20 @@ def solve_discounted(
     (``transpose=True``) when the iterative method is used; the direct method is exact to
     round-off and reports a bound of 0.
     """
-    n_states = matrix.shape[0]
-    if method == "auto":
-        method = "direct" if n_states <= DIRECT_SOLVER_MAX_STATES else "iterative"
-    if method == "direct":
-        from scipy.sparse.linalg import splu  # imported here: it is slow to import
+    system = DiscountedSystem(matrix, gamma, method)
+    return system.solve(rhs, transpose=transpose, tol=tol, x0=x0)
 
-        system = sp.identity(n_states, format="csr") - gamma * matrix
-        factor = splu((system.T if transpose else system).tocsc(), permc_spec="COLAMD")
-        x = factor.solve(np.ascontiguousarray(rhs, dtype=np.float64))
-        return DiscountedSolve(np.asarray(x), "direct", 1, 0.0)
-    if method != "iterative":
-        raise ValueError(f"method must be 'auto', 'direct' or 'iterative', got {method!r}")
+
+def _fixed_point(
+    matrix: sp.csr_matrix,
+    rhs: np.ndarray,
+    gamma: float,
+    *,
+    transpose: bool,
+    tol: float,
+    x0: np.ndarray | None,
+) -> DiscountedSolve:
+    """Iterate ``x <- rhs + gamma M x`` until the a-posteriori error bound is below ``tol``."""
     operator = matrix.T.tocsr() if transpose else matrix
     x = np.array(rhs if x0 is None else x0, dtype=np.float64)
     factor_bound = gamma / (1.0 - gamma) if gamma > 0 else 0.0

@@ -1,0 +1,66 @@
+"""The inner-loop interface: anything that maps reward weights to a policy and its ``mu``.
+
+The outer loop (projection, max-margin) sees only vectors and this interface, so an exact
+tabular planner, a planner with Monte Carlo evaluation, a replayed list of responses (the seed's
+worked example) or a deep RL learner on a Gymnasium environment all plug in unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Generic, Protocol, TypeVar, runtime_checkable
+
+import numpy as np
+
+PolicyT = TypeVar("PolicyT")
+PolicyT_co = TypeVar("PolicyT_co", covariant=True)
+
+
+@dataclass(frozen=True)
+class InnerLoopResponse(Generic[PolicyT]):
+    """A policy, its (exact or estimated) feature expectations, and the inner loop's statistics.
+
+    ``statistics`` holds numbers such as planning iterations and seconds spent, recorded in the
+    outer loop's history as they are.
+    """
+
+    policy: PolicyT
+    feature_expectations: np.ndarray
+    statistics: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        mu = np.array(self.feature_expectations, dtype=np.float64)
+        if mu.ndim != 1 or not np.isfinite(mu).all():
+            raise ValueError(
+                f"an inner loop must return finite 1-D feature expectations, got shape {mu.shape}"
+            )
+        mu.setflags(write=False)
+        object.__setattr__(self, "feature_expectations", mu)
+        object.__setattr__(self, "statistics", dict(self.statistics))
+
+
+@runtime_checkable
+class InnerLoop(Protocol[PolicyT]):
+    """What the apprenticeship outer loop needs from the forward RL problem.
+
+    * ``n_features``: the dimension ``k`` of ``mu``.
+    * ``initial_policy()``: the default ``pi_0`` (the uniformly random policy where that exists).
+    * ``evaluate(policy, rng)``: ``mu(policy)``.
+    * ``best_response(weights, rng)``: a (near-)optimal policy for ``R = weights . phi`` and its
+      ``mu``. Implementations may keep state between calls, e.g. to warm-start from the
+      previous response.
+
+    ``rng`` is the outer loop's generator, for inner loops that sample.
+    """
+
+    @property
+    def n_features(self) -> int: ...
+
+    def initial_policy(self) -> PolicyT: ...
+
+    def evaluate(self, policy: PolicyT, rng: np.random.Generator) -> InnerLoopResponse[PolicyT]: ...
+
+    def best_response(
+        self, weights: np.ndarray, rng: np.random.Generator
+    ) -> InnerLoopResponse[PolicyT]: ...

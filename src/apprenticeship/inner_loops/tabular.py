@@ -1,0 +1,133 @@
+"""The exact tabular inner loop: plan for ``R = w . phi`` and compute ``mu`` exactly."""
+
+from __future__ import annotations
+
+import time
+from typing import Literal
+
+import numpy as np
+
+from apprenticeship._linear import DiscountedSystem
+from apprenticeship._validation import check_positive_int
+from apprenticeship.inner_loops.base import InnerLoopResponse
+from apprenticeship.mdp import FeatureWeights, TabularMDP
+from apprenticeship.planning import policy_iteration, value_iteration
+from apprenticeship.policies import TabularPolicy
+
+Planner = Literal["modified_policy_iteration", "policy_iteration", "value_iteration"]
+
+
+class TabularInnerLoop:
+    """Best responses by exact planning on a known :class:`TabularMDP`, with exact ``mu``.
+
+    Args:
+        mdp: the model (its features define ``mu``).
+        planner: ``"modified_policy_iteration"`` (default, ``evaluation_sweeps`` per policy),
+            ``"policy_iteration"`` (Howard, exact) or ``"value_iteration"``.
+        evaluation_sweeps: sweeps per policy for modified policy iteration.
+        warm_start: start each plan from the previous response's policy, evaluated under the
+            new reward. The linear system of each response's policy is kept, so its LU
+            factorisation (up to 100,000 states) serves both that policy's ``mu`` and the
+            next call's warm start.
+        tol: planning tolerance (default: the planners' relative ``1e-6``).
+        initial: the default ``pi_0``; the uniformly random policy unless given.
+
+    Example:
+        >>> import apprenticeship as ap
+        >>> mdp = ap.gridworld(size=16, macrocell_size=4)
+        >>> inner = ap.TabularInnerLoop(mdp)
+        >>> response = inner.best_response([1.0] + [0.0] * 15, np.random.default_rng(0))
+        >>> response.feature_expectations.shape
+        (16,)
+    """
+
+    def __init__(
+        self,
+        mdp: TabularMDP,
+        *,
+        planner: Planner = "modified_policy_iteration",
+        evaluation_sweeps: int = 20,
+        warm_start: bool = True,
+        tol: float | None = None,
+        initial: TabularPolicy | None = None,
+    ) -> None:
+        if planner not in ("modified_policy_iteration", "policy_iteration", "value_iteration"):
+            raise ValueError(f"unknown planner {planner!r}")
+        self.mdp = mdp
+        self.planner = planner
+        self.evaluation_sweeps = check_positive_int(evaluation_sweeps, "evaluation_sweeps")
+        self.warm_start = warm_start
+        self.tol = tol
+        if initial is not None:
+            mdp.check_policy(initial)
+        self._initial = initial
+        self._previous: tuple[TabularPolicy, DiscountedSystem] | None = None
+
+    @property
+    def n_features(self) -> int:
+        return self.mdp.n_features
+
+    @property
+    def gamma(self) -> float:
+        return self.mdp.gamma
+
+    def initial_policy(self) -> TabularPolicy:
+        if self._initial is None:
+            self._initial = TabularPolicy.uniform(self.mdp.n_states, self.mdp.n_actions)
+        return self._initial
+
+    def evaluate(
+        self, policy: TabularPolicy, rng: np.random.Generator
+    ) -> InnerLoopResponse[TabularPolicy]:
+        start = time.perf_counter()
+        system = DiscountedSystem(self.mdp.policy_transition_matrix(policy), self.mdp.gamma)
+        mu = self._mu(system)
+        return InnerLoopResponse(policy, mu, {"mu_seconds": time.perf_counter() - start})
+
+    def best_response(
+        self, weights: np.ndarray, rng: np.random.Generator
+    ) -> InnerLoopResponse[TabularPolicy]:
+        reward = FeatureWeights(weights)
+        start = time.perf_counter()
+        initial_policy = initial_values = None
+        if self.warm_start and self._previous is not None:
+            initial_policy, previous_system = self._previous
+            rewards = self.mdp.state_rewards(reward)
+            initial_values = previous_system.solve(rewards, tol=self._value_tolerance(rewards)).x
+        if self.planner == "value_iteration":
+            plan = value_iteration(
+                self.mdp, reward, tol=self.tol,
+                initial_values=initial_values, initial_policy=initial_policy,
+            )  # fmt: skip
+        else:
+            sweeps = self.evaluation_sweeps if self.planner == "modified_policy_iteration" else None
+            plan = policy_iteration(
+                self.mdp, reward, evaluation_sweeps=sweeps, tol=self.tol,
+                initial_values=initial_values if sweeps is not None else None,
+                initial_policy=initial_policy,
+            )  # fmt: skip
+        planning_seconds = time.perf_counter() - start
+        start = time.perf_counter()
+        system = DiscountedSystem(self.mdp.policy_transition_matrix(plan.policy), self.mdp.gamma)
+        mu = self._mu(system)
+        self._previous = (plan.policy, system)
+        return InnerLoopResponse(
+            plan.policy,
+            mu,
+            {
+                "planning_iterations": float(plan.iterations),
+                "planning_seconds": planning_seconds,
+                "mu_seconds": time.perf_counter() - start,
+                "suboptimality_bound": plan.suboptimality_bound,
+            },
+        )
+
+    def _mu(self, system: DiscountedSystem) -> np.ndarray:
+        occupancy = system.solve(self.mdp.initial, transpose=True).x
+        return np.asarray(self.mdp.features.T @ occupancy, dtype=np.float64).ravel()
+
+    def _value_tolerance(self, rewards: np.ndarray) -> float:
+        if self.tol is not None:
+            return self.tol
+        largest = float(np.abs(rewards).max()) if rewards.size else 0.0
+        return 1e-6 * (largest if largest > 0 else 1.0) / (1.0 - self.mdp.gamma)
