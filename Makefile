@@ -15,9 +15,9 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(STAMP)
 
-## run: set up and run the main job (the gridworld expert demo)
+## run: set up and run the main job (apprenticeship learning on the paper's 128 x 128 gridworld)
 run: $(STAMP)
-	$(BIN)/apprenticeship gridworld
+	$(BIN)/apprenticeship learn --out runs/gridworld --plots
 
 ## test: set up and run the whole suite: pytest (exit code 5, "no tests", is an error), ruff, mypy
 test: $(STAMP)

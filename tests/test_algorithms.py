@@ -249,3 +249,28 @@ def test_bounds() -> None:
     assert summary.iterations == pytest.approx(64 / 1e-4 * np.log(64 / 0.01))
     with pytest.raises(ValueError, match="delta"):
         ap.sample_bound(2, 0.9, 1.0, 1.5)
+
+
+def test_interrupted_run_resumes_to_the_same_history(grid32) -> None:  # type: ignore[no-untyped-def]
+    mdp, _, _, mu_expert = grid32
+    eps = 0.001 / (1 - mdp.gamma)
+    wholes = []
+    for run in (ap.projection, ap.max_margin):
+        whole = run(
+            mu_expert, ap.TabularInnerLoop(mdp, warm_start=False), eps=eps, max_iterations=12
+        )
+        wholes.append(whole)
+        part = run(mu_expert, ap.TabularInnerLoop(mdp, warm_start=False), eps=eps, max_iterations=5)
+        assert part.iterations == 5
+        resumed = run(
+            mu_expert,
+            ap.TabularInnerLoop(mdp, warm_start=False),
+            eps=eps,
+            max_iterations=12,
+            resume=part,
+        )
+        assert resumed.iterations == whole.iterations
+        np.testing.assert_allclose(resumed.margins, whole.margins, rtol=1e-12)
+        np.testing.assert_allclose(resumed.mixture_weights, whole.mixture_weights, atol=1e-9)
+    with pytest.raises(ValueError, match="same algorithm"):
+        ap.max_margin(mu_expert, ap.TabularInnerLoop(mdp), eps=eps, resume=wholes[0])

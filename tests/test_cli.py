@@ -65,3 +65,65 @@ def test_bad_arguments_exit_with_a_message() -> None:
     assert result.returncode == 2
     assert "multiple of macrocell_size" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_demo_json_reproduces_the_seed(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["margins"] == [0.7211, 0.3536, 0.0943]
+    assert summary["weights"] == [[0.8321, 0.5547], [0.7071, 0.7071]]
+    assert summary["converged"] is True and summary["iterations"] == 2
+    assert summary["guarantee"] == 0.0943
+
+
+def test_demo_text(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["demo"]) == 0
+    out = capsys.readouterr().out
+    assert "converged after iteration 2" in out
+    assert "|J(pi) - J(pi_E)| <= 0.0943" in out
+
+
+def test_bounds_command(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bounds", "--features", "64", "--gamma", "0.99", "--eps", "1.0", "--json"]) == 0
+    numbers = json.loads(capsys.readouterr().out)
+    assert numbers["trajectories"] == ap.sample_bound(64, 0.99, 1.0, 0.05)
+    assert numbers["horizon"] == ap.truncation_horizon(0.99, 1.0)
+
+
+def test_learn_json_out_plot_and_resume(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    common = ["learn", "--size", "32", "--macrocell", "8", "-m", "20", "--eps", "0.0001",
+              "--out", str(out), "--json"]  # fmt: skip
+    assert main([*common, "--max-iterations", "4"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    for key in ("algorithm", "iterations", "margins", "converged", "guarantee",
+                "performance_mixture", "performance_best"):  # fmt: skip
+        assert key in summary
+    assert summary["iterations"] == 4 and summary["stop_reason"] == "max_iterations"
+    assert 0 < summary["performance_mixture"] <= 1.0 + 1e-9
+    assert 0 < summary["performance_best"] <= 1.0 + 1e-9
+    saved = ap.ApprenticeshipResult.load(out)
+    assert saved.margins == summary["margins"]
+    # Resume the saved run to 8 iterations: its first 4 iterations are kept.
+    assert main([*common, "--max-iterations", "8", "--resume"]) == 0
+    resumed = json.loads(capsys.readouterr().out)
+    assert resumed["iterations"] == 8
+    assert resumed["margins"][:5] == summary["margins"]
+    pytest.importorskip("matplotlib")
+    assert main(["plot", str(out)]) == 0
+    for name in ("margins.png", "feature_expectations.png", "heatmaps.png"):
+        assert (out / name).stat().st_size > 1000
+
+
+def test_learn_on_frozenlake_and_random(capsys: pytest.CaptureFixture[str]) -> None:
+    pytest.importorskip("gymnasium")
+    # FrozenLake's values are small (about 0.5), so eps must be small for a useful guarantee.
+    arguments = ["learn", "--env", "frozenlake", "-m", "1000", "--eps", "0.001",
+                 "--max-iterations", "50", "--json"]  # fmt: skip
+    assert main(arguments) == 0
+    frozen = json.loads(capsys.readouterr().out)
+    assert frozen["states"] == 17
+    assert frozen["performance_best"] > 0.99 and frozen["performance_mixture"] > 0.9
+    assert main(["learn", "--env", "random", "--states", "100", "-m", "50", "--json"]) == 0
+    random_run = json.loads(capsys.readouterr().out)
+    assert random_run["features"] == 16 and random_run["performance_best"] > 0.9

@@ -1,8 +1,11 @@
 """The ``apprenticeship`` command line.
 
-``apprenticeship gridworld``: build the paper's gridworld, draw a sparse true reward, plan the
-expert's optimal policy, sample expert demonstrations and print the expert's feature expectations
-three ways (exact occupancy, Monte Carlo with standard errors, empirical from the demonstrations).
+* ``apprenticeship learn``: an apprenticeship run on a tabular task (the main job).
+* ``apprenticeship demo``: the seed's worked example of the projection algorithm, exactly.
+* ``apprenticeship bounds``: the paper's iteration and sample bounds and the eps-horizon.
+* ``apprenticeship plot DIR``: figures from a saved ``learn --out DIR`` run (matplotlib extra).
+* ``apprenticeship gridworld``: plan an expert in the paper's gridworld, sample demonstrations
+  and print its feature expectations three ways (exact, Monte Carlo, empirical).
 """
 
 from __future__ import annotations
@@ -140,6 +143,169 @@ def _print_report(
     emit("timings: " + ", ".join(f"{key[:-2]} {value:.2f} s" for key, value in timings.items()))
 
 
+SEED_EXPERT = (0.80, 0.60)
+SEED_INITIAL = (0.20, 0.20)
+SEED_RESPONSES = ((0.55, 0.35), (0.75, 0.52), (0.79, 0.58))
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from apprenticeship.algorithms.learner import projection
+    from apprenticeship.inner_loops.replay import ReplayInnerLoop
+
+    result = projection(SEED_EXPERT, ReplayInnerLoop(SEED_INITIAL, SEED_RESPONSES), eps=args.eps)
+    summary = {
+        "mu_expert": list(SEED_EXPERT),
+        "eps": args.eps,
+        "margins": [round(margin, 4) for margin in result.margins],
+        "weights": [np.round(weights, 4).tolist() for weights in result.weights],
+        "mu_bar": [
+            np.round(record.mu_bar, 4).tolist()
+            for record in result.history
+            if record.mu_bar is not None
+        ],
+        "beta": [record.beta for record in result.history],
+        "iterations": result.iterations,
+        "converged": result.converged,
+        "guarantee": round(result.guarantee, 4),
+    }
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"mu_E = {SEED_EXPERT}, eps = {args.eps}, mu_0 = {SEED_INITIAL}")
+    for record in result.history:
+        if record.weights is None:
+            print(f"iteration 0: margin t = {record.margin:.4f}")
+            continue
+        w, mu, bar = record.weights, record.feature_expectations, record.mu_bar
+        assert bar is not None
+        print(
+            f"iteration {record.iteration}: w = [{w[0]:.4f}, {w[1]:.4f}], "
+            f"mu = [{mu[0]:.4f}, {mu[1]:.4f}], beta = {record.beta:.4f}, "
+            f"mu_bar = [{bar[0]:.4f}, {bar[1]:.4f}], margin t = {record.margin:.4f}"
+        )
+    state = "converged" if result.converged else "did not converge"
+    print(f"{state} after iteration {result.iterations}: margin {result.margins[-1]:.4f} <= eps")
+    print(f"guarantee: |J(pi) - J(pi_E)| <= {result.guarantee:.4f} for every ||w||_2 <= 1")
+    return 0
+
+
+def _bounds(args: argparse.Namespace) -> int:
+    from apprenticeship.bounds import bounds
+
+    numbers = bounds(args.features, args.gamma, args.eps, args.delta)
+    if args.json:
+        print(json.dumps(numbers.__dict__))
+        return 0
+    print(f"k = {args.features} features, gamma = {args.gamma}, eps = {args.eps} (units of mu), "
+          f"delta = {args.delta}")  # fmt: skip
+    print(f"iterations (Theorem 1, order with constant 1): {numbers.iterations:.3g}")
+    print(f"expert trajectories m (Theorem 2): {numbers.trajectories:,}")
+    print(f"horizon for truncation error <= eps per feature: {numbers.horizon}")
+    return 0
+
+
+def _learn(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from apprenticeship.experiments.learn import TaskConfig, learn
+
+    config = TaskConfig(
+        environment=args.env, size=args.size, macrocell=args.macrocell, states=args.states,
+        actions=args.actions, features=args.features, gamma=args.gamma, seed=args.seed,
+    )  # fmt: skip
+    show_progress = not args.json and sys.stderr.isatty()
+    context, update = _learning_progress(show_progress, args.algorithm)
+    with context:
+        summary, _result, _ = learn(
+            config,
+            algorithm=args.algorithm.replace("-", "_"),
+            demonstrations=args.demonstrations,
+            eps=args.eps,
+            max_iterations=args.max_iterations,
+            horizon=args.horizon,
+            callback=update,
+            out=Path(args.out) if args.out else None,
+            resume=args.resume,
+        )
+    if args.out and args.plots:
+        _make_plots(Path(args.out))
+    if args.json:
+        print(json.dumps(summary.__dict__))
+        return 0
+    print(
+        f"{summary.environment}: {summary.states:,} states, {summary.features} features; "
+        f"{summary.demonstrations} expert trajectories of {summary.horizon} steps"
+    )
+    print(
+        f"{summary.algorithm}: {summary.iterations} iterations, {summary.stop_reason}, "
+        f"{summary.seconds:.2f} s"
+    )
+    print(f"final margin (1 - gamma) t = {summary.scaled_margins[-1]:.4f} (eps {args.eps})")
+    print(
+        f"guarantee: |J(mixture) - J(expert)| <= {summary.guarantee:.4f} "
+        f"((1 - gamma)-scaled {summary.scaled_guarantee:.4f}) for every ||w||_2 <= 1, "
+        "relative to the estimated mu_E"
+    )
+    print(
+        f"true performance / expert: mixture {summary.performance_mixture:.4f}, "
+        f"best policy in the set {summary.performance_best:.4f}"
+    )
+    print(
+        f"mu_E estimation error (scaled): {summary.demonstration_error_scaled:.4f}; theory: "
+        f"m = {summary.demonstrations} guarantees {summary.theory_accuracy_of_m:.3g} w.p. 0.95, "
+        f"eps = {args.eps} needs m = {summary.theory_trajectories_needed:,}; truncation at "
+        f"{summary.horizon} steps costs <= {summary.truncation_bound:.2g}"
+    )
+    if args.out:
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _learning_progress(
+    enabled: bool, algorithm: str
+) -> tuple[AbstractContextManager[Any], Callable[[Any], None] | None]:
+    """A live line with iteration, margin and elapsed time, when rich is installed."""
+    if not enabled:
+        return nullcontext(), None
+    try:
+        from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    except ImportError:
+        return nullcontext(), None
+    progress = Progress(
+        SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), transient=True
+    )
+    task = progress.add_task(algorithm, total=None)
+
+    def update(record: Any) -> None:
+        progress.update(
+            task,
+            description=f"{algorithm}: iteration {record.iteration}, margin {record.margin:.4g}",
+        )
+
+    return progress, update
+
+
+def _make_plots(directory: Any) -> list[str]:
+    from apprenticeship.plotting import plot_run
+
+    try:
+        paths = plot_run(directory)
+    except ImportError as error:
+        print(f"no plots: {error}", file=sys.stderr)
+        return []
+    return [str(path) for path in paths]
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from apprenticeship.plotting import plot_run
+
+    for path in plot_run(Path(args.directory)):
+        print(path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="apprenticeship",
@@ -165,6 +331,81 @@ def build_parser() -> argparse.ArgumentParser:
     grid.add_argument("--save-demonstrations", metavar="FILE", help="write the demos (.npz)")
     grid.add_argument("--json", action="store_true", help="print one JSON object")
     grid.set_defaults(handler=_gridworld)
+
+    demo = commands.add_parser(
+        "demo",
+        help="the seed's worked example of the projection algorithm",
+        description="Replay the seed's worked example: mu_E = (0.80, 0.60), mu_0 = (0.20, 0.20), "
+        "responses (0.55, 0.35), (0.75, 0.52), (0.79, 0.58).",
+    )
+    demo.add_argument("--eps", type=float, default=0.10, help="stopping margin (default 0.10)")
+    demo.add_argument("--json", action="store_true", help="print one JSON object")
+    demo.set_defaults(handler=_demo)
+
+    learn_parser = commands.add_parser(
+        "learn",
+        help="apprenticeship learning on a tabular task with a known true reward",
+        description="Plan an expert for a true reward, sample m demonstrations, estimate mu_E, "
+        "run projection or max-margin with exact planning, and measure the result.",
+    )
+    learn_parser.add_argument(
+        "--env",
+        choices=["gridworld", "random", "frozenlake"],
+        default="gridworld",
+        help="task (default: the paper's gridworld)",
+    )
+    learn_parser.add_argument("--size", type=int, default=128, help="gridworld side (128)")
+    learn_parser.add_argument("--macrocell", type=int, default=16, help="macrocell side (16)")
+    learn_parser.add_argument("--states", type=int, default=500, help="random MDP states (500)")
+    learn_parser.add_argument("--actions", type=int, default=4, help="random MDP actions (4)")
+    learn_parser.add_argument("--features", type=int, default=16, help="random MDP features (16)")
+    learn_parser.add_argument("--gamma", type=float, default=0.99, help="discount (0.99)")
+    learn_parser.add_argument(
+        "--algorithm",
+        choices=["projection", "max-margin"],
+        default="projection",
+        help="outer loop (projection)",
+    )
+    learn_parser.add_argument(
+        "--demonstrations", "-m", type=int, default=100, help="expert trajectories m (100)"
+    )
+    learn_parser.add_argument(
+        "--eps",
+        type=float,
+        default=0.01,
+        help="stop at (1 - gamma) t <= eps; also sets the horizon (0.01)",
+    )
+    learn_parser.add_argument("--max-iterations", type=int, default=30, help="cap (30)")
+    learn_parser.add_argument("--horizon", type=int, default=None, help="override the horizon")
+    learn_parser.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    learn_parser.add_argument("--out", metavar="DIR", help="save the run (after every iteration)")
+    learn_parser.add_argument("--resume", action="store_true", help="continue the run in --out")
+    learn_parser.add_argument("--plots", action="store_true", help="also write plots into --out")
+    learn_parser.add_argument("--json", action="store_true", help="print one JSON object")
+    learn_parser.set_defaults(handler=_learn)  # fmt: skip
+
+    theory = commands.add_parser(
+        "bounds",
+        help="the paper's iteration and sample bounds",
+        description="Abbeel & Ng's iteration bound (Theorem 1), the number of expert "
+        "trajectories of Theorem 2, and the eps-horizon for truncating demonstrations.",
+    )
+    theory.add_argument("--features", type=int, required=True, help="k")
+    theory.add_argument("--gamma", type=float, required=True, help="discount")
+    theory.add_argument("--eps", type=float, required=True, help="accuracy, in units of mu")
+    theory.add_argument("--delta", type=float, default=0.05, help="failure probability (0.05)")
+    theory.add_argument("--json", action="store_true", help="print one JSON object")
+    theory.set_defaults(handler=_bounds)
+
+    plot = commands.add_parser(
+        "plot",
+        help="figures from a saved run (needs matplotlib)",
+        description="Write PNG figures from a `learn --out DIR` run: margin per iteration, "
+        "mu_E versus the apprentice's mu, and for gridworlds heat maps of the true and learned "
+        "rewards and of the expert's and apprentice's occupancy.",
+    )
+    plot.add_argument("directory", help="the run directory")
+    plot.set_defaults(handler=_plot)
     return parser
 
 

@@ -40,11 +40,14 @@ def projection(
     seed: SeedLike = None,
     gamma: float | None = None,
     callback: IterationCallback | None = None,
+    resume: ApprenticeshipResult | None = None,
+    checkpoint: Callable[[ApprenticeshipResult], None] | None = None,
 ) -> ApprenticeshipResult:
     """Abbeel & Ng's projection algorithm. See :func:`apprenticeship_learning` for arguments."""
     return apprenticeship_learning(
         mu_expert, inner_loop, algorithm="projection", eps=eps, max_iterations=max_iterations,
-        initial_policy=initial_policy, seed=seed, gamma=gamma, callback=callback,
+        initial_policy=initial_policy, seed=seed, gamma=gamma, callback=callback, resume=resume,
+        checkpoint=checkpoint,
     )  # fmt: skip
 
 
@@ -58,11 +61,14 @@ def max_margin(
     seed: SeedLike = None,
     gamma: float | None = None,
     callback: IterationCallback | None = None,
+    resume: ApprenticeshipResult | None = None,
+    checkpoint: Callable[[ApprenticeshipResult], None] | None = None,
 ) -> ApprenticeshipResult:
     """Abbeel & Ng's max-margin algorithm. See :func:`apprenticeship_learning` for arguments."""
     return apprenticeship_learning(
         mu_expert, inner_loop, algorithm="max_margin", eps=eps, max_iterations=max_iterations,
-        initial_policy=initial_policy, seed=seed, gamma=gamma, callback=callback,
+        initial_policy=initial_policy, seed=seed, gamma=gamma, callback=callback, resume=resume,
+        checkpoint=checkpoint,
     )  # fmt: skip
 
 
@@ -77,6 +83,8 @@ def apprenticeship_learning(
     seed: SeedLike = None,
     gamma: float | None = None,
     callback: IterationCallback | None = None,
+    resume: ApprenticeshipResult | None = None,
+    checkpoint: Callable[[ApprenticeshipResult], None] | None = None,
 ) -> ApprenticeshipResult:
     """Run the projection or max-margin algorithm against any inner loop.
 
@@ -92,6 +100,13 @@ def apprenticeship_learning(
         gamma: the discount, for the scaled guarantee; default the inner loop's ``gamma``
             attribute if it has one.
         callback: called with each iteration's record.
+        resume: a (possibly interrupted) earlier result of the same algorithm and ``mu_E`` to
+            continue: its iterations are kept and the loop carries on from its last state, up
+            to ``max_iterations`` in total. Inner loops restart cold (no warm start carries over),
+            so the continued iterations can differ from an uninterrupted run's within the inner
+            loop's tolerance.
+        checkpoint: called after every iteration with the result so far (e.g. to save it, so
+            that an interrupted run loses no finished iteration).
 
     The run also stops when the inner loop returns a ``mu`` it returned before and the margin
     did not shrink (``stop_reason="stalled"``).
@@ -111,36 +126,66 @@ def apprenticeship_learning(
     if gamma is None:
         gamma = getattr(inner_loop, "gamma", None)
     start = time.perf_counter()
-    policy = inner_loop.initial_policy() if initial_policy is None else initial_policy
-    first = inner_loop.evaluate(policy, rng)
-    _check_response(first, expert)
-    policies: list[Any] = [first.policy]
-    mus: list[np.ndarray] = [first.feature_expectations]
-    mu_bar = first.feature_expectations
-    projection_weights = np.ones(1)
-    step_start = time.perf_counter()
-    if algorithm == "projection":
-        weights = expert - mu_bar
-        margin = float(np.linalg.norm(weights))
-    else:
-        step = max_margin_step(expert, np.array(mus))
-        weights, margin = step.weights * step.margin, step.margin
-    history = [
-        IterationRecord(
-            iteration=0,
-            weights=None,
-            feature_expectations=first.feature_expectations,
-            margin=margin,
-            mu_bar=mu_bar if algorithm == "projection" else None,
-            statistics={**first.statistics, "step_seconds": time.perf_counter() - step_start},
-            wall_seconds=time.perf_counter() - start,
+    if resume is None:
+        policy = inner_loop.initial_policy() if initial_policy is None else initial_policy
+        first = inner_loop.evaluate(policy, rng)
+        _check_response(first, expert)
+        policies: list[Any] = [first.policy]
+        history: list[IterationRecord] = []
+        projection_weights = np.ones(1)
+        step_start = time.perf_counter()
+        weights, margin = _direction(algorithm, expert, [first.feature_expectations])
+        history.append(
+            IterationRecord(
+                iteration=0,
+                weights=None,
+                feature_expectations=first.feature_expectations,
+                margin=margin,
+                mu_bar=first.feature_expectations if algorithm == "projection" else None,
+                statistics={**first.statistics, "step_seconds": time.perf_counter() - step_start},
+                wall_seconds=time.perf_counter() - start,
+            )
         )
-    ]
-    if callback is not None:
-        callback(history[0])
+        if callback is not None:
+            callback(history[0])
+    else:
+        if resume.algorithm != algorithm or not np.array_equal(resume.mu_expert, expert):
+            raise ValueError(
+                "resume must come from a run of the same algorithm on the same mu_expert"
+            )
+        policies = list(resume.policies)
+        history = list(resume.history)
+        start -= history[-1].wall_seconds
+        projection_weights = (
+            np.ones(1) if resume.projection_weights is None else resume.projection_weights
+        )
+        weights, margin = _direction(
+            algorithm,
+            expert,
+            [record.feature_expectations for record in history],
+            history[-1].mu_bar,
+        )
+    mus = [record.feature_expectations for record in history]
+    last = history[-1]
+    mu_bar = last.feature_expectations if last.mu_bar is None else last.mu_bar
     stop_reason = "margin <= eps" if margin <= eps else "max_iterations"
+
+    def finish(reason: str) -> ApprenticeshipResult:
+        return ApprenticeshipResult(
+            algorithm=algorithm,
+            mu_expert=expert,
+            eps=float(eps),
+            history=tuple(history),
+            policies=tuple(policies),
+            mixture_weights=nearest_point_in_hull(expert, np.array(mus)).weights,
+            projection_weights=projection_weights if algorithm == "projection" else None,
+            converged=history[-1].margin <= eps,
+            stop_reason=reason,
+            gamma=gamma,
+        )
+
     scale = 1e-10 * (1.0 + float(np.linalg.norm(expert)))
-    for iteration in range(1, max_iterations + 1):
+    for iteration in range(len(history), max_iterations + 1):
         if margin <= eps:
             break
         unit_weights = weights / margin
@@ -163,8 +208,7 @@ def apprenticeship_learning(
             )
             projection_weights = np.append((1.0 - beta) * projection_weights, beta)
         else:
-            step = max_margin_step(expert, np.array(mus))
-            weights, margin = step.weights * step.margin, step.margin
+            weights, margin = _direction(algorithm, expert, mus)
         record = IterationRecord(
             iteration=iteration,
             weights=unit_weights,
@@ -181,23 +225,27 @@ def apprenticeship_learning(
             callback(record)
         if margin <= eps:
             stop_reason = "margin <= eps"
-            break
-        if repeated and margin >= previous_margin - scale:
+        elif repeated and margin >= previous_margin - scale:
             stop_reason = "stalled"
+        if checkpoint is not None:
+            checkpoint(finish(stop_reason))
+        if stop_reason != "max_iterations":
             break
-    mixture = nearest_point_in_hull(expert, np.array(mus)).weights
-    return ApprenticeshipResult(
-        algorithm=algorithm,
-        mu_expert=expert,
-        eps=float(eps),
-        history=tuple(history),
-        policies=tuple(policies),
-        mixture_weights=mixture,
-        projection_weights=projection_weights if algorithm == "projection" else None,
-        converged=margin <= eps,
-        stop_reason=stop_reason,
-        gamma=gamma,
-    )
+    return finish(stop_reason)
+
+
+def _direction(
+    algorithm: str,
+    expert: np.ndarray,
+    mus: list[np.ndarray],
+    mu_bar: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
+    """The (unnormalised) weights ``w`` and margin ``t`` from the current state of a run."""
+    if algorithm == "projection":
+        weights = expert - (mus[-1] if mu_bar is None else mu_bar)
+        return weights, float(np.linalg.norm(weights))
+    step = max_margin_step(expert, np.array(mus))
+    return step.weights * step.margin, step.margin
 
 
 def _check_response(response: InnerLoopResponse[Any], expert: np.ndarray) -> None:

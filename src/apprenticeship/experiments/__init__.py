@@ -1,0 +1,1 @@
+"""Experiments: end-to-end runs and reproductions built on the library."""

@@ -1,0 +1,214 @@
+"""An end-to-end apprenticeship run on a tabular task: the engine of ``apprenticeship learn``.
+
+Build a task (the paper's gridworld, a random MDP or Gymnasium's FrozenLake) with a known true
+reward, plan the expert, sample ``m`` demonstrations, estimate ``mu_E``, run projection or
+max-margin with the exact tabular inner loop, and measure the result against the true reward.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from apprenticeship._validation import check_positive_int
+from apprenticeship.algorithms.learner import IterationCallback, apprenticeship_learning
+from apprenticeship.algorithms.result import ApprenticeshipResult
+from apprenticeship.bounds import achieved_accuracy, sample_bound
+from apprenticeship.demonstrations import rollout
+from apprenticeship.feature_expectations import (
+    empirical_feature_expectations,
+    expected_return,
+    feature_expectations,
+    truncation_error_bound,
+    truncation_horizon,
+)
+from apprenticeship.inner_loops.tabular import TabularInnerLoop
+from apprenticeship.mdp import TabularMDP
+from apprenticeship.planning import policy_iteration
+from apprenticeship.policies import TabularPolicy
+from apprenticeship.worlds.gridworld import gridworld, sample_sparse_weights
+from apprenticeship.worlds.random_mdp import random_mdp
+
+Environment = Literal["gridworld", "random", "frozenlake"]
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Which task to build. Sizes apply to the gridworld or the random MDP as relevant."""
+
+    environment: Environment = "gridworld"
+    size: int = 128
+    macrocell: int = 16
+    states: int = 500
+    actions: int = 4
+    features: int = 16
+    gamma: float = 0.99
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.environment not in ("gridworld", "random", "frozenlake"):
+            raise ValueError(
+                "environment must be 'gridworld', 'random' or 'frozenlake', "
+                f"got {self.environment!r}"
+            )
+
+
+def build_task(config: TaskConfig) -> tuple[TabularMDP, np.ndarray]:
+    """The MDP and its true reward weights (paper's sparse sampler; FrozenLake: the goal)."""
+    rng = np.random.default_rng(config.seed)
+    if config.environment == "gridworld":
+        mdp = gridworld(config.size, config.macrocell, gamma=config.gamma)
+        return mdp, sample_sparse_weights(mdp.n_features, rng)
+    if config.environment == "random":
+        mdp = random_mdp(
+            config.states, config.actions, config.features, gamma=config.gamma, seed=rng
+        )
+        return mdp, sample_sparse_weights(mdp.n_features, rng)
+    try:
+        import gymnasium
+    except ImportError as error:  # pragma: no cover - depends on the installation
+        raise ValueError(
+            "the frozenlake task needs gymnasium: pip install 'apprenticeship[gymnasium]'"
+        ) from error
+    from apprenticeship.worlds.toy_text import from_gymnasium
+
+    mdp = from_gymnasium(gymnasium.make("FrozenLake-v1"), gamma=config.gamma, terminal="sink")
+    weights = np.zeros(mdp.n_features)
+    weights[mdp.n_features - 1] = 1.0  # the goal, bottom-right: the environment's own reward
+    return mdp, weights
+
+
+@dataclass(frozen=True)
+class LearnSummary:
+    """What ``apprenticeship learn`` reports (also its ``--json`` output)."""
+
+    environment: str
+    algorithm: str
+    states: int
+    features: int
+    demonstrations: int
+    horizon: int
+    iterations: int
+    margins: list[float]
+    scaled_margins: list[float]
+    converged: bool
+    stop_reason: str
+    guarantee: float
+    scaled_guarantee: float
+    performance_mixture: float
+    performance_best: float
+    expert_value: float
+    demonstration_error_scaled: float
+    theory_trajectories_needed: int
+    theory_accuracy_of_m: float
+    truncation_bound: float
+    seconds: float
+
+
+def learn(
+    config: TaskConfig,
+    *,
+    algorithm: Literal["projection", "max_margin"] = "projection",
+    demonstrations: int = 100,
+    eps: float = 0.01,
+    max_iterations: int = 30,
+    horizon: int | None = None,
+    delta: float = 0.05,
+    callback: IterationCallback | None = None,
+    out: Path | None = None,
+    resume: bool = False,
+) -> tuple[LearnSummary, ApprenticeshipResult, dict[str, Any]]:
+    """Run one apprenticeship experiment; ``eps`` is on the ``(1 - gamma)``-scaled axis.
+
+    With ``out``, the run is saved there after every iteration (so an interrupted run keeps its
+    finished iterations), and with ``resume=True`` a run saved in ``out`` is continued.
+    Returns the summary, the full result and the artefacts needed for plots (the MDP, the true
+    weights and the expert policy).
+    """
+    demonstrations = check_positive_int(demonstrations, "demonstrations")
+    mdp, true_weights = build_task(config)
+    rng = np.random.default_rng(config.seed + 1)
+    expert = policy_iteration(mdp, true_weights, evaluation_sweeps=20).policy
+    horizon = horizon if horizon is not None else truncation_horizon(mdp.gamma, eps)
+    demos = rollout(mdp, expert, demonstrations, horizon, rng)
+    mu_expert = empirical_feature_expectations(demos, mdp.features, mdp.gamma)
+    scale = 1.0 - mdp.gamma
+    artefacts = {"mdp": mdp, "true_weights": true_weights, "expert": expert, "config": config}
+    previous = None
+    if resume:
+        if out is None or not (out / "result.json").exists():
+            raise ValueError("resume needs --out DIR holding an earlier run's result")
+        previous = ApprenticeshipResult.load(out)
+
+    def checkpoint(partial: ApprenticeshipResult) -> None:
+        if out is not None:
+            save_run(out, None, partial, artefacts)
+
+    result = apprenticeship_learning(
+        mu_expert,
+        TabularInnerLoop(mdp),
+        algorithm=algorithm,
+        eps=eps / scale,
+        max_iterations=max_iterations,
+        seed=rng,
+        callback=callback,
+        resume=previous,
+        checkpoint=checkpoint,
+    )
+    expert_value = expected_return(mdp, expert, true_weights)
+    mixture_value = expected_return(mdp, result.mixture_policy(), true_weights)
+    best = result.policies[result.best_policy_index(true_weights)]
+    best_value = expected_return(mdp, best, true_weights)
+    exact_expert_mu = feature_expectations(mdp, expert)
+    summary = LearnSummary(
+        environment=config.environment,
+        algorithm=algorithm,
+        states=mdp.n_states,
+        features=mdp.n_features,
+        demonstrations=demonstrations,
+        horizon=horizon,
+        iterations=result.iterations,
+        margins=result.margins,
+        scaled_margins=[scale * margin for margin in result.margins],
+        converged=result.converged,
+        stop_reason=result.stop_reason,
+        guarantee=result.guarantee,
+        scaled_guarantee=scale * result.guarantee,
+        performance_mixture=mixture_value / expert_value,
+        performance_best=best_value / expert_value,
+        expert_value=expert_value,
+        demonstration_error_scaled=float(scale * np.linalg.norm(mu_expert - exact_expert_mu)),
+        theory_trajectories_needed=sample_bound(mdp.n_features, mdp.gamma, eps / scale, delta),
+        theory_accuracy_of_m=scale
+        * achieved_accuracy(mdp.n_features, mdp.gamma, demonstrations, delta),
+        truncation_bound=scale * truncation_error_bound(mdp.gamma, horizon),
+        seconds=result.history[-1].wall_seconds,
+    )
+    if out is not None:
+        save_run(out, summary, result, artefacts)
+    return summary, result, artefacts
+
+
+def save_run(
+    directory: Path,
+    summary: LearnSummary | None,
+    result: ApprenticeshipResult,
+    artefacts: dict[str, Any],
+) -> None:
+    """Write the result directory plus ``task.json`` and ``expert.npz`` (what the plots need)."""
+    result.save(directory)
+    config: TaskConfig = artefacts["config"]
+    task = {"config": asdict(config)}
+    if summary is not None:
+        task["summary"] = asdict(summary)
+    (directory / "task.json").write_text(json.dumps(task, indent=2))
+    expert: TabularPolicy = artefacts["expert"]
+    np.savez_compressed(
+        directory / "expert.npz",
+        true_weights=artefacts["true_weights"],
+        expert_probabilities=expert.probabilities,
+    )
