@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 
 ## run: set up and run the main job (apprenticeship learning on the paper's 128 x 128 gridworld)
 run: $(STAMP)
-	$(BIN)/apprenticeship learn --out runs/gridworld --plots
+	$(BIN)/apprenticeship learn --out runs/gridworld
 
 ## test: set up and run the whole suite: pytest (exit code 5, "no tests", is an error), ruff, mypy
 test: $(STAMP)

@@ -227,8 +227,7 @@ def _learn(args: argparse.Namespace) -> int:
             out=Path(args.out) if args.out else None,
             resume=args.resume,
         )
-    if args.out and args.plots:
-        _make_plots(Path(args.out))
+    plots = _make_plots(Path(args.out)) if args.out and not args.no_plots else []
     if args.json:
         print(json.dumps(summary.__dict__))
         return 0
@@ -257,7 +256,7 @@ def _learn(args: argparse.Namespace) -> int:
         f"{summary.horizon} steps costs <= {summary.truncation_bound:.2g}"
     )
     if args.out:
-        print(f"wrote {args.out}")
+        print(f"wrote {args.out}" + (f" ({len(plots)} plots)" if plots else ""))
     return 0
 
 
@@ -378,9 +377,11 @@ def build_parser() -> argparse.ArgumentParser:
     learn_parser.add_argument("--max-iterations", type=int, default=30, help="cap (30)")
     learn_parser.add_argument("--horizon", type=int, default=None, help="override the horizon")
     learn_parser.add_argument("--seed", type=int, default=0, help="random seed (0)")
-    learn_parser.add_argument("--out", metavar="DIR", help="save the run (after every iteration)")
+    learn_parser.add_argument(
+        "--out", metavar="DIR", help="save the run there after every iteration, plus plots"
+    )
     learn_parser.add_argument("--resume", action="store_true", help="continue the run in --out")
-    learn_parser.add_argument("--plots", action="store_true", help="also write plots into --out")
+    learn_parser.add_argument("--no-plots", action="store_true", help="no plots in --out")
     learn_parser.add_argument("--json", action="store_true", help="print one JSON object")
     learn_parser.set_defaults(handler=_learn)  # fmt: skip
 
