@@ -127,3 +127,16 @@ def test_learn_on_frozenlake_and_random(capsys: pytest.CaptureFixture[str]) -> N
     assert main(["learn", "--env", "random", "--states", "100", "-m", "50", "--json"]) == 0
     random_run = json.loads(capsys.readouterr().out)
     assert random_run["features"] == 16 and random_run["performance_best"] > 0.9
+
+
+def test_progress_display_updates() -> None:
+    from apprenticeship.cli import _progress
+
+    context, status = _progress(True, "planning")
+    assert status is not None  # rich is installed with the test extra
+    with context:
+        status("iteration 1, margin 0.5")
+    disabled_context, disabled = _progress(False, "planning")
+    assert disabled is None
+    with disabled_context:
+        pass

@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from apprenticeship.algorithms.learner import IterationCallback
+from apprenticeship.algorithms.result import IterationRecord
 from apprenticeship.demonstrations import rollout, save_demonstrations
 from apprenticeship.feature_expectations import (
     empirical_feature_expectations,
@@ -34,8 +36,12 @@ from apprenticeship.worlds.gridworld import gridworld, sample_sparse_weights
 
 def _progress(
     enabled: bool, description: str
-) -> tuple[AbstractContextManager[Any], PlanningCallback | None]:
-    """A rich spinner with the planner's current bound, when rich is installed and enabled."""
+) -> tuple[AbstractContextManager[Any], Callable[[str], None] | None]:
+    """A rich spinner line with elapsed time and a status text, when rich is installed.
+
+    Returns the context to run the work in and a function that replaces the status text (``None``
+    when no display is shown: not a terminal, ``--json``, or rich missing).
+    """
     if not enabled:
         return nullcontext(), None
     try:
@@ -47,10 +53,8 @@ def _progress(
     )
     task = progress.add_task(description, total=None)
 
-    def update(iteration: int, bound: float) -> None:
-        progress.update(
-            task, description=f"{description}: iteration {iteration}, bound {bound:.2e}"
-        )
+    def update(status: str) -> None:
+        progress.update(task, description=f"{description}: {status}")
 
     return progress, update
 
@@ -63,7 +67,14 @@ def _gridworld(args: argparse.Namespace) -> int:
     timings["build_s"] = time.perf_counter() - start
     weights = sample_sparse_weights(mdp.n_features, rng)
     show_progress = not args.json and sys.stderr.isatty()
-    context, callback = _progress(show_progress, "planning the expert")
+    context, status = _progress(show_progress, "planning the expert")
+    callback: PlanningCallback | None = None
+    if status is not None:
+        show = status
+
+        def callback(iteration: int, bound: float) -> None:
+            show(f"iteration {iteration}, bound {bound:.2e}")
+
     start = time.perf_counter()
     with context:
         plan = policy_iteration(mdp, weights, evaluation_sweeps=20, callback=callback)
@@ -214,7 +225,14 @@ def _learn(args: argparse.Namespace) -> int:
         actions=args.actions, features=args.features, gamma=args.gamma, seed=args.seed,
     )  # fmt: skip
     show_progress = not args.json and sys.stderr.isatty()
-    context, update = _learning_progress(show_progress, args.algorithm)
+    context, status = _progress(show_progress, args.algorithm)
+    update: IterationCallback | None = None
+    if status is not None:
+        show = status
+
+        def update(record: IterationRecord) -> None:
+            show(f"iteration {record.iteration}, margin {record.margin:.4g}")
+
     with context:
         summary, _result, _ = learn(
             config,
@@ -258,30 +276,6 @@ def _learn(args: argparse.Namespace) -> int:
     if args.out:
         print(f"wrote {args.out}" + (f" ({len(plots)} plots)" if plots else ""))
     return 0
-
-
-def _learning_progress(
-    enabled: bool, algorithm: str
-) -> tuple[AbstractContextManager[Any], Callable[[Any], None] | None]:
-    """A live line with iteration, margin and elapsed time, when rich is installed."""
-    if not enabled:
-        return nullcontext(), None
-    try:
-        from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
-    except ImportError:
-        return nullcontext(), None
-    progress = Progress(
-        SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), transient=True
-    )
-    task = progress.add_task(algorithm, total=None)
-
-    def update(record: Any) -> None:
-        progress.update(
-            task,
-            description=f"{algorithm}: iteration {record.iteration}, margin {record.margin:.4g}",
-        )
-
-    return progress, update
 
 
 def _make_plots(directory: Any) -> list[str]:
