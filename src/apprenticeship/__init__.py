@@ -19,6 +19,12 @@ from apprenticeship.algorithms import (
     projection,
     projection_step,
 )
+from apprenticeship.baselines import (
+    behavioral_cloning,
+    mimic_the_expert,
+    parameterized_majority,
+    parameterized_stochastic,
+)
 from apprenticeship.bounds import Bounds, achieved_accuracy, bounds, iteration_bound, sample_bound
 from apprenticeship.demonstrations import (
     DemonstrationFormatError,
@@ -85,6 +91,7 @@ __all__ = [
     "__version__",
     "achieved_accuracy",
     "apprenticeship_learning",
+    "behavioral_cloning",
     "bounds",
     "discounted_feature_sums",
     "empirical_feature_expectations",
@@ -98,10 +105,13 @@ __all__ = [
     "macrocell_of_states",
     "max_margin",
     "max_margin_step",
+    "mimic_the_expert",
     "monte_carlo_feature_expectations",
     "nearest_point_in_hull",
     "normalize_features",
     "occupancy_measure",
+    "parameterized_majority",
+    "parameterized_stochastic",
     "policy_iteration",
     "policy_values",
     "projection",
