@@ -299,6 +299,45 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce_gridworld(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+    from pathlib import Path
+
+    from apprenticeship.experiments.paper_gridworld import (
+        GridworldReproduction,
+        format_report,
+        reproduce_gridworld,
+    )
+
+    settings = GridworldReproduction.quick() if args.quick else GridworldReproduction()
+    overrides = {
+        "fig4_instances": args.instances,
+        "fig3_instances": args.fig3_instances,
+        "trajectories": tuple(args.trajectories) if args.trajectories else None,
+        "iterations": args.iterations,
+        "seed": args.seed,
+    }
+    settings = replace(settings, **{k: v for k, v in overrides.items() if v is not None})
+    out = Path(args.out)
+    summary = reproduce_gridworld(
+        settings,
+        out,
+        executor=args.executor,
+        workers=args.workers,
+        address=args.address,
+        progress=not args.json,
+    )
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    report = format_report(summary)
+    (out / "report.md").write_text(report + "\n")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(report)
+        print(f"wrote {out} (fig3.csv, fig4.csv, report.md, summary.json, plots)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="apprenticeship",
@@ -401,6 +440,45 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plot.add_argument("directory", help="the run directory")
     plot.set_defaults(handler=_plot)
+
+    reproduce = commands.add_parser(
+        "reproduce",
+        help="reproduce the paper's experiments",
+        description="Reproductions of Abbeel & Ng (2004).",
+    )
+    experiments = reproduce.add_subparsers(dest="experiment", required=True)
+    grid_repro = experiments.add_parser(
+        "gridworld",
+        help="Fig. 3 (convergence) and Fig. 4 (performance vs m) with the baselines",
+        description="The paper's 128 x 128 gridworld: Fig. 3 (distance to mu_E per iteration, "
+        "max-margin and projection) and Fig. 4 (performance against the number of expert "
+        "trajectories, apprenticeship learning and three behavioural-cloning baselines). "
+        "Writes CSVs, PNG plots and a table beside the paper's numbers. Finished cells are kept "
+        "in OUT/cells.jsonl: an interrupted run, started again, resumes.",
+    )
+    grid_repro.add_argument("--quick", action="store_true", help="small preset (32 x 32, CI)")
+    grid_repro.add_argument("--instances", type=int, help="Fig. 4 instances (paper: 20)")
+    grid_repro.add_argument("--fig3-instances", type=int, help="Fig. 3 instances (paper: 40)")
+    grid_repro.add_argument(
+        "--trajectories",
+        type=int,
+        nargs="+",
+        metavar="M",
+        help="values of m (default 1 2 5 10 20 50 100 1000 10000)",
+    )
+    grid_repro.add_argument("--iterations", type=int, help="apprenticeship iterations (30)")
+    grid_repro.add_argument("--seed", type=int, help="first instance seed (0)")
+    grid_repro.add_argument(
+        "--executor",
+        choices=["process", "serial", "ray"],
+        default="process",
+        help="where cells run: local processes (default), here, or Ray",
+    )
+    grid_repro.add_argument("--workers", type=int, help="processes (default: all cores)")
+    grid_repro.add_argument("--address", help="Ray cluster address (default: local Ray)")
+    grid_repro.add_argument("--out", default="results/gridworld", help="output directory")
+    grid_repro.add_argument("--json", action="store_true", help="print the summary as JSON")
+    grid_repro.set_defaults(handler=_reproduce_gridworld)  # fmt: skip
     return parser
 
 

@@ -1,0 +1,384 @@
+"""Reproduce Abbeel & Ng (2004) Sec. 4.1: the gridworld's Fig. 3 (convergence) and Fig. 4
+(performance against the number of expert trajectories), with the behavioural-cloning baselines.
+
+Settings follow the paper: 128 x 128 grid, 64 macrocell features, 30% noise, gamma 0.99,
+sparse random true weights, demonstrations truncated at the 0.01-horizon (917 steps).
+
+* Fig. 3: for each instance, projection and max-margin against the *exact* expert mu_E, 30
+  iterations (eps = 0); the ``(1 - gamma)``-scaled margin per iteration (the distance to mu_E).
+* Fig. 4: for each instance and number ``m`` of expert trajectories, apprenticeship learning
+  (projection, up to 30 iterations, stopping at ``(1 - gamma) t <= 0.001``) with all 64
+  features and with only the features of non-zero true weight, and the three baselines.
+  Performance is the true value of the best policy in the returned set divided by the expert's
+  (the paper's measure), and also the mixture's.
+
+Every (instance, m, method) is one sweep cell (:mod:`apprenticeship.experiments.sweep`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import functools
+import math
+import statistics
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from apprenticeship.algorithms.learner import apprenticeship_learning
+from apprenticeship.baselines import (
+    mimic_the_expert,
+    parameterized_majority,
+    parameterized_stochastic,
+)
+from apprenticeship.demonstrations import Demonstrations, rollout
+from apprenticeship.experiments.sweep import Cell, Executor, run_sweep
+from apprenticeship.feature_expectations import (
+    empirical_feature_expectations,
+    expected_return,
+    feature_expectations,
+    truncation_horizon,
+)
+from apprenticeship.inner_loops.tabular import TabularInnerLoop
+from apprenticeship.mdp import TabularMDP
+from apprenticeship.planning import policy_iteration
+from apprenticeship.policies import TabularPolicy
+from apprenticeship.worlds.gridworld import gridworld, macrocell_of_states, sample_sparse_weights
+
+METHODS = ("irl_nonzero", "irl_all", "param_stochastic", "param_majority", "mimic")
+METHOD_LABELS = {
+    "irl_nonzero": "IRL, non-zero-weight features only",
+    "irl_all": "IRL, all 64 features",
+    "param_stochastic": "parameterized policy, stochastic",
+    "param_majority": "parameterized policy, majority vote",
+    "mimic": "mimic the expert",
+}
+#: Fig. 4 of the paper, read off the plot (+-0.02), from the reference notes.
+PAPER_FIG4: dict[str, dict[int, float]] = {
+    "irl_nonzero": dict(zip((1, 2, 5, 10, 20, 50, 100, 1000, 10**4, 10**5),
+                            (.78, .85, .91, .93, .98, .98, .99, 1.0, 1.0, 1.0), strict=True)),
+    "irl_all": dict(zip((1, 2, 5, 10, 20, 50, 100, 1000, 10**4, 10**5),
+                        (.54, .74, .89, .92, .97, .98, .99, 1.0, 1.0, 1.0), strict=True)),
+    "param_stochastic": dict(zip((1, 2, 5, 10, 20, 50, 100, 1000, 10**4, 10**5),
+                                 (.15, .19, .30, .40, .61, .76, .85, .87, .87, .865), strict=True)),
+    "param_majority": dict(zip((1, 2, 5, 10, 20, 50, 100, 1000, 10**4, 10**5),
+                               (.15, .19, .28, .35, .50, .62, .69, .71, .725, .71), strict=True)),
+    "mimic": dict(zip((1, 2, 5, 10, 20, 50, 100, 1000, 10**4, 10**5),
+                      (.11, .13, .16, .20, .26, .39, .55, .95, 1.0, 1.0), strict=True)),
+}  # fmt: skip
+#: Fig. 3 of the paper: scaled distance at iterations 3, 5, 10, 20, 30.
+PAPER_FIG3 = {
+    "max_margin": {3: 0.040, 5: 0.024, 10: 0.0095, 20: 0.0037, 30: 0.0020},
+    "projection": {3: 0.037, 5: 0.019, 10: 0.0075, 20: 0.0030, 30: 0.0017},
+}
+
+
+@dataclass(frozen=True)
+class GridworldReproduction:
+    """The settings of one reproduction (defaults: the paper's)."""
+
+    size: int = 128
+    macrocell: int = 16
+    fig4_instances: int = 20
+    fig3_instances: int = 40
+    trajectories: tuple[int, ...] = (1, 2, 5, 10, 20, 50, 100, 1000, 10_000)
+    iterations: int = 30
+    fig4_eps: float = 0.001
+    seed: int = 0
+
+    @classmethod
+    def quick(cls) -> GridworldReproduction:
+        """A small preset for CI: 32 x 32 grid (8 x 8 macrocells), few instances, m <= 100."""
+        return cls(size=32, macrocell=4, fig4_instances=3, fig3_instances=3,
+                   trajectories=(1, 5, 20, 100), iterations=15)  # fmt: skip
+
+
+# ---------------------------------------------------------------------- cell functions
+@functools.lru_cache(maxsize=2)
+def _world(size: int, macrocell: int) -> TabularMDP:
+    return gridworld(size, macrocell)
+
+
+@functools.lru_cache(maxsize=8)
+def _instance(size: int, macrocell: int, seed: int) -> tuple[np.ndarray, TabularPolicy, float]:
+    mdp = _world(size, macrocell)
+    weights = sample_sparse_weights(mdp.n_features, np.random.default_rng(seed))
+    expert = policy_iteration(mdp, weights, evaluation_sweeps=20).policy
+    return weights, expert, expected_return(mdp, expert, weights)
+
+
+@functools.lru_cache(maxsize=4)
+def _demonstrations(size: int, macrocell: int, seed: int, m: int) -> Demonstrations:
+    mdp = _world(size, macrocell)
+    _, expert, _ = _instance(size, macrocell, seed)
+    rng = np.random.default_rng([seed, m])
+    return rollout(mdp, expert, m, truncation_horizon(mdp.gamma, 0.01), rng)
+
+
+def fig4_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
+    """Performance of one method for one instance and one ``m`` (a sweep cell)."""
+    size, macrocell, seed = parameters["size"], parameters["macrocell"], parameters["seed"]
+    m, method = parameters["m"], parameters["method"]
+    start = time.perf_counter()
+    mdp = _world(size, macrocell)
+    weights, _, expert_value = _instance(size, macrocell, seed)
+    demos = _demonstrations(size, macrocell, seed, m)
+    cells = macrocell_of_states(size, macrocell)
+    result: dict[str, Any] = {}
+    if method in ("irl_all", "irl_nonzero"):
+        model, model_weights = mdp, weights
+        if method == "irl_nonzero":
+            support = np.flatnonzero(weights)
+            model = TabularMDP(mdp.transitions, mdp.features[:, support], mdp.initial, mdp.gamma)
+            model_weights = weights[support]
+        mu_expert = empirical_feature_expectations(demos, model.features, model.gamma)
+        run = apprenticeship_learning(
+            mu_expert,
+            TabularInnerLoop(model),
+            algorithm="projection",
+            eps=parameters["eps"] / (1.0 - mdp.gamma),
+            max_iterations=parameters["iterations"],
+        )
+        # Exact values from the exact mu_i: J(pi_i) = w* . mu_i (the dropped features have
+        # zero true weight), and the mixture's is sum_i lambda_i J(pi_i).
+        values = run.feature_expectations @ model_weights
+        result["performance_best"] = float(values.max()) / expert_value
+        result["performance_mixture"] = float(run.mixture_weights @ values) / expert_value
+        result["iterations"] = run.iterations
+    else:
+        n_states, n_actions = mdp.n_states, mdp.n_actions
+        if method == "mimic":
+            policy = mimic_the_expert(demos, n_states, n_actions)
+        elif method == "param_stochastic":
+            policy = parameterized_stochastic(demos, n_states, n_actions, cells)
+        elif method == "param_majority":
+            policy = parameterized_majority(demos, n_states, n_actions, cells)
+        else:
+            raise ValueError(f"unknown method {method!r}")
+        performance = expected_return(mdp, policy, weights) / expert_value
+        result["performance_best"] = result["performance_mixture"] = performance
+    result["seconds"] = time.perf_counter() - start
+    return result
+
+
+def fig3_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
+    """Scaled margins per iteration of one algorithm against an exact expert (a sweep cell)."""
+    size, macrocell, seed = parameters["size"], parameters["macrocell"], parameters["seed"]
+    mdp = _world(size, macrocell)
+    _, expert, _ = _instance(size, macrocell, seed)
+    run = apprenticeship_learning(
+        feature_expectations(mdp, expert),
+        TabularInnerLoop(mdp),
+        algorithm=parameters["algorithm"],
+        eps=0.0,
+        max_iterations=parameters["iterations"],
+    )
+    return {"scaled_margins": [(1.0 - mdp.gamma) * margin for margin in run.margins]}
+
+
+# ---------------------------------------------------------------------- the reproduction
+def reproduce_gridworld(
+    settings: GridworldReproduction,
+    out: Path,
+    *,
+    executor: Executor = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run both figures through the sweep runner, write CSVs, plots and a report; return it."""
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    common = {"size": settings.size, "macrocell": settings.macrocell}
+    fig4_cells = [
+        Cell(
+            f"fig4/{instance}/{m}/{method}",
+            {
+                **common,
+                "seed": settings.seed + instance,
+                "m": m,
+                "method": method,
+                "iterations": settings.iterations,
+                "eps": settings.fig4_eps,
+            },
+        )
+        for instance in range(settings.fig4_instances)
+        for m in settings.trajectories
+        for method in METHODS
+    ]
+    fig3_cells = [
+        Cell(
+            f"fig3/{instance}/{algorithm}",
+            {
+                **common,
+                "seed": settings.seed + 1000 + instance,
+                "algorithm": algorithm,
+                "iterations": settings.iterations,
+            },
+        )
+        for instance in range(settings.fig3_instances)
+        for algorithm in ("max_margin", "projection")
+    ]
+    store = out / "cells.jsonl"
+    options: dict[str, Any] = {
+        "store": store, "executor": executor, "workers": workers, "address": address,
+        "progress": progress,
+    }  # fmt: skip
+    fig4 = run_sweep(fig4_cell, fig4_cells, description="Fig. 4 cells", **options)
+    fig3 = run_sweep(fig3_cell, fig3_cells, description="Fig. 3 cells", **options)
+    rows = [
+        {
+            "instance": cell.key.split("/")[1],
+            "m": cell.parameters["m"],
+            "method": cell.parameters["method"],
+            **fig4[cell.key],
+        }
+        for cell in fig4_cells
+    ]
+    _write_csv(out / "fig4.csv", rows)
+    curves = {
+        algorithm: np.array(
+            [fig3[cell.key]["scaled_margins"] for cell in fig3_cells
+             if cell.parameters["algorithm"] == algorithm]
+        )
+        for algorithm in ("max_margin", "projection")
+    }  # fmt: skip
+    _write_csv(
+        out / "fig3.csv",
+        [
+            {
+                "algorithm": algorithm,
+                "instance": index,
+                "iteration": iteration,
+                "scaled_margin": value,
+            }
+            for algorithm, curve in curves.items()
+            for index, margins in enumerate(curve)
+            for iteration, value in enumerate(margins)
+        ],
+    )
+    summary = {
+        "fig4": _fig4_table(rows, settings.trajectories),
+        "fig3": {
+            algorithm: {
+                str(i): [float(curve[:, i].mean()), _standard_error(curve[:, i])]
+                for i in range(curve.shape[1])
+            }
+            for algorithm, curve in curves.items()
+        },
+        "seconds": time.perf_counter() - start,
+        "settings": settings.__dict__,
+    }
+    with contextlib.suppress(ImportError):  # plots need the `plots` extra
+        _plot(out, summary, settings)
+    return summary
+
+
+def _standard_error(values: Sequence[float] | np.ndarray) -> float:
+    array = np.asarray(values, dtype=np.float64)
+    return float(array.std(ddof=1) / math.sqrt(array.size)) if array.size > 1 else 0.0
+
+
+def _fig4_table(rows: list[dict[str, Any]], trajectories: Sequence[int]) -> dict[str, Any]:
+    table: dict[str, Any] = {}
+    for method in METHODS:
+        table[method] = {}
+        for m in trajectories:
+            best = [r["performance_best"] for r in rows if r["method"] == method and r["m"] == m]
+            mixture = [
+                r["performance_mixture"] for r in rows if r["method"] == method and r["m"] == m
+            ]
+            table[method][str(m)] = {
+                "best": statistics.fmean(best),
+                "best_se": _standard_error(best),
+                "mixture": statistics.fmean(mixture),
+                "paper": PAPER_FIG4[method].get(m),
+            }
+    return table
+
+
+def format_report(summary: Mapping[str, Any]) -> str:
+    """The Fig. 4 table (ours vs the paper) and the Fig. 3 checkpoints, as Markdown."""
+    fig4 = summary["fig4"]
+    ms = list(next(iter(fig4.values())).keys())
+    lines = [
+        "Fig. 4: performance / expert (best policy in the set; mixture in brackets); paper below",
+        "",
+        "| method | " + " | ".join(f"m = {m}" for m in ms) + " |",
+        "|---|" + "---|" * len(ms),
+    ]
+    for method, cells in fig4.items():
+        ours = " | ".join(f"{cells[m]['best']:.2f} ({cells[m]['mixture']:.2f})" for m in ms)
+        paper = " | ".join(
+            "" if cells[m]["paper"] is None else f"{cells[m]['paper']:.2f}" for m in ms
+        )
+        lines.append(f"| {METHOD_LABELS[method]} | {ours} |")
+        lines.append(f"| (paper) | {paper} |")
+    lines += [
+        "",
+        "Fig. 3: (1 - gamma) distance to mu_E at iteration (mean +- s.e.); paper in brackets",
+        "",
+        "| algorithm | 3 | 5 | 10 | 20 | 30 |",
+        "|---|---|---|---|---|---|",
+    ]
+    for algorithm, curve in summary["fig3"].items():
+        cells = []
+        for iteration in (3, 5, 10, 20, 30):
+            if str(iteration) in curve:
+                mean, error = curve[str(iteration)]
+                cells.append(f"{mean:.4f} +- {error:.4f} ({PAPER_FIG3[algorithm][iteration]})")
+            else:
+                cells.append("")
+        lines.append(f"| {algorithm} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append(f"total time: {summary['seconds']:.0f} s")
+    return "\n".join(lines)
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0].keys()))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _plot(out: Path, summary: Mapping[str, Any], settings: GridworldReproduction) -> None:
+    from apprenticeship.plotting import _pyplot
+
+    plt = _pyplot()
+    figure, axis = plt.subplots(figsize=(7, 5))
+    for method, cells in summary["fig4"].items():
+        ms = [int(m) for m in cells]
+        means = [cells[str(m)]["best"] for m in ms]
+        errors = [cells[str(m)]["best_se"] for m in ms]
+        axis.errorbar(ms, means, yerr=errors, marker="o", capsize=3, label=METHOD_LABELS[method])
+    axis.set_xscale("log")
+    axis.set_xlabel("number of expert trajectories m")
+    axis.set_ylabel("performance / expert performance")
+    axis.set_title(
+        f"Fig. 4: {settings.size} x {settings.size} gridworld, {settings.fig4_instances} instances"
+    )
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(out / "fig4.png", dpi=100)
+    plt.close(figure)
+    figure, axis = plt.subplots(figsize=(7, 5))
+    for algorithm, curve in summary["fig3"].items():
+        iterations = sorted(int(i) for i in curve)
+        curve_means = np.array([curve[str(i)][0] for i in iterations])
+        curve_errors = np.array([curve[str(i)][1] for i in iterations])
+        label = algorithm.replace("_", "-")
+        axis.errorbar(iterations, curve_means, yerr=curve_errors, capsize=2, label=label)
+    axis.set_yscale("log")
+    axis.set_xlabel("iteration")
+    axis.set_ylabel("(1 - gamma) distance to the expert's feature expectations")
+    axis.set_title(f"Fig. 3: {settings.fig3_instances} instances, exact mu_E")
+    axis.legend()
+    figure.tight_layout()
+    figure.savefig(out / "fig3.png", dpi=100)
+    plt.close(figure)
