@@ -57,6 +57,7 @@ from apprenticeship.policies import MixturePolicy, TabularPolicy
 from apprenticeship.worlds import (
     from_gymnasium,
     gridworld,
+    highway_mdp,
     macrocell_features,
     macrocell_of_states,
     random_mdp,
@@ -99,6 +100,7 @@ __all__ = [
     "feature_expectations",
     "from_gymnasium",
     "gridworld",
+    "highway_mdp",
     "iteration_bound",
     "load_demonstrations",
     "macrocell_features",

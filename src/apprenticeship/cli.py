@@ -338,6 +338,43 @@ def _reproduce_gridworld(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce_highway(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from apprenticeship.experiments.paper_highway import format_table, reproduce_highway
+
+    out = Path(args.out)
+    summary = reproduce_highway(
+        out,
+        iterations=args.iterations,
+        seed=args.seed,
+        executor=args.executor,
+        workers=args.workers,
+        address=args.address,
+        progress=not args.json,
+    )
+    (out / "highway.json").write_text(json.dumps(summary, indent=2))
+    table = format_table(summary)
+    (out / "table1.md").write_text(table + "\n")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(table)
+        print(f"wrote {out} (table1.md, highway.json, a GIF per style for expert and learner)")
+    return 0
+
+
+def _add_executor_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--executor",
+        choices=["process", "serial", "ray"],
+        default="process",
+        help="where cells run: local processes (default), here, or Ray",
+    )
+    parser.add_argument("--workers", type=int, help="processes (default: all cores)")
+    parser.add_argument("--address", help="Ray cluster address (default: local Ray)")  # fmt: skip
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="apprenticeship",
@@ -468,17 +505,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     grid_repro.add_argument("--iterations", type=int, help="apprenticeship iterations (30)")
     grid_repro.add_argument("--seed", type=int, help="first instance seed (0)")
-    grid_repro.add_argument(
-        "--executor",
-        choices=["process", "serial", "ray"],
-        default="process",
-        help="where cells run: local processes (default), here, or Ray",
-    )
-    grid_repro.add_argument("--workers", type=int, help="processes (default: all cores)")
-    grid_repro.add_argument("--address", help="Ray cluster address (default: local Ray)")
+    _add_executor_options(grid_repro)
     grid_repro.add_argument("--out", default="results/gridworld", help="output directory")
     grid_repro.add_argument("--json", action="store_true", help="print the summary as JSON")
-    grid_repro.set_defaults(handler=_reproduce_gridworld)  # fmt: skip
+    grid_repro.set_defaults(handler=_reproduce_gridworld)
+    road = experiments.add_parser(
+        "highway",
+        help="Table 1: five driving styles, each learned from one demonstration",
+        description="The paper's highway: demonstrate each of five driving styles once "
+        "(1,200 steps), learn it with projection (30 iterations), print Table 1 beside the "
+        "paper's and write animated GIFs of the expert and the learned driver.",
+    )
+    road.add_argument("--iterations", type=int, default=30, help="iterations per style (30)")
+    road.add_argument("--seed", type=int, default=0, help="demonstration seed (0)")
+    _add_executor_options(road)
+    road.add_argument("--out", default="results/highway", help="output directory")
+    road.add_argument("--json", action="store_true", help="print the summary as JSON")
+    road.set_defaults(handler=_reproduce_highway)
     return parser
 
 

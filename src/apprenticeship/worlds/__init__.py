@@ -1,4 +1,4 @@
-"""Builders of tabular MDPs: the paper's gridworld, random MDPs, Gymnasium toy-text models."""
+"""Builders of tabular MDPs: the paper's gridworld and highway, random MDPs, Gymnasium toy text."""
 
 from apprenticeship.worlds.gridworld import (
     gridworld,
@@ -6,12 +6,14 @@ from apprenticeship.worlds.gridworld import (
     macrocell_of_states,
     sample_sparse_weights,
 )
+from apprenticeship.worlds.highway import highway_mdp
 from apprenticeship.worlds.random_mdp import random_mdp
 from apprenticeship.worlds.toy_text import from_gymnasium
 
 __all__ = [
     "from_gymnasium",
     "gridworld",
+    "highway_mdp",
     "macrocell_features",
     "macrocell_of_states",
     "random_mdp",
