@@ -315,6 +315,7 @@ def _reproduce_gridworld(args: argparse.Namespace) -> int:
         "fig3_instances": args.fig3_instances,
         "trajectories": tuple(args.trajectories) if args.trajectories else None,
         "iterations": args.iterations,
+        "fig4_iterations": args.fig4_iterations,
         "seed": args.seed,
     }
     settings = replace(settings, **{k: v for k, v in overrides.items() if v is not None})
@@ -503,7 +504,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="M",
         help="values of m (default 1 2 5 10 20 50 100 1000 10000)",
     )
-    grid_repro.add_argument("--iterations", type=int, help="apprenticeship iterations (30)")
+    grid_repro.add_argument("--iterations", type=int, help="Fig. 3 iterations (30)")
+    grid_repro.add_argument("--fig4-iterations", type=int, help="Fig. 4 iteration cap (15)")
     grid_repro.add_argument("--seed", type=int, help="first instance seed (0)")
     _add_executor_options(grid_repro)
     grid_repro.add_argument("--out", default="results/gridworld", help="output directory")

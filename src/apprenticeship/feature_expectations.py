@@ -165,7 +165,11 @@ def empirical_feature_expectations(
         >>> ap.empirical_feature_expectations(demos, np.eye(2), gamma=0.5)
         array([1.  , 0.75])
     """
-    return discounted_feature_sums(demonstrations, features, gamma).mean(axis=0)
+    columns, discounts, matrix = _discounted_columns(demonstrations, features, gamma)
+    # The mean needs only the total discount weight per state (or observation): one bincount.
+    weights = np.bincount(columns, weights=discounts, minlength=matrix.shape[0])
+    mean = (weights / len(demonstrations)) @ matrix
+    return np.asarray(mean).ravel()
 
 
 def discounted_feature_sums(
@@ -178,6 +182,25 @@ def discounted_feature_sums(
     Vectorised: one sparse ``(m, S)`` matrix of discount weights times ``Phi`` for tabular
     observations, or one call of the feature map on all observations otherwise.
     """
+    columns, discounts, matrix = _discounted_columns(demonstrations, features, gamma)
+    trajectory, _ = demonstrations.observation_trajectory_index()
+    weights = sp.csr_matrix(
+        (discounts, (trajectory, columns)), shape=(len(demonstrations), matrix.shape[0])
+    )
+    sums = weights @ matrix
+    return np.asarray(sums.toarray() if sp.issparse(sums) else sums)
+
+
+def _discounted_columns(
+    demonstrations: Demonstrations,
+    features: npt.ArrayLike | sp.spmatrix | sp.sparray | FeatureMap | TabularMDP,
+    gamma: float,
+) -> tuple[np.ndarray, np.ndarray, Any]:
+    """For every observation: the row of ``matrix`` holding its features, and ``gamma^t``.
+
+    ``matrix`` is ``Phi`` (rows are states) for state-index observations, or the feature map
+    applied to all observations (rows are observations).
+    """
     gamma = check_gamma(gamma)
     if not isinstance(demonstrations, Demonstrations):
         raise TypeError(
@@ -186,9 +209,9 @@ def discounted_feature_sums(
         )
     if isinstance(features, TabularMDP):
         features = features.features
-    trajectory, time = demonstrations.observation_trajectory_index()
-    discounts = gamma**time
-    n_trajectories = len(demonstrations)
+    _, time = demonstrations.observation_trajectory_index()
+    powers = gamma ** np.arange(int(time.max()) + 1 if time.size else 1)
+    discounts = powers[time]
     observations = demonstrations.observations
     if callable(features) and not sp.issparse(features):
         mapped = np.asarray(features(observations), dtype=np.float64)
@@ -197,11 +220,7 @@ def discounted_feature_sums(
                 f"the feature map must return shape (n, k) for n = {observations.shape[0]} "
                 f"observations, got {mapped.shape}"
             )
-        weights = sp.csr_matrix(
-            (discounts, (trajectory, np.arange(observations.shape[0]))),
-            shape=(n_trajectories, observations.shape[0]),
-        )
-        return np.asarray(weights @ mapped)
+        return np.arange(observations.shape[0]), discounts, mapped
     matrix: Any = features if sp.issparse(features) else np.asarray(features, dtype=np.float64)
     if matrix.ndim != 2:
         raise ValueError(f"features must be an (S, k) matrix, got shape {matrix.shape}")
@@ -216,11 +235,7 @@ def discounted_feature_sums(
             f"observations must be state indices in [0, {n_states}), got "
             f"[{observations.min()}, {observations.max()}]"
         )
-    weights = sp.csr_matrix(
-        (discounts, (trajectory, observations)), shape=(n_trajectories, n_states)
-    )
-    sums = weights @ matrix
-    return np.asarray(sums.toarray() if sp.issparse(sums) else sums)
+    return observations.astype(np.int64), discounts, matrix
 
 
 def truncation_error_bound(gamma: float, horizon: int) -> float:
