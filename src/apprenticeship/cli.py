@@ -328,15 +328,8 @@ def _reproduce_gridworld(args: argparse.Namespace) -> int:
         address=args.address,
         progress=not args.json,
     )
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    report = format_report(summary)
-    (out / "report.md").write_text(report + "\n")
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        print(report)
-        print(f"wrote {out} (fig3.csv, fig4.csv, report.md, summary.json, plots)")
-    return 0
+    files = "fig3.csv, fig4.csv, report.md, summary.json, plots"
+    return _report(out, summary, format_report(summary), ("summary.json", "report.md"), files, args)
 
 
 def _reproduce_highway(args: argparse.Namespace) -> int:
@@ -354,14 +347,26 @@ def _reproduce_highway(args: argparse.Namespace) -> int:
         address=args.address,
         progress=not args.json,
     )
-    (out / "highway.json").write_text(json.dumps(summary, indent=2))
-    table = format_table(summary)
-    (out / "table1.md").write_text(table + "\n")
+    files = "table1.md, highway.json, a GIF per style for expert and learner"
+    return _report(out, summary, format_table(summary), ("highway.json", "table1.md"), files, args)
+
+
+def _report(
+    out: Any,
+    summary: dict[str, Any],
+    text: str,
+    names: tuple[str, str],
+    files: str,
+    args: argparse.Namespace,
+) -> int:
+    """Save a reproduction's summary (JSON) and report (Markdown), then print one of them."""
+    (out / names[0]).write_text(json.dumps(summary, indent=2))
+    (out / names[1]).write_text(text + "\n")
     if args.json:
         print(json.dumps(summary))
     else:
-        print(table)
-        print(f"wrote {out} (table1.md, highway.json, a GIF per style for expert and learner)")
+        print(text)
+        print(f"wrote {out} ({files})")
     return 0
 
 
