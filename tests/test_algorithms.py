@@ -141,6 +141,14 @@ def test_exact_expert_on_the_32_grid(grid32, run) -> None:  # type: ignore[no-un
         )
         assert result.projection_weights.min() >= 0
         assert result.projection_weights.sum() == pytest.approx(1.0)
+        # At every iteration mu_bar_i = sum_j lambda_j mu_j with lambda on the simplex, where
+        # lambda follows lambda <- (1 - beta) lambda + beta e_i.
+        lam = np.ones(1)
+        for record in result.history[1:]:
+            assert record.beta is not None and 0.0 <= record.beta <= 1.0
+            lam = np.append((1 - record.beta) * lam, record.beta)
+            assert lam.min() >= 0 and lam.sum() == pytest.approx(1.0)
+            np.testing.assert_allclose(lam @ mu[: lam.size], record.mu_bar, atol=1e-9)
     mixture = result.mixture_policy()
     exact_mixture_mu = ap.feature_expectations(mdp, mixture)
     np.testing.assert_allclose(exact_mixture_mu, result.mixture_feature_expectations, atol=1e-9)
