@@ -20,7 +20,6 @@ the Gymnasium meaning of a terminal state.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,14 +30,12 @@ import scipy.sparse as sp
 from apprenticeship._linear import SolveMethod, solve_discounted
 from apprenticeship._validation import check_gamma, check_positive_int
 from apprenticeship.demonstrations import Demonstrations, rollout
+from apprenticeship.features import FeatureFunction
 from apprenticeship.mdp import RewardLike, TabularMDP
 from apprenticeship.policies import MixturePolicy, Policy
 
 #: Default bound on the l1 error of the occupancy measure, hence on each component of ``mu``.
 DEFAULT_TOLERANCE = 1e-10
-
-#: A feature map for non-tabular observations: ``(n, ...)`` observations to ``(n, k)`` features.
-FeatureMap = Callable[[np.ndarray], npt.ArrayLike]
 
 
 def occupancy_measure(
@@ -143,7 +140,7 @@ def monte_carlo_feature_expectations(
 
 def empirical_feature_expectations(
     demonstrations: Demonstrations,
-    features: npt.ArrayLike | sp.spmatrix | sp.sparray | FeatureMap | TabularMDP,
+    features: npt.ArrayLike | sp.spmatrix | sp.sparray | FeatureFunction | TabularMDP,
     gamma: float,
 ) -> np.ndarray:
     """Abbeel & Ng's ``mu_E = (1/m) sum_i sum_{t=0}^{T_i} gamma^t phi(o_t^(i))``, shape ``(k,)``.
@@ -174,7 +171,7 @@ def empirical_feature_expectations(
 
 def discounted_feature_sums(
     demonstrations: Demonstrations,
-    features: npt.ArrayLike | sp.spmatrix | sp.sparray | FeatureMap | TabularMDP,
+    features: npt.ArrayLike | sp.spmatrix | sp.sparray | FeatureFunction | TabularMDP,
     gamma: float,
 ) -> np.ndarray:
     """Per-trajectory discounted feature sums ``sum_t gamma^t phi(o_t)``, shape ``(m, k)``.
@@ -193,7 +190,7 @@ def discounted_feature_sums(
 
 def _discounted_columns(
     demonstrations: Demonstrations,
-    features: npt.ArrayLike | sp.spmatrix | sp.sparray | FeatureMap | TabularMDP,
+    features: npt.ArrayLike | sp.spmatrix | sp.sparray | FeatureFunction | TabularMDP,
     gamma: float,
 ) -> tuple[np.ndarray, np.ndarray, Any]:
     """For every observation: the row of ``matrix`` holding its features, and ``gamma^t``.

@@ -2,11 +2,16 @@
 
 * ``apprenticeship/Highway-v0``: Abbeel & Ng's driving simulator
   (:class:`~apprenticeship.envs.highway.HighwayEnv`), truncated after 1,200 steps.
+
+Also :class:`TabularEnv` (any tabular model as an environment) and
+:class:`FeatureRewardWrapper` (reward ``w . phi`` for the inner loop).
 """
 
 from gymnasium.envs.registration import register, registry
 
 from apprenticeship.envs.highway import HighwayEnv, render_state
+from apprenticeship.envs.tabular import TabularEnv
+from apprenticeship.envs.wrappers import FeatureRewardWrapper
 
 if "apprenticeship/Highway-v0" not in registry:
     register(
@@ -15,4 +20,4 @@ if "apprenticeship/Highway-v0" not in registry:
         max_episode_steps=1200,
     )
 
-__all__ = ["HighwayEnv", "render_state"]
+__all__ = ["FeatureRewardWrapper", "HighwayEnv", "TabularEnv", "render_state"]

@@ -1,0 +1,224 @@
+"""Feature maps ``phi(observation)`` for Gymnasium environments, in Abbeel & Ng's range.
+
+A feature map declares ``n_features`` and maps a batch of observations, shape ``(n, ...)``, to
+features of shape ``(n, k)`` in ``[0, 1]`` with ``||phi||_2 <= 1`` (the assumption behind the
+apprenticeship guarantee). Built in:
+
+* :class:`OneHotFeatures` for ``Discrete`` spaces;
+* :class:`RadialBasisFeatures` for bounded ``Box`` spaces: Gaussian bumps on a grid of centres,
+  normalised to unit length;
+* :class:`TileCoding` for bounded ``Box`` spaces: several offset grids, one active tile each,
+  scaled by ``1 / sqrt(n_tilings)``;
+* :class:`CallableFeatures` for a user function.
+
+:func:`check_feature_map` validates any map on a sample of observations from a space and raises a
+``ValueError`` naming what is wrong. Gymnasium is not imported here: spaces are duck-typed.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+import numpy.typing as npt
+
+from apprenticeship._validation import FEATURE_ATOL, check_positive_int
+
+#: Any function from ``(n, ...)`` observations to ``(n, k)`` features (e.g. a FeatureMap).
+FeatureFunction = Callable[[np.ndarray], npt.ArrayLike]
+
+
+@runtime_checkable
+class FeatureMap(Protocol):
+    """Anything with ``n_features`` that maps ``(n, ...)`` observations to ``(n, k)`` features."""
+
+    @property
+    def n_features(self) -> int: ...
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class OneHotFeatures:
+    """The indicator of a ``Discrete(n)`` observation.
+
+    Example:
+        >>> import apprenticeship as ap
+        >>> ap.OneHotFeatures(3)(np.array([2, 0]))
+        array([[0., 0., 1.],
+               [1., 0., 0.]])
+    """
+
+    n: int
+
+    def __post_init__(self) -> None:
+        check_positive_int(self.n, "n")
+
+    @property
+    def n_features(self) -> int:
+        return self.n
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        index = np.asarray(observations).reshape(-1)
+        if index.size and (index.min() < 0 or index.max() >= self.n):
+            raise ValueError(f"one-hot observations must lie in [0, {self.n})")
+        return np.eye(self.n)[index.astype(np.int64)]
+
+
+def _bounds(low: npt.ArrayLike, high: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    lower = np.asarray(low, dtype=np.float64).reshape(-1)
+    upper = np.asarray(high, dtype=np.float64).reshape(-1)
+    if lower.shape != upper.shape or lower.size == 0:
+        raise ValueError("low and high must be non-empty arrays of the same shape")
+    if not (np.isfinite(lower).all() and np.isfinite(upper).all()) or (upper <= lower).any():
+        raise ValueError(
+            "low and high must be finite with high > low in every dimension; for unbounded Box "
+            "spaces (e.g. velocities) pass the range you expect to see"
+        )
+    return lower, upper
+
+
+def _unit_cube(observations: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Observations scaled into ``[0, 1]^d`` (clipped outside the bounds)."""
+    points = np.asarray(observations, dtype=np.float64).reshape(-1, low.size)
+    return np.clip((points - low) / (high - low), 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class RadialBasisFeatures:
+    """Gaussian radial basis functions on a regular grid over ``[low, high]``.
+
+    ``centers_per_dimension ** d`` centres; width ``sigma`` (default: the grid spacing) in the
+    unit cube; each feature vector is divided by its Euclidean norm, so ``||phi||_2 = 1`` and
+    every entry lies in ``(0, 1]``.
+    """
+
+    low: npt.ArrayLike
+    high: npt.ArrayLike
+    centers_per_dimension: int = 5
+    sigma: float | None = None
+    _centers: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        lower, upper = _bounds(self.low, self.high)
+        count = check_positive_int(self.centers_per_dimension, "centers_per_dimension")
+        grid = np.linspace(0.0, 1.0, count) if count > 1 else np.array([0.5])
+        centers = np.array(list(itertools.product(grid, repeat=lower.size)))
+        object.__setattr__(self, "low", lower)
+        object.__setattr__(self, "high", upper)
+        object.__setattr__(self, "_centers", centers)
+        width = self.sigma if self.sigma is not None else 1.0 / max(count - 1, 1)
+        if not width > 0:
+            raise ValueError(f"sigma must be positive, got {self.sigma}")
+        object.__setattr__(self, "sigma", float(width))
+
+    @property
+    def n_features(self) -> int:
+        return int(self._centers.shape[0])
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        points = _unit_cube(observations, self.low, self.high)  # type: ignore[arg-type]
+        squared = ((points[:, None, :] - self._centers[None, :, :]) ** 2).sum(axis=2)
+        assert self.sigma is not None
+        bumps = np.exp(-squared / (2.0 * self.sigma**2))
+        return np.asarray(bumps / np.linalg.norm(bumps, axis=1, keepdims=True))
+
+
+@dataclass(frozen=True)
+class TileCoding:
+    """``n_tilings`` grids of ``tiles_per_dimension ** d`` tiles, each offset by a fraction of a
+    tile; one active tile per grid, scaled by ``1 / sqrt(n_tilings)`` (so ``||phi||_2 = 1``)."""
+
+    low: npt.ArrayLike
+    high: npt.ArrayLike
+    n_tilings: int = 8
+    tiles_per_dimension: int = 8
+
+    def __post_init__(self) -> None:
+        lower, upper = _bounds(self.low, self.high)
+        check_positive_int(self.n_tilings, "n_tilings")
+        check_positive_int(self.tiles_per_dimension, "tiles_per_dimension")
+        object.__setattr__(self, "low", lower)
+        object.__setattr__(self, "high", upper)
+
+    @property
+    def n_features(self) -> int:
+        dimensions = np.asarray(self.low).size
+        return int(self.n_tilings * self.tiles_per_dimension**dimensions)
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        lower, upper = np.asarray(self.low), np.asarray(self.high)
+        points = _unit_cube(observations, lower, upper)
+        n_points, dimensions = points.shape
+        tiles = self.tiles_per_dimension
+        per_tiling = tiles**dimensions
+        features = np.zeros((n_points, self.n_features))
+        strides = tiles ** np.arange(dimensions - 1, -1, -1)
+        for tiling in range(self.n_tilings):
+            offset = tiling / (self.n_tilings * tiles)
+            cells = np.clip(np.floor((points + offset) * tiles).astype(np.int64), 0, tiles - 1)
+            features[np.arange(n_points), tiling * per_tiling + cells @ strides] = 1.0
+        return features / math.sqrt(self.n_tilings)
+
+
+@dataclass(frozen=True)
+class CallableFeatures:
+    """A user function ``(n, ...) -> (n, k)`` with its declared ``k``."""
+
+    function: Callable[[np.ndarray], npt.ArrayLike]
+    n_features: int
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        return np.asarray(self.function(observations), dtype=np.float64)
+
+
+def features_for_space(space: Any, **options: Any) -> FeatureMap:
+    """The default map for a space: one-hot for ``Discrete``, RBF for a bounded ``Box``."""
+    if hasattr(space, "n") and not hasattr(space, "nvec"):
+        return OneHotFeatures(int(space.n))
+    if hasattr(space, "low") and hasattr(space, "high"):
+        return RadialBasisFeatures(space.low, space.high, **options)
+    raise ValueError(
+        f"no default feature map for {space!r}; pass a FeatureMap (e.g. CallableFeatures)"
+    )
+
+
+def check_feature_map(
+    feature_map: FeatureMap,
+    observations: np.ndarray | Any,
+    *,
+    n_samples: int = 256,
+    seed: int = 0,
+) -> None:
+    """Validate ``feature_map`` on observations, or on ``n_samples`` drawn from a space.
+
+    Raises ``ValueError`` if the output is not ``(n, n_features)``, not finite, outside
+    ``[0, 1]`` or of norm above 1.
+    """
+    if hasattr(observations, "sample") and hasattr(observations, "seed"):
+        space = observations
+        space.seed(seed)
+        batch = np.array([space.sample() for _ in range(n_samples)])
+    else:
+        batch = np.asarray(observations)
+    values = np.asarray(feature_map(batch), dtype=np.float64)
+    expected = (batch.shape[0], feature_map.n_features)
+    if values.shape != expected:
+        raise ValueError(
+            f"the feature map returned shape {values.shape} for {batch.shape[0]} observations; "
+            f"it declares n_features = {feature_map.n_features}, so {expected} was expected"
+        )
+    if not np.isfinite(values).all():
+        raise ValueError("the feature map returned NaN or infinite values")
+    if values.min() < -FEATURE_ATOL or values.max() > 1 + FEATURE_ATOL:
+        raise ValueError(
+            f"features must lie in [0, 1], got [{values.min():.4g}, {values.max():.4g}]; "
+            "rescale them (see apprenticeship.normalize_features for the tabular case)"
+        )
+    norms = np.linalg.norm(values, axis=1)
+    if norms.max() > 1 + FEATURE_ATOL:
+        raise ValueError(f"feature vectors must have norm <= 1, found {norms.max():.4g}")
