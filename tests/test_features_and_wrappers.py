@@ -111,3 +111,57 @@ def test_set_weights_reaches_vector_environments() -> None:
     envs.call("set_weights", np.array([1.0, 0.0, 0.0]))
     assert all(np.array_equal(w, [1.0, 0.0, 0.0]) for w in envs.get_attr("weights"))
     envs.close()
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+def test_vectorised_monte_carlo_handles_autoreset(mode: str) -> None:
+    from gymnasium.vector import AutoresetMode
+
+    from apprenticeship.envs.rollouts import monte_carlo_feature_expectations_env
+
+    mdp = ap.random_mdp(10, 3, 4, gamma=0.7, seed=2)
+    policy = ap.TabularPolicy(np.random.default_rng(3).dirichlet(np.ones(3), size=10))
+    rng = np.random.default_rng(4)
+    estimate = monte_carlo_feature_expectations_env(
+        [lambda: TabularEnv(mdp) for _ in range(4)],
+        lambda obs: policy.sample_actions(np.asarray(obs), rng),
+        lambda obs: mdp.features[np.asarray(obs, dtype=int)],
+        gamma=0.7,
+        n_episodes=2000,
+        horizon=ap.truncation_horizon(0.7, 1e-5),
+        seed=0,
+        autoreset_mode=AutoresetMode.NEXT_STEP if mode == "next_step" else AutoresetMode.SAME_STEP,
+    )
+    exact = ap.feature_expectations(mdp, policy)
+    assert estimate.n_episodes == 2000
+    assert (np.abs(estimate.mean - exact) <= 4 * estimate.standard_error + 1e-5).all()
+
+
+def test_recorded_frozenlake_episodes_match_the_sink_model() -> None:
+    from apprenticeship.envs.rollouts import (
+        monte_carlo_feature_expectations_env,
+        record_demonstrations,
+    )
+
+    env = gymnasium.make("FrozenLake-v1")
+    mdp = ap.from_gymnasium(env, terminal="sink", gamma=0.9)
+    expert = ap.policy_iteration(mdp, ap.StateRewards(np.eye(17)[15])).policy
+    actions = expert.deterministic_actions
+    demos = record_demonstrations(env, lambda obs: int(actions[obs]), 500, seed=0)
+    assert demos.terminated.any()
+    one_hot = ap.OneHotFeatures(16)
+    sums = ap.discounted_feature_sums(demos, one_hot, 0.9)
+    exact = ap.feature_expectations(mdp, expert)
+    standard_error = sums.std(axis=0, ddof=1) / np.sqrt(len(demos))
+    # Terminal states count once, as in the sink model (truncation at 100 steps costs <= 3e-4).
+    assert (np.abs(sums.mean(axis=0) - exact) <= 4 * standard_error + 3e-4).all()
+    estimate = monte_carlo_feature_expectations_env(
+        [lambda: gymnasium.make("FrozenLake-v1") for _ in range(2)],
+        lambda obs: actions[np.asarray(obs)],
+        one_hot,
+        gamma=0.9,
+        n_episodes=500,
+        horizon=100,
+        seed=0,
+    )
+    assert (np.abs(estimate.mean - exact) <= 4 * estimate.standard_error + 3e-4).all()
