@@ -249,3 +249,33 @@ def test_non_npy_members_are_refused(tmp_path: Path) -> None:
         archive.writestr("payload.pkl", b"\x80\x04K\x01.")
     with pytest.raises(ap.DemonstrationFormatError, match="unexpected member"):
         ap.load_demonstrations(target)
+
+
+def test_imitation_npz_round_trip_and_layout(tmp_path: Path) -> None:
+    from apprenticeship.interop import load_imitation_npz, save_imitation_npz
+
+    dataset = sample_dataset()
+    path = tmp_path / "imitation.npz"
+    save_imitation_npz(dataset, path)
+    with np.load(path, allow_pickle=False) as archive:
+        assert sorted(archive.files) == ["acts", "indices", "obs", "rews", "terminal"]
+        np.testing.assert_array_equal(archive["indices"], [2, 2])  # cumulative lengths 2, 0, 1
+    loaded = load_imitation_npz(path)
+    np.testing.assert_array_equal(loaded.offsets, dataset.offsets)
+    np.testing.assert_array_equal(loaded.observations, dataset.observations)
+    np.testing.assert_array_equal(loaded.terminated, dataset.terminated)
+    np.testing.assert_array_equal(loaded.truncated, ~dataset.terminated)
+    # A file with a pickled `infos` member still loads (infos are skipped, never unpickled).
+    arrays = {
+        "obs": np.arange(3),
+        "acts": np.zeros(2, dtype=int),
+        "terminal": np.array([True]),
+        "indices": np.zeros(0, dtype=np.int64),
+        "infos": np.array([{}, {}], dtype=object),
+    }
+    with_infos = tmp_path / "infos.npz"
+    np.savez(with_infos, **arrays)
+    assert len(load_imitation_npz(with_infos)) == 1
+    np.savez(tmp_path / "bad.npz", obs=np.arange(3))
+    with pytest.raises(ap.DemonstrationFormatError, match="missing"):
+        load_imitation_npz(tmp_path / "bad.npz")

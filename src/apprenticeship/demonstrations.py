@@ -357,14 +357,19 @@ def _check_scalar(array: np.ndarray, name: str, kind: str) -> None:
         raise DemonstrationFormatError(f"{name} must be a scalar of kind {kind!r}")
 
 
-def _read_npz(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
-    """Read every ``.npy`` member of a zip fully into memory, refusing anything unexpected."""
+def _read_npz(path: str | os.PathLike[str], skip: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """Read every ``.npy`` member of a zip fully into memory, refusing anything unexpected.
+
+    Members named in ``skip`` (without ``.npy``) are passed over unread.
+    """
     try:
         with zipfile.ZipFile(path) as archive:
             arrays: dict[str, np.ndarray] = {}
             for info in archive.infolist():
                 if not info.filename.endswith(".npy"):
                     raise DemonstrationFormatError(f"unexpected member {info.filename!r}")
+                if info.filename[: -len(".npy")] in skip:
+                    continue
                 if info.file_size > MAX_MEMBER_BYTES:
                     raise DemonstrationFormatError(f"member {info.filename!r} is too large")
                 payload = archive.read(info)
