@@ -1,0 +1,80 @@
+"""The stable-baselines3 inner loop: warm starts continue the same model; cold starts do not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import apprenticeship as ap
+
+pytest.importorskip("stable_baselines3")
+torch = pytest.importorskip("torch")
+
+from apprenticeship.envs import TabularEnv  # noqa: E402
+from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop  # noqa: E402
+
+
+def make_inner(warm: bool) -> tuple[ap.TabularMDP, StableBaselinesInnerLoop]:
+    mdp = ap.random_mdp(6, 2, 6, gamma=0.9, seed=0)
+    one_hot = ap.OneHotFeatures(6)
+    inner = StableBaselinesInnerLoop(
+        lambda: TabularEnv(mdp, max_episode_steps=30),
+        one_hot,
+        learner="ppo",
+        gamma=0.9,
+        n_envs=2,
+        timesteps=128,
+        warm_start=warm,
+        evaluation_episodes=8,
+        horizon=30,
+        seed=0,
+        learner_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 2},
+    )
+    return mdp, inner
+
+
+def parameters(policy: object) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in policy.network.parameters()]  # type: ignore[attr-defined]
+
+
+def test_warm_start_continues_the_same_model() -> None:
+    _, inner = make_inner(warm=True)
+    rng = np.random.default_rng(0)
+    first = inner.best_response(np.eye(6)[0], rng)
+    model = inner.model
+    assert model.num_timesteps == 128
+    after_first = [p.detach().clone() for p in model.policy.parameters()]
+    second = inner.best_response(np.eye(6)[1], rng)
+    assert inner.model is model  # the same model kept training
+    assert model.num_timesteps == 256  # timesteps accumulate
+    assert second.statistics["model_timesteps"] == 256
+    # The first response is a frozen copy: equal to the model as it was after iteration 1...
+    for frozen, saved in zip(parameters(first.policy), after_first, strict=True):
+        assert torch.equal(frozen, saved)
+    # ...while training went on from those parameters.
+    changed = [
+        not torch.equal(a, b) for a, b in zip(parameters(second.policy), after_first, strict=True)
+    ]
+    assert any(changed)
+    assert first.feature_expectations.shape == (6,)
+    # Weights reached every training environment.
+    assert all(np.array_equal(w, np.eye(6)[1]) for w in inner.training_envs.get_attr("weights"))
+
+
+def test_cold_start_trains_a_new_model() -> None:
+    _, inner = make_inner(warm=False)
+    rng = np.random.default_rng(0)
+    inner.best_response(np.eye(6)[0], rng)
+    model = inner.model
+    inner.best_response(np.eye(6)[1], rng)
+    assert inner.model is not model and inner.model.num_timesteps == 128
+
+
+def test_outer_loop_runs_on_the_deep_inner_loop() -> None:
+    mdp, inner = make_inner(warm=True)
+    expert = ap.policy_iteration(mdp, ap.FeatureWeights(np.eye(6)[2])).policy
+    mu_expert = ap.feature_expectations(mdp, expert)
+    result = ap.projection(mu_expert, inner, eps=0.0, max_iterations=2, seed=0)
+    assert result.iterations == 2 and result.gamma == 0.9
+    assert all(record.statistics["environment_steps"] == 128 for record in result.history[1:])
+    assert result.guarantee <= result.margins[0] + 1e-9
