@@ -13,6 +13,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import apprenticeship as ap
+from apprenticeship.demonstrations import _OPTIONAL_KEYS, _REQUIRED_KEYS
+
+MEMBERS = _REQUIRED_KEYS | _OPTIONAL_KEYS
 
 
 def sample_dataset() -> ap.Demonstrations:
@@ -211,19 +214,7 @@ ARRAY_VALUES = st.one_of(
 )
 @given(
     replacements=st.dictionaries(
-        st.sampled_from(
-            [
-                "format",
-                "version",
-                "observations",
-                "actions",
-                "offsets",
-                "terminated",
-                "truncated",
-                "rewards",
-                "metadata",
-            ]
-        ),
+        st.sampled_from(sorted(MEMBERS)),
         ARRAY_VALUES,
         min_size=1,
         max_size=4,
