@@ -165,3 +165,18 @@ def test_recorded_frozenlake_episodes_match_the_sink_model() -> None:
         seed=0,
     )
     assert (np.abs(estimate.mean - exact) <= 4 * estimate.standard_error + 3e-4).all()
+
+
+def test_feature_specs() -> None:
+    from apprenticeship.experiments.learn_gym import parse_feature_spec
+
+    box = gymnasium.make("MountainCar-v0").observation_space
+    assert parse_feature_spec("rbf:3", box).n_features == 9
+    assert parse_feature_spec("tile:2:4", box).n_features == 32
+    assert parse_feature_spec("onehot", gymnasium.spaces.Discrete(7)).n_features == 7
+    with pytest.raises(ValueError, match="unknown feature spec"):
+        parse_feature_spec("fourier", box)
+    with pytest.raises(ValueError, match="integers"):
+        parse_feature_spec("rbf:x", box)
+    with pytest.raises(ValueError, match="Discrete"):
+        parse_feature_spec("onehot", box)

@@ -78,3 +78,32 @@ def test_outer_loop_runs_on_the_deep_inner_loop() -> None:
     assert result.iterations == 2 and result.gamma == 0.9
     assert all(record.statistics["environment_steps"] == 128 for record in result.history[1:])
     assert result.guarantee <= result.margins[0] + 1e-9
+
+
+def test_learn_command_on_a_gymnasium_environment(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    import gymnasium
+
+    from apprenticeship.cli import main
+    from apprenticeship.envs.rollouts import record_demonstrations
+
+    env = gymnasium.make("FrozenLake-v1")
+    mdp = ap.from_gymnasium(env, terminal="sink", gamma=0.95)
+    actions = ap.policy_iteration(mdp, ap.StateRewards(np.eye(17)[15])).policy.deterministic_actions
+    demos = record_demonstrations(env, lambda obs: int(actions[obs]), 20, seed=0)
+    demos.save(tmp_path / "expert.npz")
+    out = tmp_path / "run"
+    arguments = ["learn", "--env", "FrozenLake-v1", "--demos", str(tmp_path / "expert.npz"),
+                 "--features", "onehot", "--inner", "ppo", "--timesteps", "128", "--n-envs", "2",
+                 "--max-iterations", "2", "--evaluation-episodes", "4", "--eps", "0",
+                 "--gamma", "0.95", "--out", str(out), "--json"]  # fmt: skip
+    assert main(arguments) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["iterations"] == 2 and summary["environment_steps"] == 256
+    assert summary["features"] == 16 and summary["demonstrations"] == 20
+    assert (out / "model.zip").stat().st_size > 0
+    assert len(ap.ApprenticeshipResult.load(out).margins) == 3
+    with pytest.raises(SystemExit):
+        main(["learn", "--env", "FrozenLake-v1"])  # no --demos: a clear error, exit 2
+    assert "pass --demos FILE" in capsys.readouterr().err

@@ -220,10 +220,6 @@ def _learn(args: argparse.Namespace) -> int:
 
     from apprenticeship.experiments.learn import TaskConfig, learn
 
-    config = TaskConfig(
-        environment=args.env, size=args.size, macrocell=args.macrocell, states=args.states,
-        actions=args.actions, features=args.features, gamma=args.gamma, seed=args.seed,
-    )  # fmt: skip
     show_progress = not args.json and sys.stderr.isatty()
     context, status = _progress(show_progress, args.algorithm)
     update: IterationCallback | None = None
@@ -232,6 +228,13 @@ def _learn(args: argparse.Namespace) -> int:
 
         def update(record: IterationRecord) -> None:
             show(f"iteration {record.iteration}, margin {record.margin:.4g}")
+
+    if args.env not in ("gridworld", "random", "frozenlake"):
+        return _learn_gymnasium(args, context, update)
+    config = TaskConfig(
+        environment=args.env, size=args.size, macrocell=args.macrocell, states=args.states,
+        actions=args.actions, features=args.random_features, gamma=args.gamma, seed=args.seed,
+    )  # fmt: skip
 
     with context:
         summary, _result, _ = learn(
@@ -275,6 +278,57 @@ def _learn(args: argparse.Namespace) -> int:
     )
     if args.out:
         print(f"wrote {args.out}" + (f" ({len(plots)} plots)" if plots else ""))
+    return 0
+
+
+def _learn_gymnasium(
+    args: argparse.Namespace, context: AbstractContextManager[Any], update: Any
+) -> int:
+    from pathlib import Path
+
+    from apprenticeship.experiments.learn_gym import learn_gymnasium
+
+    if not args.demos:
+        raise ValueError(f"--env {args.env} is a Gymnasium environment: pass --demos FILE")
+    if args.resume:
+        raise ValueError("--resume is not yet supported for Gymnasium environments")
+    with context:
+        summary, _ = learn_gymnasium(
+            args.env,
+            args.demos,
+            args.features,
+            algorithm=args.algorithm.replace("-", "_"),
+            inner=args.inner,
+            warm_start=not args.no_warm_start,
+            gamma=args.gamma,
+            eps=args.eps,
+            max_iterations=args.max_iterations,
+            timesteps=args.timesteps,
+            n_envs=args.n_envs,
+            evaluation_episodes=args.evaluation_episodes,
+            seed=args.seed,
+            callback=update,
+            out=Path(args.out) if args.out else None,
+        )
+    if args.json:
+        print(json.dumps(summary.__dict__))
+        return 0
+    print(
+        f"{summary.environment}: {summary.demonstrations} demonstrations, {summary.features} "
+        f"features; {summary.algorithm} with {summary.inner} "
+        f"({'warm' if summary.warm_start else 'cold'} starts)"
+    )
+    print(
+        f"{summary.iterations} iterations ({summary.stop_reason}), {summary.environment_steps:,} "
+        f"environment steps, {summary.seconds:.1f} s"
+    )
+    print(
+        f"final margin (1 - gamma) t = {summary.scaled_margins[-1]:.4f}; guarantee "
+        f"|J(mixture) - J(expert)| <= {summary.guarantee:.4f} for every ||w||_2 <= 1 "
+        "(Monte Carlo mu: add its standard errors)"
+    )
+    if args.out:
+        print(f"wrote {args.out} (result, summary.json, model.zip)")
     return 0
 
 
@@ -425,15 +479,37 @@ def build_parser() -> argparse.ArgumentParser:
     )
     learn_parser.add_argument(
         "--env",
-        choices=["gridworld", "random", "frozenlake"],
         default="gridworld",
-        help="task (default: the paper's gridworld)",
+        help="gridworld (default), random or frozenlake (tabular, with a known true reward), or "
+        "a Gymnasium id (needs --demos and --features; deep inner loop)",
     )
     learn_parser.add_argument("--size", type=int, default=128, help="gridworld side (128)")
     learn_parser.add_argument("--macrocell", type=int, default=16, help="macrocell side (16)")
     learn_parser.add_argument("--states", type=int, default=500, help="random MDP states (500)")
     learn_parser.add_argument("--actions", type=int, default=4, help="random MDP actions (4)")
-    learn_parser.add_argument("--features", type=int, default=16, help="random MDP features (16)")
+    learn_parser.add_argument(
+        "--random-features", type=int, default=16, help="random MDP features (16)"
+    )
+    deep = learn_parser.add_argument_group("Gymnasium environments (the deep extra)")
+    deep.add_argument("--demos", metavar="FILE", help="expert demonstrations (.npz)")
+    deep.add_argument(
+        "--features",
+        metavar="SPEC",
+        default="onehot",
+        help="onehot (default), rbf[:N] or tile[:TILINGS:TILES]",
+    )
+    deep.add_argument(
+        "--inner", choices=["ppo", "sac", "dqn"], default="ppo", help="forward RL learner (ppo)"
+    )
+    deep.add_argument(
+        "--timesteps", type=int, default=10_000, help="environment steps per iteration (10000)"
+    )
+    deep.add_argument(
+        "--no-warm-start", action="store_true", help="train each iteration from scratch"
+    )
+    deep.add_argument("--n-envs", type=int, default=4, help="training environments (4)")
+    deep.add_argument("--evaluation-episodes", type=int, default=20,
+                      help="Monte Carlo episodes for each mu (20)")  # fmt: skip
     learn_parser.add_argument("--gamma", type=float, default=0.99, help="discount (0.99)")
     learn_parser.add_argument(
         "--algorithm",
