@@ -107,3 +107,28 @@ def test_learn_command_on_a_gymnasium_environment(tmp_path, capsys) -> None:  # 
     with pytest.raises(SystemExit):
         main(["learn", "--env", "FrozenLake-v1"])  # no --demos: a clear error, exit 2
     assert "pass --demos FILE" in capsys.readouterr().err
+
+
+def test_resume_after_a_kill_repeats_the_uninterrupted_history(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    mdp, _ = make_inner(warm=True)
+    expert = ap.policy_iteration(mdp, ap.FeatureWeights(np.eye(6)[2])).policy
+    mu_expert = ap.feature_expectations(mdp, expert)
+    _, whole_inner = make_inner(warm=True)
+    whole = ap.projection(mu_expert, whole_inner, eps=0.0, max_iterations=3, seed=0)
+    # A run killed after iteration 2, checkpointing the inner loop and the result each iteration.
+    _, first_inner = make_inner(warm=True)
+    saved: dict[str, ap.ApprenticeshipResult] = {}
+
+    def checkpoint(partial: ap.ApprenticeshipResult) -> None:
+        first_inner.save_checkpoint(tmp_path / "inner")
+        saved["result"] = ap.ApprenticeshipResult.load(partial.save(tmp_path / "result"))
+
+    ap.projection(mu_expert, first_inner, eps=0.0, max_iterations=2, seed=0, checkpoint=checkpoint)
+    _, resumed_inner = make_inner(warm=True)
+    resumed_inner.load_checkpoint(tmp_path / "inner")
+    resumed = ap.projection(
+        mu_expert, resumed_inner, eps=0.0, max_iterations=3, seed=0, resume=saved["result"]
+    )
+    assert resumed_inner.model.num_timesteps == whole_inner.model.num_timesteps == 384
+    np.testing.assert_allclose(resumed.feature_expectations, whole.feature_expectations, atol=1e-12)
+    np.testing.assert_allclose(resumed.margins, whole.margins, atol=1e-12)

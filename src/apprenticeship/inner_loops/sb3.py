@@ -11,6 +11,12 @@ environments). With ``warm_start=True`` the same model keeps training across out
 DQN) have their replay buffer emptied when the reward changes, since stored rewards belong to
 the old ``w``. With ``warm_start=False`` every response trains a new model from scratch.
 
+Each response is a deterministic function of the model, the weights and the call index: the
+random generators are reseeded and the training episodes restarted at every call (so an episode
+never spans two outer iterations). :meth:`~StableBaselinesInnerLoop.save_checkpoint` and
+:meth:`~StableBaselinesInnerLoop.load_checkpoint` therefore let a killed run, resumed with the
+outer loop's ``resume=``, repeat the uninterrupted history exactly.
+
 The policies it returns are frozen copies (:class:`FrozenPolicy`) of the model's network at that
 iteration, so later training does not change earlier responses.
 """
@@ -18,8 +24,10 @@ iteration, so later training does not change earlier responses.
 from __future__ import annotations
 
 import copy
+import json
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -150,7 +158,7 @@ class StableBaselinesInnerLoop:
             gamma=self._gamma,
             n_episodes=self.evaluation_episodes,
             horizon=self.horizon,
-            seed=int(rng.integers(2**31)),
+            seed=self.seed + 1_000_003 * (self._calls + 1),
         )
         return InnerLoopResponse(
             policy,
@@ -164,13 +172,22 @@ class StableBaselinesInnerLoop:
     def best_response(
         self, weights: np.ndarray, rng: np.random.Generator
     ) -> InnerLoopResponse[Callable[[np.ndarray], np.ndarray]]:
+        from stable_baselines3.common.utils import set_random_seed
+
         start = time.perf_counter()
+        # Every call is a deterministic function of (model, weights, call index): reseed, and
+        # restart the training episodes, so a run resumed from a checkpoint repeats exactly.
+        set_random_seed(self.seed + self._calls)
+        self.training_envs.seed(self.seed + self._calls)
         self.training_envs.env_method("set_weights", np.asarray(weights, dtype=np.float64))
         continuing = self.warm_start and self.model is not None
         if not continuing:
             self.model = self._new_model()
-        elif hasattr(self.model, "replay_buffer") and self.model.replay_buffer is not None:
-            self.model.replay_buffer.reset()  # its rewards belong to the previous w
+        else:
+            if getattr(self.model, "replay_buffer", None) is not None:
+                self.model.replay_buffer.reset()  # its rewards belong to the previous w
+            self.model._last_obs = self.training_envs.reset()
+            self.model._last_episode_starts = np.ones(self.n_envs, dtype=bool)
         self.model.learn(total_timesteps=self.timesteps, reset_num_timesteps=not continuing)
         self._calls += 1
         training_seconds = time.perf_counter() - start
@@ -186,6 +203,24 @@ class StableBaselinesInnerLoop:
                 "model_timesteps": float(self.model.num_timesteps),
             },
         )
+
+    def save_checkpoint(self, path: str | Path) -> None:
+        """Save the model (weights, optimiser, timesteps) and the call count to ``path``."""
+        folder = Path(path)
+        folder.mkdir(parents=True, exist_ok=True)
+        if self.model is not None:
+            self.model.save(folder / "model.zip")
+        (folder / "inner_loop.json").write_text(json.dumps({"calls": self._calls}))
+
+    def load_checkpoint(self, path: str | Path) -> None:
+        """Continue from :meth:`save_checkpoint`: the next response repeats the original run's."""
+        from stable_baselines3 import DQN, PPO, SAC
+
+        folder = Path(path)
+        self._calls = int(json.loads((folder / "inner_loop.json").read_text())["calls"])
+        if (folder / "model.zip").exists():
+            algorithm: Any = {"ppo": PPO, "sac": SAC, "dqn": DQN}[self.learner]
+            self.model = algorithm.load(folder / "model.zip", env=self.training_envs, device="cpu")
 
     def _new_model(self) -> Any:
         from stable_baselines3 import DQN, PPO, SAC
