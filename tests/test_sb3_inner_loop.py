@@ -104,6 +104,10 @@ def test_learn_command_on_a_gymnasium_environment(tmp_path, capsys) -> None:  # 
     assert summary["features"] == 16 and summary["demonstrations"] == 20
     assert (out / "model.zip").stat().st_size > 0
     assert len(ap.ApprenticeshipResult.load(out).margins) == 3
+    # Resume the saved run to 3 iterations: its first ones are kept, one more is added.
+    assert main([*arguments, "--max-iterations", "3", "--resume"]) == 0  # the later flag wins
+    resumed = json.loads(capsys.readouterr().out)
+    assert resumed["iterations"] == 3 and resumed["margins"][:3] == summary["margins"]
     with pytest.raises(SystemExit):
         main(["learn", "--env", "FrozenLake-v1"])  # no --demos: a clear error, exit 2
     assert "pass --demos FILE" in capsys.readouterr().err

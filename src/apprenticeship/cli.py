@@ -290,8 +290,6 @@ def _learn_gymnasium(
 
     if not args.demos:
         raise ValueError(f"--env {args.env} is a Gymnasium environment: pass --demos FILE")
-    if args.resume:
-        raise ValueError("--resume is not yet supported for Gymnasium environments")
     with context:
         summary, _ = learn_gymnasium(
             args.env,
@@ -309,6 +307,7 @@ def _learn_gymnasium(
             seed=args.seed,
             callback=update,
             out=Path(args.out) if args.out else None,
+            resume=args.resume,
         )
     if args.json:
         print(json.dumps(summary.__dict__))

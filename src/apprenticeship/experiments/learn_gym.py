@@ -100,8 +100,14 @@ def learn_gymnasium(
     learner_kwargs: dict[str, Any] | None = None,
     callback: IterationCallback | None = None,
     out: Path | None = None,
+    resume: bool = False,
 ) -> tuple[GymLearnSummary, ApprenticeshipResult]:
-    """Run one deep apprenticeship experiment; ``eps`` is on the ``(1 - gamma)``-scaled axis."""
+    """Run one deep apprenticeship experiment; ``eps`` is on the ``(1 - gamma)``-scaled axis.
+
+    With ``out`` the result and the inner loop's checkpoint (``out/inner``: model, call count)
+    are saved after every iteration; ``resume=True`` continues the run saved there and repeats
+    the history an uninterrupted run would have had.
+    """
     import gymnasium
 
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
@@ -127,6 +133,18 @@ def learn_gymnasium(
         learner_kwargs=learner_kwargs,
     )
     scale = 1.0 - gamma
+    previous = None
+    if resume:
+        if out is None or not (out / "inner" / "inner_loop.json").exists():
+            raise ValueError("resume needs --out DIR holding an earlier run's checkpoint")
+        previous = ApprenticeshipResult.load(out)
+        inner_loop.load_checkpoint(out / "inner")
+
+    def checkpoint(partial: ApprenticeshipResult) -> None:
+        if out is not None:
+            inner_loop.save_checkpoint(out / "inner")
+            partial.save(out)
+
     result = apprenticeship_learning(
         mu_expert,
         inner_loop,
@@ -135,6 +153,8 @@ def learn_gymnasium(
         max_iterations=max_iterations,
         seed=seed,
         callback=callback,
+        resume=previous,
+        checkpoint=checkpoint,
     )
     summary = GymLearnSummary(
         environment=env_id,
