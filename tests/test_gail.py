@@ -67,3 +67,25 @@ def test_gail_loop_runs_and_logs() -> None:
         0 <= a <= 1 for a in log.discriminator_accuracy
     )
     assert len(log.learner_return) == 2
+
+
+def test_learn_command_runs_gail(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from apprenticeship.cli import main
+    from apprenticeship.envs.rollouts import record_demonstrations
+
+    env = gymnasium.make("FrozenLake-v1")
+    mdp = ap.from_gymnasium(env, terminal="sink", gamma=0.95)
+    actions = ap.policy_iteration(mdp, ap.StateRewards(np.eye(17)[15])).policy.deterministic_actions
+    record_demonstrations(env, lambda obs: int(actions[obs]), 10, seed=0).save(tmp_path / "d.npz")
+    arguments = ["learn", "--env", "FrozenLake-v1", "--demos", str(tmp_path / "d.npz"),
+                 "--algorithm", "gail", "--timesteps", "128", "--n-envs", "2",
+                 "--max-iterations", "2", "--out", str(tmp_path / "gail"), "--json"]  # fmt: skip
+    assert main(arguments) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["environment_steps"] == [128, 256] and len(summary["learner_return"]) == 2
+    assert (tmp_path / "gail" / "model.zip").exists()
+    with pytest.raises(SystemExit):
+        main(["learn", "--algorithm", "gail"])
+    assert "needs a Gymnasium environment" in capsys.readouterr().err

@@ -231,6 +231,8 @@ def _learn(args: argparse.Namespace) -> int:
 
     if args.env not in ("gridworld", "random", "frozenlake"):
         return _learn_gymnasium(args, context, update)
+    if args.algorithm == "gail":
+        raise ValueError("--algorithm gail needs a Gymnasium environment (--env ENV_ID --demos)")
     config = TaskConfig(
         environment=args.env, size=args.size, macrocell=args.macrocell, states=args.states,
         actions=args.actions, features=args.random_features, gamma=args.gamma, seed=args.seed,
@@ -290,6 +292,8 @@ def _learn_gymnasium(
 
     if not args.demos:
         raise ValueError(f"--env {args.env} is a Gymnasium environment: pass --demos FILE")
+    if args.algorithm == "gail":
+        return _learn_gail(args)
     with context:
         summary, _ = learn_gymnasium(
             args.env,
@@ -328,6 +332,50 @@ def _learn_gymnasium(
     )
     if args.out:
         print(f"wrote {args.out} (result, summary.json, model.zip)")
+    return 0
+
+
+def _learn_gail(args: argparse.Namespace) -> int:
+    import gymnasium
+
+    import apprenticeship.envs  # noqa: F401 - registers the package's environments
+    from apprenticeship.algorithms.gail import gail
+    from apprenticeship.demonstrations import load_demonstrations
+
+    model, _, log = gail(
+        lambda: gymnasium.make(args.env),
+        load_demonstrations(args.demos),
+        rounds=args.max_iterations,
+        steps=args.timesteps,
+        n_envs=args.n_envs,
+        gamma=args.gamma,
+        seed=args.seed,
+    )
+    summary = {
+        "environment": args.env,
+        "algorithm": "gail",
+        "iterations": len(log.environment_steps),
+        "environment_steps": log.environment_steps,
+        "discriminator_accuracy": log.discriminator_accuracy,
+        "learner_return": log.learner_return,
+    }
+    if args.out:
+        from pathlib import Path
+
+        folder = Path(args.out)
+        folder.mkdir(parents=True, exist_ok=True)
+        model.save(folder / "model.zip")
+        (folder / "summary.json").write_text(json.dumps(summary, indent=2))
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    for round_index, (steps, accuracy, value) in enumerate(
+        zip(log.environment_steps, log.discriminator_accuracy, log.learner_return, strict=True)
+    ):
+        print(
+            f"round {round_index + 1}: {steps:,} steps, discriminator accuracy {accuracy:.3f}, "
+            f"learner return {value:.3f}"
+        )
     return 0
 
 
@@ -512,9 +560,9 @@ def build_parser() -> argparse.ArgumentParser:
     learn_parser.add_argument("--gamma", type=float, default=0.99, help="discount (0.99)")
     learn_parser.add_argument(
         "--algorithm",
-        choices=["projection", "max-margin"],
+        choices=["projection", "max-margin", "gail"],
         default="projection",
-        help="outer loop (projection)",
+        help="outer loop (projection); gail only for Gymnasium environments",
     )
     learn_parser.add_argument(
         "--demonstrations", "-m", type=int, default=100, help="expert trajectories m (100)"

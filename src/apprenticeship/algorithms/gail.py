@@ -201,6 +201,8 @@ def _mean_return(model: Any, env_fn: Callable[[], gym.Env[Any, Any]], seed: int)
         total, done = 0.0, False
         while not done:
             action, _ = model.predict(observation, deterministic=True)
+            if isinstance(env.action_space, gym.spaces.Discrete):
+                action = int(action)  # toy-text environments index dicts by the action
             observation, reward, terminated, truncated, _ = env.step(action)
             total += float(reward)
             done = terminated or truncated
