@@ -16,7 +16,7 @@ import numpy as np
 
 from apprenticeship._validation import check_positive_int
 from apprenticeship.algorithms.learner import IterationCallback, apprenticeship_learning
-from apprenticeship.algorithms.result import ApprenticeshipResult
+from apprenticeship.algorithms.result import ApprenticeshipResult, RunOutcome
 from apprenticeship.bounds import achieved_accuracy, sample_bound
 from apprenticeship.demonstrations import rollout
 from apprenticeship.feature_expectations import (
@@ -83,7 +83,7 @@ def build_task(config: TaskConfig) -> tuple[TabularMDP, np.ndarray]:
 
 
 @dataclass(frozen=True)
-class LearnSummary:
+class LearnSummary(RunOutcome):
     """What ``apprenticeship learn`` reports (also its ``--json`` output)."""
 
     environment: str
@@ -92,13 +92,6 @@ class LearnSummary:
     features: int
     demonstrations: int
     horizon: int
-    iterations: int
-    margins: list[float]
-    scaled_margins: list[float]
-    converged: bool
-    stop_reason: str
-    guarantee: float
-    scaled_guarantee: float
     performance_mixture: float
     performance_best: float
     expert_value: float
@@ -171,13 +164,7 @@ def learn(
         features=mdp.n_features,
         demonstrations=demonstrations,
         horizon=horizon,
-        iterations=result.iterations,
-        margins=result.margins,
-        scaled_margins=[scale * margin for margin in result.margins],
-        converged=result.converged,
-        stop_reason=result.stop_reason,
-        guarantee=result.guarantee,
-        scaled_guarantee=scale * result.guarantee,
+        **asdict(RunOutcome.of(result, mdp.gamma)),
         performance_mixture=mixture_value / expert_value,
         performance_best=best_value / expert_value,
         expert_value=expert_value,

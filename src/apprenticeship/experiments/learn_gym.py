@@ -20,7 +20,7 @@ from typing import Any, Literal
 import numpy as np
 
 from apprenticeship.algorithms.learner import IterationCallback, apprenticeship_learning
-from apprenticeship.algorithms.result import ApprenticeshipResult
+from apprenticeship.algorithms.result import ApprenticeshipResult, RunOutcome
 from apprenticeship.demonstrations import load_demonstrations
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.features import (
@@ -59,7 +59,7 @@ def parse_feature_spec(
 
 
 @dataclass(frozen=True)
-class GymLearnSummary:
+class GymLearnSummary(RunOutcome):
     """What ``apprenticeship learn --env ENV_ID`` reports (also its ``--json`` output)."""
 
     environment: str
@@ -68,13 +68,6 @@ class GymLearnSummary:
     warm_start: bool
     features: int
     demonstrations: int
-    iterations: int
-    margins: list[float]
-    scaled_margins: list[float]
-    converged: bool
-    stop_reason: str
-    guarantee: float
-    scaled_guarantee: float
     environment_steps: int
     seconds: float
 
@@ -163,13 +156,7 @@ def learn_gymnasium(
         warm_start=warm_start,
         features=features.n_features,
         demonstrations=len(demonstrations),
-        iterations=result.iterations,
-        margins=result.margins,
-        scaled_margins=[scale * margin for margin in result.margins],
-        converged=result.converged,
-        stop_reason=result.stop_reason,
-        guarantee=result.guarantee,
-        scaled_guarantee=scale * result.guarantee,
+        **asdict(RunOutcome.of(result, gamma)),
         environment_steps=int(
             sum(record.statistics.get("environment_steps", 0.0) for record in result.history)
         ),
