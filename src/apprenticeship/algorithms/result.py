@@ -125,9 +125,14 @@ class ApprenticeshipResult:
             raise TypeError("mixture_policy() needs TabularPolicy components; use mixture_weights")
         return MixturePolicy(list(self.policies), self.mixture_weights)
 
+    def values(self, weights: npt.ArrayLike) -> np.ndarray:
+        """``J(pi_i) = w . mu_i`` of every policy for the reward ``w . phi`` (exact when the
+        inner loop's ``mu`` is); the mixture's is ``mixture_weights @ values(w)``."""
+        return np.asarray(self.feature_expectations @ np.asarray(weights, np.float64))
+
     def best_policy_index(self, true_weights: npt.ArrayLike) -> int:
         """The index of the policy with the highest ``w* . mu_i`` (the paper's "inspection")."""
-        return int(np.argmax(self.feature_expectations @ np.asarray(true_weights, np.float64)))
+        return int(np.argmax(self.values(true_weights)))
 
     def __repr__(self) -> str:
         return (

@@ -21,7 +21,6 @@ from apprenticeship.bounds import achieved_accuracy, sample_bound
 from apprenticeship.demonstrations import rollout
 from apprenticeship.feature_expectations import (
     empirical_feature_expectations,
-    expected_return,
     feature_expectations,
     truncation_error_bound,
     truncation_horizon,
@@ -152,11 +151,12 @@ def learn(
         resume=previous,
         checkpoint=checkpoint,
     )
-    expert_value = expected_return(mdp, expert, true_weights)
-    mixture_value = expected_return(mdp, result.mixture_policy(), true_weights)
-    best = result.policies[result.best_policy_index(true_weights)]
-    best_value = expected_return(mdp, best, true_weights)
+    # The inner loop's mu_i are exact, so J(pi_i) = w* . mu_i needs no further solves.
     exact_expert_mu = feature_expectations(mdp, expert)
+    expert_value = float(exact_expert_mu @ true_weights)
+    values = result.values(true_weights)
+    mixture_value = float(result.mixture_weights @ values)
+    best_value = float(values.max())
     summary = LearnSummary(
         environment=config.environment,
         algorithm=algorithm,

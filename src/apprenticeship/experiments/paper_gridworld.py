@@ -152,7 +152,7 @@ def fig4_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
         )
         # Exact values from the exact mu_i: J(pi_i) = w* . mu_i (the dropped features have
         # zero true weight), and the mixture's is sum_i lambda_i J(pi_i).
-        values = run.feature_expectations @ model_weights
+        values = run.values(model_weights)
         result["performance_best"] = float(values.max()) / expert_value
         result["performance_mixture"] = float(run.mixture_weights @ values) / expert_value
         result["iterations"] = run.iterations
