@@ -73,7 +73,7 @@ def cartpole_expert(observation: np.ndarray) -> int:
 
 def make_tasks() -> dict[str, Task]:
     from apprenticeship.envs.highway import HighwayFeatures, expert_policy
-    from apprenticeship.experiments.paper_highway import STYLES
+    from apprenticeship.experiments.reproductions.highway import STYLES
 
     highway = Task(
         env_id="apprenticeship/HighwayVector-v0",
@@ -168,7 +168,7 @@ def run_apprenticeship(
 
 
 def run_gail(task: Task, demos: ap.Demonstrations, args: argparse.Namespace) -> dict[str, Any]:
-    from apprenticeship.algorithms.gail import gail
+    from apprenticeship.baselines.gail import gail
 
     rounds = 4 * args.iterations
     start = time.perf_counter()
@@ -191,7 +191,7 @@ def run_gail(task: Task, demos: ap.Demonstrations, args: argparse.Namespace) -> 
 
 
 def run_bc(task: Task, demos: ap.Demonstrations, args: argparse.Namespace) -> dict[str, Any]:
-    from apprenticeship.algorithms.bc import behavioral_cloning_network
+    from apprenticeship.baselines.cloning import behavioral_cloning_network
 
     env = task.make()
     start = time.perf_counter()

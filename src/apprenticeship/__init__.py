@@ -11,7 +11,6 @@ from apprenticeship.algorithms import (
     HullProjection,
     IterationRecord,
     LPALResult,
-    MaxEntResult,
     MaxMarginStep,
     MWALGuarantee,
     ProjectionStep,
@@ -19,8 +18,6 @@ from apprenticeship.algorithms import (
     lpal,
     max_margin,
     max_margin_step,
-    maxent_dual,
-    maxent_irl,
     mwal,
     mwal_guarantee,
     nearest_point_in_hull,
@@ -69,6 +66,7 @@ from apprenticeship.inner_loops import (
     ReplayInnerLoop,
     TabularInnerLoop,
 )
+from apprenticeship.irl import MaxEntResult, maxent_dual, maxent_irl
 from apprenticeship.mdp import (
     FeatureWeights,
     StateActionRewards,
@@ -82,13 +80,13 @@ from apprenticeship.metrics import (
     misprediction_rate,
 )
 from apprenticeship.planning import PlanningResult, policy_iteration, policy_values, value_iteration
-from apprenticeship.policies import MixturePolicy, TabularPolicy
-from apprenticeship.soft_planning import (
+from apprenticeship.planning.soft import (
     SoftPlanningResult,
     soft_occupancy_measure,
     soft_policy_iteration,
     soft_value_iteration,
 )
+from apprenticeship.policies import MixturePolicy, TabularPolicy
 from apprenticeship.worlds import (
     Objectworld,
     from_gymnasium,

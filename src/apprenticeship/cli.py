@@ -344,7 +344,7 @@ def _learn_gail(args: argparse.Namespace) -> int:
     import gymnasium
 
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
-    from apprenticeship.algorithms.gail import gail
+    from apprenticeship.baselines.gail import gail
     from apprenticeship.demonstrations import load_demonstrations
 
     model, _, log = gail(
@@ -385,7 +385,7 @@ def _learn_gail(args: argparse.Namespace) -> int:
 
 
 def _make_plots(directory: Any) -> list[str]:
-    from apprenticeship.plotting import plot_run
+    from apprenticeship.experiments.plots import plot_run
 
     try:
         paths = plot_run(directory)
@@ -398,7 +398,7 @@ def _make_plots(directory: Any) -> list[str]:
 def _plot(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from apprenticeship.plotting import plot_run
+    from apprenticeship.experiments.plots import plot_run
 
     for path in plot_run(Path(args.directory)):
         print(path)
@@ -409,7 +409,7 @@ def _reproduce_gridworld(args: argparse.Namespace) -> int:
     from dataclasses import replace
     from pathlib import Path
 
-    from apprenticeship.experiments.paper_gridworld import (
+    from apprenticeship.experiments.reproductions.gridworld import (
         GridworldReproduction,
         format_report,
         reproduce_gridworld,
@@ -441,7 +441,7 @@ def _reproduce_gridworld(args: argparse.Namespace) -> int:
 def _reproduce_highway(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from apprenticeship.experiments.paper_highway import format_table, reproduce_highway
+    from apprenticeship.experiments.reproductions.highway import format_table, reproduce_highway
 
     out = Path(args.out)
     summary = reproduce_highway(

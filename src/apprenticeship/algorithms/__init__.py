@@ -1,11 +1,9 @@
 """Apprenticeship-learning algorithms: the outer loops (projection, max-margin, MWAL), their pure
-update steps, LPAL and MaxEnt / MCE IRL. GAIL and deep behavioural cloning (torch) live in
-``apprenticeship.algorithms.gail`` and ``.bc`` and are not imported here."""
+update steps, the mixture (nearest point of the hull), LPAL and the result types."""
 
 from apprenticeship.algorithms.learner import apprenticeship_learning, max_margin, projection
 from apprenticeship.algorithms.lpal import LPALResult, lpal, lpal_constraints
 from apprenticeship.algorithms.max_margin import MaxMarginStep, max_margin_step
-from apprenticeship.algorithms.maxent import MaxEntResult, maxent_dual, maxent_irl
 from apprenticeship.algorithms.mixing import HullProjection, nearest_point_in_hull
 from apprenticeship.algorithms.mwal import (
     MWALGuarantee,
@@ -23,7 +21,6 @@ __all__ = [
     "IterationRecord",
     "LPALResult",
     "MWALGuarantee",
-    "MaxEntResult",
     "MaxMarginStep",
     "ProjectionStep",
     "apprenticeship_learning",
@@ -31,8 +28,6 @@ __all__ = [
     "lpal_constraints",
     "max_margin",
     "max_margin_step",
-    "maxent_dual",
-    "maxent_irl",
     "mwal",
     "mwal_guarantee",
     "mwal_iterations",

@@ -92,7 +92,7 @@ def expert_policy(
     function of observations of either type: one observation gives an int, a batch an array.
 
     Example:
-        >>> from apprenticeship.experiments.paper_highway import STYLES
+        >>> from apprenticeship.experiments.reproductions.highway import STYLES
         >>> drive = expert_policy(STYLES["right lane nice"])
         >>> drive(np.array([2, 10, 10, 10]))  # middle lane, empty road: go right
         2

@@ -48,7 +48,7 @@ truncated ``mu_E`` (their known limitation, kept visible rather than patched).
   the largest row norm, so the fold stays in the model's range; a common scale changes no LP
   optimum) and ``mu_E`` folded alike.
 * ``"maxent"``, ``"mce"``: MaxEnt IRL (Ziebart et al. 2008) and maximum causal entropy IRL
-  (Ziebart 2010) (:func:`~apprenticeship.algorithms.maxent.maxent_irl`, ``causal=False`` and
+  (Ziebart 2010) (:func:`~apprenticeship.irl.maxent.maxent_irl`, ``causal=False`` and
   ``True``, L2 penalty ``maxent_l2``: without one the dual has no maximiser for an optimal
   expert and ``theta`` diverges); scored, as in the objectworld literature, by the policy that
   is optimal for the learned reward ``Phi theta`` (exact policy iteration). The learned soft
@@ -58,7 +58,7 @@ truncated ``mu_E`` (their known limitation, kept visible rather than patched).
   for the lingering that the expert's cautious route needs, and a greedy planner lingers
   forever instead of reaching the goal.
 * ``"deep_maxent"``: deep maximum causal entropy IRL (Wulfmeier et al. 2015,
-  :func:`~apprenticeship.algorithms.deep_maxent.deep_maxent_irl`): a ReLU network of the
+  :func:`~apprenticeship.irl.deep_maxent.deep_maxent_irl`): a ReLU network of the
   features as the reward, the only nonlinear reward class here; scored like MaxEnt by the
   optimal policy for its learned reward. It fits infinite-horizon visitations (with a short
   objectworld horizon its occupancy, like projection's ``mu``, cannot match the demonstrations).
@@ -111,10 +111,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from apprenticeship._validation import check_positive_int
-from apprenticeship.algorithms.deep_maxent import deep_maxent_irl
 from apprenticeship.algorithms.learner import apprenticeship_learning
 from apprenticeship.algorithms.lpal import lpal
-from apprenticeship.algorithms.maxent import maxent_irl
 from apprenticeship.algorithms.mwal import Fold, mwal
 from apprenticeship.baselines import (
     mimic_the_expert,
@@ -129,6 +127,8 @@ from apprenticeship.feature_expectations import (
     truncation_horizon,
 )
 from apprenticeship.inner_loops.tabular import TabularInnerLoop
+from apprenticeship.irl.deep_maxent import deep_maxent_irl
+from apprenticeship.irl.maxent import maxent_irl
 from apprenticeship.mdp import StateRewards, TabularMDP
 from apprenticeship.metrics import expected_value_difference, misprediction_rate
 from apprenticeship.planning import policy_iteration
@@ -887,7 +887,7 @@ def plot_compare(table: Mapping[str, Any], out: Path) -> list[Path]:
         table: :func:`summarize`'s table.
         out: the directory to write to.
     """
-    from apprenticeship.plotting import _pyplot
+    from apprenticeship.experiments.plots import _pyplot
 
     plt = _pyplot()
     paths = []

@@ -191,7 +191,7 @@ def soft_value_iteration(
     Example:
         >>> import numpy as np
         >>> import apprenticeship as ap
-        >>> from apprenticeship.soft_planning import soft_value_iteration
+        >>> from apprenticeship.planning.soft import soft_value_iteration
         >>> mdp = ap.gridworld(size=8, macrocell_size=4, gamma=0.9)
         >>> result = soft_value_iteration(mdp, [1.0, 0.0, 0.0, 0.0])
         >>> result.converged, result.policy.probabilities.shape
@@ -228,7 +228,7 @@ def soft_policy_iteration(
     Example:
         >>> import numpy as np
         >>> import apprenticeship as ap
-        >>> from apprenticeship.soft_planning import soft_policy_iteration, soft_value_iteration
+        >>> from apprenticeship.planning.soft import soft_policy_iteration, soft_value_iteration
         >>> mdp = ap.random_mdp(20, 3, 4, seed=0)
         >>> newton = soft_policy_iteration(mdp, [1.0, 0.0, 0.5, 0.0], tol=1e-9)
         >>> slow = soft_value_iteration(mdp, [1.0, 0.0, 0.5, 0.0], tol=1e-9)
@@ -264,7 +264,7 @@ def soft_occupancy_measure(
 
     Example:
         >>> import apprenticeship as ap
-        >>> from apprenticeship.soft_planning import soft_occupancy_measure, soft_value_iteration
+        >>> from apprenticeship.planning.soft import soft_occupancy_measure, soft_value_iteration
         >>> mdp = ap.gridworld(size=8, macrocell_size=4, gamma=0.9)
         >>> result = soft_value_iteration(mdp, [1.0, 0.0, 0.0, 0.0], horizon=3)
         >>> round(float(soft_occupancy_measure(mdp, result).sum()), 10)  # 1 + 0.9 + 0.81

@@ -354,7 +354,7 @@ def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
 
 
 def _plot(out: Path, summary: Mapping[str, Any], settings: GridworldReproduction) -> None:
-    from apprenticeship.plotting import _pyplot
+    from apprenticeship.experiments.plots import _pyplot
 
     plt = _pyplot()
     figure, axis = plt.subplots(figsize=(7, 5))

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import apprenticeship as ap
-from apprenticeship.algorithms.deep_maxent import (
+from apprenticeship.irl.deep_maxent import (
     _Network,
     deep_maxent_irl,
     state_visitation,
 )
-from apprenticeship.soft_planning import soft_occupancy_measure, soft_policy_iteration
+from apprenticeship.planning.soft import soft_occupancy_measure, soft_policy_iteration
 
 
 def dual(mdp: ap.TabularMDP, rewards: np.ndarray, visitation: np.ndarray) -> float:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import apprenticeship as ap
-from apprenticeship.algorithms.maxent import MaxEntResult, maxent_dual, maxent_irl
-from apprenticeship.soft_planning import (
+from apprenticeship.irl.maxent import MaxEntResult, maxent_dual, maxent_irl
+from apprenticeship.planning.soft import (
     SoftPlanningResult,
     soft_occupancy_measure,
     soft_policy_iteration,
@@ -361,7 +361,7 @@ def test_mce_with_state_action_features_recovers_the_expert_feature_expectations
     mdp = ap.TabularMDP(base.transitions, features, base.initial, base.gamma)
     assert mdp.state_action_features
     theta = np.array([1.0, -0.5, 0.3, 0.0])
-    from apprenticeship.soft_planning import soft_policy_iteration
+    from apprenticeship.planning.soft import soft_policy_iteration
 
     expert = soft_policy_iteration(mdp, ap.FeatureWeights(theta)).policy
     mu_expert = ap.feature_expectations(mdp, expert)

@@ -5,7 +5,7 @@ the dual
 
     ``g(theta) = theta . mu_E - E_{s_0 ~ D}[V_theta(s_0)] - (l2 / 2) ||theta||^2``
 
-with ``V_theta`` the soft value of :mod:`apprenticeship.soft_planning` (infinite horizon, or
+with ``V_theta`` the soft value of :mod:`apprenticeship.planning.soft` (infinite horizon, or
 ``V_0`` of horizon ``H`` with the matching finite-horizon ``mu_E = E[sum_{t<H} gamma^t
 phi(s_t)]``). ``E_D[V_theta]`` is convex in ``theta`` (a maximum of affine functions in the
 causal case; a composition of convex non-decreasing log-sum-exps in the non-causal one), so
@@ -79,13 +79,13 @@ from apprenticeship._validation import as_float_vector, check_finite, check_posi
 from apprenticeship.demonstrations import Demonstrations
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.mdp import FeatureWeights, TabularMDP
-from apprenticeship.policies import TabularPolicy
-from apprenticeship.soft_planning import (
+from apprenticeship.planning.soft import (
     SoftPlanningResult,
     soft_occupancy_measure,
     soft_policy_iteration,
     soft_value_iteration,
 )
+from apprenticeship.policies import TabularPolicy
 
 Planner = Literal["auto", "policy_iteration", "value_iteration"]
 
@@ -232,8 +232,8 @@ def maxent_irl(
     Example:
         >>> import numpy as np
         >>> import apprenticeship as ap
-        >>> from apprenticeship.algorithms.maxent import maxent_irl
-        >>> from apprenticeship.soft_planning import soft_policy_iteration
+        >>> from apprenticeship.irl.maxent import maxent_irl
+        >>> from apprenticeship.planning.soft import soft_policy_iteration
         >>> mdp = ap.random_mdp(20, 3, 4, seed=0)
         >>> expert = soft_policy_iteration(mdp, [2.0, -1.0, 0.5, 0.0]).policy
         >>> mu_expert = ap.feature_expectations(mdp, expert)
@@ -347,7 +347,7 @@ def maxent_dual(
     Example:
         >>> import numpy as np
         >>> import apprenticeship as ap
-        >>> from apprenticeship.algorithms.maxent import maxent_dual
+        >>> from apprenticeship.irl.maxent import maxent_dual
         >>> mdp = ap.random_mdp(10, 2, 3, seed=1)
         >>> value, gradient = maxent_dual(mdp, np.ones(3), np.zeros(3))
         >>> bool(np.isclose(value, -np.log(2) / (1 - mdp.gamma))), gradient.shape  # theta = 0

@@ -142,7 +142,7 @@ def test_vector_environment_matches_the_model() -> None:
     from gymnasium.utils.env_checker import check_env
 
     import apprenticeship.envs as envs
-    from apprenticeship.experiments.paper_highway import STYLES
+    from apprenticeship.experiments.reproductions.highway import STYLES
 
     env = gymnasium.make("apprenticeship/HighwayVector-v0", reward_weights=STYLES["nice"])
     check_env(env.unwrapped)

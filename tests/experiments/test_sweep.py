@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from apprenticeship.experiments.paper_gridworld import fig3_cell, fig4_cell
+from apprenticeship.experiments.reproductions.gridworld import fig3_cell, fig4_cell
 from apprenticeship.experiments.sweep import Cell, load_store, run_sweep
 
 

@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 gymnasium = pytest.importorskip("gymnasium")
 
-from apprenticeship.algorithms.bc import behavioral_cloning_network  # noqa: E402
+from apprenticeship.baselines.cloning import behavioral_cloning_network  # noqa: E402
 from apprenticeship.envs.rollouts import record_demonstrations  # noqa: E402
 
 

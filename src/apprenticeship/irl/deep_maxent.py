@@ -2,7 +2,7 @@
 
 The reward is a small neural network of the state features, ``r(s) = f_theta(phi(s))`` (ReLU
 hidden layers, a linear output), and the objective is the maximum causal entropy dual of
-:mod:`apprenticeship.algorithms.maxent` with ``r`` in place of ``Phi theta``:
+:mod:`apprenticeship.irl.maxent` with ``r`` in place of ``Phi theta``:
 
     g(r) = r . rho_E - E_{s0 ~ D}[V_r(s0)],   dg / dr(s) = rho_E(s) - d_r(s),
 
@@ -32,12 +32,12 @@ from apprenticeship._validation import SeedLike, as_generator, check_positive_in
 from apprenticeship.demonstrations import Demonstrations
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.mdp import StateRewards, TabularMDP
-from apprenticeship.policies import TabularPolicy
-from apprenticeship.soft_planning import (
+from apprenticeship.planning.soft import (
     SoftPlanningResult,
     soft_occupancy_measure,
     soft_policy_iteration,
 )
+from apprenticeship.policies import TabularPolicy
 
 
 @dataclass(frozen=True, eq=False)

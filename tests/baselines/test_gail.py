@@ -11,7 +11,7 @@ pytest.importorskip("torch")
 pytest.importorskip("stable_baselines3")
 gymnasium = pytest.importorskip("gymnasium")
 
-from apprenticeship.algorithms.gail import Discriminator, encode, expert_pairs, gail  # noqa: E402
+from apprenticeship.baselines.gail import Discriminator, encode, expert_pairs, gail  # noqa: E402
 from apprenticeship.envs import TabularEnv  # noqa: E402
 
 

@@ -1,0 +1,7 @@
+"""Successor inverse RL on tabular models: MaxEnt / maximum causal entropy IRL (linear rewards)
+and deep MaxEnt IRL (a numpy network reward)."""
+
+from apprenticeship.irl.deep_maxent import DeepMaxEntResult, deep_maxent_irl
+from apprenticeship.irl.maxent import MaxEntResult, maxent_dual, maxent_irl
+
+__all__ = ["DeepMaxEntResult", "MaxEntResult", "deep_maxent_irl", "maxent_dual", "maxent_irl"]

@@ -1,0 +1,35 @@
+"""Forward planning on a :class:`~apprenticeship.mdp.TabularMDP`.
+
+* :mod:`apprenticeship.planning.exact`: value iteration, (modified) policy iteration and exact
+  policy evaluation for ``max`` Bellman backups.
+* :mod:`apprenticeship.planning.soft`: soft (log-sum-exp) value and policy iteration and the soft
+  policy's occupancy, the forward problem of MaxEnt / maximum causal entropy IRL.
+"""
+
+from apprenticeship.planning.exact import (
+    PlanningCallback,
+    PlanningResult,
+    policy_iteration,
+    policy_values,
+    value_iteration,
+    value_scale,
+)
+from apprenticeship.planning.soft import (
+    SoftPlanningResult,
+    soft_occupancy_measure,
+    soft_policy_iteration,
+    soft_value_iteration,
+)
+
+__all__ = [
+    "PlanningCallback",
+    "PlanningResult",
+    "SoftPlanningResult",
+    "policy_iteration",
+    "policy_values",
+    "soft_occupancy_measure",
+    "soft_policy_iteration",
+    "soft_value_iteration",
+    "value_iteration",
+    "value_scale",
+]
