@@ -1,4 +1,6 @@
 # Quickstart: `make run` (set up + the main job) and `make test` (set up + the whole test suite).
+# Edit-test loop: `make test-fast` runs pytest without the tests marked `slow` (network training,
+# SB3, Ray, the paper reproductions, compare runs); `make test` still runs everything.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -6,7 +8,7 @@ STAMP := $(VENV)/.installed
 BENCH_VENV := .venv-bench
 BENCH_STAMP := $(BENCH_VENV)/.installed
 
-.PHONY: run test bench clean
+.PHONY: run test test-fast bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "Python 3.10+ is required"'
@@ -21,12 +23,18 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/apprenticeship learn --out runs/gridworld
 
-## test: set up and run the whole suite: pytest (exit code 5, "no tests", is an error), ruff, mypy
+## test: set up and run the whole suite: pytest (exit code 5, "no tests", is an error), the
+## import-linter layer contracts of pyproject.toml, ruff, mypy
 test: $(STAMP)
 	$(BIN)/python -m pytest
+	$(BIN)/lint-imports
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 	$(BIN)/mypy
+
+## test-fast: the fast tier for the edit-test loop: pytest -m "not slow" (no ruff, mypy, lint)
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "not slow"
 
 $(BENCH_STAMP): pyproject.toml
 	$(PYTHON) -m venv $(BENCH_VENV)

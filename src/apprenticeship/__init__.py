@@ -1,11 +1,17 @@
 """apprenticeship: apprenticeship learning via inverse reinforcement learning (Abbeel & Ng 2004).
 
-The public API is re-exported here; nothing is defined in this module. Only numpy and scipy are
-imported on ``import apprenticeship``.
+The public API is re-exported here; only ``__version__`` (read from the installed package's
+metadata) is defined in this module. Only numpy and scipy are imported on ``import apprenticeship``.
+``DIRECT_SOLVER_MAX_STATES`` and ``PROBABILITY_ATOL`` stay importable here as attributes but are
+tuning constants of the engine, not listed in ``__all__``.
 """
 
-from apprenticeship._linear import DIRECT_SOLVER_MAX_STATES
-from apprenticeship._validation import PROBABILITY_ATOL
+from importlib.metadata import PackageNotFoundError as _PackageNotFoundError
+from importlib.metadata import version as _distribution_version
+
+# Re-exported as attributes only (the ``as`` says so to ruff and mypy), not part of ``__all__``.
+from apprenticeship._linear import DIRECT_SOLVER_MAX_STATES as DIRECT_SOLVER_MAX_STATES
+from apprenticeship._validation import PROBABILITY_ATOL as PROBABILITY_ATOL
 from apprenticeship.algorithms import (
     ApprenticeshipResult,
     HullProjection,
@@ -99,11 +105,12 @@ from apprenticeship.worlds import (
     sample_sparse_weights,
 )
 
-__version__ = "0.1.0"
+try:
+    __version__ = _distribution_version("apprenticeship")
+except _PackageNotFoundError:  # run from a source tree that was never installed
+    __version__ = "0+unknown"
 
 __all__ = [
-    "DIRECT_SOLVER_MAX_STATES",
-    "PROBABILITY_ATOL",
     "ApprenticeshipResult",
     "Bounds",
     "CallableFeatures",

@@ -398,6 +398,7 @@ def test_mwal_with_a_replay_inner_loop() -> None:
 # ---------------------------------------------------------------------------- MWAL: learning
 
 
+@pytest.mark.slow
 def test_mwal_and_lpal_recover_an_optimal_expert(grid16) -> None:  # type: ignore[no-untyped-def]
     mdp, true_weights, expert, mu_expert = grid16
     result = mwal(mu_expert, ap.TabularInnerLoop(mdp), n_iterations=400, seed=0)
@@ -429,6 +430,7 @@ def test_mwal_beats_a_bad_expert_when_signs_are_right() -> None:
         assert w @ mixture_mu > w @ mu_expert + 0.8 * v_star
 
 
+@pytest.mark.slow
 def test_folding_handles_a_negative_true_weight() -> None:
     mdp = subset_world()
     true_weights = np.array([0.6, -0.3, 0.1])  # feature 1 is to be avoided

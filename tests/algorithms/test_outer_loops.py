@@ -165,6 +165,7 @@ def test_exact_expert_on_the_32_grid(grid32, run) -> None:  # type: ignore[no-un
     assert gaps.max() <= result.guarantee + 1e-9
 
 
+@pytest.mark.slow
 def test_max_margin_versus_projection_iterations() -> None:
     """Which is faster on the 32 x 32 macrocell gridworld with exact mu_E, to (1-gamma) t <= 0.001.
 
@@ -193,6 +194,7 @@ def test_max_margin_versus_projection_iterations() -> None:
     assert totals["max_margin"] < totals["projection"] / 2
 
 
+@pytest.mark.slow
 def test_sampled_expert_on_the_64_grid() -> None:
     mdp = ap.gridworld(size=64, macrocell_size=8)
     rng = np.random.default_rng(4)

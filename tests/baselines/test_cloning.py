@@ -18,6 +18,7 @@ def expert(observation: np.ndarray) -> int:
     )
 
 
+@pytest.mark.slow
 def test_cloned_network_agrees_with_the_expert_on_held_out_states() -> None:
     env = gymnasium.make("CartPole-v1")
     train = record_demonstrations(env, expert, 4, seed=0, max_steps=200)

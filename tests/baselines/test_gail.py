@@ -21,6 +21,7 @@ def toy() -> tuple[ap.TabularMDP, ap.TabularPolicy]:
     return mdp, expert
 
 
+@pytest.mark.slow
 def test_discriminator_separates_expert_from_random_pairs() -> None:
     mdp, expert = toy()
     rng = np.random.default_rng(0)
@@ -54,6 +55,7 @@ def test_encode_spaces() -> None:
     assert encode(np.zeros((5, 2, 2)), box).shape == (5, 4)
 
 
+@pytest.mark.slow
 def test_gail_loop_runs_and_logs() -> None:
     mdp, expert = toy()
     demos = ap.rollout(mdp, expert, 20, 20, np.random.default_rng(1))
@@ -69,6 +71,7 @@ def test_gail_loop_runs_and_logs() -> None:
     assert len(log.learner_return) == 2
 
 
+@pytest.mark.slow
 def test_learn_command_runs_gail(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     import json
 

@@ -90,6 +90,7 @@ def test_bounds_command(capsys: pytest.CaptureFixture[str]) -> None:
     assert numbers["horizon"] == ap.truncation_horizon(0.99, 1.0)
 
 
+@pytest.mark.slow
 def test_learn_json_out_plot_and_resume(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     out = tmp_path / "run"
     common = ["learn", "--size", "32", "--macrocell", "8", "-m", "20", "--eps", "0.0001",

@@ -55,6 +55,7 @@ def test_defaults_and_validation_errors() -> None:
         ap.check_feature_map(negative, np.zeros((4, 3)))
 
 
+@pytest.mark.slow
 def test_reward_wrapper_pays_w_dot_phi_and_its_returns_match_exact_mu() -> None:
     mdp = ap.random_mdp(12, 3, 4, gamma=0.8, seed=5)
     policy = ap.TabularPolicy(np.random.default_rng(0).dirichlet(np.ones(3), size=12))
@@ -113,6 +114,7 @@ def test_set_weights_reaches_vector_environments() -> None:
     envs.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["next_step", "same_step"])
 def test_vectorised_monte_carlo_handles_autoreset(mode: str) -> None:
     from gymnasium.vector import AutoresetMode

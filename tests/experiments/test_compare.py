@@ -55,6 +55,7 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, 
     return out, run_compare(TINY, out, executor="serial", progress=False)
 
 
+@pytest.mark.slow
 def test_tiny_compare_writes_one_row_per_cell(tiny_run: tuple[Path, dict[str, Any]]) -> None:
     out, summary = tiny_run
     with (out / "compare.csv").open() as handle:
@@ -84,6 +85,7 @@ def test_tiny_compare_writes_one_row_per_cell(tiny_run: tuple[Path, dict[str, An
             assert row["evd_soft"] == ""
 
 
+@pytest.mark.slow
 def test_tiny_compare_table_and_files(tiny_run: tuple[Path, dict[str, Any]]) -> None:
     out, summary = tiny_run
     assert (out / "cells.jsonl").exists() and (out / "summary.json").exists()
@@ -103,6 +105,7 @@ def test_tiny_compare_table_and_files(tiny_run: tuple[Path, dict[str, Any]]) -> 
     assert (out / "evd.png").stat().st_size > 0 and (out / "performance.png").exists()
 
 
+@pytest.mark.slow
 def test_resume_recomputes_nothing(tiny_run: tuple[Path, dict[str, Any]]) -> None:
     out, first = tiny_run
     lines = (out / "cells.jsonl").read_text().splitlines()

@@ -11,6 +11,7 @@ import pytest
 from apprenticeship.cli import main
 
 
+@pytest.mark.slow
 def test_quick_gridworld_reproduction(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "gridworld"
     assert main(["reproduce", "gridworld", "--quick", "--out", str(out), "--json"]) == 0

@@ -75,6 +75,7 @@ def test_sweep_errors() -> None:
         Cell("a", {"x": object()})
 
 
+@pytest.mark.slow
 def test_ray_matches_serial() -> None:
     ray = pytest.importorskip("ray")
     cells = tiny_cells()[:6]

@@ -37,6 +37,7 @@ def parameters(policy: object) -> list[torch.Tensor]:
     return [p.detach().clone() for p in policy.network.parameters()]  # type: ignore[attr-defined]
 
 
+@pytest.mark.slow
 def test_warm_start_continues_the_same_model() -> None:
     _, inner = make_inner(warm=True)
     rng = np.random.default_rng(0)
@@ -61,6 +62,7 @@ def test_warm_start_continues_the_same_model() -> None:
     assert all(np.array_equal(w, np.eye(6)[1]) for w in inner.training_envs.get_attr("weights"))
 
 
+@pytest.mark.slow
 def test_cold_start_trains_a_new_model() -> None:
     _, inner = make_inner(warm=False)
     rng = np.random.default_rng(0)
@@ -70,6 +72,7 @@ def test_cold_start_trains_a_new_model() -> None:
     assert inner.model is not model and inner.model.num_timesteps == 128
 
 
+@pytest.mark.slow
 def test_outer_loop_runs_on_the_deep_inner_loop() -> None:
     mdp, inner = make_inner(warm=True)
     expert = ap.policy_iteration(mdp, ap.FeatureWeights(np.eye(6)[2])).policy
@@ -80,6 +83,7 @@ def test_outer_loop_runs_on_the_deep_inner_loop() -> None:
     assert result.guarantee <= result.margins[0] + 1e-9
 
 
+@pytest.mark.slow
 def test_learn_command_on_a_gymnasium_environment(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     import json
 
@@ -114,6 +118,7 @@ def test_learn_command_on_a_gymnasium_environment(tmp_path, capsys) -> None:  # 
     assert "pass --demos FILE" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_resume_after_a_kill_repeats_the_uninterrupted_history(tmp_path) -> None:  # type: ignore[no-untyped-def]
     mdp, _ = make_inner(warm=True)
     expert = ap.policy_iteration(mdp, ap.FeatureWeights(np.eye(6)[2])).policy
@@ -159,6 +164,7 @@ def make_cartpole_inner(**options: object) -> StableBaselinesInnerLoop:
     )
 
 
+@pytest.mark.slow
 def test_vec_normalize_reward_statistics_restart_for_each_w() -> None:
     inner = make_cartpole_inner(normalize=True)
     rng = np.random.default_rng(0)
@@ -180,6 +186,7 @@ def test_vec_normalize_reward_statistics_restart_for_each_w() -> None:
     np.testing.assert_allclose(normalizer(observation), expected, rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_early_stop_ends_training_when_the_return_stops_improving() -> None:
     # An improvement threshold no run can meet: training stops after 1 + patience windows.
     inner = make_cartpole_inner(patience=1, check_every=64, min_improvement=1e9)
@@ -194,6 +201,7 @@ def test_early_stop_ends_training_when_the_return_stops_improving() -> None:
     assert response.statistics["stopped_early"] == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("learner", "environment"), [("sac", "Pendulum-v1"), ("dqn", "CartPole-v1")]
 )

@@ -95,6 +95,7 @@ def test_environment_passes_the_checker_and_follows_the_model() -> None:
     assert gymnasium.spec("apprenticeship/Highway-v0").max_episode_steps == 1200
 
 
+@pytest.mark.slow
 def test_table1_reproduction(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from apprenticeship.cli import main
 
