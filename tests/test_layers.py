@@ -206,8 +206,7 @@ def lazy():
     strict=False,
     reason="issue 10 in progress: experiments read plots._pyplot (H3 makes it public); planning, "
     "feature_expectations and inner_loops.tabular read TabularMDP._resolve_reward and "
-    "mdp._explicit_reward (H1 gives reward resolution a public home); interop reads "
-    "demonstrations._read_npz (no owner yet)",
+    "mdp._explicit_reward, interop reads demonstrations._read_npz (H1 makes them public)",
 )
 def test_no_module_reads_another_modules_private_names() -> None:
     offenders = private_name_uses()
