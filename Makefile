@@ -27,7 +27,7 @@ run: $(STAMP)
 ## import-linter layer contracts of pyproject.toml, ruff, mypy
 test: $(STAMP)
 	$(BIN)/python -m pytest
-	$(BIN)/lint-imports
+	$(BIN)/lint-imports --no-cache
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 	$(BIN)/mypy
