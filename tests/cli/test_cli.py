@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import subprocess
 import sys
@@ -129,17 +130,19 @@ def test_learn_on_frozenlake_and_random(capsys: pytest.CaptureFixture[str]) -> N
     assert random_run["features"] == 16 and random_run["performance_best"] > 0.9
 
 
-def test_progress_display_updates() -> None:
-    from apprenticeship.cli import _progress
+def test_progress_display_updates(monkeypatch: pytest.MonkeyPatch) -> None:
+    from apprenticeship.experiments.progress import progress_display
 
-    context, status = _progress(True, "planning")
-    assert status is not None  # rich is installed with the test extra
-    with context:
-        status("iteration 1, margin 0.5")
-    disabled_context, disabled = _progress(False, "planning")
-    assert disabled is None
-    with disabled_context:
-        pass
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    monkeypatch.setattr(sys, "stderr", Terminal())
+    with progress_display("planning") as display:
+        assert display.shown  # rich is installed with the test extra
+        display.status("iteration 1, margin 0.5")
+    with progress_display("planning", enabled=False) as disabled:
+        assert not disabled.shown
 
 
 def test_import_stays_light() -> None:

@@ -85,3 +85,36 @@ def test_ray_matches_serial() -> None:
     finally:
         ray.shutdown()
     assert comparable(serial) == comparable(on_ray)
+
+
+def test_the_progress_bar_counts_stored_and_new_cells(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from contextlib import contextmanager
+
+    import apprenticeship.experiments.sweep as sweep
+
+    shown: list[dict] = []  # type: ignore[type-arg]
+
+    class Display:
+        def __init__(self, record: dict) -> None:  # type: ignore[type-arg]
+            self.record = record
+
+        def advance(self) -> None:
+            self.record["advanced"] += 1
+
+    @contextmanager
+    def recording_display(description: str, **options):  # type: ignore[no-untyped-def]
+        record = {"description": description, **options, "advanced": 0}
+        shown.append(record)
+        yield Display(record)
+
+    monkeypatch.setattr(sweep, "progress_display", recording_display)
+    cells = tiny_cells()[:4]
+    store = tmp_path / "cells.jsonl"
+    run_sweep(dispatch, cells[:1], store=store, executor="serial", progress=False)
+    run_sweep(dispatch, cells, store=store, executor="serial", description="fig4")
+    assert shown == [
+        {"description": "cells", "total": 1, "completed": 0, "enabled": False, "advanced": 1},
+        {"description": "fig4", "total": 4, "completed": 1, "enabled": True, "advanced": 3},
+    ]

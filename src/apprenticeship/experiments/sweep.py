@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
+
+from apprenticeship.experiments.progress import progress_display
 
 Executor = Literal["process", "serial", "ray"]
 CellFunction = Callable[[Mapping[str, Any]], Mapping[str, Any]]
@@ -78,7 +79,7 @@ def run_sweep(
         executor: ``"process"``, ``"serial"`` or ``"ray"``.
         workers: process count (default: all cores).
         address: a Ray cluster address (default: start or join a local instance).
-        progress: show a progress bar when the output is a terminal.
+        progress: show a progress bar when standard error is a terminal (and rich is installed).
     """
     keys = [cell.key for cell in cells]
     if len(set(keys)) != len(keys):
@@ -91,13 +92,14 @@ def run_sweep(
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         _end_with_newline(path)
-    with _progress_bar(progress, description, len(cells), len(cells) - len(pending)) as advance:
+    done = len(cells) - len(pending)
+    with progress_display(description, total=len(cells), completed=done, enabled=progress) as bar:
         for key, result in _execute(function, pending, executor, workers, address):
             results[key] = dict(result)
             if path is not None:
                 with path.open("a") as handle:
                     handle.write(json.dumps({"key": key, "result": results[key]}) + "\n")
-            advance()
+            bar.advance()
     return {key: results[key] for key in keys}
 
 
@@ -148,27 +150,3 @@ def _execute_ray(
         done, _ = ray.wait(list(pending), num_returns=1)
         for reference in done:
             yield pending.pop(reference), ray.get(reference)
-
-
-class _progress_bar:  # noqa: N801 - used as a context manager, like a function
-    """A rich progress bar over cells, or nothing when disabled or not on a terminal."""
-
-    def __init__(self, enabled: bool, description: str, total: int, completed: int) -> None:
-        self._bar: Any = None
-        if enabled and sys.stderr.isatty():
-            try:
-                from rich.progress import Progress
-            except ImportError:
-                return
-            self._bar = Progress(transient=True)
-            self._task = self._bar.add_task(description, total=total, completed=completed)
-
-    def __enter__(self) -> Callable[[], None]:
-        if self._bar is None:
-            return lambda: None
-        self._bar.__enter__()
-        return lambda: self._bar.advance(self._task)
-
-    def __exit__(self, *exc: object) -> None:
-        if self._bar is not None:
-            self._bar.__exit__(*exc)

@@ -1,0 +1,174 @@
+"""What every command group shares: argument types and options, and one way to print a result."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+if TYPE_CHECKING:
+    from typing import TypeAlias
+
+    from apprenticeship.algorithms.learner import IterationCallback
+    from apprenticeship.algorithms.result import IterationRecord
+    from apprenticeship.experiments.progress import ProgressDisplay
+
+    #: What ``add_subparsers`` returns (argparse has no public name for it): each command group
+    #: adds its sub-parsers to it.
+    Commands: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]
+
+
+def seed(text: str) -> int:
+    """The ``--seed`` type: a non-negative integer (what ``numpy.random.default_rng`` takes)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
+    return value
+
+
+def add_seed_option(parser: Any, *, default: int | None, help: str) -> None:
+    """``--seed``, validated by :func:`seed` (``parser``: a parser or an argument group)."""
+    parser.add_argument("--seed", type=seed, default=default, help=help)
+
+
+def algorithm_name(text: str) -> str:
+    """An algorithm name as a command line spells it: ``max-margin`` (``max_margin`` too)."""
+    return text.replace("_", "-")
+
+
+def library_name(name: str) -> str:
+    """The library's spelling of an algorithm name: ``max-margin`` becomes ``max_margin``."""
+    return name.replace("-", "_")
+
+
+def _outer_loop_name(name: str) -> Literal["projection", "max_margin"]:
+    """``learn --algorithm`` (``projection`` or ``max-margin``) in the library's spelling."""
+    if name == "projection":
+        return "projection"
+    if name == "max-margin":
+        return "max_margin"
+    raise ValueError(f"--algorithm {name} is not an outer loop (projection or max-margin)")
+
+
+class DeprecatedAlias(argparse.Action):
+    """An old spelling of an option: stores into the same destination and warns on stderr."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, *, replacement: str,
+                 **kwargs: Any) -> None:  # fmt: skip
+        kwargs.setdefault("help", argparse.SUPPRESS)
+        kwargs.setdefault("default", argparse.SUPPRESS)
+        super().__init__(option_strings, dest, **kwargs)
+        self.replacement = replacement
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: Any,
+        option_string: str | None = None,
+    ) -> None:
+        print(
+            f"{parser.prog}: warning: {option_string} is deprecated, use {self.replacement} "
+            "(the same value)",
+            file=sys.stderr,
+        )
+        setattr(namespace, self.dest, values)
+
+
+def add_json_option(parser: argparse.ArgumentParser, help: str = "print one JSON object") -> None:
+    """``--json``: print the summary as one JSON object (and no progress display)."""
+    parser.add_argument("--json", action="store_true", help=help)
+
+
+def add_executor_options(parser: argparse.ArgumentParser) -> None:
+    """``--executor``, ``--workers`` and ``--address``: where a sweep's cells run."""
+    parser.add_argument(
+        "--executor",
+        choices=["process", "serial", "ray"],
+        default="process",
+        help="where cells run: local processes (default), here, or Ray",
+    )
+    parser.add_argument("--workers", type=int, help="processes (default: all cores)")
+    parser.add_argument("--address", help="Ray cluster address (default: local Ray)")  # fmt: skip
+
+
+def executor_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The keyword arguments of :func:`add_executor_options` for a sweep function."""
+    return {"executor": args.executor, "workers": args.workers, "address": args.address}
+
+
+def print_summary(summary: Mapping[str, Any], text: str, *, as_json: bool) -> int:
+    """Print ``summary`` as one JSON object with ``--json``, else the text report; exit 0."""
+    print(json.dumps(summary) if as_json else text)
+    return 0
+
+
+def _iteration_status(display: ProgressDisplay) -> IterationCallback | None:
+    """An outer-loop callback that shows each iteration's margin, or ``None`` when not shown."""
+    if not display.shown:
+        return None
+
+    def show(record: IterationRecord) -> None:
+        display.status(f"iteration {record.iteration}, margin {record.margin:.4g}")
+
+    return show
+
+
+@contextmanager
+def learn_run(args: argparse.Namespace) -> Iterator[dict[str, Any]]:
+    """What both learn commands share while their run lasts: the progress display and the
+    keyword arguments taken from the command line (``algorithm``, ``eps``, ``max_iterations``,
+    ``callback``, ``out``, ``resume``).
+
+    The library's learn functions take ``eps`` on the ``(1 - gamma)``-scaled axis, the command
+    line's ``--scaled-eps``.
+    """
+    from apprenticeship.experiments.progress import progress_display
+
+    with progress_display(args.algorithm, enabled=not args.json) as display:
+        yield {
+            "algorithm": _outer_loop_name(args.algorithm),
+            "eps": args.scaled_eps,
+            "max_iterations": args.max_iterations,
+            "callback": _iteration_status(display),
+            "out": Path(args.out) if args.out else None,
+            "resume": args.resume,
+        }
+
+
+def report_learn_run(
+    args: argparse.Namespace,
+    summary: Any,
+    lines: list[str],
+    wrote: Callable[[list[str]], str],
+) -> int:
+    """The one printer of both learn commands: plots into ``--out``, then JSON or the text.
+
+    Args:
+        args: the parsed ``learn`` arguments (``out``, ``no_plots``, ``json``).
+        summary: the run's summary dataclass (printed as JSON from its fields).
+        lines: the text report.
+        wrote: the closing line for a run saved in ``--out``, given the plots' paths.
+    """
+    plots = _make_plots(Path(args.out)) if args.out and not args.no_plots else []
+    text = [*lines, wrote(plots)] if args.out else lines
+    return print_summary(summary.__dict__, "\n".join(text), as_json=args.json)
+
+
+def _make_plots(directory: Path) -> list[str]:
+    """Plot a saved run; without matplotlib say why on stderr and plot nothing."""
+    from apprenticeship.experiments.plots import plot_run
+
+    try:
+        paths = plot_run(directory)
+    except ImportError as error:
+        print(f"no plots: {error}", file=sys.stderr)
+        return []
+    return [str(path) for path in paths]

@@ -1,0 +1,152 @@
+"""The deep group: ``learn --env ENV_ID`` on a Gymnasium environment, and GAIL.
+
+Its options join the ``learn`` parser (:func:`add_gymnasium_options`); ``learn`` hands a
+non-tabular ``--env`` to :func:`run_learn_gymnasium`. The deep extra (gymnasium,
+stable-baselines3, torch) is imported only when such a run starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import TYPE_CHECKING
+
+from apprenticeship.cli.common import (
+    learn_run,
+    print_summary,
+    report_learn_run,
+)
+
+if TYPE_CHECKING:
+    from apprenticeship.experiments.learn_gym import GymLearnSummary
+
+
+def add_gymnasium_options(learn: argparse.ArgumentParser) -> None:
+    """The ``learn`` options for Gymnasium environments, as their own help group."""
+    deep = learn.add_argument_group("Gymnasium environments (the deep extra)")
+    deep.add_argument("--demos", metavar="FILE", help="expert demonstrations (.npz)")
+    deep.add_argument(
+        "--features",
+        metavar="SPEC",
+        default="onehot",
+        help="onehot (default), rbf[:N] or tile[:TILINGS:TILES]",
+    )
+    deep.add_argument(
+        "--inner", choices=["ppo", "sac", "dqn"], default="ppo", help="forward RL learner (ppo)"
+    )
+    deep.add_argument(
+        "--timesteps", type=int, default=10_000, help="environment steps per iteration (10000)"
+    )
+    deep.add_argument(
+        "--warm-start",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="continue the previous iteration's model (default); --no-warm-start trains each "
+        "iteration from scratch",
+    )
+    deep.add_argument("--n-envs", type=int, default=4, help="training environments (4)")
+    deep.add_argument(
+        "--normalize",
+        action="store_true",
+        help="VecNormalize observations and rewards (reward statistics reset per w)",
+    )
+    deep.add_argument(
+        "--patience",
+        type=int,
+        default=None,
+        help="stop an iteration's training after N windows without improvement",
+    )
+    deep.add_argument("--evaluation-episodes", type=int, default=20,
+                      help="Monte Carlo episodes for each mu (20)")  # fmt: skip
+
+
+def run_learn_gymnasium(args: argparse.Namespace) -> int:
+    """``learn --env ENV_ID --demos FILE``: projection or max-margin with an SB3 inner loop,
+    or GAIL."""
+    from apprenticeship.experiments.learn_gym import learn_gymnasium
+
+    if not args.demos:
+        raise ValueError(f"--env {args.env} is a Gymnasium environment: pass --demos FILE")
+    if args.algorithm == "gail":
+        return run_gail(args)
+    with learn_run(args) as options:
+        summary, _ = learn_gymnasium(
+            args.env,
+            args.demos,
+            args.features,
+            inner=args.inner,
+            warm_start=args.warm_start,
+            gamma=args.gamma,
+            timesteps=args.timesteps,
+            n_envs=args.n_envs,
+            evaluation_episodes=args.evaluation_episodes,
+            seed=args.seed,
+            normalize=args.normalize,
+            patience=args.patience,
+            **options,
+        )
+    return report_learn_run(
+        args,
+        summary,
+        _learn_lines(summary),
+        lambda plots: (
+            f"wrote {args.out} (result, summary.json, model.zip, inner/ checkpoint"
+            + ", plots" * bool(plots)
+            + ")"
+        ),
+    )
+
+
+def _learn_lines(summary: GymLearnSummary) -> list[str]:
+    return [
+        f"{summary.environment}: {summary.demonstrations} demonstrations, {summary.features} "
+        f"features; {summary.algorithm} with {summary.inner} "
+        f"({'warm' if summary.warm_start else 'cold'} starts)",
+        f"{summary.iterations} iterations ({summary.stop_reason}), {summary.environment_steps:,} "
+        f"environment steps, {summary.seconds:.1f} s",
+        f"final margin (1 - gamma) t = {summary.scaled_margins[-1]:.4f}; guarantee "
+        f"|J(mixture) - J(expert)| <= {summary.guarantee:.4f} for every ||w||_2 <= 1 "
+        "(Monte Carlo mu: add its standard errors)",
+    ]
+
+
+def run_gail(args: argparse.Namespace) -> int:
+    """``learn --env ENV_ID --demos FILE --algorithm gail``: GAIL's rounds, one line each."""
+    import gymnasium
+
+    import apprenticeship.envs  # noqa: F401 - registers the package's environments
+    from apprenticeship.baselines.gail import gail
+    from apprenticeship.demonstrations import load_demonstrations
+
+    model, _, log = gail(
+        lambda: gymnasium.make(args.env),
+        load_demonstrations(args.demos),
+        rounds=args.max_iterations,
+        steps=args.timesteps,
+        n_envs=args.n_envs,
+        gamma=args.gamma,
+        seed=args.seed,
+    )
+    summary = {
+        "environment": args.env,
+        "algorithm": "gail",
+        "iterations": len(log.environment_steps),
+        "environment_steps": log.environment_steps,
+        "discriminator_accuracy": log.discriminator_accuracy,
+        "learner_return": log.learner_return,
+    }
+    if args.out:
+        from pathlib import Path
+
+        folder = Path(args.out)
+        folder.mkdir(parents=True, exist_ok=True)
+        model.save(folder / "model.zip")
+        (folder / "summary.json").write_text(json.dumps(summary, indent=2))
+    lines = [
+        f"round {index + 1}: {steps:,} steps, discriminator accuracy {accuracy:.3f}, "
+        f"learner return {value:.3f}"
+        for index, (steps, accuracy, value) in enumerate(
+            zip(log.environment_steps, log.discriminator_accuracy, log.learner_return, strict=True)
+        )
+    ]
+    return print_summary(summary, "\n".join(lines), as_json=args.json)

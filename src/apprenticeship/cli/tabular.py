@@ -1,0 +1,288 @@
+"""The tabular commands: ``gridworld``, ``demo``, ``learn`` (tabular tasks) and ``bounds``.
+
+``learn`` on a Gymnasium environment (``--env ENV_ID``) is handed to :mod:`apprenticeship.cli.deep`,
+which also adds that group's options to the ``learn`` parser.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from apprenticeship.cli import deep
+from apprenticeship.cli.common import (
+    DeprecatedAlias,
+    add_json_option,
+    add_seed_option,
+    algorithm_name,
+    learn_run,
+    print_summary,
+    report_learn_run,
+)
+
+if TYPE_CHECKING:
+    from apprenticeship.cli.common import Commands
+    from apprenticeship.experiments.learn import LearnSummary
+    from apprenticeship.experiments.progress import ProgressDisplay
+    from apprenticeship.planning import PlanningCallback
+
+#: The tabular environments of ``learn --env`` (with a known true reward); anything else is a
+#: Gymnasium id.
+TABULAR_ENVIRONMENTS = ("gridworld", "random", "frozenlake")
+#: The seed's worked example: ``mu_E``, ``mu_0`` and the inner loop's responses.
+SEED_EXPERT = (0.80, 0.60)
+SEED_INITIAL = (0.20, 0.20)
+SEED_RESPONSES = ((0.55, 0.35), (0.75, 0.52), (0.79, 0.58))
+
+
+def add_commands(commands: Commands) -> None:
+    """Add ``gridworld``, ``demo``, ``learn`` and ``bounds``."""
+    _add_gridworld(commands)
+    _add_demo(commands)
+    _add_learn(commands)
+    _add_bounds(commands)
+
+
+def _add_gridworld(commands: Commands) -> None:
+    grid = commands.add_parser(
+        "gridworld",
+        help="plan an expert in the paper's gridworld, sample demonstrations, print mu",
+        description="Build the paper's gridworld, draw a sparse true reward, plan the expert, "
+        "sample demonstrations and print its feature expectations (exact, Monte Carlo, empirical).",
+    )
+    grid.add_argument("--size", type=int, default=128, help="grid side (default 128)")
+    grid.add_argument("--macrocell", type=int, default=16, help="macrocell side (default 16)")
+    grid.add_argument("--slip", type=float, default=0.3, help="random-move probability (0.3)")
+    grid.add_argument("--gamma", type=float, default=0.99, help="discount (default 0.99)")
+    grid.add_argument("--demonstrations", type=int, default=100, help="expert trajectories (100)")
+    grid.add_argument("--monte-carlo", type=int, default=1000, help="Monte Carlo episodes (1000)")
+    grid.add_argument("--eps", type=float, default=0.01,
+                      help="truncation tolerance in units of mu (unscaled) that sets the horizon "
+                      "(default 0.01)")  # fmt: skip
+    grid.add_argument("--horizon", type=int, default=None, help="override the horizon")
+    add_seed_option(grid, default=0, help="random seed (default 0)")
+    grid.add_argument("--save-demonstrations", metavar="FILE", help="write the demos (.npz)")
+    add_json_option(grid)
+    grid.set_defaults(handler=run_gridworld)
+
+
+def run_gridworld(args: argparse.Namespace) -> int:
+    """``apprenticeship gridworld``: the expert report of :mod:`.experiments.expert_report`."""
+    from apprenticeship.demonstrations import save_demonstrations
+    from apprenticeship.experiments.expert_report import expert_report, format_expert_report
+    from apprenticeship.experiments.progress import progress_display
+
+    with progress_display("planning the expert", enabled=not args.json) as display:
+        report = expert_report(
+            args.size,
+            args.macrocell,
+            slip=args.slip,
+            gamma=args.gamma,
+            demonstrations=args.demonstrations,
+            monte_carlo=args.monte_carlo,
+            eps=args.eps,
+            horizon=args.horizon,
+            seed=args.seed,
+            callback=_planning_status(display) if display.shown else None,
+        )
+    if args.save_demonstrations:
+        save_demonstrations(report.demonstrations, args.save_demonstrations)
+    return print_summary(report.summary, format_expert_report(report), as_json=args.json)
+
+
+def _planning_status(display: ProgressDisplay) -> PlanningCallback:
+    def show(iteration: int, bound: float) -> None:
+        display.status(f"iteration {iteration}, bound {bound:.2e}")
+
+    return show
+
+
+def _add_demo(commands: Commands) -> None:
+    demo = commands.add_parser(
+        "demo",
+        help="the seed's worked example of the projection algorithm",
+        description="Replay the seed's worked example: mu_E = (0.80, 0.60), mu_0 = (0.20, 0.20), "
+        "responses (0.55, 0.35), (0.75, 0.52), (0.79, 0.58).",
+    )
+    demo.add_argument("--eps", type=float, default=0.10,
+                      help="stopping margin in units of mu (default 0.10)")  # fmt: skip
+    add_json_option(demo)
+    demo.set_defaults(handler=run_demo)
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """``apprenticeship demo``: projection on the seed's replayed responses."""
+    from apprenticeship.algorithms.learner import projection
+    from apprenticeship.inner_loops.replay import ReplayInnerLoop
+
+    result = projection(SEED_EXPERT, ReplayInnerLoop(SEED_INITIAL, SEED_RESPONSES), eps=args.eps)
+    summary = {
+        "mu_expert": list(SEED_EXPERT),
+        "eps": args.eps,
+        "margins": [round(margin, 4) for margin in result.margins],
+        "weights": [np.round(weights, 4).tolist() for weights in result.weights],
+        "mu_bar": [
+            np.round(record.mu_bar, 4).tolist()
+            for record in result.history
+            if record.mu_bar is not None
+        ],
+        "beta": [record.beta for record in result.history],
+        "iterations": result.iterations,
+        "converged": result.converged,
+        "guarantee": round(result.guarantee, 4),
+    }
+    lines = [f"mu_E = {SEED_EXPERT}, eps = {args.eps}, mu_0 = {SEED_INITIAL}"]
+    for record in result.history:
+        if record.weights is None:
+            lines.append(f"iteration 0: margin t = {record.margin:.4f}")
+            continue
+        w, mu, bar = record.weights, record.feature_expectations, record.mu_bar
+        assert bar is not None
+        lines.append(
+            f"iteration {record.iteration}: w = [{w[0]:.4f}, {w[1]:.4f}], "
+            f"mu = [{mu[0]:.4f}, {mu[1]:.4f}], beta = {record.beta:.4f}, "
+            f"mu_bar = [{bar[0]:.4f}, {bar[1]:.4f}], margin t = {record.margin:.4f}"
+        )
+    state = "converged" if result.converged else "did not converge"
+    lines.append(
+        f"{state} after iteration {result.iterations}: margin {result.margins[-1]:.4f} <= eps"
+    )
+    lines.append(f"guarantee: |J(pi) - J(pi_E)| <= {result.guarantee:.4f} for every ||w||_2 <= 1")
+    return print_summary(summary, "\n".join(lines), as_json=args.json)
+
+
+def _add_learn(commands: Commands) -> None:
+    learn = commands.add_parser(
+        "learn",
+        help="apprenticeship learning on a tabular task with a known true reward",
+        description="Plan an expert for a true reward, sample m demonstrations, estimate mu_E, "
+        "run projection or max-margin with exact planning, and measure the result.",
+    )
+    learn.add_argument(
+        "--env",
+        default="gridworld",
+        help="gridworld (default), random or frozenlake (tabular, with a known true reward), or "
+        "a Gymnasium id (needs --demos and --features; deep inner loop)",
+    )
+    learn.add_argument("--size", type=int, default=128, help="gridworld side (128)")
+    learn.add_argument("--macrocell", type=int, default=16, help="macrocell side (16)")
+    learn.add_argument("--states", type=int, default=500, help="random MDP states (500)")
+    learn.add_argument("--actions", type=int, default=4, help="random MDP actions (4)")
+    learn.add_argument("--random-features", type=int, default=16, help="random MDP features (16)")
+    deep.add_gymnasium_options(learn)
+    learn.add_argument("--gamma", type=float, default=0.99, help="discount (0.99)")
+    learn.add_argument(
+        "--algorithm",
+        type=algorithm_name,
+        choices=["projection", "max-margin", "gail"],
+        default="projection",
+        help="outer loop (projection); gail only for Gymnasium environments",
+    )
+    learn.add_argument(
+        "--demonstrations", "-m", type=int, default=100, help="expert trajectories m (100)"
+    )
+    learn.add_argument(
+        "--scaled-eps",
+        type=float,
+        default=0.01,
+        metavar="EPS",
+        help="stop at (1 - gamma) t <= EPS: a tolerance on the (1 - gamma)-scaled axis, "
+        "(1 - gamma) times eps in units of mu; also sets the horizon (0.01)",
+    )
+    learn.add_argument("--eps", dest="scaled_eps", type=float, action=DeprecatedAlias,
+                       replacement="--scaled-eps")  # fmt: skip
+    learn.add_argument("--max-iterations", type=int, default=30, help="cap (30)")
+    learn.add_argument("--horizon", type=int, default=None, help="override the horizon")
+    add_seed_option(learn, default=0, help="random seed (0)")
+    learn.add_argument(
+        "--out", metavar="DIR", help="save the run there after every iteration, plus plots"
+    )
+    learn.add_argument("--resume", action="store_true", help="continue the run in --out")
+    learn.add_argument("--no-plots", action="store_true", help="no plots in --out")
+    add_json_option(learn)
+    learn.set_defaults(handler=run_learn)
+
+
+def run_learn(args: argparse.Namespace) -> int:
+    """``apprenticeship learn``: a tabular task here, a Gymnasium id in the deep group."""
+    from apprenticeship.experiments.learn import TaskConfig, learn
+
+    if args.env not in TABULAR_ENVIRONMENTS:
+        return deep.run_learn_gymnasium(args)
+    if args.algorithm == "gail":
+        raise ValueError("--algorithm gail needs a Gymnasium environment (--env ENV_ID --demos)")
+    config = TaskConfig(
+        environment=args.env, size=args.size, macrocell=args.macrocell, states=args.states,
+        actions=args.actions, features=args.random_features, gamma=args.gamma, seed=args.seed,
+    )  # fmt: skip
+    with learn_run(args) as options:
+        summary, _result, _ = learn(
+            config, demonstrations=args.demonstrations, horizon=args.horizon, **options
+        )
+    return report_learn_run(
+        args,
+        summary,
+        _learn_lines(summary, args.scaled_eps),
+        lambda plots: f"wrote {args.out}" + (f" ({len(plots)} plots)" if plots else ""),
+    )
+
+
+def _learn_lines(summary: LearnSummary, scaled_eps: float) -> list[str]:
+    return [
+        f"{summary.environment}: {summary.states:,} states, {summary.features} features; "
+        f"{summary.demonstrations} expert trajectories of {summary.horizon} steps",
+        f"{summary.algorithm}: {summary.iterations} iterations, {summary.stop_reason}, "
+        f"{summary.seconds:.2f} s",
+        f"final margin (1 - gamma) t = {summary.scaled_margins[-1]:.4f} (eps {scaled_eps})",
+        f"guarantee: |J(mixture) - J(expert)| <= {summary.guarantee:.4f} "
+        f"((1 - gamma)-scaled {summary.scaled_guarantee:.4f}) for every ||w||_2 <= 1, "
+        "relative to the estimated mu_E",
+        f"true performance / expert: mixture {summary.performance_mixture:.4f}, "
+        f"best policy in the set {summary.performance_best:.4f}",
+        f"mu_E estimation error (scaled): {summary.demonstration_error_scaled:.4f}; theory: "
+        f"m = {summary.demonstrations} guarantees {summary.theory_accuracy_of_m:.3g} w.p. 0.95, "
+        f"eps = {scaled_eps} needs m = {summary.theory_trajectories_needed:,}; truncation at "
+        f"{summary.horizon} steps costs <= {summary.truncation_bound:.2g}",
+    ]
+
+
+def _add_bounds(commands: Commands) -> None:
+    theory = commands.add_parser(
+        "bounds",
+        help="the paper's iteration and sample bounds",
+        description="Abbeel & Ng's iteration bound (Theorem 1), the number of expert "
+        "trajectories of Theorem 2, and the eps-horizon for truncating demonstrations. Give the "
+        "accuracy in units of mu (--eps, as in the theorems and the library) or on the "
+        "(1 - gamma)-scaled axis (--scaled-eps, as learn takes it; "
+        "eps = scaled-eps / (1 - gamma)).",
+    )
+    theory.add_argument("--features", type=int, required=True, help="k")
+    theory.add_argument("--gamma", type=float, required=True, help="discount")
+    accuracy = theory.add_mutually_exclusive_group(required=True)
+    accuracy.add_argument("--eps", type=float, help="accuracy, in units of mu (unscaled)")
+    accuracy.add_argument("--scaled-eps", type=float, metavar="EPS",
+                          help="accuracy on the (1 - gamma)-scaled axis")  # fmt: skip
+    theory.add_argument("--delta", type=float, default=0.05, help="failure probability (0.05)")
+    add_json_option(theory)
+    theory.set_defaults(handler=run_bounds)
+
+
+def run_bounds(args: argparse.Namespace) -> int:
+    """``apprenticeship bounds``: :func:`apprenticeship.bounds.bounds` for one setting."""
+    from apprenticeship.bounds import bounds
+
+    eps = args.eps
+    if eps is None:
+        # A gamma outside [0, 1) is left to bounds() to reject with its message.
+        eps = args.scaled_eps / (1.0 - args.gamma) if 0 <= args.gamma < 1 else args.scaled_eps
+    numbers = bounds(args.features, args.gamma, eps, args.delta)
+    text = (
+        f"k = {args.features} features, gamma = {args.gamma}, eps = {eps} (units of mu), "
+        f"delta = {args.delta}\n"
+        f"iterations (Theorem 1, order with constant 1): {numbers.iterations:.3g}\n"
+        f"expert trajectories m (Theorem 2): {numbers.trajectories:,}\n"
+        f"horizon for truncation error <= eps per feature: {numbers.horizon}"
+    )
+    return print_summary(numbers.__dict__, text, as_json=args.json)
