@@ -259,6 +259,44 @@ class Demonstrations(Sequence[Trajectory]):
         trajectory, time = self.observation_trajectory_index()
         return self.observations[time != self.lengths[trajectory]]
 
+    def tabular_indices(
+        self, n_states: int, n_actions: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The observations as state indices and the actions as action indices (both int64).
+
+        The one check that demonstrations fit a tabular model: observations must be a 1-D
+        integer array in ``[0, n_states)``; with ``n_actions`` given, the actions too, in
+        ``[0, n_actions)`` (else they are not checked and ``None`` is returned for them).
+
+        Raises:
+            ValueError: naming what is out of place.
+
+        Example:
+            >>> import apprenticeship as ap
+            >>> demos = ap.Demonstrations.from_trajectories([ap.Trajectory([0, 2], [1])])
+            >>> demos.tabular_indices(3, 2)
+            (array([0, 2]), array([1]))
+        """
+        observations = self.observations
+        if observations.ndim != 1 or observations.dtype.kind not in "iu":
+            raise ValueError(
+                "observations must be integer state indices (1-D) for a tabular model, got "
+                f"dtype {observations.dtype} and shape {observations.shape}; for other "
+                "observations use a feature map callable or a non-tabular method"
+            )
+        _check_index_range(observations, n_states, "observations must be state", "states")
+        if n_actions is None:
+            return observations.astype(np.int64), None
+        actions = self.actions
+        if actions.ndim != 1 or actions.dtype.kind not in "iu":
+            raise ValueError(
+                f"a tabular model needs the demonstrations' actions as integer indices (1-D), "
+                f"got dtype {actions.dtype} and shape {actions.shape}; record the actions as "
+                "action indices"
+            )
+        _check_index_range(actions, n_actions, "actions must be action", "actions")
+        return observations.astype(np.int64), actions.astype(np.int64)
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Demonstrations):
             return NotImplemented
@@ -319,7 +357,7 @@ def load_demonstrations(path: str | os.PathLike[str]) -> Demonstrations:
         DemonstrationFormatError: the file is missing, not a zip of ``.npy`` arrays, corrupted,
             truncated, or its arrays do not follow the format.
     """
-    arrays = _read_npz(path)
+    arrays = read_npz_arrays(path)
     missing = _REQUIRED_KEYS - arrays.keys()
     unknown = arrays.keys() - _REQUIRED_KEYS - _OPTIONAL_KEYS
     if missing or unknown:
@@ -359,15 +397,33 @@ def load_demonstrations(path: str | os.PathLike[str]) -> Demonstrations:
     )
 
 
+def _check_index_range(values: np.ndarray, upper: int, must: str, plural: str) -> None:
+    """Raise unless every entry of ``values`` lies in ``[0, upper)``."""
+    if values.size and (values.min() < 0 or values.max() >= upper):
+        raise ValueError(
+            f"{must} indices in [0, {upper}) (demonstrated {plural} must lie among the "
+            f"model's {upper} {plural}), got values in [{values.min()}, {values.max()}], "
+            "outside that range"
+        )
+
+
 def _check_scalar(array: np.ndarray, name: str, kind: str) -> None:
     if array.shape != () or array.dtype.kind != kind:
         raise DemonstrationFormatError(f"{name} must be a scalar of kind {kind!r}")
 
 
-def _read_npz(path: str | os.PathLike[str], skip: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+def read_npz_arrays(
+    path: str | os.PathLike[str], skip: tuple[str, ...] = ()
+) -> dict[str, np.ndarray]:
     """Read every ``.npy`` member of a zip fully into memory, refusing anything unexpected.
 
-    Members named in ``skip`` (without ``.npy``) are passed over unread.
+    Never unpickles; members larger than :data:`MAX_MEMBER_BYTES` are refused. Members named in
+    ``skip`` (without ``.npy``) are passed over unread. Shared by :func:`load_demonstrations` and
+    :func:`apprenticeship.interop.load_imitation_npz`.
+
+    Raises:
+        DemonstrationFormatError: if the file is missing, not a zip of ``.npy`` members, or
+            holds anything unexpected.
     """
     try:
         with zipfile.ZipFile(path) as archive:

@@ -139,9 +139,10 @@ def feature_expectations(
         >>> round(float(mu.sum()), 10)  # indicator features: sum(mu) = 1 / (1 - gamma)
         10.0
     """
-    if mdp.state_action_features:
-        return mdp.expected_features(state_action_occupancy(mdp, policy, tol=tol, method=method))
-    return mdp.expected_features(occupancy_measure(mdp, policy, tol=tol, method=method))
+    occupancy = (state_action_occupancy if mdp.state_action_features else occupancy_measure)(
+        mdp, policy, tol=tol, method=method
+    )
+    return mdp.expected_features(occupancy)
 
 
 def expected_return(
@@ -173,7 +174,7 @@ def expected_return(
         >>> ap.expected_return(mdp, policy, np.array([[0.0, 1.0], [0.0, 1.0]]))
         1.0
     """
-    rewards = mdp._resolve_reward(reward)
+    rewards = mdp.resolve_reward(reward)
     if rewards.ndim == 1:
         return float(occupancy_measure(mdp, policy, tol=tol) @ rewards)
     return float(np.sum(state_action_occupancy(mdp, policy, tol=tol) * rewards))
@@ -370,33 +371,13 @@ def _discounted_rows(
             f"features must be an (S, k) matrix or an (S, A, k) array, got shape {matrix.shape}"
         )
     n_states = matrix.shape[0] if n_actions is None else matrix.shape[0] // n_actions
-    if observations.ndim != 1 or observations.dtype.kind not in "iu":
-        raise ValueError(
-            "with a feature matrix, observations must be integer state indices (1-D); for "
-            "other observations pass a feature map callable"
-        )
-    if observations.size and (observations.min() < 0 or observations.max() >= n_states):
-        raise ValueError(
-            f"observations must be state indices in [0, {n_states}), got "
-            f"[{observations.min()}, {observations.max()}]"
-        )
-    if n_actions is None:
-        return trajectory, observations.astype(np.int64), _discounts(time, gamma), matrix
+    # State-action features need the actions too.
+    states, actions = demonstrations.tabular_indices(n_states, n_actions)
+    if actions is None or n_actions is None:
+        return trajectory, states, _discounts(time, gamma), matrix
     # State-action features: one item per action, taken in every observation but the last.
-    actions = demonstrations.actions
-    if actions.ndim != 1 or actions.dtype.kind not in "iu":
-        raise ValueError(
-            f"state-action features phi(s, a) need the demonstrations' actions as integer "
-            f"indices (1-D), got dtype {actions.dtype} and shape {actions.shape}; record the "
-            "actions, or use state features"
-        )
-    if actions.size and (actions.min() < 0 or actions.max() >= n_actions):
-        raise ValueError(
-            f"actions must be action indices in [0, {n_actions}) for these state-action "
-            f"features, got [{actions.min()}, {actions.max()}]"
-        )
     acting = time != demonstrations.lengths[trajectory]
-    rows = observations[acting].astype(np.int64) * n_actions + actions.astype(np.int64)
+    rows = states[acting] * n_actions + actions
     return trajectory[acting], rows, _discounts(time[acting], gamma), matrix
 
 

@@ -28,7 +28,7 @@ import numpy as np
 from apprenticeship.demonstrations import (
     DemonstrationFormatError,
     Demonstrations,
-    _read_npz,
+    read_npz_arrays,
 )
 
 
@@ -48,7 +48,7 @@ def save_imitation_npz(demonstrations: Demonstrations, path: str | os.PathLike[s
 
 def load_imitation_npz(path: str | os.PathLike[str]) -> Demonstrations:
     """Read imitation's ``.npz`` layout; raises :class:`DemonstrationFormatError` if malformed."""
-    arrays = _read_npz(path, skip=("infos",))
+    arrays = read_npz_arrays(path, skip=("infos",))
     missing = {"obs", "acts", "terminal", "indices"} - arrays.keys()
     if missing:
         raise DemonstrationFormatError(

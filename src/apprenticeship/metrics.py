@@ -27,7 +27,8 @@ import numpy.typing as npt
 
 from apprenticeship._validation import as_distribution, check_real
 from apprenticeship.mdp import FeatureWeights, RewardLike, StateRewards, TabularMDP
-from apprenticeship.planning import PlanningResult, policy_iteration, policy_values, value_scale
+from apprenticeship.planning import PlanningResult, policy_iteration, policy_values
+from apprenticeship.planning.tolerance import value_scale
 from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
 
 #: Default relative tolerance of :func:`misprediction_rate`: an action is optimal when its
@@ -145,9 +146,8 @@ def misprediction_rate(
         >>> from apprenticeship.metrics import misprediction_rate
         >>> mdp = ap.gridworld(size=8, macrocell_size=4)
         >>> reward = mdp.features @ [1.0, 0.0, 0.0, 0.0]
-        >>> optimal = ap.policy_iteration(mdp, ap.StateRewards(reward)).policy
-        >>> misprediction_rate(mdp, reward, optimal)
-        0.0
+        >>> misprediction_rate(mdp, reward, ap.TabularPolicy.uniform(64, 4)) > 0
+        True
     """
     rewards = _state_rewards(mdp, true_reward, "true_reward")
     _check_policy(mdp, policy)
@@ -194,12 +194,7 @@ def _check_policy(mdp: TabularMDP, policy: object) -> None:
             f"policy must be an ap.TabularPolicy or ap.MixturePolicy, got "
             f"{type(policy).__name__}; wrap an (S, A) probability table as ap.TabularPolicy(table)"
         )
-    shape = (policy.n_states, policy.n_actions)
-    if shape != (mdp.n_states, mdp.n_actions):
-        raise ValueError(
-            f"policy has shape {shape} but the MDP has {mdp.n_states} states and "
-            f"{mdp.n_actions} actions; build the policy for this MDP"
-        )
+    mdp.check_policy(policy)
 
 
 def _start_distribution(mdp: TabularMDP, initial: npt.ArrayLike | None) -> np.ndarray:

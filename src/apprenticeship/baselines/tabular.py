@@ -98,22 +98,6 @@ def _state_action_pairs(
     demonstrations: Demonstrations, n_states: int, n_actions: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """The (state, action) of every transition: each trajectory's observations but its last."""
-    observations, actions = demonstrations.observations, demonstrations.actions
-    if (
-        observations.ndim != 1
-        or observations.dtype.kind not in "iu"
-        or actions.dtype.kind not in "iu"
-    ):
-        raise ValueError("behavioural cloning needs integer state observations and actions")
+    demonstrations.tabular_indices(n_states, n_actions)
     states = demonstrations.acting_observations.astype(np.int64)
-    chosen = actions.astype(np.int64)
-    if states.size and (
-        states.min() < 0
-        or states.max() >= n_states
-        or chosen.min() < 0
-        or chosen.max() >= n_actions
-    ):
-        raise ValueError(
-            f"demonstrations hold states or actions outside [0, {n_states}) x [0, {n_actions})"
-        )
-    return states, chosen
+    return states, demonstrations.actions.astype(np.int64)

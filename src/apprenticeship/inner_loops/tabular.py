@@ -15,11 +15,17 @@ import numpy as np
 from apprenticeship._linear import DiscountedSystem
 from apprenticeship._validation import check_positive_int
 from apprenticeship.inner_loops.base import InnerLoopResponse
-from apprenticeship.mdp import FeatureWeights, TabularMDP, _explicit_reward
+from apprenticeship.mdp import FeatureWeights, TabularMDP
 from apprenticeship.planning import policy_iteration, value_iteration
+from apprenticeship.planning.tolerance import DEFAULT_RELATIVE_TOLERANCE, value_scale
 from apprenticeship.policies import TabularPolicy
+from apprenticeship.rewards import explicit_reward
 
-Planner = Literal["modified_policy_iteration", "policy_iteration", "value_iteration"]
+#: Which exact planner computes the best response: ``"modified_policy_iteration"``,
+#: ``"policy_iteration"`` (Howard) or ``"value_iteration"``.
+ExactPlannerName = Literal["modified_policy_iteration", "policy_iteration", "value_iteration"]
+#: The former name of :data:`ExactPlannerName`, kept importable.
+Planner = ExactPlannerName
 
 
 class TabularInnerLoop:
@@ -50,7 +56,7 @@ class TabularInnerLoop:
         self,
         mdp: TabularMDP,
         *,
-        planner: Planner = "modified_policy_iteration",
+        planner: ExactPlannerName = "modified_policy_iteration",
         evaluation_sweeps: int = 20,
         warm_start: bool = True,
         tol: float | None = None,
@@ -97,8 +103,8 @@ class TabularInnerLoop:
         initial_policy = initial_values = None
         if self.warm_start and self._previous is not None:
             initial_policy, previous_system = self._previous
-            rewards = self.mdp._resolve_reward(reward)
-            policy_reward = self.mdp.policy_rewards(initial_policy, _explicit_reward(rewards))
+            rewards = self.mdp.resolve_reward(reward)
+            policy_reward = self.mdp.policy_rewards(initial_policy, explicit_reward(rewards))
             initial_values = previous_system.solve(
                 policy_reward, tol=self._value_tolerance(rewards)
             ).x
@@ -133,12 +139,10 @@ class TabularInnerLoop:
     def _mu(self, system: DiscountedSystem, policy: TabularPolicy) -> np.ndarray:
         """``mu`` of ``policy`` from the occupancy solve of its ``system``."""
         occupancy = system.solve(self.mdp.initial, transpose=True).x
-        if self.mdp.state_action_features:
-            return self.mdp.expected_features(occupancy[:, None] * policy.probabilities)
-        return self.mdp.expected_features(occupancy)
+        return self.mdp.feature_table.expected_under_policy(occupancy, policy.probabilities)
 
     def _value_tolerance(self, rewards: np.ndarray) -> float:
+        """The warm start's evaluation tolerance: ``tol``, else the planners' default."""
         if self.tol is not None:
             return self.tol
-        largest = float(np.abs(rewards).max()) if rewards.size else 0.0
-        return 1e-6 * (largest if largest > 0 else 1.0) / (1.0 - self.mdp.gamma)
+        return DEFAULT_RELATIVE_TOLERANCE * value_scale(rewards, self.mdp.gamma)

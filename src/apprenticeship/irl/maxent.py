@@ -69,28 +69,41 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize
 
-from apprenticeship._validation import as_float_vector, check_finite, check_positive_int, check_real
+from apprenticeship._validation import as_float_vector, check_positive_int, check_real
 from apprenticeship.demonstrations import Demonstrations
 from apprenticeship.feature_expectations import empirical_feature_expectations
-from apprenticeship.mdp import FeatureWeights, TabularMDP
-from apprenticeship.planning.soft import (
-    SoftPlanningResult,
-    soft_occupancy_measure,
-    soft_policy_iteration,
-    soft_value_iteration,
+from apprenticeship.irl.maxent_objective import (
+    PLANNING_RELATIVE_TOLERANCE,
+    MaxEntDual,
+    SoftPlannerName,
+    discounted_log_likelihood,
+    feature_sum_bound,
+    soft_feature_expectations,
+    start_values,
 )
+from apprenticeship.mdp import FeatureWeights, TabularMDP
+from apprenticeship.planning.soft import SoftPlanningResult, soft_occupancy_measure
 from apprenticeship.policies import TabularPolicy
 
-Planner = Literal["auto", "policy_iteration", "value_iteration"]
+#: The former name of :data:`~apprenticeship.irl.maxent_objective.SoftPlannerName`, kept
+#: importable.
+Planner = SoftPlannerName
 
-#: Default planning tolerance in units of the largest soft value (see soft_planning).
-PLANNING_RELATIVE_TOLERANCE = 1e-12
+__all__ = [
+    "FTOL",
+    "GRADIENT_RELATIVE_TOLERANCE",
+    "PLANNING_RELATIVE_TOLERANCE",
+    "MaxEntResult",
+    "Planner",
+    "SoftPlannerName",
+    "maxent_dual",
+    "maxent_irl",
+]
 
 #: Default ``gtol`` in units of ``sum_t gamma^t``, the largest possible component of ``mu``.
 GRADIENT_RELATIVE_TOLERANCE = 1e-8
@@ -200,7 +213,7 @@ def maxent_irl(
     initial_weights: npt.ArrayLike | None = None,
     max_iterations: int = 500,
     gtol: float | None = None,
-    planner: Planner = "auto",
+    planner: SoftPlannerName = "auto",
     planning_tol: float | None = None,
 ) -> MaxEntResult:
     """Maximum (causal) entropy IRL: maximise the concave dual ``g`` by L-BFGS-B.
@@ -242,45 +255,11 @@ def maxent_irl(
         (True, True)
     """
     start = time.perf_counter()
-    if not isinstance(mdp, TabularMDP):
-        raise TypeError(f"mdp must be an ap.TabularMDP, got {type(mdp).__name__}")
-    if not isinstance(causal, bool | np.bool_):
-        raise ValueError(f"causal must be True or False, got {causal!r}")
-    causal = bool(causal)
-    if horizon is not None:
-        horizon = check_positive_int(horizon, "horizon")
-        if mdp.state_action_features:
-            raise ValueError(
-                "finite-horizon MaxEnt IRL supports state features only; use horizon=None "
-                "(discounted) with state-action features"
-            )
-    l2 = check_real(l2, "l2", minimum=0)
-    max_iterations = check_positive_int(max_iterations, "max_iterations")
-    gtol = (
-        GRADIENT_RELATIVE_TOLERANCE * _feature_sum_bound(mdp.gamma, horizon)
-        if gtol is None
-        else check_real(gtol, "gtol", minimum=0, strict=True)
+    causal, horizon, l2, max_iterations, gtol, planning_tol = _checked_options(
+        mdp, causal, horizon, l2, max_iterations, gtol, planner, planning_tol
     )
-    if planner not in ("auto", "policy_iteration", "value_iteration"):
-        raise ValueError(
-            f"planner must be 'auto', 'policy_iteration' or 'value_iteration', got {planner!r}"
-        )
-    if planning_tol is not None:
-        planning_tol = check_real(planning_tol, "planning_tol", minimum=0, strict=True)
-    demonstrations: Demonstrations | None = None
-    if isinstance(expert, Demonstrations):
-        demonstrations = expert
-        _check_demonstrations(mdp, demonstrations, horizon)
-        mu_expert = _expert_feature_expectations(mdp, demonstrations, horizon)
-    else:
-        mu_expert = as_float_vector(expert, "expert feature expectations mu_E", mdp.n_features)
-    _check_reachable_range(mdp, mu_expert, horizon)
-    if initial_weights is None:
-        theta0 = np.zeros(mdp.n_features)
-    else:
-        theta0 = as_float_vector(initial_weights, "initial_weights", mdp.n_features)
-
-    dual = _Dual(mdp, mu_expert, causal, horizon, l2, planner, planning_tol)
+    demonstrations, mu_expert, theta0 = _expert_and_start(mdp, expert, horizon, initial_weights)
+    dual = MaxEntDual(mdp, mu_expert, causal, horizon, l2, planner, planning_tol)
     optimum = minimize(
         dual.negative,
         theta0,
@@ -290,24 +269,22 @@ def maxent_irl(
     )
     theta = np.asarray(optimum.x, dtype=np.float64)
     planning, _, gradient = dual.evaluate(theta)
-    feature_expectations = _features_of(mdp, soft_occupancy_measure(mdp, planning), planning)
+    feature_expectations = soft_feature_expectations(
+        mdp, soft_occupancy_measure(mdp, planning), planning
+    )
     log_likelihood = (
         None
         if demonstrations is None
-        else _discounted_log_likelihood(demonstrations, planning, mdp.gamma)
+        else discounted_log_likelihood(demonstrations, planning, mdp.gamma)
     )
     return MaxEntResult(
         weights=theta,
-        rewards=(
-            mdp.reward_table(FeatureWeights(theta))
-            if mdp.state_action_features
-            else mdp.state_rewards(FeatureWeights(theta))
-        ),
+        rewards=mdp.resolve_reward(FeatureWeights(theta)),  # (S,), or (S, A) if phi(s, a)
         planning=planning,
         expert_feature_expectations=mu_expert,
         feature_expectations=feature_expectations,
         feature_gap=mu_expert - feature_expectations,
-        dual_objective=float(theta @ mu_expert - mdp.initial @ _initial_values(planning)),
+        dual_objective=float(theta @ mu_expert - mdp.initial @ start_values(planning)),
         log_likelihood=log_likelihood,
         iterations=int(optimum.nit),
         evaluations=len(dual.objectives),
@@ -362,111 +339,78 @@ def maxent_dual(
         if planning_tol is None
         else check_real(planning_tol, "planning_tol", minimum=0, strict=True)
     )
-    dual = _Dual(mdp, mu, bool(causal), horizon, check_real(l2, "l2", minimum=0), "auto", tolerance)
+    dual = MaxEntDual(
+        mdp, mu, bool(causal), horizon, check_real(l2, "l2", minimum=0), "auto", tolerance
+    )
     _, value, gradient = dual.evaluate(theta)
     return value, gradient
 
 
 # ---------------------------------------------------------------------- internals
-class _Dual:
-    """``g`` and its gradient, warm-starting each soft planning from the previous values."""
-
-    def __init__(
-        self,
-        mdp: TabularMDP,
-        mu_expert: np.ndarray,
-        causal: bool,
-        horizon: int | None,
-        l2: float,
-        planner: Planner,
-        planning_tol: float | None,
-    ) -> None:
-        self.mdp = mdp
-        self.mu_expert = mu_expert
-        self.causal = causal
-        self.horizon = horizon
-        self.l2 = l2
-        self.planner = planner
-        self.planning_tol = planning_tol
-        self.values: np.ndarray | None = None
-        self.objectives: list[float] = []
-        self.gradient_norms: list[float] = []
-        self._last: tuple[np.ndarray, SoftPlanningResult, float, np.ndarray] | None = None
-
-    def evaluate(self, theta: np.ndarray) -> tuple[SoftPlanningResult, float, np.ndarray]:
-        """The soft planning for ``theta``, the regularised ``g`` and its gradient."""
-        if self._last is not None and np.array_equal(self._last[0], theta):
-            return self._last[1], self._last[2], self._last[3]
-        check_finite(theta, "weights theta")
-        mdp = self.mdp
-        reward = FeatureWeights(theta)
-        if self.horizon is not None:
-            planning = soft_value_iteration(mdp, reward, causal=self.causal, horizon=self.horizon)
-        else:
-            tol = self.planning_tol
-            if tol is None:
-                rewards = mdp.reward_table(reward)
-                largest = float(np.abs(rewards).max()) + float(np.log(mdp.n_actions))
-                tol = PLANNING_RELATIVE_TOLERANCE * largest / (1.0 - mdp.gamma)
-            solve = (
-                soft_value_iteration if self.planner == "value_iteration" else soft_policy_iteration
+def _checked_options(
+    mdp: TabularMDP,
+    causal: bool,
+    horizon: int | None,
+    l2: float,
+    max_iterations: int,
+    gtol: float | None,
+    planner: SoftPlannerName,
+    planning_tol: float | None,
+) -> tuple[bool, int | None, float, int, float, float | None]:
+    """Validate :func:`maxent_irl`'s options; ``gtol`` gets its relative default."""
+    if not isinstance(mdp, TabularMDP):
+        raise TypeError(f"mdp must be an ap.TabularMDP, got {type(mdp).__name__}")
+    if not isinstance(causal, bool | np.bool_):
+        raise ValueError(f"causal must be True or False, got {causal!r}")
+    if horizon is not None:
+        horizon = check_positive_int(horizon, "horizon")
+        if mdp.state_action_features:
+            raise ValueError(
+                "finite-horizon MaxEnt IRL supports state features only; use horizon=None "
+                "(discounted) with state-action features"
             )
-            planning = solve(mdp, reward, causal=self.causal, tol=tol, initial_values=self.values)
-            self.values = np.array(planning.values)
-        occupancy = soft_occupancy_measure(mdp, planning, optimistic=not self.causal)
-        mu = _features_of(mdp, occupancy, planning)
-        value = float(
-            theta @ self.mu_expert
-            - mdp.initial @ _initial_values(planning)
-            - 0.5 * self.l2 * (theta @ theta)
+    l2 = check_real(l2, "l2", minimum=0)
+    max_iterations = check_positive_int(max_iterations, "max_iterations")
+    gtol = (
+        GRADIENT_RELATIVE_TOLERANCE * feature_sum_bound(mdp.gamma, horizon)
+        if gtol is None
+        else check_real(gtol, "gtol", minimum=0, strict=True)
+    )
+    if planner not in ("auto", "policy_iteration", "value_iteration"):
+        raise ValueError(
+            f"planner must be 'auto', 'policy_iteration' or 'value_iteration', got {planner!r}"
         )
-        gradient = self.mu_expert - mu - self.l2 * theta
-        self.objectives.append(value)
-        self.gradient_norms.append(float(np.linalg.norm(gradient)))
-        self._last = (theta.copy(), planning, value, gradient)
-        return planning, value, gradient
-
-    def negative(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
-        """``(-g, -grad g)`` for :func:`scipy.optimize.minimize`."""
-        _, value, gradient = self.evaluate(np.asarray(theta, dtype=np.float64))
-        return -value, -gradient
+    if planning_tol is not None:
+        planning_tol = check_real(planning_tol, "planning_tol", minimum=0, strict=True)
+    return bool(causal), horizon, l2, max_iterations, gtol, planning_tol
 
 
-def _initial_values(planning: SoftPlanningResult) -> np.ndarray:
-    return planning.values if planning.horizon is None else planning.values[0]
-
-
-def _features_of(
-    mdp: TabularMDP, occupancy: np.ndarray, planning: SoftPlanningResult
-) -> np.ndarray:
-    """``mu`` of the soft policy from its state occupancy ``d``: ``Phi^T d`` for state features,
-    ``sum_{s,a} d(s) pi(a|s) phi(s, a)`` for state-action features (stationary policies)."""
-    if not mdp.state_action_features:
-        return mdp.expected_features(occupancy)
-    return mdp.expected_features(occupancy[:, None] * planning.policy.probabilities)
+def _expert_and_start(
+    mdp: TabularMDP,
+    expert: Demonstrations | npt.ArrayLike,
+    horizon: int | None,
+    initial_weights: npt.ArrayLike | None,
+) -> tuple[Demonstrations | None, np.ndarray, np.ndarray]:
+    """The demonstrations (if given), ``mu_E`` over the model's steps, and ``theta_0``."""
+    demonstrations: Demonstrations | None = None
+    if isinstance(expert, Demonstrations):
+        demonstrations = expert
+        _check_demonstrations(mdp, demonstrations, horizon)
+        mu_expert = _expert_feature_expectations(mdp, demonstrations, horizon)
+    else:
+        mu_expert = as_float_vector(expert, "expert feature expectations mu_E", mdp.n_features)
+    _check_reachable_range(mdp, mu_expert, horizon)
+    if initial_weights is None:
+        theta0 = np.zeros(mdp.n_features)
+    else:
+        theta0 = as_float_vector(initial_weights, "initial_weights", mdp.n_features)
+    return demonstrations, mu_expert, theta0
 
 
 def _check_demonstrations(
     mdp: TabularMDP, demonstrations: Demonstrations, horizon: int | None
 ) -> None:
-    observations, actions = demonstrations.observations, demonstrations.actions
-    if observations.ndim != 1 or observations.dtype.kind not in "iu":
-        raise ValueError(
-            "demonstrations must hold integer state indices as observations (1-D) for "
-            "tabular MaxEnt IRL"
-        )
-    if observations.size and (observations.min() < 0 or observations.max() >= mdp.n_states):
-        raise ValueError(
-            f"demonstration observations must be state indices in [0, {mdp.n_states}), got "
-            f"[{observations.min()}, {observations.max()}]"
-        )
-    if actions.ndim != 1 or actions.dtype.kind not in "iu":
-        raise ValueError("demonstration actions must be integer action indices (1-D)")
-    if actions.size and (actions.min() < 0 or actions.max() >= mdp.n_actions):
-        raise ValueError(
-            f"demonstration actions must lie in [0, {mdp.n_actions}), got "
-            f"[{actions.min()}, {actions.max()}]"
-        )
+    demonstrations.tabular_indices(mdp.n_states, mdp.n_actions)
     if horizon is not None and int(demonstrations.lengths.min()) < horizon:
         shortest = int(demonstrations.lengths.min())
         raise ValueError(
@@ -495,15 +439,10 @@ def _expert_feature_expectations(
     return empirical_feature_expectations(truncated, mdp, mdp.gamma)
 
 
-def _feature_sum_bound(gamma: float, horizon: int | None) -> float:
-    """``sum_t gamma^t`` over ``t >= 0`` or ``t < H``: the largest possible ``mu`` component."""
-    return 1.0 / (1.0 - gamma) if horizon is None else float(np.sum(gamma ** np.arange(horizon)))
-
-
 def _check_reachable_range(mdp: TabularMDP, mu_expert: np.ndarray, horizon: int | None) -> None:
     """Features lie in ``[0, 1]``, so every ``mu`` component lies in ``[0, sum_t gamma^t]``."""
     gamma = mdp.gamma
-    total = _feature_sum_bound(gamma, horizon)
+    total = feature_sum_bound(gamma, horizon)
     slack = 1e-9 * total
     if mu_expert.min() < -slack or mu_expert.max() > total + slack:
         steps = "t >= 0" if horizon is None else f"t < {horizon}"
@@ -512,23 +451,3 @@ def _check_reachable_range(mdp: TabularMDP, mu_expert: np.ndarray, horizon: int 
             f"[0, {total:.6g}], the range of discounted feature sums over {steps} with "
             f"gamma={gamma}; compute mu_E with the MDP's gamma over the same horizon"
         )
-
-
-def _discounted_log_likelihood(
-    demonstrations: Demonstrations, planning: SoftPlanningResult, gamma: float
-) -> float:
-    """``(1/m) sum_i sum_t gamma^t log pi(a_t | s_t)`` (``t < H`` with ``pi_t`` for a horizon)."""
-    _, time_index = demonstrations.observation_trajectory_index()
-    lengths = demonstrations.lengths
-    acting = time_index < np.repeat(lengths, lengths + 1)
-    states = demonstrations.observations[acting].astype(np.int64)
-    steps = time_index[acting]
-    actions = demonstrations.actions.astype(np.int64)
-    log_probabilities = planning.log_probabilities
-    if planning.horizon is None:
-        terms = log_probabilities[states, actions]
-    else:
-        keep = steps < planning.horizon
-        states, steps, actions = states[keep], steps[keep], actions[keep]
-        terms = log_probabilities[steps, states, actions]
-    return float(np.sum(gamma**steps * terms) / len(demonstrations))

@@ -4,6 +4,8 @@
   policy evaluation for ``max`` Bellman backups.
 * :mod:`apprenticeship.planning.soft`: soft (log-sum-exp) value and policy iteration and the soft
   policy's occupancy, the forward problem of MaxEnt / maximum causal entropy IRL.
+* :mod:`apprenticeship.planning.tolerance`: the value scales, default tolerances and the
+  MacQueen stopping rule both share.
 """
 
 from apprenticeship.planning.exact import (
@@ -12,7 +14,6 @@ from apprenticeship.planning.exact import (
     policy_iteration,
     policy_values,
     value_iteration,
-    value_scale,
 )
 from apprenticeship.planning.soft import (
     SoftPlanningResult,
@@ -20,8 +21,10 @@ from apprenticeship.planning.soft import (
     soft_policy_iteration,
     soft_value_iteration,
 )
+from apprenticeship.planning.tolerance import MacQueenBounds, soft_value_scale, value_scale
 
 __all__ = [
+    "MacQueenBounds",
     "PlanningCallback",
     "PlanningResult",
     "SoftPlanningResult",
@@ -30,6 +33,7 @@ __all__ = [
     "soft_occupancy_measure",
     "soft_policy_iteration",
     "soft_value_iteration",
+    "soft_value_scale",
     "value_iteration",
     "value_scale",
 ]

@@ -15,7 +15,8 @@ One loop serves three classical planners (Puterman, *Markov Decision Processes*,
 * Howard's policy iteration: greedy step, then an exact linear solve for ``V^pi``
   (:func:`policy_iteration`, the default).
 
-**Stopping.** Value iteration and modified policy iteration stop when the span of the Bellman
+**Stopping** (the rule of :mod:`apprenticeship.planning.tolerance`, shared with the soft
+planners). Value iteration and modified policy iteration stop when the span of the Bellman
 residual ``sp(T V - V) = max(T V - V) - min(T V - V)`` falls to ``tol (1 - gamma) / gamma``. By
 the MacQueen bounds, ``T V + gamma/(1-gamma) min(T V - V) <= V^greedy <= V* <= T V +
 gamma/(1-gamma) max(T V - V)``, so the greedy policy is then ``tol``-optimal in every state, and
@@ -50,17 +51,30 @@ import scipy.sparse as sp
 
 from apprenticeship._linear import SolveMethod, solve_discounted
 from apprenticeship._validation import as_float_vector, check_positive_int
-from apprenticeship.mdp import RewardLike, TabularMDP, _explicit_reward
+from apprenticeship.mdp import RewardLike, TabularMDP
+from apprenticeship.planning.tolerance import (
+    DEFAULT_RELATIVE_TOLERANCE,
+    EVALUATION_RELATIVE_TOLERANCE,
+    MacQueenBounds,
+    default_tolerance,
+    value_scale,
+)
 from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
+from apprenticeship.rewards import explicit_reward
 
 #: Progress callback: ``callback(iteration, suboptimality_bound)`` after every greedy step.
 PlanningCallback = Callable[[int, float], None]
 
-#: Relative default tolerance on values, in units of ``max|R| / (1 - gamma)``.
-DEFAULT_RELATIVE_TOLERANCE = 1e-6
-
-#: Tolerance of exact policy evaluation inside Howard's policy iteration, relative as above.
-EVALUATION_RELATIVE_TOLERANCE = 1e-12
+__all__ = [
+    "DEFAULT_RELATIVE_TOLERANCE",
+    "EVALUATION_RELATIVE_TOLERANCE",
+    "PlanningCallback",
+    "PlanningResult",
+    "policy_iteration",
+    "policy_values",
+    "value_iteration",
+    "value_scale",
+]
 
 
 @dataclass(frozen=True, repr=False)
@@ -229,23 +243,17 @@ def policy_values(
         >>> ap.policy_values(mdp, policy, np.array([[0.0, 1.0], [0.0, 1.0]]))
         array([2., 2.])
     """
-    rewards = mdp._resolve_reward(reward)
+    rewards = mdp.resolve_reward(reward)
     if isinstance(policy, MixturePolicy):
-        explicit = _explicit_reward(rewards)
+        explicit = explicit_reward(rewards)
         return policy.expectation(
             lambda pi: policy_values(mdp, pi, explicit, tol=tol, method=method)
         )
     if tol is None:
         tol = EVALUATION_RELATIVE_TOLERANCE * value_scale(rewards, mdp.gamma)
     matrix = mdp.policy_transition_matrix(policy)
-    policy_reward = mdp.policy_rewards(policy, _explicit_reward(rewards))
+    policy_reward = mdp.policy_rewards(policy, explicit_reward(rewards))
     return solve_discounted(matrix, policy_reward, mdp.gamma, tol=tol, method=method).x
-
-
-def value_scale(rewards: np.ndarray, gamma: float) -> float:
-    """``max|R| / (1 - gamma)``, the largest value any policy can have (1 if ``R = 0``)."""
-    largest = float(np.abs(rewards).max()) if rewards.size else 0.0
-    return largest / (1.0 - gamma) if largest > 0 else 1.0
 
 
 def _row_max(q_values: np.ndarray) -> np.ndarray:
@@ -275,6 +283,69 @@ def _greedy(
     return np.where(keep, current, lowest)
 
 
+@dataclass(frozen=True)
+class _Settings:
+    """The resolved inputs of one planning run."""
+
+    rewards: np.ndarray  # (S,) for a reward of the state only, else (S, A)
+    sweeps: int | None  # 0: value iteration, m: modified PI, None: Howard's PI
+    tol: float
+    evaluation_tol: float
+    tie_tolerance: float
+    max_iterations: int
+
+    @property
+    def method(self) -> str:
+        return {0: "value_iteration", None: "policy_iteration"}.get(
+            self.sweeps, "modified_policy_iteration"
+        )
+
+
+def _settings(
+    mdp: TabularMDP,
+    reward: RewardLike,
+    sweeps: int | None,
+    tol: float | None,
+    max_iterations: int,
+    tie_tolerance: float | None,
+) -> _Settings:
+    rewards = mdp.resolve_reward(reward)
+    max_iterations = check_positive_int(max_iterations, "max_iterations")
+    scale = value_scale(rewards, mdp.gamma)
+    tol = default_tolerance(tol, DEFAULT_RELATIVE_TOLERANCE, scale)
+    evaluation_tol = EVALUATION_RELATIVE_TOLERANCE * scale
+    if tie_tolerance is None:
+        tie_tolerance = 1e-12 * scale + (2 * evaluation_tol if sweeps is None else 0.0)
+    return _Settings(rewards, sweeps, tol, evaluation_tol, tie_tolerance, max_iterations)
+
+
+def _start(
+    mdp: TabularMDP,
+    settings: _Settings,
+    initial_values: npt.ArrayLike | None,
+    initial_policy: TabularPolicy | None,
+) -> tuple[np.ndarray, np.ndarray | None, bool]:
+    """``V_0``, the current actions (or None) and whether ``V_0`` is exactly ``V^current``."""
+    current: np.ndarray | None = None
+    # Howard's stopping rule needs V to be exactly V^current.
+    values_are_exact = False
+    if initial_policy is not None:
+        mdp.check_policy(initial_policy)
+        current = initial_policy.probabilities.argmax(axis=1)
+    if initial_values is not None:
+        values = as_float_vector(initial_values, "initial_values", mdp.n_states)
+    elif initial_policy is not None:
+        # Howard's rule needs V^pi exactly; the span-stopped planners only need a start within
+        # their own tolerance (a much cheaper solve on large models).
+        start_tol = settings.evaluation_tol if settings.sweeps is None else settings.tol
+        explicit = explicit_reward(settings.rewards)
+        values = policy_values(mdp, initial_policy, explicit, tol=start_tol)
+        values_are_exact = initial_policy.deterministic_actions is not None
+    else:
+        values = np.zeros(mdp.n_states)
+    return values, current, values_are_exact
+
+
 def _plan(
     mdp: TabularMDP,
     reward: RewardLike,
@@ -288,69 +359,40 @@ def _plan(
     callback: PlanningCallback | None,
 ) -> PlanningResult:
     """The shared loop: ``sweeps=0`` is VI, ``m`` is modified PI, ``None`` is Howard's PI."""
-    # (S,) for a reward of the state only (broadcast over actions), else (S, A).
-    rewards = mdp._resolve_reward(reward)
+    settings = _settings(mdp, reward, sweeps, tol, max_iterations, tie_tolerance)
+    values, current, values_are_exact = _start(mdp, settings, initial_values, initial_policy)
+    rewards = settings.rewards
+    # (S,) rewards broadcast over the actions.
     reward_columns = rewards[:, None] if rewards.ndim == 1 else rewards
-    max_iterations = check_positive_int(max_iterations, "max_iterations")
     n_states, n_actions, gamma = mdp.n_states, mdp.n_actions, mdp.gamma
-    scale = value_scale(rewards, gamma)
-    tol = DEFAULT_RELATIVE_TOLERANCE * scale if tol is None else float(tol)
-    if not np.isfinite(tol) or tol <= 0:
-        raise ValueError(f"tol must be a positive number, got {tol}")
-    evaluation_tol = EVALUATION_RELATIVE_TOLERANCE * scale
-    if tie_tolerance is None:
-        tie_tolerance = 1e-12 * scale + (2 * evaluation_tol if sweeps is None else 0.0)
-    span_threshold = tol * (1.0 - gamma) / gamma if gamma > 0 else np.inf
-    bound_factor = gamma / (1.0 - gamma)
-
-    current: np.ndarray | None = None
-    # Howard's stopping rule needs V to be exactly V^current.
-    values_are_exact = False
-    if initial_policy is not None:
-        mdp.check_policy(initial_policy)
-        current = initial_policy.probabilities.argmax(axis=1)
-    if initial_values is not None:
-        values = as_float_vector(initial_values, "initial_values", n_states)
-    elif initial_policy is not None:
-        # Howard's rule needs V^pi exactly; the span-stopped planners only need a start within
-        # their own tolerance (a much cheaper solve on large models).
-        start_tol = evaluation_tol if sweeps is None else tol
-        values = policy_values(mdp, initial_policy, _explicit_reward(rewards), tol=start_tol)
-        values_are_exact = initial_policy.deterministic_actions is not None
-    else:
-        values = np.zeros(n_states)
-
     transitions = mdp.transitions
     matrix: sp.csr_matrix | None = None
     # R_pi of the policy `matrix` belongs to (set with it when rewards depend on the action).
     policy_reward = rewards
-    method = {0: "value_iteration", None: "policy_iteration"}.get(
-        sweeps, "modified_policy_iteration"
-    )
     evaluation_count = 0
     converged = False
     residual = bound = np.inf
     q_values = np.empty((n_states, n_actions))
     actions = np.zeros(n_states, dtype=np.int64)
     iteration = 0
-    for iteration in range(1, max_iterations + 1):
+    for iteration in range(1, settings.max_iterations + 1):
         q_values = reward_columns + gamma * (transitions @ values).reshape(n_states, n_actions)
         backed_up = _row_max(q_values)
-        actions = _greedy(q_values, backed_up, current, tie_tolerance)
+        actions = _greedy(q_values, backed_up, current, settings.tie_tolerance)
         change = backed_up - values
         residual = float(np.abs(change).max())
-        low, high = float(change.min()), float(change.max())
-        bound = bound_factor * (high - low)
+        bounds = MacQueenBounds.of(change, gamma)
+        bound = bounds.greedy_loss_bound
         if callback is not None:
             callback(iteration, bound)
         if sweeps is None:
             if values_are_exact and current is not None and np.array_equal(actions, current):
                 converged = True
                 break
-        elif high - low <= span_threshold:
+        elif bounds.greedy_within(settings.tol):
             converged = True
             # Centre the values between the MacQueen bounds; Q shifts by gamma times that.
-            shift = bound_factor * (high + low) / 2.0
+            shift = bounds.centre_shift
             values = backed_up + shift
             q_values = q_values + gamma * shift
             break
@@ -362,7 +404,9 @@ def _plan(
                 policy_reward = rewards[np.arange(n_states), actions]
         current = actions
         if sweeps is None:
-            values = solve_discounted(matrix, policy_reward, gamma, tol=evaluation_tol, x0=values).x
+            values = solve_discounted(
+                matrix, policy_reward, gamma, tol=settings.evaluation_tol, x0=values
+            ).x
             values_are_exact = True
             evaluation_count += 1
             continue
@@ -378,6 +422,6 @@ def _plan(
         residual=residual,
         suboptimality_bound=float(bound),
         converged=converged,
-        method=method,
+        method=settings.method,
         evaluation_sweeps=evaluation_count,
     )

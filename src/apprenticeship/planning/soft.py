@@ -41,10 +41,12 @@ makes it far faster than value iteration at ``gamma = 0.99``.
 for ``t = H - 1, ..., 0`` from ``V_H = 0``, and ``pi_t = exp(Q_t - V_t)``: exact in ``H``
 backups. Memory is ``O(H S A)``.
 
-**Reward tables.** Rewards reach the backups as ``(S, A)`` tables through one private function,
-so state-action rewards need a change in one place only. Accepted now: state rewards ``(S,)``,
-feature weights ``(k,)`` (``r = Phi w``, see :meth:`TabularMDP.state_rewards`), or an ``(S, A)``
-table.
+**Reward tables.** Rewards reach the backups as ``(S, A)`` tables
+(:meth:`TabularMDP.reward_table`): state rewards ``(S,)``, feature weights ``(k,)``
+(``r = Phi w``), or state-action rewards ``(S, A)``.
+
+**Stopping and tolerance** come from :mod:`apprenticeship.planning.tolerance`, shared with the
+exact planners.
 """
 
 from __future__ import annotations
@@ -61,10 +63,18 @@ from scipy.special import logsumexp
 from apprenticeship._linear import solve_discounted
 from apprenticeship._validation import as_float_vector, check_finite, check_positive_int
 from apprenticeship.mdp import RewardLike, TabularMDP
+from apprenticeship.planning.tolerance import (
+    SOFT_DEFAULT_RELATIVE_TOLERANCE,
+    MacQueenBounds,
+    default_tolerance,
+    soft_value_scale,
+)
 from apprenticeship.policies import TabularPolicy
+from apprenticeship.transitions import average_over_actions
 
-#: Default ``tol`` in units of ``(max|r| + log A) / (1 - gamma)``, the largest soft value.
-DEFAULT_RELATIVE_TOLERANCE = 1e-10
+#: Default ``tol`` in units of ``(max|r| + log A) / (1 - gamma)``, the largest soft value
+#: (:data:`apprenticeship.planning.tolerance.SOFT_DEFAULT_RELATIVE_TOLERANCE`).
+DEFAULT_RELATIVE_TOLERANCE = SOFT_DEFAULT_RELATIVE_TOLERANCE
 
 SoftMethod = Literal["value_iteration", "policy_iteration", "backward_induction"]
 
@@ -200,7 +210,7 @@ def soft_value_iteration(
         >>> finite.values.shape, len(finite.policies)
         ((6, 64), 5)
     """
-    table = _reward_table(mdp, reward)
+    table = mdp.reward_table(reward)
     if horizon is not None:
         return _backward_induction(mdp, table, check_positive_int(horizon, "horizon"), causal)
     return _infinite_horizon(
@@ -235,7 +245,7 @@ def soft_policy_iteration(
         >>> bool(np.abs(newton.values - slow.values).max() < 2e-9), newton.iterations < 20
         (True, True)
     """
-    table = _reward_table(mdp, reward)
+    table = mdp.reward_table(reward)
     return _infinite_horizon(
         mdp, table, causal=causal, newton=True, tol=tol,
         max_iterations=check_positive_int(max_iterations, "max_iterations"),
@@ -276,7 +286,7 @@ def soft_occupancy_measure(
     if result.horizon is None:
         probabilities = np.exp(result.log_probabilities)
         stacked = _tilted_transitions(transitions, result.values) if optimistic else transitions
-        matrix = _policy_matrix(probabilities, stacked)
+        matrix = average_over_actions(stacked, probabilities)
         tol = 1e-12 / (1.0 - mdp.gamma)
         return solve_discounted(matrix, mdp.initial, mdp.gamma, transpose=True, tol=tol).x
     log_probabilities = result.log_probabilities
@@ -309,18 +319,6 @@ def _softmax_rows(log_probabilities: np.ndarray) -> np.ndarray:
     ``Q - V`` alone can leave rows summing to 1 - 1e-4."""
     probabilities = np.exp(log_probabilities - log_probabilities.max(axis=1, keepdims=True))
     return probabilities / probabilities.sum(axis=1, keepdims=True)
-
-
-def _reward_table(mdp: TabularMDP, reward: RewardLike) -> np.ndarray:
-    """The ``(S, A)`` reward table ``r(s, a)`` (:meth:`~apprenticeship.TabularMDP.reward_table`:
-    feature weights, state rewards, or an ``(S, A)`` table)."""
-    return mdp.reward_table(reward)
-
-
-def _value_scale(table: np.ndarray, gamma: float) -> float:
-    """``(max|r| + log A) / (1 - gamma)``: the largest soft value of any state."""
-    largest = float(np.abs(table).max()) if table.size else 0.0
-    return (largest + float(np.log(table.shape[1]))) / (1.0 - gamma) or 1.0
 
 
 def _optimistic_expectation(
@@ -357,23 +355,6 @@ def _expectation(transitions: sp.csr_matrix, values: np.ndarray, causal: bool) -
     return _optimistic_expectation(transitions, values)[0]
 
 
-def _policy_matrix(probabilities: np.ndarray, stacked: sp.csr_matrix) -> sp.csr_matrix:
-    """``M_pi(s, s2) = sum_a pi(a | s) M(s2 | s, a)`` for a state-major ``(S * A) x S`` ``M``."""
-    n_states, n_actions = probabilities.shape
-    size = n_states * n_actions
-    selector = sp.csr_matrix(
-        (
-            probabilities.ravel(),
-            np.arange(size, dtype=np.int64),
-            np.arange(0, size + 1, n_actions, dtype=np.int64),
-        ),
-        shape=(n_states, size),
-    )
-    matrix = (selector @ stacked).tocsr()
-    matrix.eliminate_zeros()
-    return matrix
-
-
 def _infinite_horizon(
     mdp: TabularMDP,
     table: np.ndarray,
@@ -388,19 +369,16 @@ def _infinite_horizon(
     n_states, n_actions = table.shape
     gamma = mdp.gamma
     transitions = mdp.transitions
-    tol = DEFAULT_RELATIVE_TOLERANCE * _value_scale(table, gamma) if tol is None else float(tol)
-    if not np.isfinite(tol) or tol <= 0:
-        raise ValueError(f"tol must be a positive number, got {tol}")
+    tol = default_tolerance(tol, SOFT_DEFAULT_RELATIVE_TOLERANCE, soft_value_scale(table, gamma))
     if initial_values is None:
         values = np.zeros(n_states)
     else:
         values = as_float_vector(initial_values, "initial_values", n_states)
-    factor = gamma / (1.0 - gamma)
     bound = np.inf
     converged = False
     iterations = 0
     backed_up = values
-    low = high = 0.0
+    bounds = MacQueenBounds(0.0, 0.0, gamma)
     while iterations < max_iterations:
         iterations += 1
         q_values = table + gamma * _expectation(transitions, values, causal).reshape(
@@ -408,9 +386,9 @@ def _infinite_horizon(
         )
         backed_up = logsumexp(q_values, axis=1)
         change = backed_up - values
-        low, high = float(change.min()), float(change.max())
-        bound = factor * (high - low) / 2.0
-        if bound <= tol:
+        bounds = MacQueenBounds.of(change, gamma)
+        bound = bounds.value_error_bound
+        if bounds.values_within(tol):
             converged = True
             break
         if not newton:
@@ -418,12 +396,12 @@ def _infinite_horizon(
             continue
         probabilities = np.exp(q_values - backed_up[:, None])
         stacked = transitions if causal else _tilted_transitions(transitions, values)
-        jacobian = _policy_matrix(probabilities, stacked)
+        jacobian = average_over_actions(stacked, probabilities)
         step = solve_discounted(jacobian, change, gamma, tol=tol * (1.0 - gamma)).x
         values = values + step
     # T V moved to the middle of the MacQueen bounds: within ``bound`` of V* (also when the
     # iteration cap was hit, for the last V whose backup was examined).
-    centre = backed_up + factor * (high + low) / 2.0
+    centre = backed_up + bounds.centre_shift
     q_values = table + gamma * _expectation(transitions, centre, causal).reshape(
         n_states, n_actions
     )

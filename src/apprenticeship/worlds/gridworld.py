@@ -25,6 +25,7 @@ import scipy.sparse as sp
 
 from apprenticeship._validation import check_positive_int
 from apprenticeship.mdp import TabularMDP
+from apprenticeship.worlds.grid import grid_transitions
 
 NORTH, EAST, SOUTH, WEST = 0, 1, 2, 3
 #: Row and column offsets of the compass moves, indexed by action.
@@ -60,14 +61,6 @@ def gridworld(
         raise ValueError(f"slip must be a probability in [0, 1], got {slip}")
     n_states = size * size
     n_actions = len(MOVES)
-    rows, cols = np.divmod(np.arange(n_states, dtype=np.int64), size)
-    # outcome[m, s]: the cell reached from s by compass move m (walls keep the agent in place).
-    outcome = np.stack(
-        [
-            np.clip(rows + dr, 0, size - 1) * size + np.clip(cols + dc, 0, size - 1)
-            for dr, dc in MOVES
-        ]
-    )
     # probability[a, m]: chance that intending a results in move m.
     if slip_includes_intended:
         probability = np.full((n_actions, n_actions), slip / n_actions)
@@ -75,18 +68,7 @@ def gridworld(
     else:
         probability = np.full((n_actions, n_actions), slip / (n_actions - 1))
         probability[np.diag_indices(n_actions)] = 1.0 - slip
-    state_action_rows = np.arange(n_states, dtype=np.int64)[:, None] * n_actions
-    row_index = np.broadcast_to(
-        state_action_rows[:, :, None] + np.arange(n_actions)[None, :, None],
-        (n_states, n_actions, n_actions),
-    )
-    column_index = np.broadcast_to(outcome.T[:, None, :], (n_states, n_actions, n_actions))
-    values = np.broadcast_to(probability[None, :, :], (n_states, n_actions, n_actions))
-    keep = values.ravel() > 0
-    transitions = sp.csr_matrix(
-        (values.ravel()[keep], (row_index.ravel()[keep], column_index.ravel()[keep])),
-        shape=(n_states * n_actions, n_states),
-    )
+    transitions = grid_transitions(size, MOVES, probability)
     return TabularMDP(
         transitions,
         features=macrocell_features(size, macrocell_size),

@@ -45,6 +45,7 @@ from scipy import ndimage
 
 from apprenticeship._validation import SeedLike, as_generator, check_positive_int, check_real
 from apprenticeship.mdp import TabularMDP
+from apprenticeship.worlds.grid import grid_transitions
 
 STAY, UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3, 4
 #: Row and column offsets of the five moves, indexed by action.
@@ -229,6 +230,34 @@ def objectworld(
     outer_colours = rng.integers(0, n_colours, size=object_states.shape[0])
     inner_colours = rng.integers(0, n_colours, size=object_states.shape[0])
 
+    features, true_reward = _features_and_reward(
+        size, object_states, inner_colours, outer_colours, n_colours
+    )
+    mdp = TabularMDP(
+        _transitions(size, success_probability),
+        features=features,
+        initial=np.full(n_states, 1.0 / n_states),
+        gamma=gamma,
+    )
+    return Objectworld(
+        mdp=mdp,
+        true_reward=true_reward,
+        object_states=object_states,
+        inner_colours=inner_colours,
+        outer_colours=outer_colours,
+        size=size,
+        n_colours=n_colours,
+    )
+
+
+def _features_and_reward(
+    size: int,
+    object_states: np.ndarray,
+    inner_colours: np.ndarray,
+    outer_colours: np.ndarray,
+    n_colours: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The scaled distance-indicator features ``(S, k)`` and the true reward ``(S,)``."""
     # squared[kind][:, c]: exact squared distance from every cell to the nearest object of that
     # inner (kind 0) or outer (kind 1) colour; -1 where no object has that colour.
     squared = [
@@ -248,51 +277,16 @@ def objectworld(
     near_first = (outer[:, 0] >= 0) & (outer[:, 0] < REWARD_DISTANCES[0] ** 2)
     near_second = (outer[:, 1] >= 0) & (outer[:, 1] < REWARD_DISTANCES[1] ** 2)
     true_reward = np.where(near_first & near_second, 1.0, np.where(near_first, -1.0, 0.0))
-
-    mdp = TabularMDP(
-        _transitions(size, success_probability),
-        features=features,
-        initial=np.full(n_states, 1.0 / n_states),
-        gamma=gamma,
-    )
-    return Objectworld(
-        mdp=mdp,
-        true_reward=true_reward,
-        object_states=object_states,
-        inner_colours=inner_colours,
-        outer_colours=outer_colours,
-        size=size,
-        n_colours=n_colours,
-    )
+    return features, true_reward
 
 
 def _transitions(size: int, success_probability: float) -> sp.csr_matrix:
     """The stacked ``(S * 5, S)`` CSR: intended move ``p``, each other move ``(1 - p) / 4``."""
-    n_states = size * size
     n_actions = len(MOVES)
-    rows, cols = np.divmod(np.arange(n_states, dtype=np.int64), size)
-    # outcome[m, s]: the cell reached from s by move m (walls keep the agent in place).
-    outcome = np.stack(
-        [
-            np.clip(rows + dr, 0, size - 1) * size + np.clip(cols + dc, 0, size - 1)
-            for dr, dc in MOVES
-        ]
-    )
     # probability[a, m]: chance that choosing a results in move m.
     probability = np.full((n_actions, n_actions), (1.0 - success_probability) / (n_actions - 1))
     probability[np.diag_indices(n_actions)] = success_probability
-    shape = (n_states, n_actions, n_actions)
-    row_index = np.broadcast_to(
-        np.arange(n_states * n_actions, dtype=np.int64).reshape(n_states, n_actions, 1), shape
-    )
-    column_index = np.broadcast_to(outcome.T[:, None, :], shape)
-    values = np.broadcast_to(probability[None, :, :], shape)
-    keep = values.ravel() > 0
-    # Duplicate (row, column) pairs, from moves blocked by a wall, are summed by the constructor.
-    return sp.csr_matrix(
-        (values.ravel()[keep], (row_index.ravel()[keep], column_index.ravel()[keep])),
-        shape=(n_states * n_actions, n_states),
-    )
+    return grid_transitions(size, MOVES, probability)
 
 
 def _nearest_squared_distances(

@@ -67,31 +67,8 @@ def from_gymnasium(
             "state -> action -> [(probability, next_state, reward, done), ...]), such as "
             "FrozenLake-v1, CliffWalking-v1 or Taxi-v3"
         )
-    n_states = len(model)
-    if sorted(model) != list(range(n_states)):
-        raise ValueError("env.unwrapped.P must have the states 0..S-1 as keys")
-    n_actions = len(model[0])
-    rows: list[int] = []
-    cols: list[int] = []
-    values: list[float] = []
-    terminal_states: set[int] = set()
-    for state in range(n_states):
-        actions = model[state]
-        if sorted(actions) != list(range(n_actions)):
-            raise ValueError(f"state {state} does not have the actions 0..{n_actions - 1}")
-        for action in range(n_actions):
-            for probability, next_state, _reward, done in actions[action]:
-                rows.append(state * n_actions + action)
-                cols.append(int(next_state))
-                values.append(float(probability))
-                if done:
-                    terminal_states.add(int(next_state))
+    n_states, n_actions, row_index, col_index, probabilities, terminal_mask = _read_model(model)
     total_states = n_states + (1 if terminal == "sink" else 0)
-    row_index = np.asarray(rows, dtype=np.int64)
-    col_index = np.asarray(cols, dtype=np.int64)
-    probabilities = np.asarray(values)
-    terminal_mask = np.zeros(n_states, dtype=bool)
-    terminal_mask[sorted(terminal_states)] = True
     # Drop the recorded dynamics out of terminal states and replace them with absorption.
     keep = ~terminal_mask[row_index // n_actions]
     absorbing = np.flatnonzero(terminal_mask)
@@ -123,6 +100,41 @@ def from_gymnasium(
         features=_toy_text_features(features, n_states, total_states),
         initial=initial,
         gamma=gamma,
+    )
+
+
+def _read_model(
+    model: dict[int, Any],
+) -> tuple[int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``S``, ``A``, the recorded ``(row, column, probability)`` entries and the terminal mask."""
+    n_states = len(model)
+    if sorted(model) != list(range(n_states)):
+        raise ValueError("env.unwrapped.P must have the states 0..S-1 as keys")
+    n_actions = len(model[0])
+    rows: list[int] = []
+    cols: list[int] = []
+    values: list[float] = []
+    terminal_states: set[int] = set()
+    for state in range(n_states):
+        actions = model[state]
+        if sorted(actions) != list(range(n_actions)):
+            raise ValueError(f"state {state} does not have the actions 0..{n_actions - 1}")
+        for action in range(n_actions):
+            for probability, next_state, _reward, done in actions[action]:
+                rows.append(state * n_actions + action)
+                cols.append(int(next_state))
+                values.append(float(probability))
+                if done:
+                    terminal_states.add(int(next_state))
+    terminal_mask = np.zeros(n_states, dtype=bool)
+    terminal_mask[sorted(terminal_states)] = True
+    return (
+        n_states,
+        n_actions,
+        np.asarray(rows, dtype=np.int64),
+        np.asarray(cols, dtype=np.int64),
+        np.asarray(values),
+        terminal_mask,
     )
 
 

@@ -1,0 +1,179 @@
+"""The stacked transition layout of a tabular MDP: conversion, validation and policy matrices.
+
+Transitions are stored once, as a single ``(S * A) x S`` CSR matrix whose row ``s * A + a`` is
+``P(. | s, a)`` (state-major). :func:`as_stacked_transitions` converts every accepted input
+(dense ``(A, S, S)``, one sparse ``(S, S)`` matrix per action, or the stacked sparse matrix
+itself) to that layout and validates it: finite, non-negative, rows summing to 1 within
+:data:`apprenticeship._validation.PROBABILITY_ATOL` (then rescaled to sum to 1 exactly), in
+O(nnz) time and memory. :func:`average_over_actions` is the one home of the policy transition
+matrix ``P_pi = sum_a pi(a | .) P(. | ., a)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import scipy.sparse as sp
+
+from apprenticeship._validation import check_finite, check_probability_rows
+
+__all__ = ["as_stacked_transitions", "average_over_actions", "state_action_selector"]
+
+
+# ---------------------------------------------------------------------- policy matrices
+def state_action_selector(weights: np.ndarray) -> sp.csr_matrix:
+    """The ``S x (S * A)`` CSR matrix with ``weights[s, a]`` at row ``s``, column ``s * A + a``.
+
+    Multiplying the stacked ``(S * A) x S`` transitions by it averages each state's rows; with
+    ``weights`` all ones it sums a flat state-action vector per state (LPAL's flow constraints).
+
+    Example:
+        >>> import numpy as np
+        >>> from apprenticeship.transitions import state_action_selector
+        >>> state_action_selector(np.array([[0.25, 0.75], [1.0, 0.0]])).toarray()
+        array([[0.25, 0.75, 0.  , 0.  ],
+               [0.  , 0.  , 1.  , 0.  ]])
+    """
+    n_states, n_actions = weights.shape
+    size = n_states * n_actions
+    return sp.csr_matrix(
+        (
+            weights.ravel(),
+            np.arange(size, dtype=np.int64),
+            np.arange(0, size + 1, n_actions, dtype=np.int64),
+        ),
+        shape=(n_states, size),
+    )
+
+
+def average_over_actions(stacked: sp.csr_matrix, probabilities: np.ndarray) -> sp.csr_matrix:
+    """``M_pi(s, s2) = sum_a pi(a | s) M(s2 | s, a)`` for a state-major ``(S * A) x S`` ``M``.
+
+    The one home of the policy transition matrix: with the model's transitions it is ``P_pi``
+    (:meth:`apprenticeship.mdp.TabularMDP.policy_transition_matrix`); the soft planners also
+    apply it to tilted transitions. Explicit zeros are dropped.
+
+    Args:
+        stacked: the ``(S * A) x S`` CSR matrix, row ``s * A + a``.
+        probabilities: ``pi(a | s)``, shape ``(S, A)``.
+
+    Returns:
+        ``M_pi``, an ``S x S`` CSR matrix.
+    """
+    matrix = (state_action_selector(probabilities) @ stacked).tocsr()
+    matrix.eliminate_zeros()
+    return matrix
+
+
+# ---------------------------------------------------------------------- conversion
+def as_stacked_transitions(
+    transitions: npt.ArrayLike | Sequence[Any] | sp.spmatrix | sp.sparray,
+) -> tuple[sp.csr_matrix, int]:
+    """Convert any accepted transition format to the validated state-major stacked CSR.
+
+    Args:
+        transitions: a dense ``(A, S, S)`` array (``transitions[a, s, s2] = P(s2 | s, a)``), a
+            sequence of ``A`` sparse ``(S, S)`` matrices, or one sparse ``(S * A, S)`` matrix
+            with row ``s * A + a``.
+
+    Returns:
+        ``(stacked, n_actions)``: the ``(S * A) x S`` CSR matrix and ``A``.
+
+    Example:
+        >>> import numpy as np
+        >>> from apprenticeship.transitions import as_stacked_transitions
+        >>> stacked, n_actions = as_stacked_transitions(np.full((2, 3, 3), 1 / 3))
+        >>> stacked.shape, n_actions
+        ((6, 3), 2)
+    """
+    if sp.issparse(transitions):
+        stacked = sp.csr_matrix(transitions, dtype=np.float64)
+        n_rows, n_states = stacked.shape
+        if n_states == 0 or n_rows % n_states != 0:
+            raise ValueError(
+                f"a single sparse transition matrix must have shape (S * A, S), got "
+                f"{stacked.shape}; or pass a sequence of A sparse (S, S) matrices"
+            )
+        n_actions = n_rows // n_states
+    elif isinstance(transitions, Sequence) and transitions and sp.issparse(transitions[0]):
+        per_action = [sp.csr_matrix(matrix, dtype=np.float64) for matrix in transitions]
+        n_states = per_action[0].shape[0]
+        for action, matrix in enumerate(per_action):
+            if matrix.shape != (n_states, n_states):
+                raise ValueError(
+                    f"transition matrix of action {action} has shape {matrix.shape}; every action "
+                    f"needs a square (S, S) matrix with S = {n_states}"
+                )
+        n_actions = len(per_action)
+        stacked = _interleave_actions(sp.vstack(per_action, format="csr"), n_states, n_actions)
+    else:
+        try:
+            dense = np.asarray(transitions, dtype=np.float64)
+        except (TypeError, ValueError) as error:
+            raise ValueError(
+                "transitions must be a dense (A, S, S) array, a sequence of sparse (S, S) "
+                f"matrices or one sparse (S * A, S) matrix: {error}"
+            ) from error
+        if dense.ndim != 3 or dense.shape[1] != dense.shape[2]:
+            raise ValueError(
+                f"dense transitions must have shape (A, S, S), got {dense.shape}; index them as "
+                "transitions[action, state, next_state]"
+            )
+        check_finite(dense, "transitions")
+        n_actions, n_states = dense.shape[0], dense.shape[1]
+        # State-major rows: (S, A, S) -> (S * A, S).
+        stacked = sp.csr_matrix(dense.transpose(1, 0, 2).reshape(n_states * n_actions, n_states))
+    if n_states == 0 or n_actions == 0:
+        raise ValueError("the MDP needs at least one state and one action")
+    _validate_stochastic(stacked, n_actions)
+    return stacked, n_actions
+
+
+def _interleave_actions(
+    action_major: sp.csr_matrix, n_states: int, n_actions: int
+) -> sp.csr_matrix:
+    """Reorder rows ``a * S + s`` to state-major ``s * A + a`` (an O(nnz) row gather)."""
+    order = (np.arange(n_actions)[None, :] * n_states + np.arange(n_states)[:, None]).ravel()
+    return action_major[order]
+
+
+def _validate_stochastic(stacked: sp.csr_matrix, n_actions: int) -> None:
+    """Check finiteness, non-negativity and unit row sums of the stacked matrix, then normalise."""
+    stacked.sum_duplicates()
+    data = stacked.data
+    check_finite(data, "transitions")
+    if (data < 0).any():
+        entry = int(np.argmax(data < 0))
+        row = int(np.searchsorted(stacked.indptr, entry, side="right") - 1)
+        raise ValueError(
+            f"transitions hold a negative probability {data[entry]:.6g} at state "
+            f"{row // n_actions}, "
+            f"action {row % n_actions}, next state {int(stacked.indices[entry])}; probabilities "
+            "must be >= 0"
+        )
+    stacked.eliminate_zeros()
+    row_sums = np.asarray(stacked.sum(axis=1)).ravel()
+    empty = row_sums == 0
+    if empty.any():
+        row = int(np.argmax(empty))
+        raise ValueError(
+            f"state {row // n_actions}, action {row % n_actions} has no outgoing probability; "
+            "every (state, action) row must sum to 1 (make terminal states absorbing with a "
+            "self-loop)"
+        )
+    # Report the (state, action) of the worst row rather than the flat row index.
+    error = np.abs(row_sums - 1.0)
+    worst = int(np.argmax(error))
+    check_probability_rows(
+        row_sums,
+        "transitions",
+        row_label="(state, action) row",
+        fix=(
+            f"The worst is state {worst // n_actions}, action {worst % n_actions}. "
+            "Each P(. | s, a) must be a distribution over next states: normalise each row."
+        ),
+    )
+    stacked.data /= np.repeat(row_sums, np.diff(stacked.indptr))
