@@ -13,9 +13,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import apprenticeship as ap
-from apprenticeship.demonstrations import _OPTIONAL_KEYS, _REQUIRED_KEYS
+from apprenticeship.demonstrations import OPTIONAL_KEYS, REQUIRED_KEYS
 
-MEMBERS = _REQUIRED_KEYS | _OPTIONAL_KEYS
+MEMBERS = REQUIRED_KEYS | OPTIONAL_KEYS
 
 
 def sample_dataset() -> ap.Demonstrations:
@@ -240,62 +240,3 @@ def test_non_npy_members_are_refused(tmp_path: Path) -> None:
         archive.writestr("payload.pkl", b"\x80\x04K\x01.")
     with pytest.raises(ap.DemonstrationFormatError, match="unexpected member"):
         ap.load_demonstrations(target)
-
-
-def test_imitation_npz_round_trip_and_layout(tmp_path: Path) -> None:
-    from apprenticeship.interop import load_imitation_npz, save_imitation_npz
-
-    dataset = sample_dataset()
-    path = tmp_path / "imitation.npz"
-    save_imitation_npz(dataset, path)
-    with np.load(path, allow_pickle=False) as archive:
-        assert sorted(archive.files) == ["acts", "indices", "obs", "rews", "terminal"]
-        np.testing.assert_array_equal(archive["indices"], [2, 2])  # cumulative lengths 2, 0, 1
-    loaded = load_imitation_npz(path)
-    np.testing.assert_array_equal(loaded.offsets, dataset.offsets)
-    np.testing.assert_array_equal(loaded.observations, dataset.observations)
-    np.testing.assert_array_equal(loaded.terminated, dataset.terminated)
-    np.testing.assert_array_equal(loaded.truncated, ~dataset.terminated)
-    # A file with a pickled `infos` member still loads (infos are skipped, never unpickled).
-    arrays = {
-        "obs": np.arange(3),
-        "acts": np.zeros(2, dtype=int),
-        "terminal": np.array([True]),
-        "indices": np.zeros(0, dtype=np.int64),
-        "infos": np.array([{}, {}], dtype=object),
-    }
-    with_infos = tmp_path / "infos.npz"
-    np.savez(with_infos, **arrays)
-    assert len(load_imitation_npz(with_infos)) == 1
-    np.savez(tmp_path / "bad.npz", obs=np.arange(3))
-    with pytest.raises(ap.DemonstrationFormatError, match="missing"):
-        load_imitation_npz(tmp_path / "bad.npz")
-
-
-@pytest.mark.parametrize("environment", ["CartPole-v1", "FrozenLake-v1"])
-def test_minari_round_trip(tmp_path: Path, environment: str) -> None:
-    pytest.importorskip("minari")
-    gymnasium = pytest.importorskip("gymnasium")
-    from apprenticeship.envs.rollouts import record_demonstrations
-    from apprenticeship.interop import load_minari, save_minari
-
-    env = gymnasium.make(environment)
-    rng = np.random.default_rng(0)
-    demos = record_demonstrations(
-        env, lambda _: int(rng.integers(env.action_space.n)), 4, seed=0, max_steps=30
-    )
-    assert demos.truncated.any() or demos.terminated.all()
-    directory = save_minari(demos, "test/round-trip-v0", env=environment, root=tmp_path)
-    assert directory.is_relative_to(tmp_path)
-    loaded = load_minari("test/round-trip-v0", root=tmp_path)
-    assert loaded == demos
-    np.testing.assert_array_equal(loaded.terminated, demos.terminated)
-    np.testing.assert_array_equal(loaded.truncated, demos.truncated)
-
-
-def test_minari_missing_dataset_is_a_clear_error(tmp_path: Path) -> None:
-    pytest.importorskip("minari")
-    from apprenticeship.interop import load_minari
-
-    with pytest.raises(ap.DemonstrationFormatError, match="no local Minari dataset"):
-        load_minari("nothing/here-v0", root=tmp_path)

@@ -46,7 +46,7 @@ from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
 
 FORMAT_NAME = "apprenticeship.demonstrations"
 FORMAT_VERSION = 1
-_REQUIRED_KEYS = {
+REQUIRED_KEYS = {
     "format",
     "version",
     "observations",
@@ -55,7 +55,7 @@ _REQUIRED_KEYS = {
     "terminated",
     "truncated",
 }
-_OPTIONAL_KEYS = {"rewards", "metadata"}
+OPTIONAL_KEYS = {"rewards", "metadata"}
 #: Members larger than this (uncompressed) are refused rather than read into memory.
 MAX_MEMBER_BYTES = 8 * 2**30
 
@@ -358,8 +358,8 @@ def load_demonstrations(path: str | os.PathLike[str]) -> Demonstrations:
             truncated, or its arrays do not follow the format.
     """
     arrays = read_npz_arrays(path)
-    missing = _REQUIRED_KEYS - arrays.keys()
-    unknown = arrays.keys() - _REQUIRED_KEYS - _OPTIONAL_KEYS
+    missing = REQUIRED_KEYS - arrays.keys()
+    unknown = arrays.keys() - REQUIRED_KEYS - OPTIONAL_KEYS
     if missing or unknown:
         raise DemonstrationFormatError(
             f"{os.fspath(path)!r} is not an apprenticeship demonstrations file: "

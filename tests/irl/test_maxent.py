@@ -1,4 +1,5 @@
-"""Soft planning and maximum (causal) entropy IRL: brute force, gradients, recovery, identities."""
+"""Maximum (causal) entropy IRL: brute force, gradients, recovery, identities (soft planning
+itself is tested in tests/planning/test_soft_planning.py)."""
 
 from __future__ import annotations
 
@@ -17,34 +18,6 @@ from conftest import dense_features, dense_transitions
 
 
 # ---------------------------------------------------------------------- dense references
-def plain_backup(P: np.ndarray, table: np.ndarray, V: np.ndarray, gamma: float, causal: bool):
-    """One soft backup written plainly with dense arrays: returns (Q, V)."""
-    if causal:
-        expectation = np.einsum("ast,t->sa", P, V)
-    else:
-        expectation = np.log(np.einsum("ast,t->sa", P, np.exp(V)))
-    Q = table + gamma * expectation
-    return Q, np.log(np.exp(Q).sum(axis=1))
-
-
-def brute_force_infinite(mdp: ap.TabularMDP, table: np.ndarray, causal: bool):
-    P, V = dense_transitions(mdp), np.zeros(mdp.n_states)
-    for _ in range(3000):  # gamma <= 0.9: the error is below 0.9^3000 * V
-        Q, V = plain_backup(P, table, V, mdp.gamma, causal)
-    return Q, V
-
-
-def brute_force_finite(mdp: ap.TabularMDP, table: np.ndarray, horizon: int, causal: bool):
-    P = dense_transitions(mdp)
-    values = [np.zeros(mdp.n_states)]
-    qs = []
-    for _ in range(horizon):
-        Q, V = plain_backup(P, table, values[0], mdp.gamma, causal)
-        values.insert(0, V)
-        qs.insert(0, Q)
-    return np.array(qs), np.array(values)
-
-
 def brute_force_forward(mdp: ap.TabularMDP, result: SoftPlanningResult, optimistic: bool):
     """sum_{t<H} gamma^t Pr(s_t) by a dense forward pass (tilted dynamics if optimistic)."""
     P = dense_transitions(mdp)  # (A, S, S)
@@ -65,40 +38,6 @@ def deterministic_mdp(n_states: int, n_actions: int, n_features: int, seed: int)
 
 
 # ---------------------------------------------------------------------- soft planning
-@pytest.mark.parametrize("causal", [True, False])
-@pytest.mark.parametrize("seed", range(3))
-def test_soft_planning_matches_a_plain_dense_recursion(causal: bool, seed: int) -> None:
-    mdp = ap.random_mdp(6, 3, 4, branching=3, gamma=0.9, seed=seed)
-    table = np.random.default_rng(seed).normal(size=(6, 3))
-    Q, V = brute_force_infinite(mdp, table, causal)
-    for result in (
-        soft_value_iteration(mdp, table, causal=causal, tol=1e-11),
-        soft_policy_iteration(mdp, table, causal=causal, tol=1e-11),
-    ):
-        assert result.converged and result.error_bound <= 1e-11
-        assert np.abs(result.values - V).max() <= result.error_bound + 1e-12
-        assert np.abs(result.q_values - Q).max() <= result.error_bound + 1e-12
-        np.testing.assert_allclose(result.policy.probabilities, np.exp(Q - V[:, None]), atol=1e-10)
-    qs, values = brute_force_finite(mdp, table, 7, causal)
-    finite = soft_value_iteration(mdp, table, causal=causal, horizon=7)
-    np.testing.assert_allclose(finite.values, values, atol=1e-12)
-    np.testing.assert_allclose(finite.q_values, qs, atol=1e-12)
-    for t in range(7):
-        np.testing.assert_allclose(
-            finite.policies[t].probabilities, np.exp(qs[t] - values[t][:, None]), atol=1e-12
-        )
-
-
-def test_state_rewards_and_feature_weights_become_action_independent_tables() -> None:
-    mdp = ap.random_mdp(6, 3, 4, seed=4, gamma=0.9)
-    weights = np.array([1.0, -2.0, 0.5, 0.0])
-    by_weights = soft_policy_iteration(mdp, weights)
-    table = np.repeat((mdp.features @ weights)[:, None], 3, axis=1)
-    np.testing.assert_allclose(soft_policy_iteration(mdp, table).values, by_weights.values)
-    by_states = soft_policy_iteration(mdp, ap.StateRewards(mdp.features @ weights))
-    np.testing.assert_allclose(by_states.values, by_weights.values)
-
-
 @pytest.mark.parametrize("seed", range(3))
 def test_causal_equals_non_causal_under_deterministic_dynamics(seed: int) -> None:
     mdp = deterministic_mdp(12, 3, 4, seed)
@@ -117,39 +56,6 @@ def test_causal_equals_non_causal_under_deterministic_dynamics(seed: int) -> Non
         value_n, grad_n = maxent_dual(mdp, mu, weights, causal=False, horizon=horizon)
         assert value_c == pytest.approx(value_n, abs=1e-9)
         np.testing.assert_allclose(grad_c, grad_n, atol=1e-9)
-
-
-def test_the_optimistic_backup_is_never_below_the_causal_one() -> None:
-    mdp = ap.random_mdp(10, 3, 4, seed=2, gamma=0.9)
-    weights = np.array([3.0, -1.0, 2.0, 0.0])
-    causal = soft_policy_iteration(mdp, weights, causal=True)
-    optimistic = soft_policy_iteration(mdp, weights, causal=False)
-    assert (optimistic.values >= causal.values - 1e-9).all()  # Jensen: log E exp V >= E V
-    assert (optimistic.values - causal.values).max() > 1e-3
-
-
-def test_no_overflow_on_a_10000_state_gridworld_with_huge_rewards() -> None:
-    mdp = ap.gridworld(size=100, macrocell_size=10)
-    weights = 1000.0 * ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))
-    causal = soft_policy_iteration(mdp, weights)
-    assert causal.converged and np.isfinite(causal.values).all()
-    assert causal.values.max() > 1e3  # exp(V) overflows float64 beyond V = 709
-    probabilities = causal.policy.probabilities
-    assert np.isfinite(probabilities).all()
-    np.testing.assert_allclose(probabilities.sum(axis=1), 1.0)
-    # V* <= V_soft and V^pi_soft >= V_soft - log(A) / (1 - gamma) (the entropy bonus is at most
-    # log A per step), so the soft policy loses at most log(A) / (1 - gamma) of true reward.
-    hard = ap.policy_values(mdp, ap.policy_iteration(mdp, weights).policy, weights)
-    soft = ap.policy_values(mdp, causal.policy, weights)
-    assert (hard - soft).max() <= np.log(4) / (1 - mdp.gamma)
-    assert (causal.values >= hard - 1e-6).all()
-    for result in (
-        soft_value_iteration(mdp, weights, causal=False, max_iterations=40),
-        soft_value_iteration(mdp, weights, causal=False, horizon=40),
-    ):
-        assert np.isfinite(result.values).all() and np.isfinite(result.q_values).all()
-        assert np.isfinite(result.log_probabilities).all()
-    assert np.isfinite(soft_occupancy_measure(mdp, causal)).all()
 
 
 def test_finite_horizon_occupancy_matches_a_dense_forward_pass() -> None:
@@ -372,11 +278,3 @@ def test_mce_with_state_action_features_recovers_the_expert_feature_expectations
     )
     with pytest.raises(ValueError, match="state features only"):
         maxent_irl(mdp, mu_expert, horizon=5)
-
-
-def test_soft_policy_rows_sum_to_one_with_huge_rewards() -> None:
-    """Rounding of Q - V at values ~1e12 must not break the policy's row sums."""
-    mdp = ap.random_mdp(30, 4, 5, gamma=0.9, seed=1)
-    rewards = np.random.default_rng(0).uniform(-1e11, 1e11, size=30)
-    policy = soft_value_iteration(mdp, ap.StateRewards(rewards)).policy
-    np.testing.assert_allclose(policy.probabilities.sum(axis=1), 1.0, atol=1e-12)

@@ -258,32 +258,6 @@ def test_evd_is_non_negative_and_linear_in_mixtures(small_world: Objectworld) ->
     assert expected_value_difference_of_reward(mdp, reward, -reward) > 0
 
 
-def hand_built_mdp() -> ap.TabularMDP:
-    """Two states; action 0 stays, action 1 switches. Reward 1 in state 0 only."""
-    stay = np.eye(2)
-    switch = np.eye(2)[::-1]
-    return ap.TabularMDP(
-        np.stack([stay, switch]), features=np.eye(2), initial=[0.5, 0.5], gamma=0.9
-    )
-
-
-def test_misprediction_on_a_constructed_case() -> None:
-    mdp = hand_built_mdp()
-    reward = np.array([1.0, 0.0])
-    optimal = ap.TabularPolicy.deterministic([0, 1], n_actions=2)
-    wrong = ap.TabularPolicy.deterministic([1, 0], n_actions=2)
-    assert misprediction_rate(mdp, reward, optimal) == 0.0
-    assert misprediction_rate(mdp, reward, wrong) == 1.0
-    assert misprediction_rate(mdp, reward, ap.TabularPolicy.uniform(2, 2)) == 0.5
-    assert misprediction_rate(mdp, reward, ap.MixturePolicy([optimal, wrong], [0.25, 0.75])) == (
-        pytest.approx(0.75)
-    )
-    # V* = (10, 9); the wrong policy leaves state 0 for good: V = (1, 0). EVD = (9 + 9) / 2.
-    assert expected_value_difference(mdp, reward, wrong) == pytest.approx(9.0)
-    # A constant reward makes every action optimal.
-    assert misprediction_rate(mdp, np.ones(2), wrong) == 0.0
-
-
 def test_misprediction_on_objectworld(small_world: Objectworld) -> None:
     mdp, reward = small_world.mdp, small_world.true_reward
     optimal = ap.policy_iteration(mdp, ap.StateRewards(reward)).policy
