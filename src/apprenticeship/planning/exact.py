@@ -153,11 +153,8 @@ def value_iteration(
         >>> ap.value_iteration(mdp, table).policy == result.policy
         True
     """
-    return _plan(
-        mdp, reward, sweeps=0, tol=tol, max_iterations=max_iterations,
-        initial_values=initial_values, initial_policy=initial_policy,
-        tie_tolerance=tie_tolerance, callback=callback,
-    )  # fmt: skip
+    options = _Options(tol, max_iterations, initial_values, initial_policy, tie_tolerance, callback)
+    return _plan(mdp, reward, 0, options)
 
 
 def policy_iteration(
@@ -204,11 +201,8 @@ def policy_iteration(
     """
     if evaluation_sweeps is not None:
         evaluation_sweeps = check_positive_int(evaluation_sweeps, "evaluation_sweeps")
-    return _plan(
-        mdp, reward, sweeps=evaluation_sweeps, tol=tol, max_iterations=max_iterations,
-        initial_values=initial_values, initial_policy=initial_policy,
-        tie_tolerance=tie_tolerance, callback=callback,
-    )  # fmt: skip
+    options = _Options(tol, max_iterations, initial_values, initial_policy, tie_tolerance, callback)
+    return _plan(mdp, reward, evaluation_sweeps, options)
 
 
 def policy_values(
@@ -284,6 +278,18 @@ def _greedy(
 
 
 @dataclass(frozen=True)
+class _Options:
+    """The caller's options of one planning run, as given."""
+
+    tol: float | None
+    max_iterations: int
+    initial_values: npt.ArrayLike | None
+    initial_policy: TabularPolicy | None
+    tie_tolerance: float | None
+    callback: PlanningCallback | None
+
+
+@dataclass(frozen=True)
 class _Settings:
     """The resolved inputs of one planning run."""
 
@@ -347,20 +353,16 @@ def _start(
 
 
 def _plan(
-    mdp: TabularMDP,
-    reward: RewardLike,
-    *,
-    sweeps: int | None,
-    tol: float | None,
-    max_iterations: int,
-    initial_values: npt.ArrayLike | None,
-    initial_policy: TabularPolicy | None,
-    tie_tolerance: float | None,
-    callback: PlanningCallback | None,
+    mdp: TabularMDP, reward: RewardLike, sweeps: int | None, options: _Options
 ) -> PlanningResult:
     """The shared loop: ``sweeps=0`` is VI, ``m`` is modified PI, ``None`` is Howard's PI."""
-    settings = _settings(mdp, reward, sweeps, tol, max_iterations, tie_tolerance)
-    values, current, values_are_exact = _start(mdp, settings, initial_values, initial_policy)
+    settings = _settings(
+        mdp, reward, sweeps, options.tol, options.max_iterations, options.tie_tolerance
+    )
+    values, current, values_are_exact = _start(
+        mdp, settings, options.initial_values, options.initial_policy
+    )
+    callback = options.callback
     rewards = settings.rewards
     # (S,) rewards broadcast over the actions.
     reward_columns = rewards[:, None] if rewards.ndim == 1 else rewards

@@ -213,11 +213,7 @@ def soft_value_iteration(
     table = mdp.reward_table(reward)
     if horizon is not None:
         return _backward_induction(mdp, table, check_positive_int(horizon, "horizon"), causal)
-    return _infinite_horizon(
-        mdp, table, causal=causal, newton=False, tol=tol,
-        max_iterations=check_positive_int(max_iterations, "max_iterations"),
-        initial_values=initial_values,
-    )  # fmt: skip
+    return _infinite_horizon(mdp, table, causal, False, tol, max_iterations, initial_values)
 
 
 def soft_policy_iteration(
@@ -246,11 +242,7 @@ def soft_policy_iteration(
         (True, True)
     """
     table = mdp.reward_table(reward)
-    return _infinite_horizon(
-        mdp, table, causal=causal, newton=True, tol=tol,
-        max_iterations=check_positive_int(max_iterations, "max_iterations"),
-        initial_values=initial_values,
-    )  # fmt: skip
+    return _infinite_horizon(mdp, table, causal, True, tol, max_iterations, initial_values)
 
 
 def soft_occupancy_measure(
@@ -358,7 +350,6 @@ def _expectation(transitions: sp.csr_matrix, values: np.ndarray, causal: bool) -
 def _infinite_horizon(
     mdp: TabularMDP,
     table: np.ndarray,
-    *,
     causal: bool,
     newton: bool,
     tol: float | None,
@@ -366,6 +357,7 @@ def _infinite_horizon(
     initial_values: npt.ArrayLike | None,
 ) -> SoftPlanningResult:
     """Soft value iteration or Newton's method with the MacQueen stopping rule."""
+    max_iterations = check_positive_int(max_iterations, "max_iterations")
     n_states, n_actions = table.shape
     gamma = mdp.gamma
     transitions = mdp.transitions
