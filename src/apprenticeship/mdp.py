@@ -33,23 +33,14 @@ import scipy.sparse as sp
 
 from apprenticeship import rewards as _rewards
 from apprenticeship._validation import as_distribution, check_gamma
-from apprenticeship.rewards import (
-    FeatureWeights,
-    RewardLike,
-    StateActionRewards,
-    StateRewards,
-    explicit_reward,
-)
+from apprenticeship.rewards import FeatureWeights, RewardLike, StateActionRewards, StateRewards
 from apprenticeship.tabular_features import Features, TabularFeatures, normalize_features
-from apprenticeship.transitions import (
-    as_stacked_transitions,
-    average_over_actions,
-    state_action_selector,
-)
+from apprenticeship.transitions import as_stacked_transitions, average_over_actions
 
 if TYPE_CHECKING:
     from apprenticeship.policies import MixturePolicy, TabularPolicy
 
+# The reward forms, Features and normalize_features are re-exported: they were defined here before.
 __all__ = [
     "FeatureWeights",
     "Features",
@@ -57,10 +48,7 @@ __all__ = [
     "StateActionRewards",
     "StateRewards",
     "TabularMDP",
-    "average_over_actions",
-    "explicit_reward",
     "normalize_features",
-    "state_action_selector",
 ]
 
 

@@ -193,9 +193,9 @@ def policy_iteration(
 
     Example:
         >>> import apprenticeship as ap
-        >>> mdp = ap.gridworld(size=8, macrocell_size=4)
-        >>> exact = ap.policy_iteration(mdp, [1.0, 0.0, 0.0, 0.0])
-        >>> fast = ap.policy_iteration(mdp, [1.0, 0.0, 0.0, 0.0], evaluation_sweeps=20)
+        >>> mdp = ap.random_mdp(50, 3, 4, seed=0)
+        >>> exact = ap.policy_iteration(mdp, [1.0, 0.0, 0.5, 0.0])
+        >>> fast = ap.policy_iteration(mdp, [1.0, 0.0, 0.5, 0.0], evaluation_sweeps=20)
         >>> bool(abs(exact.values - fast.values).max() < fast.suboptimality_bound)
         True
     """
