@@ -385,7 +385,7 @@ def _learn_gail(args: argparse.Namespace) -> int:
 
 
 def _make_plots(directory: Any) -> list[str]:
-    from apprenticeship.experiments.plots import plot_run
+    from apprenticeship.experiments.learn import plot_run
 
     try:
         paths = plot_run(directory)
@@ -398,7 +398,7 @@ def _make_plots(directory: Any) -> list[str]:
 def _plot(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from apprenticeship.experiments.plots import plot_run
+    from apprenticeship.experiments.learn import plot_run
 
     for path in plot_run(Path(args.directory)):
         print(path)

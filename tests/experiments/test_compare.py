@@ -15,6 +15,7 @@ from apprenticeship.cli import main
 from apprenticeship.experiments.compare import (
     ALGORITHMS,
     CSV_COLUMNS,
+    LEARNER_REGISTRY,
     CompareSettings,
     TaskSpec,
     applies,
@@ -210,3 +211,11 @@ def test_cli_compare_reports_bad_names(tmp_path: Path, capsys: pytest.CaptureFix
         main(["compare", "--tasks", "maze", "--out", str(tmp_path)])
     assert exit_info.value.code == 2
     assert "unknown task 'maze'; choose from gridworld" in capsys.readouterr().err
+
+
+def test_the_learner_registry_holds_every_algorithm_in_table_order() -> None:
+    assert tuple(LEARNER_REGISTRY) == ALGORITHMS
+    parameters = LEARNER_REGISTRY["mwal"].parameters(TINY)
+    assert parameters == {"iterations": TINY.mwal_iterations}
+    with pytest.raises(ValueError, match="unknown algorithm 'gail'"):
+        compare_cell({"task": "frozenlake", "seed": 0, "m": 2, "algorithm": "gail"})

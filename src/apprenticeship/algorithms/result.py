@@ -181,33 +181,6 @@ class ApprenticeshipResult:
         return _from_storable(meta, arrays)
 
 
-@dataclass(frozen=True)
-class RunOutcome:
-    """The headline numbers of a run, shared by the command line's summaries."""
-
-    iterations: int
-    margins: list[float]
-    scaled_margins: list[float]
-    converged: bool
-    stop_reason: str
-    guarantee: float
-    scaled_guarantee: float
-
-    @classmethod
-    def of(cls, result: ApprenticeshipResult, gamma: float) -> RunOutcome:
-        """The outcome of ``result``; ``gamma`` gives the ``(1 - gamma)``-scaled figures."""
-        scale = 1.0 - gamma
-        return cls(
-            iterations=result.iterations,
-            margins=result.margins,
-            scaled_margins=[scale * margin for margin in result.margins],
-            converged=result.converged,
-            stop_reason=result.stop_reason,
-            guarantee=result.guarantee,
-            scaled_guarantee=scale * result.guarantee,
-        )
-
-
 def _to_storable(result: ApprenticeshipResult) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     history = result.history
     n_features = result.mu_expert.shape[0]

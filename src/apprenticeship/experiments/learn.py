@@ -3,6 +3,8 @@
 Build a task (the paper's gridworld, a random MDP or Gymnasium's FrozenLake) with a known true
 reward, plan the expert, sample ``m`` demonstrations, estimate ``mu_E``, run projection or
 max-margin with the exact tabular inner loop, and measure the result against the true reward.
+A saved run (:func:`save_run`) is read back for its figures by :func:`run_tables`;
+:func:`plot_run` draws them (``apprenticeship plot DIR``).
 """
 
 from __future__ import annotations
@@ -15,13 +17,16 @@ from typing import Any, Literal
 import numpy as np
 
 from apprenticeship._validation import check_positive_int
-from apprenticeship.algorithms.learner import IterationCallback, apprenticeship_learning
-from apprenticeship.algorithms.result import ApprenticeshipResult, RunOutcome
+from apprenticeship.algorithms.learner import IterationCallback
+from apprenticeship.algorithms.result import ApprenticeshipResult
 from apprenticeship.bounds import achieved_accuracy, sample_bound
 from apprenticeship.demonstrations import rollout
+from apprenticeship.experiments.plots import RunTables, log_occupancy, plot_run_figures, pyplot
+from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
 from apprenticeship.feature_expectations import (
     empirical_feature_expectations,
     feature_expectations,
+    occupancy_measure,
     truncation_error_bound,
     truncation_horizon,
 )
@@ -130,26 +135,22 @@ def learn(
     mu_expert = empirical_feature_expectations(demos, mdp.features, mdp.gamma)
     scale = 1.0 - mdp.gamma
     artefacts = {"mdp": mdp, "true_weights": true_weights, "expert": expert, "config": config}
-    previous = None
-    if resume:
-        if out is None or not (out / "result.json").exists():
-            raise ValueError("resume needs --out DIR holding an earlier run's result")
-        previous = ApprenticeshipResult.load(out)
-
-    def checkpoint(partial: ApprenticeshipResult) -> None:
-        if out is not None:
-            save_run(out, None, partial, artefacts)
-
-    result = apprenticeship_learning(
+    result = learn_with_checkpoints(
         mu_expert,
         TabularInnerLoop(mdp),
         algorithm=algorithm,
-        eps=eps / scale,
+        scaled_eps=eps,
+        gamma=mdp.gamma,
         max_iterations=max_iterations,
         seed=rng,
         callback=callback,
-        resume=previous,
-        checkpoint=checkpoint,
+        directory=RunDirectory(
+            out,
+            marker="result.json",
+            holding="result",
+            save=lambda folder, partial: save_run(folder, None, partial, artefacts),
+        ),
+        resume=resume,
     )
     # The inner loop's mu_i are exact, so J(pi_i) = w* . mu_i needs no further solves.
     exact_expert_mu = feature_expectations(mdp, expert)
@@ -199,3 +200,63 @@ def save_run(
         true_weights=artefacts["true_weights"],
         expert_probabilities=expert.probabilities,
     )
+
+
+def run_tables(directory: str | Path) -> RunTables:
+    """The figures' numbers of a run saved in ``directory`` (by ``learn`` or ``learn_gym``).
+
+    Margins, ``eps`` and feature expectations are ``(1 - gamma)``-scaled when the run knows
+    its ``gamma``. A tabular gridworld run (its ``task.json`` and ``expert.npz``) also gets the
+    heatmaps: the task is rebuilt from its configuration for the true reward and the occupancies.
+
+    Args:
+        directory: a run directory.
+    """
+    folder = Path(directory)
+    result = ApprenticeshipResult.load(folder)
+    scale = 1.0 - result.gamma if result.gamma is not None else 1.0
+    return RunTables(
+        algorithm=result.algorithm,
+        margins=scale * np.asarray(result.margins),
+        eps=scale * result.eps,
+        scale_label="(1 - gamma) " if result.gamma is not None else "",
+        mu_expert=scale * result.mu_expert,
+        mu_apprentice=scale * result.mixture_feature_expectations,
+        heatmaps=_gridworld_heatmaps(folder, result),
+    )
+
+
+def _gridworld_heatmaps(folder: Path, result: ApprenticeshipResult) -> dict[str, np.ndarray]:
+    task_file = folder / "task.json"
+    if not task_file.exists():
+        return {}
+    config = TaskConfig(**json.loads(task_file.read_text())["config"])
+    if config.environment != "gridworld":
+        return {}
+    mdp, true_weights = build_task(config)
+    with np.load(folder / "expert.npz", allow_pickle=False) as archive:
+        expert = TabularPolicy(archive["expert_probabilities"])
+    learned = result.weights[-1] if result.weights else np.zeros(mdp.n_features)
+    panels = {
+        "true reward": mdp.features @ true_weights,
+        "learned reward w . phi (last w)": mdp.features @ learned,
+        "expert occupancy (log10)": log_occupancy(occupancy_measure(mdp, expert)),
+        "apprentice occupancy, mixture (log10)": log_occupancy(
+            occupancy_measure(mdp, result.mixture_policy())
+        ),
+    }
+    return {
+        title: np.asarray(values).reshape(config.size, config.size)
+        for title, values in panels.items()
+    }
+
+
+def plot_run(directory: str | Path) -> list[Path]:
+    """Write ``margins.png``, ``feature_expectations.png`` and, for gridworld runs,
+    ``heatmaps.png`` into ``directory``; return their paths (needs matplotlib).
+
+    Args:
+        directory: a run directory (see :func:`run_tables`).
+    """
+    pyplot()  # without matplotlib, fail before rebuilding a task
+    return plot_run_figures(run_tables(directory), Path(directory))

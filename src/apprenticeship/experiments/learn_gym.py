@@ -19,9 +19,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from apprenticeship.algorithms.learner import IterationCallback, apprenticeship_learning
-from apprenticeship.algorithms.result import ApprenticeshipResult, RunOutcome
+from apprenticeship.algorithms.learner import IterationCallback
+from apprenticeship.algorithms.result import ApprenticeshipResult
 from apprenticeship.demonstrations import load_demonstrations
+from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.features import (
     FeatureMap,
@@ -72,6 +73,7 @@ class GymLearnSummary(RunOutcome):
     seconds: float
 
 
+# Over 80 lines: its twenty keyword options, spelled out; the body is some sixty lines.
 def learn_gymnasium(
     env_id: str,
     demonstrations_path: str | Path,
@@ -108,10 +110,7 @@ def learn_gymnasium(
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
-    probe = gymnasium.make(env_id)
-    features = parse_feature_spec(feature_spec, probe.observation_space, low, high)
-    check_feature_map(features, probe.observation_space)
-    probe.close()
+    features = _feature_map(env_id, feature_spec, low, high)
     demonstrations = load_demonstrations(demonstrations_path)
     mu_expert = empirical_feature_expectations(demonstrations, features, gamma)
     inner_loop = StableBaselinesInnerLoop(
@@ -129,29 +128,28 @@ def learn_gymnasium(
         normalize=normalize,
         patience=patience,
     )
-    scale = 1.0 - gamma
-    previous = None
-    if resume:
-        if out is None or not (out / "inner" / "inner_loop.json").exists():
-            raise ValueError("resume needs --out DIR holding an earlier run's checkpoint")
-        previous = ApprenticeshipResult.load(out)
-        inner_loop.load_checkpoint(out / "inner")
 
-    def checkpoint(partial: ApprenticeshipResult) -> None:
-        if out is not None:
-            inner_loop.save_checkpoint(out / "inner")
-            partial.save(out)
+    def save(folder: Path, partial: ApprenticeshipResult) -> None:
+        inner_loop.save_checkpoint(folder / "inner")
+        partial.save(folder)
 
-    result = apprenticeship_learning(
+    result = learn_with_checkpoints(
         mu_expert,
         inner_loop,
         algorithm=algorithm,
-        eps=eps / scale,
+        scaled_eps=eps,
+        gamma=gamma,
         max_iterations=max_iterations,
         seed=seed,
         callback=callback,
-        resume=previous,
-        checkpoint=checkpoint,
+        directory=RunDirectory(
+            out,
+            marker="inner/inner_loop.json",
+            holding="checkpoint",
+            save=save,
+            restore=lambda folder: inner_loop.load_checkpoint(folder / "inner"),
+        ),
+        resume=resume,
     )
     summary = GymLearnSummary(
         environment=env_id,
@@ -173,3 +171,14 @@ def learn_gymnasium(
             inner_loop.model.save(out / "model.zip")
         np.save(out / "mu_expert.npy", mu_expert)
     return summary, result
+
+
+def _feature_map(env_id: str, spec: str, low: Any, high: Any) -> FeatureMap:
+    """The feature map ``spec`` names, checked against the environment's observations."""
+    import gymnasium
+
+    probe = gymnasium.make(env_id)
+    features = parse_feature_spec(spec, probe.observation_space, low, high)
+    check_feature_map(features, probe.observation_space)
+    probe.close()
+    return features

@@ -19,9 +19,7 @@ Every (instance, m, method) is one sweep cell (:mod:`apprenticeship.experiments.
 from __future__ import annotations
 
 import contextlib
-import csv
 import functools
-import math
 import statistics
 import time
 from collections.abc import Mapping, Sequence
@@ -38,7 +36,16 @@ from apprenticeship.baselines import (
     parameterized_stochastic,
 )
 from apprenticeship.demonstrations import Demonstrations, rollout
-from apprenticeship.experiments.sweep import Cell, Executor, run_sweep
+from apprenticeship.experiments.plots import plot_margin_curves, plot_performance_against_m
+from apprenticeship.experiments.report import (
+    markdown_header,
+    markdown_row,
+    standard_error,
+    total_time_line,
+    write_csv,
+)
+from apprenticeship.experiments.reproductions.common import ReproductionRun, SweepOptions
+from apprenticeship.experiments.sweep import Cell, Executor
 from apprenticeship.feature_expectations import (
     empirical_feature_expectations,
     expected_return,
@@ -77,6 +84,9 @@ PAPER_FIG4: dict[str, dict[int, float]] = {
                       (.11, .13, .16, .20, .26, .39, .55, .95, 1.0, 1.0), strict=True)),
 }  # fmt: skip
 #: Fig. 3 of the paper: scaled distance at iterations 3, 5, 10, 20, 30.
+FIG3_ALGORITHMS = ("max_margin", "projection")
+#: The iterations the Fig. 3 table reports.
+FIG3_CHECKPOINTS = (3, 5, 10, 20, 30)
 PAPER_FIG3 = {
     "max_margin": {3: 0.040, 5: 0.024, 10: 0.0095, 20: 0.0037, 30: 0.0020},
     "projection": {3: 0.037, 5: 0.019, 10: 0.0075, 20: 0.0030, 30: 0.0017},
@@ -197,46 +207,26 @@ def reproduce_gridworld(
     address: str | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Run both figures through the sweep runner, write CSVs, plots and a report; return it."""
-    out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    common = {"size": settings.size, "macrocell": settings.macrocell}
-    fig4_cells = [
-        Cell(
-            f"fig4/{instance}/{m}/{method}",
-            {
-                **common,
-                "seed": settings.seed + instance,
-                "m": m,
-                "method": method,
-                "iterations": settings.fig4_iterations,
-                "eps": settings.fig4_eps,
-            },
-        )
-        for instance in range(settings.fig4_instances)
-        for m in settings.trajectories
-        for method in METHODS
-    ]
-    fig3_cells = [
-        Cell(
-            f"fig3/{instance}/{algorithm}",
-            {
-                **common,
-                "seed": settings.seed + 1000 + instance,
-                "algorithm": algorithm,
-                "iterations": settings.iterations,
-            },
-        )
-        for instance in range(settings.fig3_instances)
-        for algorithm in ("max_margin", "projection")
-    ]
-    store = out / "cells.jsonl"
-    options: dict[str, Any] = {
-        "store": store, "executor": executor, "workers": workers, "address": address,
-        "progress": progress,
-    }  # fmt: skip
-    fig4 = run_sweep(fig4_cell, fig4_cells, description="Fig. 4 cells", **options)
-    fig3 = run_sweep(fig3_cell, fig3_cells, description="Fig. 3 cells", **options)
+    """Run both figures through the sweep runner, write CSVs, plots and a report; return it.
+
+    Args:
+        settings: what to run.
+        out: the output directory (created; its ``cells.jsonl`` is resumed from).
+        executor: ``"process"``, ``"serial"`` or ``"ray"`` (see
+            :func:`~apprenticeship.experiments.sweep.run_sweep`).
+        workers: processes for ``"process"`` (default: all cores).
+        address: a Ray cluster address.
+        progress: show the sweep's progress bar on a terminal.
+
+    Returns:
+        The summary: ``fig4`` (per method and ``m``: mean performance, its standard error, the
+        mixture's and the paper's), ``fig3`` (per algorithm and iteration: mean scaled margin
+        and its standard error), ``seconds`` and ``settings``.
+    """
+    run = ReproductionRun(out, SweepOptions(executor, workers, address, progress))
+    fig4_cells, fig3_cells = _fig4_cells(settings), _fig3_cells(settings)
+    fig4 = run.sweep(fig4_cell, fig4_cells, "Fig. 4 cells")
+    fig3 = run.sweep(fig3_cell, fig3_cells, "Fig. 3 cells")
     rows = [
         {
             "instance": cell.key.split("/")[1],
@@ -246,38 +236,25 @@ def reproduce_gridworld(
         }
         for cell in fig4_cells
     ]
-    _write_csv(out / "fig4.csv", rows)
+    write_csv(out / "fig4.csv", rows)
     curves = {
         algorithm: np.array(
             [fig3[cell.key]["scaled_margins"] for cell in fig3_cells
              if cell.parameters["algorithm"] == algorithm]
         )
-        for algorithm in ("max_margin", "projection")
+        for algorithm in FIG3_ALGORITHMS
     }  # fmt: skip
-    _write_csv(
-        out / "fig3.csv",
-        [
-            {
-                "algorithm": algorithm,
-                "instance": index,
-                "iteration": iteration,
-                "scaled_margin": value,
-            }
-            for algorithm, curve in curves.items()
-            for index, margins in enumerate(curve)
-            for iteration, value in enumerate(margins)
-        ],
-    )
+    write_csv(out / "fig3.csv", _fig3_rows(curves))
     summary = {
         "fig4": _fig4_table(rows, settings.trajectories),
         "fig3": {
             algorithm: {
-                str(i): [float(curve[:, i].mean()), _standard_error(curve[:, i])]
+                str(i): [float(curve[:, i].mean()), standard_error(curve[:, i])]
                 for i in range(curve.shape[1])
             }
             for algorithm, curve in curves.items()
         },
-        "seconds": time.perf_counter() - start,
+        "seconds": run.seconds(),
         "settings": settings.__dict__,
     }
     with contextlib.suppress(ImportError):  # plots need the `plots` extra
@@ -285,9 +262,41 @@ def reproduce_gridworld(
     return summary
 
 
-def _standard_error(values: Sequence[float] | np.ndarray) -> float:
-    array = np.asarray(values, dtype=np.float64)
-    return float(array.std(ddof=1) / math.sqrt(array.size)) if array.size > 1 else 0.0
+def _cell(settings: GridworldReproduction, key: str, seed: int, **parameters: Any) -> Cell:
+    """A cell on the settings' gridworld for the instance ``seed``."""
+    return Cell(key, {"size": settings.size, "macrocell": settings.macrocell, "seed": seed,
+                      **parameters})  # fmt: skip
+
+
+def _fig4_cells(settings: GridworldReproduction) -> list[Cell]:
+    """One cell per Fig. 4 instance, ``m`` and method."""
+    return [
+        _cell(settings, f"fig4/{instance}/{m}/{method}", settings.seed + instance, m=m,
+              method=method, iterations=settings.fig4_iterations, eps=settings.fig4_eps)
+        for instance in range(settings.fig4_instances)
+        for m in settings.trajectories
+        for method in METHODS
+    ]  # fmt: skip
+
+
+def _fig3_cells(settings: GridworldReproduction) -> list[Cell]:
+    """One cell per Fig. 3 instance and algorithm (their seeds start at ``seed + 1000``)."""
+    return [
+        _cell(settings, f"fig3/{instance}/{algorithm}", settings.seed + 1000 + instance,
+              algorithm=algorithm, iterations=settings.iterations)
+        for instance in range(settings.fig3_instances)
+        for algorithm in FIG3_ALGORITHMS
+    ]  # fmt: skip
+
+
+def _fig3_rows(curves: Mapping[str, np.ndarray]) -> list[dict[str, Any]]:
+    """The rows of ``fig3.csv``: one per algorithm, instance and iteration."""
+    return [
+        {"algorithm": algorithm, "instance": index, "iteration": iteration, "scaled_margin": value}
+        for algorithm, curve in curves.items()
+        for index, margins in enumerate(curve)
+        for iteration, value in enumerate(margins)
+    ]
 
 
 def _fig4_table(rows: list[dict[str, Any]], trajectories: Sequence[int]) -> dict[str, Any]:
@@ -301,7 +310,7 @@ def _fig4_table(rows: list[dict[str, Any]], trajectories: Sequence[int]) -> dict
             ]
             table[method][str(m)] = {
                 "best": statistics.fmean(best),
-                "best_se": _standard_error(best),
+                "best_se": standard_error(best),
                 "mixture": statistics.fmean(mixture),
                 "paper": PAPER_FIG4[method].get(m),
             }
@@ -309,82 +318,53 @@ def _fig4_table(rows: list[dict[str, Any]], trajectories: Sequence[int]) -> dict
 
 
 def format_report(summary: Mapping[str, Any]) -> str:
-    """The Fig. 4 table (ours vs the paper) and the Fig. 3 checkpoints, as Markdown."""
+    """The Fig. 4 table (ours vs the paper) and the Fig. 3 checkpoints, as Markdown.
+
+    Args:
+        summary: what :func:`reproduce_gridworld` returns.
+    """
     fig4 = summary["fig4"]
     ms = list(next(iter(fig4.values())).keys())
     lines = [
         "Fig. 4: performance / expert (best policy in the set; mixture in brackets); paper below",
         "",
-        "| method | " + " | ".join(f"m = {m}" for m in ms) + " |",
-        "|---|" + "---|" * len(ms),
+        *markdown_header(["method", *(f"m = {m}" for m in ms)]),
     ]
     for method, cells in fig4.items():
-        ours = " | ".join(f"{cells[m]['best']:.2f} ({cells[m]['mixture']:.2f})" for m in ms)
-        paper = " | ".join(
-            "" if cells[m]["paper"] is None else f"{cells[m]['paper']:.2f}" for m in ms
-        )
-        lines.append(f"| {METHOD_LABELS[method]} | {ours} |")
-        lines.append(f"| (paper) | {paper} |")
+        ours = [f"{cells[m]['best']:.2f} ({cells[m]['mixture']:.2f})" for m in ms]
+        paper = ["" if cells[m]["paper"] is None else f"{cells[m]['paper']:.2f}" for m in ms]
+        lines.append(markdown_row([METHOD_LABELS[method], *ours]))
+        lines.append(markdown_row(["(paper)", *paper]))
     lines += [
         "",
         "Fig. 3: (1 - gamma) distance to mu_E at iteration (mean +- s.e.); paper in brackets",
         "",
-        "| algorithm | 3 | 5 | 10 | 20 | 30 |",
-        "|---|---|---|---|---|---|",
+        *markdown_header(["algorithm", *(str(i) for i in FIG3_CHECKPOINTS)]),
     ]
     for algorithm, curve in summary["fig3"].items():
         cells = []
-        for iteration in (3, 5, 10, 20, 30):
+        for iteration in FIG3_CHECKPOINTS:
             if str(iteration) in curve:
                 mean, error = curve[str(iteration)]
                 cells.append(f"{mean:.4f} +- {error:.4f} ({PAPER_FIG3[algorithm][iteration]})")
             else:
                 cells.append("")
-        lines.append(f"| {algorithm} | " + " | ".join(cells) + " |")
+        lines.append(markdown_row([algorithm, *cells]))
     lines.append("")
-    lines.append(f"total time: {summary['seconds']:.0f} s")
+    lines.append(total_time_line(summary["seconds"]))
     return "\n".join(lines)
 
 
-def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    with path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0].keys()))
-        writer.writeheader()
-        writer.writerows(rows)
-
-
 def _plot(out: Path, summary: Mapping[str, Any], settings: GridworldReproduction) -> None:
-    from apprenticeship.experiments.plots import _pyplot
-
-    plt = _pyplot()
-    figure, axis = plt.subplots(figsize=(7, 5))
-    for method, cells in summary["fig4"].items():
-        ms = [int(m) for m in cells]
-        means = [cells[str(m)]["best"] for m in ms]
-        errors = [cells[str(m)]["best_se"] for m in ms]
-        axis.errorbar(ms, means, yerr=errors, marker="o", capsize=3, label=METHOD_LABELS[method])
-    axis.set_xscale("log")
-    axis.set_xlabel("number of expert trajectories m")
-    axis.set_ylabel("performance / expert performance")
-    axis.set_title(
-        f"Fig. 4: {settings.size} x {settings.size} gridworld, {settings.fig4_instances} instances"
+    plot_performance_against_m(
+        summary["fig4"],
+        out / "fig4.png",
+        labels={method: METHOD_LABELS[method] for method in summary["fig4"]},
+        title=f"Fig. 4: {settings.size} x {settings.size} gridworld, "
+        f"{settings.fig4_instances} instances",
     )
-    axis.legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(out / "fig4.png", dpi=100)
-    plt.close(figure)
-    figure, axis = plt.subplots(figsize=(7, 5))
-    for algorithm, curve in summary["fig3"].items():
-        iterations = sorted(int(i) for i in curve)
-        curve_means = np.array([curve[str(i)][0] for i in iterations])
-        curve_errors = np.array([curve[str(i)][1] for i in iterations])
-        label = algorithm.replace("_", "-")
-        axis.errorbar(iterations, curve_means, yerr=curve_errors, capsize=2, label=label)
-    axis.set_yscale("log")
-    axis.set_xlabel("iteration")
-    axis.set_ylabel("(1 - gamma) distance to the expert's feature expectations")
-    axis.set_title(f"Fig. 3: {settings.fig3_instances} instances, exact mu_E")
-    axis.legend()
-    figure.tight_layout()
-    figure.savefig(out / "fig3.png", dpi=100)
-    plt.close(figure)
+    plot_margin_curves(
+        summary["fig3"],
+        out / "fig3.png",
+        title=f"Fig. 3: {settings.fig3_instances} instances, exact mu_E",
+    )

@@ -26,7 +26,9 @@ import numpy as np
 
 from apprenticeship.algorithms.learner import apprenticeship_learning
 from apprenticeship.demonstrations import rollout
-from apprenticeship.experiments.sweep import Cell, Executor, run_sweep
+from apprenticeship.experiments.report import markdown_row, markdown_separator, total_time_line
+from apprenticeship.experiments.reproductions.common import ReproductionRun, SweepOptions
+from apprenticeship.experiments.sweep import Cell, Executor
 from apprenticeship.feature_expectations import feature_expectations
 from apprenticeship.inner_loops.tabular import TabularInnerLoop
 from apprenticeship.planning import policy_iteration
@@ -122,9 +124,23 @@ def reproduce_highway(
     address: str | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Learn every style; write ``table1.md``, ``highway.json`` and GIFs; return the summary."""
-    out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
+    """Learn every style (one sweep cell each); write a GIF per style of the expert and of the
+    learner (with pillow); return the summary (``styles``: Table 1's rows, ours and the
+    paper's; ``seconds``).
+
+    Args:
+        out: the output directory (created; its ``cells.jsonl`` is resumed from).
+        iterations: projection's iterations per style.
+        steps: the demonstration's length.
+        spawn_probability: the highway's traffic density.
+        seed: the demonstrations' and the GIF drives' seed.
+        gif_steps: the length of each GIF.
+        executor: ``"process"``, ``"serial"`` or ``"ray"``.
+        workers: processes for ``"process"`` (default: all cores).
+        address: a Ray cluster address.
+        progress: show the sweep's progress bar on a terminal.
+    """
+    run = ReproductionRun(out, SweepOptions(executor, workers, address, progress))
     cells = [
         Cell(
             f"highway/{name}",
@@ -138,10 +154,7 @@ def reproduce_highway(
         )
         for name in STYLES
     ]
-    results = run_sweep(
-        style_cell, cells, store=out / "cells.jsonl", executor=executor, workers=workers,
-        address=address, progress=progress, description="driving styles",
-    )  # fmt: skip
+    results = run.sweep(style_cell, cells, "driving styles")
     summary: dict[str, Any] = {"styles": {}, "seconds": 0.0}
     model = highway.highway_mdp(spawn_probability=spawn_probability)
     for cell in cells:
@@ -153,7 +166,7 @@ def reproduce_highway(
         summary["styles"][name]["paper_expert"] = list(PAPER_TABLE1[name][0])
         summary["styles"][name]["paper_learned"] = list(PAPER_TABLE1[name][1])
         _write_gifs(out, name, model, result, gif_steps, seed)
-    summary["seconds"] = time.perf_counter() - start
+    summary["seconds"] = run.seconds()
     return summary
 
 
@@ -196,20 +209,23 @@ def _write_gifs(
 
 
 def format_table(summary: Mapping[str, Any]) -> str:
-    """Table 1 side by side with the paper's, as Markdown."""
-    header = "| style | | " + " | ".join(COLUMNS) + " |"
+    """Table 1 side by side with the paper's, as Markdown.
+
+    Args:
+        summary: what :func:`reproduce_highway` returns.
+    """
     lines = [
         "Table 1: (1 - gamma) feature expectations as time fractions (the paper's in brackets)",
         "",
-        header,
-        "|---|---|" + "---|" * len(COLUMNS),
+        "| style | | " + " | ".join(COLUMNS) + " |",  # the unnamed column: mu_E or learned
+        markdown_separator(2 + len(COLUMNS)),
     ]
     for name, row in summary["styles"].items():
         for kind in ("expert", "learned"):
-            cells = " | ".join(
+            cells = [
                 f"{ours:.4f} ({paper:.4f})"
                 for ours, paper in zip(row[kind], row[f"paper_{kind}"], strict=True)
-            )
-            lines.append(f"| {name} | {'mu_E' if kind == 'expert' else 'learned'} | {cells} |")
-    lines += ["", f"total time: {summary['seconds']:.0f} s"]
+            ]
+            lines.append(markdown_row([name, "mu_E" if kind == "expert" else "learned", *cells]))
+    lines += ["", total_time_line(summary["seconds"])]
     return "\n".join(lines)

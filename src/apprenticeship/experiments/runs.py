@@ -1,0 +1,128 @@
+"""What the ``learn`` runs share: the headline numbers and the resumable, checkpointed outer loop.
+
+``apprenticeship learn`` runs on a tabular task (:mod:`apprenticeship.experiments.learn`) or on
+a Gymnasium environment (:mod:`apprenticeship.experiments.learn_gym`); both take ``eps`` on the
+``(1 - gamma)``-scaled axis, save the run after every iteration when given a directory, resume
+one saved there, and report a summary that starts with :class:`RunOutcome`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy.typing as npt
+
+from apprenticeship._validation import SeedLike
+from apprenticeship.algorithms.learner import IterationCallback, apprenticeship_learning
+from apprenticeship.algorithms.result import ApprenticeshipResult
+from apprenticeship.inner_loops.base import InnerLoop
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """The headline numbers of a run, shared by the command line's summaries."""
+
+    iterations: int
+    margins: list[float]
+    scaled_margins: list[float]
+    converged: bool
+    stop_reason: str
+    guarantee: float
+    scaled_guarantee: float
+
+    @classmethod
+    def of(cls, result: ApprenticeshipResult, gamma: float) -> RunOutcome:
+        """The outcome of ``result``; ``gamma`` gives the ``(1 - gamma)``-scaled figures."""
+        scale = 1.0 - gamma
+        return cls(
+            iterations=result.iterations,
+            margins=result.margins,
+            scaled_margins=[scale * margin for margin in result.margins],
+            converged=result.converged,
+            stop_reason=result.stop_reason,
+            guarantee=result.guarantee,
+            scaled_guarantee=scale * result.guarantee,
+        )
+
+
+@dataclass(frozen=True)
+class RunDirectory:
+    """Where a run is saved after every iteration, and how it is resumed.
+
+    Attributes:
+        path: the directory; ``None`` saves nothing (and cannot resume).
+        marker: the file, relative to ``path``, that a resumable run has written.
+        holding: what the marker stands for, in the error raised when it is missing.
+        save: writes a partial (or final) result into ``path``.
+        restore: reloads what besides the result a resumed run needs (an inner loop's
+            checkpoint), or ``None``.
+    """
+
+    path: Path | None
+    marker: str
+    holding: str
+    save: Callable[[Path, ApprenticeshipResult], None]
+    restore: Callable[[Path], None] | None = None
+
+    def resume(self) -> ApprenticeshipResult:
+        """The run saved in ``path``, after restoring the rest.
+
+        Raises:
+            ValueError: without ``path`` or its marker file.
+        """
+        if self.path is None or not (self.path / self.marker).exists():
+            raise ValueError(f"resume needs --out DIR holding an earlier run's {self.holding}")
+        previous = ApprenticeshipResult.load(self.path)
+        if self.restore is not None:
+            self.restore(self.path)
+        return previous
+
+    def checkpoint(self, partial: ApprenticeshipResult) -> None:
+        """Save ``partial`` (a no-op without ``path``)."""
+        if self.path is not None:
+            self.save(self.path, partial)
+
+
+def learn_with_checkpoints(
+    mu_expert: npt.ArrayLike,
+    inner_loop: InnerLoop[Any],
+    *,
+    algorithm: Literal["projection", "max_margin"],
+    scaled_eps: float,
+    gamma: float,
+    max_iterations: int,
+    seed: SeedLike,
+    callback: IterationCallback | None,
+    directory: RunDirectory,
+    resume: bool,
+) -> ApprenticeshipResult:
+    """Projection or max-margin from ``mu_expert``, checkpointed into ``directory`` after every
+    iteration and, with ``resume=True``, continuing the run saved there.
+
+    Args:
+        mu_expert: the expert's feature expectations.
+        inner_loop: the best-response oracle.
+        algorithm: the outer loop.
+        scaled_eps: the stopping threshold on the ``(1 - gamma)``-scaled axis.
+        gamma: the discount (unscales ``scaled_eps``).
+        max_iterations: the iteration cap.
+        seed: the outer loop's random source.
+        callback: called after every iteration.
+        directory: where the run is saved and resumed from.
+        resume: continue the run saved in ``directory``.
+    """
+    previous = directory.resume() if resume else None
+    return apprenticeship_learning(
+        mu_expert,
+        inner_loop,
+        algorithm=algorithm,
+        eps=scaled_eps / (1.0 - gamma),
+        max_iterations=max_iterations,
+        seed=seed,
+        callback=callback,
+        resume=previous,
+        checkpoint=directory.checkpoint,
+    )
