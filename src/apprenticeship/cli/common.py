@@ -164,7 +164,7 @@ def report_learn_run(
 
 def _make_plots(directory: Path) -> list[str]:
     """Plot a saved run; without matplotlib say why on stderr and plot nothing."""
-    from apprenticeship.experiments.plots import plot_run
+    from apprenticeship.experiments.learn import plot_run
 
     try:
         paths = plot_run(directory)

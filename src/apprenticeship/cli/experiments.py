@@ -50,7 +50,7 @@ def _add_plot(commands: Commands) -> None:
 
 def run_plot(args: argparse.Namespace) -> int:
     """``apprenticeship plot DIR``: print the path of each figure written."""
-    from apprenticeship.experiments.plots import plot_run
+    from apprenticeship.experiments.learn import plot_run
 
     for path in plot_run(Path(args.directory)):
         print(path)
