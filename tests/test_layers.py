@@ -202,12 +202,6 @@ def lazy():
     ]
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="issue 10 in progress: experiments read plots._pyplot (H3 makes it public); planning, "
-    "feature_expectations and inner_loops.tabular read TabularMDP._resolve_reward and "
-    "mdp._explicit_reward, interop reads demonstrations._read_npz (H1 makes them public)",
-)
 def test_no_module_reads_another_modules_private_names() -> None:
     offenders = private_name_uses()
     assert not offenders, "make the helper public in its home module:\n" + "\n".join(
