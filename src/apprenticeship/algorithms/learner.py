@@ -10,66 +10,37 @@ distance from ``mu_E`` to their convex hull). The outer loop never looks inside 
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
+import functools
 from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import SeedLike, as_float_vector, as_generator, check_positive_int
-from apprenticeship.algorithms.max_margin import max_margin_step
+from apprenticeship._validation import SeedLike, as_generator, check_positive_int
+from apprenticeship.algorithms.driver import (
+    Checkpoint,
+    IterationCallback,
+    RuleUpdate,
+    check_mu_expert,
+    run_outer_loop,
+)
+from apprenticeship.algorithms.max_margin_step import max_margin_step
 from apprenticeship.algorithms.mixing import nearest_point_in_hull
-from apprenticeship.algorithms.projection import projection_step
-from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
+from apprenticeship.algorithms.projection_step import projection_step
+from apprenticeship.algorithms.result import ApprenticeshipResult
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
 
+__all__ = [
+    "Algorithm",
+    "IterationCallback",
+    "MaxMarginRule",
+    "ProjectionRule",
+    "apprenticeship_learning",
+    "max_margin",
+    "projection",
+]
+
 Algorithm = Literal["projection", "max_margin"]
-
-#: Called with every new :class:`IterationRecord` (for progress displays and logging).
-IterationCallback = Callable[[IterationRecord], None]
-
-
-def projection(
-    mu_expert: npt.ArrayLike,
-    inner_loop: InnerLoop[Any],
-    *,
-    eps: float,
-    max_iterations: int = 100,
-    initial_policy: Any = None,
-    seed: SeedLike = None,
-    gamma: float | None = None,
-    callback: IterationCallback | None = None,
-    resume: ApprenticeshipResult | None = None,
-    checkpoint: Callable[[ApprenticeshipResult], None] | None = None,
-) -> ApprenticeshipResult:
-    """Abbeel & Ng's projection algorithm. See :func:`apprenticeship_learning` for arguments."""
-    return apprenticeship_learning(
-        mu_expert, inner_loop, algorithm="projection", eps=eps, max_iterations=max_iterations,
-        initial_policy=initial_policy, seed=seed, gamma=gamma, callback=callback, resume=resume,
-        checkpoint=checkpoint,
-    )  # fmt: skip
-
-
-def max_margin(
-    mu_expert: npt.ArrayLike,
-    inner_loop: InnerLoop[Any],
-    *,
-    eps: float,
-    max_iterations: int = 100,
-    initial_policy: Any = None,
-    seed: SeedLike = None,
-    gamma: float | None = None,
-    callback: IterationCallback | None = None,
-    resume: ApprenticeshipResult | None = None,
-    checkpoint: Callable[[ApprenticeshipResult], None] | None = None,
-) -> ApprenticeshipResult:
-    """Abbeel & Ng's max-margin algorithm. See :func:`apprenticeship_learning` for arguments."""
-    return apprenticeship_learning(
-        mu_expert, inner_loop, algorithm="max_margin", eps=eps, max_iterations=max_iterations,
-        initial_policy=initial_policy, seed=seed, gamma=gamma, callback=callback, resume=resume,
-        checkpoint=checkpoint,
-    )  # fmt: skip
 
 
 def apprenticeship_learning(
@@ -84,7 +55,7 @@ def apprenticeship_learning(
     gamma: float | None = None,
     callback: IterationCallback | None = None,
     resume: ApprenticeshipResult | None = None,
-    checkpoint: Callable[[ApprenticeshipResult], None] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> ApprenticeshipResult:
     """Run the projection or max-margin algorithm against any inner loop.
 
@@ -97,8 +68,7 @@ def apprenticeship_learning(
         max_iterations: cap on inner-loop calls.
         initial_policy: ``pi_0``; default the inner loop's (uniformly random, as in the seed).
         seed: int or ``numpy.random.Generator`` passed on to inner loops that sample.
-        gamma: the discount, for the scaled guarantee; default the inner loop's ``gamma``
-            attribute if it has one.
+        gamma: the discount, for the scaled guarantee; default the inner loop's ``gamma``.
         callback: called with each iteration's record.
         resume: a (possibly interrupted) earlier result of the same algorithm and ``mu_E`` to
             continue: its iterations are kept and the loop carries on from its last state, up
@@ -113,146 +83,147 @@ def apprenticeship_learning(
     """
     if algorithm not in ("projection", "max_margin"):
         raise ValueError(f"algorithm must be 'projection' or 'max_margin', got {algorithm!r}")
-    expert = as_float_vector(mu_expert, "mu_expert")
-    if expert.shape[0] != inner_loop.n_features:
-        raise ValueError(
-            f"mu_expert has {expert.shape[0]} features but the inner loop has "
-            f"{inner_loop.n_features}"
-        )
+    expert = check_mu_expert(mu_expert, inner_loop)
     if not np.isfinite(eps) or eps < 0:
         raise ValueError(f"eps must be a non-negative number, got {eps}")
     max_iterations = check_positive_int(max_iterations, "max_iterations", minimum=0)
-    rng = as_generator(seed)
-    if gamma is None:
-        gamma = getattr(inner_loop, "gamma", None)
-    start = time.perf_counter()
-    if resume is None:
-        policy = inner_loop.initial_policy() if initial_policy is None else initial_policy
-        first = inner_loop.evaluate(policy, rng)
-        _check_response(first, expert)
-        policies: list[Any] = [first.policy]
-        history: list[IterationRecord] = []
-        projection_weights = np.ones(1)
-        step_start = time.perf_counter()
-        weights, margin = _direction(algorithm, expert, [first.feature_expectations])
-        history.append(
-            IterationRecord(
-                iteration=0,
-                weights=None,
-                feature_expectations=first.feature_expectations,
-                margin=margin,
-                mu_bar=first.feature_expectations if algorithm == "projection" else None,
-                statistics={**first.statistics, "step_seconds": time.perf_counter() - step_start},
-                wall_seconds=time.perf_counter() - start,
-            )
-        )
-        if callback is not None:
-            callback(history[0])
-    else:
-        if resume.algorithm != algorithm or not np.array_equal(resume.mu_expert, expert):
+    rule_type = ProjectionRule if algorithm == "projection" else MaxMarginRule
+    return run_outer_loop(
+        rule_type(expert, eps=eps, max_iterations=max_iterations),
+        inner_loop,
+        rng=as_generator(seed),
+        gamma=inner_loop.gamma if gamma is None else gamma,
+        initial_policy=initial_policy,
+        callback=callback,
+        resume=resume,
+        checkpoint=checkpoint,
+    )
+
+
+projection = functools.partial(apprenticeship_learning, algorithm="projection")
+projection.__doc__ = """Abbeel & Ng's projection algorithm: :func:`apprenticeship_learning` with
+``algorithm="projection"`` (the same arguments otherwise)."""
+
+max_margin = functools.partial(apprenticeship_learning, algorithm="max_margin")
+max_margin.__doc__ = """Abbeel & Ng's max-margin algorithm: :func:`apprenticeship_learning` with
+``algorithm="max_margin"`` (the same arguments otherwise)."""
+
+
+class _HullRule:
+    """What projection and max-margin share: the ``mu_j`` so far, the unit weights
+    ``w_hat = w / t``, the stop rules (``t <= eps``; a repeated ``mu`` with no shrinking
+    margin) and the mixture (the nearest point of the hull of the ``mu_j`` to ``mu_E``).
+
+    Subclasses set :attr:`algorithm` and :meth:`_advance`, which updates ``_weights`` (``w``)
+    and ``_margin`` (``t``) from ``_mus`` and returns the record's ``(mu_bar, beta)``.
+    """
+
+    algorithm = ""
+    in_progress_reason = exhausted_reason = "max_iterations"
+
+    def __init__(self, mu_expert: np.ndarray, *, eps: float, max_iterations: int) -> None:
+        self.mu_expert = mu_expert
+        self.eps = eps
+        self.last_iteration = max_iterations
+        self._scale = 1e-10 * (1.0 + float(np.linalg.norm(mu_expert)))
+        self._mus: list[np.ndarray] = []
+        self._weights = np.zeros_like(mu_expert)
+        self._margin = 0.0
+        self._previous_margin = 0.0
+        self._repeated = False
+
+    def start(self, first: InnerLoopResponse[Any]) -> RuleUpdate:
+        self._mus = [first.feature_expectations]
+        mu_bar, _ = self._advance()
+        return RuleUpdate(first.policy, first.feature_expectations, self._margin, mu_bar=mu_bar)
+
+    def restore(self, resume: ApprenticeshipResult) -> None:
+        if resume.algorithm != self.algorithm or not np.array_equal(
+            resume.mu_expert, self.mu_expert
+        ):
             raise ValueError(
                 "resume must come from a run of the same algorithm on the same mu_expert"
             )
-        policies = list(resume.policies)
-        history = list(resume.history)
-        start -= history[-1].wall_seconds
-        projection_weights = (
-            np.ones(1) if resume.projection_weights is None else resume.projection_weights
-        )
-        weights, margin = _direction(
-            algorithm,
-            expert,
-            [record.feature_expectations for record in history],
-            history[-1].mu_bar,
-        )
-    mus = [record.feature_expectations for record in history]
-    last = history[-1]
-    mu_bar = last.feature_expectations if last.mu_bar is None else last.mu_bar
-    stop_reason = "margin <= eps" if margin <= eps else "max_iterations"
+        self._mus = [record.feature_expectations for record in resume.history]
 
-    def finish(reason: str) -> ApprenticeshipResult:
-        return ApprenticeshipResult(
-            algorithm=algorithm,
-            mu_expert=expert,
-            eps=float(eps),
-            history=tuple(history),
-            policies=tuple(policies),
-            mixture_weights=nearest_point_in_hull(expert, np.array(mus)).weights,
-            projection_weights=projection_weights if algorithm == "projection" else None,
-            converged=history[-1].margin <= eps,
-            stop_reason=reason,
-            gamma=gamma,
-        )
+    def stop_reason(self) -> str | None:
+        if self._margin <= self.eps:
+            return "margin <= eps"
+        if self._repeated and self._margin >= self._previous_margin - self._scale:
+            return "stalled"
+        return None
 
-    scale = 1e-10 * (1.0 + float(np.linalg.norm(expert)))
-    for iteration in range(len(history), max_iterations + 1):
-        if margin <= eps:
-            break
-        unit_weights = weights / margin
-        response = inner_loop.best_response(unit_weights, rng)
-        _check_response(response, expert)
+    def next_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        unit_weights = self._weights / self._margin
+        return unit_weights, unit_weights
+
+    def update(self, iteration: int, response: InnerLoopResponse[Any]) -> RuleUpdate:
         mu_new = response.feature_expectations
-        repeated = bool(min(np.linalg.norm(mu_new - mu) for mu in mus) <= scale)
-        policies.append(response.policy)
-        mus.append(mu_new)
-        step_start = time.perf_counter()
-        beta: float | None = None
-        previous_margin = margin
-        if algorithm == "projection":
-            update = projection_step(expert, mu_bar, mu_new)
-            mu_bar, beta, weights, margin = (
-                update.mu_bar,
-                update.beta,
-                update.weights,
-                update.margin,
-            )
-            projection_weights = np.append((1.0 - beta) * projection_weights, beta)
-        else:
-            weights, margin = _direction(algorithm, expert, mus)
-        record = IterationRecord(
-            iteration=iteration,
-            weights=unit_weights,
-            feature_expectations=mu_new,
-            margin=margin,
-            mu_bar=mu_bar if algorithm == "projection" else None,
-            beta=beta,
-            repeated=repeated,
-            statistics={**response.statistics, "step_seconds": time.perf_counter() - step_start},
-            wall_seconds=time.perf_counter() - start,
+        self._repeated = bool(min(np.linalg.norm(mu_new - mu) for mu in self._mus) <= self._scale)
+        self._mus.append(mu_new)
+        self._previous_margin = self._margin
+        mu_bar, beta = self._advance()
+        return RuleUpdate(
+            response.policy, mu_new, self._margin, mu_bar=mu_bar, beta=beta, repeated=self._repeated
         )
-        history.append(record)
-        if callback is not None:
-            callback(record)
-        if margin <= eps:
-            stop_reason = "margin <= eps"
-        elif repeated and margin >= previous_margin - scale:
-            stop_reason = "stalled"
-        if checkpoint is not None:
-            checkpoint(finish(stop_reason))
-        if stop_reason != "max_iterations":
-            break
-    return finish(stop_reason)
+
+    def mixture(self) -> tuple[np.ndarray, np.ndarray | None]:
+        return nearest_point_in_hull(self.mu_expert, np.array(self._mus)).weights, None
+
+    def _advance(self) -> tuple[np.ndarray | None, float | None]:
+        raise NotImplementedError
 
 
-def _direction(
-    algorithm: str,
-    expert: np.ndarray,
-    mus: list[np.ndarray],
-    mu_bar: np.ndarray | None = None,
-) -> tuple[np.ndarray, float]:
-    """The (unnormalised) weights ``w`` and margin ``t`` from the current state of a run."""
-    if algorithm == "projection":
-        weights = expert - (mus[-1] if mu_bar is None else mu_bar)
-        return weights, float(np.linalg.norm(weights))
-    step = max_margin_step(expert, np.array(mus))
-    return step.weights * step.margin, step.margin
+class ProjectionRule(_HullRule):
+    """Projection: ``mu_bar`` is the projection of ``mu_E`` onto successive segments
+    ``[mu_bar, mu_new]`` (:func:`~apprenticeship.projection_step`); ``w = mu_E - mu_bar``."""
 
+    algorithm = "projection"
 
-def _check_response(response: InnerLoopResponse[Any], expert: np.ndarray) -> None:
-    if not isinstance(response, InnerLoopResponse):
-        raise TypeError(f"the inner loop must return an InnerLoopResponse, got {type(response)}")
-    if response.feature_expectations.shape != expert.shape:
-        raise ValueError(
-            f"the inner loop returned mu of shape {response.feature_expectations.shape}, "
-            f"mu_expert has {expert.shape}"
+    def __init__(self, mu_expert: np.ndarray, *, eps: float, max_iterations: int) -> None:
+        super().__init__(mu_expert, eps=eps, max_iterations=max_iterations)
+        self._mu_bar = np.zeros_like(mu_expert)  # mu_0 once started
+        self._projection_weights = np.ones(1)
+
+    def restore(self, resume: ApprenticeshipResult) -> None:
+        super().restore(resume)
+        last = resume.history[-1]
+        self._mu_bar = last.feature_expectations if last.mu_bar is None else last.mu_bar
+        self._set_direction()
+        if resume.projection_weights is not None:
+            self._projection_weights = resume.projection_weights
+
+    def mixture(self) -> tuple[np.ndarray, np.ndarray | None]:
+        return super().mixture()[0], self._projection_weights
+
+    def _advance(self) -> tuple[np.ndarray | None, float | None]:
+        if len(self._mus) == 1:  # iteration 0: mu_bar = mu_0
+            self._mu_bar = self._mus[0]
+            self._set_direction()
+            return self._mu_bar, None
+        step = projection_step(self.mu_expert, self._mu_bar, self._mus[-1])
+        self._mu_bar, self._weights, self._margin = step.mu_bar, step.weights, step.margin
+        self._projection_weights = np.append(
+            (1.0 - step.beta) * self._projection_weights, step.beta
         )
+        return self._mu_bar, step.beta
+
+    def _set_direction(self) -> None:
+        self._weights = self.mu_expert - self._mu_bar
+        self._margin = float(np.linalg.norm(self._weights))
+
+
+class MaxMarginRule(_HullRule):
+    """Max-margin: ``w`` and ``t`` solve the max-margin program over all ``mu_j`` so far
+    (:func:`~apprenticeship.max_margin_step`, the distance from ``mu_E`` to their hull)."""
+
+    algorithm = "max_margin"
+
+    def restore(self, resume: ApprenticeshipResult) -> None:
+        super().restore(resume)
+        self._advance()
+
+    def _advance(self) -> tuple[np.ndarray | None, float | None]:
+        step = max_margin_step(self.mu_expert, np.array(self._mus))
+        self._weights, self._margin = step.weights * step.margin, step.margin
+        return None, None

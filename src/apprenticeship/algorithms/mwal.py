@@ -55,8 +55,6 @@ only. The result then lives in the folded space: its ``mu_expert``, ``feature_ex
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -65,20 +63,23 @@ import numpy.typing as npt
 
 from apprenticeship._validation import (
     SeedLike,
-    as_float_vector,
     as_generator,
     check_gamma,
     check_positive_int,
     check_real,
 )
-from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
+from apprenticeship.algorithms.driver import (
+    Checkpoint,
+    IterationCallback,
+    RuleUpdate,
+    check_mu_expert,
+    run_outer_loop,
+)
+from apprenticeship.algorithms.result import ApprenticeshipResult
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
 
 #: How features of unknown sign are folded: ``[phi, 1 - phi]`` or ``[phi, -phi]``.
 Fold = Literal["complement", "negate"]
-
-#: Called with every new :class:`IterationRecord` (for progress displays and logging).
-IterationCallback = Callable[[IterationRecord], None]
 
 #: Slack on ``(1 - gamma) mu`` in ``[0, 1]`` (round-off, truncated Monte Carlo estimates).
 RANGE_TOLERANCE = 1e-6
@@ -256,7 +257,7 @@ def mwal(
     seed: SeedLike = None,
     callback: IterationCallback | None = None,
     resume: ApprenticeshipResult | None = None,
-    checkpoint: Callable[[ApprenticeshipResult], None] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> ApprenticeshipResult:
     """Run MWAL against any inner loop (see the module docstring for the algorithm and bound).
 
@@ -298,157 +299,145 @@ def mwal(
         >>> bool(result.margins[-1] < 0.05 * result.margins[0])
         True
     """
-    expert_raw = as_float_vector(mu_expert, "mu_expert")
-    k = expert_raw.shape[0]
-    if k != inner_loop.n_features:
-        raise ValueError(
-            f"mu_expert has {k} features but the inner loop has {inner_loop.n_features}"
-        )
+    expert_raw = check_mu_expert(mu_expert, inner_loop)
     if fold not in (None, "complement", "negate"):
         raise ValueError(f"fold must be None, 'complement' or 'negate', got {fold!r}")
     if gamma is None:
-        gamma = getattr(inner_loop, "gamma", None)
+        gamma = inner_loop.gamma
     if gamma is None:
-        raise ValueError(
-            "MWAL needs the discount: pass gamma=... (the inner loop has no gamma attribute)"
-        )
+        raise ValueError("MWAL needs the discount: pass gamma=... (the inner loop's gamma is None)")
     gamma = check_gamma(gamma)
     _check_range(expert_raw, gamma, "mu_expert")
-    expert = _fold(expert_raw, gamma, fold)
-    n_game = expert.shape[0]
+    n_game = expert_raw.shape[0] * (1 if fold is None else 2)
     if n_iterations is None:
         if eps is None:
             raise ValueError(
                 "give n_iterations (T) or eps (the target regret, from which T follows)"
             )
-        eps = check_real(
-            eps,
-            "eps",
-            minimum=0,
-            strict=True,
-            wording="a positive number (the regret in units of mu)",
-        )
+        eps = _check_eps(eps)
         T = mwal_iterations(n_game, gamma, eps)
     else:
         T = check_positive_int(n_iterations, "n_iterations")
-        eps = (
-            mwal_regret(n_game, gamma, T)
-            if eps is None
-            else check_real(
-                eps,
-                "eps",
-                minimum=0,
-                strict=True,
-                wording="a positive number (the regret in units of mu)",
-            )
-        )
-    beta = 1.0 / (1.0 + math.sqrt(2.0 * math.log(n_game) / T))
-    log_beta = math.log(beta)
-    rng = as_generator(seed)
-    scale = 1e-10 * (1.0 + float(np.abs(expert).max()))
-    start = time.perf_counter()
+        eps = mwal_regret(n_game, gamma, T) if eps is None else _check_eps(eps)
+    result = run_outer_loop(
+        MWALRule(expert_raw, gamma=gamma, fold=fold, n_iterations=T, eps=eps),
+        inner_loop,
+        rng=as_generator(seed),
+        gamma=gamma,
+        initial_policy=initial_policy,
+        callback=callback,
+        resume=resume,
+        checkpoint=checkpoint,
+    )
+    if checkpoint is not None and resume is not None and resume.iterations == T:
+        checkpoint(result)  # nothing was left to run: the last checkpoint is still the result
+    return result
 
-    log_weights = np.zeros(n_game)
-    if resume is None:
-        policy = inner_loop.initial_policy() if initial_policy is None else initial_policy
-        first = inner_loop.evaluate(policy, rng)
-        mu_first = _response_mu(first, k, gamma, fold, "the initial policy's mu")
-        policies: list[Any] = [first.policy]
-        history: list[IterationRecord] = [
-            IterationRecord(
-                iteration=0,
-                weights=None,
-                feature_expectations=mu_first,
-                margin=float((expert - mu_first).max()),
-                statistics=dict(first.statistics),
-                wall_seconds=time.perf_counter() - start,
-            )
-        ]
-        if callback is not None:
-            callback(history[0])
-        mu_sum = np.zeros(n_game)
-    else:
+
+class MWALRule:
+    """MWAL's state for :func:`~apprenticeship.algorithms.driver.run_outer_loop`: the
+    multiplicative weights (as logarithms), the running sum of the ``mu_t`` and the policies
+    seen so far (repeats share one object). Its mixture is uniform over ``pi_1 .. pi_T``."""
+
+    algorithm = "mwal"
+    in_progress_reason = IN_PROGRESS
+    exhausted_reason = COMPLETED
+
+    def __init__(
+        self,
+        mu_expert: np.ndarray,
+        *,
+        gamma: float,
+        fold: Fold | None,
+        n_iterations: int,
+        eps: float,
+    ) -> None:
+        self._k = mu_expert.shape[0]
+        self._gamma = gamma
+        self._fold = fold
+        self.mu_expert = _fold(mu_expert, gamma, fold)
+        self.eps = eps
+        self.last_iteration = n_iterations
+        n_game = self.mu_expert.shape[0]
+        self._log_beta = math.log(1.0 / (1.0 + math.sqrt(2.0 * math.log(n_game) / n_iterations)))
+        self._scale = 1e-10 * (1.0 + float(np.abs(self.mu_expert).max()))
+        self._log_weights = np.zeros(n_game)
+        self._mu_sum = np.zeros(n_game)
+        self._seen: dict[bytes, Any] = {}  # the first policy of each mu (by rounded key)
+        self._iterations = 0
+
+    def start(self, first: InnerLoopResponse[Any]) -> RuleUpdate:
+        mu = self._game_mu(first, "the initial policy's mu")
+        self._seen[_key(mu, self._scale)] = first.policy
+        return RuleUpdate(first.policy, mu, float((self.mu_expert - mu).max()), timed=False)
+
+    def restore(self, resume: ApprenticeshipResult) -> None:
         if (
             not isinstance(resume, ApprenticeshipResult)
             or resume.algorithm != "mwal"
-            or resume.mu_expert.shape != expert.shape
-            or not np.allclose(resume.mu_expert, expert, rtol=1e-12, atol=scale)
+            or resume.mu_expert.shape != self.mu_expert.shape
+            or not np.allclose(resume.mu_expert, self.mu_expert, rtol=1e-12, atol=self._scale)
         ):
             raise ValueError(
                 "resume must be an ap.mwal result on the same mu_expert with the same fold"
             )
-        if resume.iterations > T:
+        if resume.iterations > self.last_iteration:
             raise ValueError(
-                f"resume already has {resume.iterations} iterations, more than T = {T}; "
-                "pass the n_iterations (or eps) of the interrupted run"
+                f"resume already has {resume.iterations} iterations, more than "
+                f"T = {self.last_iteration}; pass the n_iterations (or eps) of the interrupted run"
             )
-        policies = list(resume.policies)
-        history = list(resume.history)
-        start -= history[-1].wall_seconds
-        mus = np.array([record.feature_expectations for record in history[1:]])
-        mu_sum = mus.sum(axis=0) if mus.size else np.zeros(n_game)
-        log_weights = (
-            log_beta * _payoffs(mus, expert, gamma).sum(axis=0) if mus.size else log_weights
-        )
+        mus = np.array([record.feature_expectations for record in resume.history[1:]])
+        if mus.size:
+            self._mu_sum = mus.sum(axis=0)
+            payoffs = _payoffs(mus, self.mu_expert, self._gamma)
+            self._log_weights = self._log_beta * payoffs.sum(axis=0)
+        for record, policy in zip(resume.history, resume.policies, strict=True):
+            self._seen.setdefault(_key(record.feature_expectations, self._scale), policy)
+        self._iterations = resume.iterations
 
-    seen: dict[bytes, int] = {}
-    for index, record in enumerate(history):
-        seen.setdefault(_key(record.feature_expectations, scale), index)
+    def stop_reason(self) -> str | None:
+        return None  # MWAL always plays its T rounds
 
-    def finish(reason: str) -> ApprenticeshipResult:
-        t = len(history) - 1
-        mixture = np.full(t + 1, 1.0 / t if t else 0.0)
-        mixture[0] = 0.0 if t else 1.0
-        return ApprenticeshipResult(
-            algorithm="mwal",
-            mu_expert=expert,
-            eps=float(eps),
-            history=tuple(history),
-            policies=tuple(policies),
-            mixture_weights=mixture,
-            projection_weights=None,
-            converged=history[-1].margin <= eps,
-            stop_reason=reason,
-            gamma=gamma,
-        )
-
-    for iteration in range(len(history), T + 1):
-        weights = np.exp(log_weights - log_weights.max())
+    def next_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        weights = np.exp(self._log_weights - self._log_weights.max())
         weights /= weights.sum()
         weights.setflags(write=False)
-        real_weights = weights if fold is None else weights[:k] - weights[k:]
-        response = inner_loop.best_response(np.array(real_weights), rng)
-        step_start = time.perf_counter()
-        mu = _response_mu(response, k, gamma, fold, f"the response at iteration {iteration}")
+        k = self._k
+        real_weights = weights if self._fold is None else weights[:k] - weights[k:]
+        return weights, np.array(real_weights)
+
+    def update(self, iteration: int, response: InnerLoopResponse[Any]) -> RuleUpdate:
+        mu = self._game_mu(response, f"the response at iteration {iteration}")
         # Both mu and mu_E passed _check_range, so X lies in [1/4, 3/4] (up to the tolerance).
-        log_weights = log_weights + log_beta * _payoffs(mu[None, :], expert, gamma)[0]
-        mu_sum = mu_sum + mu
-        key = _key(mu, scale)
-        earlier = seen.get(key)
+        payoff = _payoffs(mu[None, :], self.mu_expert, self._gamma)[0]
+        self._log_weights = self._log_weights + self._log_beta * payoff
+        self._mu_sum = self._mu_sum + mu
+        self._iterations = iteration
+        key = _key(mu, self._scale)
+        repeated = key in self._seen
         policy = response.policy
-        if earlier is not None and _same_policy(policies[earlier], policy):
-            policy = policies[earlier]  # share one object between repeats (memory)
-        seen.setdefault(key, iteration)
-        policies.append(policy)
-        mixture_mu = mu_sum / iteration
-        record = IterationRecord(
-            iteration=iteration,
-            weights=weights,
-            feature_expectations=mu,
-            margin=float((expert - mixture_mu).max()),
-            repeated=earlier is not None,
-            statistics={**response.statistics, "step_seconds": time.perf_counter() - step_start},
-            wall_seconds=time.perf_counter() - start,
-        )
-        history.append(record)
-        if callback is not None:
-            callback(record)
-        if checkpoint is not None and iteration < T:
-            checkpoint(finish(IN_PROGRESS))
-    result = finish(COMPLETED)
-    if checkpoint is not None:
-        checkpoint(result)
-    return result
+        if repeated and _same_policy(self._seen[key], policy):
+            policy = self._seen[key]  # share one object between repeats (memory)
+        self._seen.setdefault(key, policy)
+        margin = float((self.mu_expert - self._mu_sum / iteration).max())
+        return RuleUpdate(policy, mu, margin, repeated=repeated)
+
+    def mixture(self) -> tuple[np.ndarray, np.ndarray | None]:
+        t = self._iterations
+        mixture = np.full(t + 1, 1.0 / t if t else 0.0)
+        mixture[0] = 0.0 if t else 1.0
+        return mixture, None
+
+    def _game_mu(self, response: InnerLoopResponse[Any], name: str) -> np.ndarray:
+        """The response's ``mu``, range-checked and folded into the game's features."""
+        mu = response.feature_expectations
+        _check_range(mu, self._gamma, name)
+        return _fold(mu, self._gamma, self._fold)
+
+
+def _check_eps(eps: float) -> float:
+    wording = "a positive number (the regret in units of mu)"
+    return check_real(eps, "eps", minimum=0, strict=True, wording=wording)
 
 
 def _check_range(mu: np.ndarray, gamma: float, name: str) -> None:
@@ -477,18 +466,6 @@ def _fold(mu: np.ndarray, gamma: float, fold: Fold | None) -> np.ndarray:
 def _payoffs(mus: np.ndarray, expert: np.ndarray, gamma: float) -> np.ndarray:
     """``X = ((1 - gamma)(mu - mu_E) + 2) / 4`` for each row of ``mus``."""
     return np.asarray(((1.0 - gamma) * (mus - expert) + 2.0) / 4.0)
-
-
-def _response_mu(
-    response: InnerLoopResponse[Any], k: int, gamma: float, fold: Fold | None, name: str
-) -> np.ndarray:
-    if not isinstance(response, InnerLoopResponse):
-        raise TypeError(f"the inner loop must return an InnerLoopResponse, got {type(response)}")
-    mu = response.feature_expectations
-    if mu.shape != (k,):
-        raise ValueError(f"the inner loop returned mu of shape {mu.shape}, mu_expert has ({k},)")
-    _check_range(mu, gamma, name)
-    return _fold(mu, gamma, fold)
 
 
 def _key(mu: np.ndarray, scale: float) -> bytes:

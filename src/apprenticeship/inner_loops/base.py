@@ -45,6 +45,8 @@ class InnerLoop(Protocol[PolicyT]):
     """What the apprenticeship outer loop needs from the forward RL problem.
 
     * ``n_features``: the dimension ``k`` of ``mu``.
+    * ``gamma``: the discount of ``mu`` (``None`` where unknown, e.g. replayed numbers; the
+      outer loop then reports no ``(1 - gamma)``-scaled figures and MWAL needs ``gamma=``).
     * ``initial_policy()``: the default ``pi_0`` (the uniformly random policy where that exists).
     * ``evaluate(policy, rng)``: ``mu(policy)``.
     * ``best_response(weights, rng)``: a (near-)optimal policy for ``R = weights . phi`` and its
@@ -56,6 +58,9 @@ class InnerLoop(Protocol[PolicyT]):
 
     @property
     def n_features(self) -> int: ...
+
+    @property
+    def gamma(self) -> float | None: ...
 
     def initial_policy(self) -> PolicyT: ...
 

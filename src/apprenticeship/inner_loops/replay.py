@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from apprenticeship._validation import check_gamma
 from apprenticeship.inner_loops.base import InnerLoopResponse
 
 
@@ -15,6 +16,8 @@ class ReplayInnerLoop:
 
     Policies are labels: ``0`` for the initial policy with ``initial_mu``, ``i`` for the
     ``i``-th response. The weights of every call are kept in :attr:`requested_weights`.
+    ``gamma`` is the discount the given ``mu`` were computed with, if known (default ``None``,
+    as in the seed's example, which gives none).
 
     Example (the seed's worked example):
         >>> import apprenticeship as ap
@@ -24,7 +27,14 @@ class ReplayInnerLoop:
         [0.7211, 0.3536, 0.0943]
     """
 
-    def __init__(self, initial_mu: npt.ArrayLike, responses: Sequence[npt.ArrayLike]) -> None:
+    def __init__(
+        self,
+        initial_mu: npt.ArrayLike,
+        responses: Sequence[npt.ArrayLike],
+        *,
+        gamma: float | None = None,
+    ) -> None:
+        self._gamma = None if gamma is None else check_gamma(gamma)
         self._initial = InnerLoopResponse(0, np.asarray(initial_mu, dtype=np.float64))
         self._responses = [np.asarray(mu, dtype=np.float64) for mu in responses]
         for index, mu in enumerate(self._responses):
@@ -38,6 +48,10 @@ class ReplayInnerLoop:
     @property
     def n_features(self) -> int:
         return int(self._initial.feature_expectations.shape[0])
+
+    @property
+    def gamma(self) -> float | None:
+        return self._gamma
 
     def initial_policy(self) -> int:
         return 0
