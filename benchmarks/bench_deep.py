@@ -172,7 +172,7 @@ def run_gail(task: Task, demos: ap.Demonstrations, args: argparse.Namespace) -> 
 
     rounds = 4 * args.iterations
     start = time.perf_counter()
-    _, _, log = gail(
+    log = gail(
         task.make,
         demos,
         rounds=rounds,
@@ -181,7 +181,7 @@ def run_gail(task: Task, demos: ap.Demonstrations, args: argparse.Namespace) -> 
         gamma=task.gamma,
         seed=args.seed,
         ppo_kwargs=task.learner_kwargs,
-    )
+    ).log
     return {
         "environment_steps": [float(s) for s in log.environment_steps],
         "returns": [float(r) for r in log.learner_return],
@@ -195,9 +195,9 @@ def run_bc(task: Task, demos: ap.Demonstrations, args: argparse.Namespace) -> di
 
     env = task.make()
     start = time.perf_counter()
-    policy, _ = behavioral_cloning_network(
+    policy = behavioral_cloning_network(
         demos, env.observation_space, env.action_space, epochs=args.bc_epochs, seed=args.seed
-    )
+    ).policy
     env.close()
     seconds = time.perf_counter() - start
     return {
@@ -337,7 +337,7 @@ def main() -> None:
     import torch
 
     from apprenticeship.envs.rollouts import record_demonstrations
-    from apprenticeship.inner_loops.sb3 import RandomPolicy
+    from apprenticeship.network_policies import RandomPolicy
 
     torch.set_num_threads(args.threads)
     stored: dict[str, dict[str, Any]] = {

@@ -347,7 +347,7 @@ def _learn_gail(args: argparse.Namespace) -> int:
     from apprenticeship.baselines.gail import gail
     from apprenticeship.demonstrations import load_demonstrations
 
-    model, _, log = gail(
+    trained = gail(
         lambda: gymnasium.make(args.env),
         load_demonstrations(args.demos),
         rounds=args.max_iterations,
@@ -356,6 +356,7 @@ def _learn_gail(args: argparse.Namespace) -> int:
         gamma=args.gamma,
         seed=args.seed,
     )
+    model, log = trained.model, trained.log
     summary = {
         "environment": args.env,
         "algorithm": "gail",

@@ -22,9 +22,10 @@ def test_cloned_network_agrees_with_the_expert_on_held_out_states() -> None:
     env = gymnasium.make("CartPole-v1")
     train = record_demonstrations(env, expert, 4, seed=0, max_steps=200)
     held_out = record_demonstrations(env, expert, 2, seed=100, max_steps=200)
-    policy, log = behavioral_cloning_network(
+    cloned = behavioral_cloning_network(
         train, env.observation_space, env.action_space, epochs=30, seed=0
     )
+    policy, log = cloned.policy, cloned.log
     assert log.losses[-1] < 0.5 * log.losses[0]
     predicted = policy(held_out.acting_observations)
     agreement = float(np.mean(predicted == held_out.actions))

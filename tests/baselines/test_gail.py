@@ -57,11 +57,12 @@ def test_encode_spaces() -> None:
 def test_gail_loop_runs_and_logs() -> None:
     mdp, expert = toy()
     demos = ap.rollout(mdp, expert, 20, 20, np.random.default_rng(1))
-    model, _, log = gail(
+    trained = gail(
         lambda: TabularEnv(mdp, max_episode_steps=20), demos, rounds=2, steps=128, n_envs=2,
         discriminator_steps=5, batch_size=64, gradient_penalty=1.0, gamma=0.9, seed=0,
         ppo_kwargs={"batch_size": 64, "n_epochs": 2},
     )  # fmt: skip
+    model, log = trained.model, trained.log
     assert model.num_timesteps == 256 and log.environment_steps == [128, 256]
     assert len(log.discriminator_accuracy) == 2 and all(
         0 <= a <= 1 for a in log.discriminator_accuracy

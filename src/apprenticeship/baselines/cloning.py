@@ -19,7 +19,7 @@ import numpy as np
 
 from apprenticeship._validation import check_positive_int
 from apprenticeship.demonstrations import Demonstrations
-from apprenticeship.inner_loops.sb3 import FrozenPolicy
+from apprenticeship.network_policies import FrozenPolicy
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,20 @@ class CloningLog:
     """The mean negative log-likelihood of the demonstrated actions after each epoch."""
 
     losses: list[float] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class CloningResult:
+    """What :func:`behavioral_cloning_network` returns: the fitted policy and its losses."""
+
+    policy: FrozenPolicy
+    log: CloningLog
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.policy, FrozenPolicy):
+            raise TypeError(f"policy must be a FrozenPolicy, got {type(self.policy)}")
+        if not isinstance(self.log, CloningLog):
+            raise TypeError(f"log must be a CloningLog, got {type(self.log)}")
 
 
 def behavioral_cloning_network(
@@ -38,7 +52,7 @@ def behavioral_cloning_network(
     batch_size: int = 256,
     learning_rate: float = 3e-3,
     seed: int = 0,
-) -> tuple[FrozenPolicy, CloningLog]:
+) -> CloningResult:
     """Fit a policy network to the demonstrations by maximum likelihood.
 
     Args:
@@ -50,17 +64,18 @@ def behavioral_cloning_network(
         seed: seeds the network's initialisation and the shuffling.
 
     Returns:
-        The trained network as a :class:`~apprenticeship.inner_loops.sb3.FrozenPolicy`
-        (deterministic: the most likely action) and the per-epoch losses.
+        A :class:`CloningResult`: the trained network as a
+        :class:`~apprenticeship.network_policies.FrozenPolicy` (deterministic: the most likely
+        action) and the per-epoch losses.
 
     Example:
         >>> import gymnasium as gym
         >>> from apprenticeship.envs.rollouts import record_demonstrations
         >>> env = gym.make("CartPole-v1")
         >>> demos = record_demonstrations(env, lambda o: int(o[2] + 0.5 * o[3] > 0), 2, seed=0)
-        >>> policy, log = behavioral_cloning_network(
+        >>> cloned = behavioral_cloning_network(
         ...     demos, env.observation_space, env.action_space, epochs=5)
-        >>> bool(log.losses[-1] < log.losses[0])
+        >>> bool(cloned.log.losses[-1] < cloned.log.losses[0])
         True
     """
     import torch
@@ -96,4 +111,4 @@ def behavioral_cloning_network(
             total += loss.item() * len(batch)
         log.losses.append(total / len(order))
     network.set_training_mode(False)
-    return FrozenPolicy(network), log
+    return CloningResult(FrozenPolicy(network), log)

@@ -7,8 +7,12 @@ each step's (observation, action). Rounds alternate: PPO collects and learns for
 then the discriminator takes ``discriminator_steps`` updates on expert pairs against PPO's latest
 rollout. Each round logs the discriminator's accuracy and the learner's mean environment return.
 
-Inputs: ``Discrete`` observations and actions are one-hot encoded, ``Box`` ones flattened.
-Needs the ``deep`` extra (torch, stable-baselines3); imported only when used.
+Inputs are encoded as stable-baselines3's policies see them (``preprocess_obs``, without image
+scaling): ``Discrete`` observations and actions one-hot, ``MultiDiscrete`` ones one-hot per
+component, ``Box`` ones as floats, then flattened.
+
+Needs the ``deep`` extra: unlike most modules, this one imports stable-baselines3 (and torch)
+on import, since its reward wrapper is a ``VecEnvWrapper``; only the deep code paths import it.
 """
 
 from __future__ import annotations
@@ -19,18 +23,24 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from apprenticeship.demonstrations import Demonstrations
 
 
 def encode(values: np.ndarray, space: gym.Space[Any]) -> np.ndarray:
-    """One-hot for ``Discrete`` spaces, flattened floats otherwise: shape ``(n, d)``."""
+    """Rows of ``values`` as SB3's ``preprocess_obs`` encodes them for a policy network (one-hot
+    for ``Discrete`` spaces, floats for ``Box``; no image scaling), flattened: shape ``(n, d)``."""
+    import torch
+    from stable_baselines3.common.preprocessing import preprocess_obs
+
     array = np.asarray(values)
-    if isinstance(space, gym.spaces.Discrete):
-        return np.eye(int(space.n), dtype=np.float32)[
-            array.reshape(-1).astype(np.int64) - space.start
-        ]
-    return array.reshape(array.shape[0], -1).astype(np.float32)
+    if isinstance(space, gym.spaces.Discrete):  # preprocess_obs assumes start = 0
+        array = array.reshape(-1).astype(np.int64) - space.start
+    encoded = preprocess_obs(torch.as_tensor(array), space, normalize_images=False)
+    if not isinstance(encoded, torch.Tensor):
+        raise TypeError(f"GAIL encodes array spaces only, got {space}")
+    return np.asarray(encoded.reshape(array.shape[0], -1).numpy(), dtype=np.float32)
 
 
 def expert_pairs(
@@ -112,6 +122,61 @@ class GailLog:
     environment_steps: list[int] = field(default_factory=list)
 
 
+@dataclass(frozen=True, eq=False)
+class GailResult:
+    """What :func:`gail` returns: the trained PPO model (``model.policy`` acts; ``model.save``
+    stores it), the discriminator and the per-round log."""
+
+    model: Any
+    discriminator: Discriminator
+    log: GailLog
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.discriminator, Discriminator):
+            raise TypeError(
+                f"discriminator must be a Discriminator, got {type(self.discriminator)}"
+            )
+        if not isinstance(self.log, GailLog):
+            raise TypeError(f"log must be a GailLog, got {type(self.log)}")
+
+
+class DiscriminatorReward(VecEnvWrapper):
+    """Replaces a vector environment's rewards by ``-log(1 - D(s, a))`` of each step's
+    (observation, action); keeps the environment's own in ``infos[i]["env_reward"]``."""
+
+    def __init__(
+        self,
+        venv: VecEnv,
+        discriminator: Discriminator,
+        observation_space: gym.Space[Any],
+        action_space: gym.Space[Any],
+    ) -> None:
+        super().__init__(venv)
+        self.discriminator = discriminator
+        self.pair_spaces = (observation_space, action_space)
+        self.last: Any = None
+        self.actions: np.ndarray = np.empty(0)
+
+    def reset(self) -> Any:
+        self.last = self.venv.reset()
+        return self.last
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.actions = actions
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> Any:
+        observations, rewards, dones, infos = self.venv.step_wait()
+        observation_space, action_space = self.pair_spaces
+        pairs = np.concatenate(
+            [encode(self.last, observation_space), encode(self.actions, action_space)], 1
+        )
+        for info, reward in zip(infos, rewards, strict=True):
+            info["env_reward"] = float(reward)
+        self.last = observations
+        return observations, self.discriminator.reward(pairs), dones, infos
+
+
 def gail(
     env_fn: Callable[[], gym.Env[Any, Any]],
     demonstrations: Demonstrations,
@@ -126,7 +191,7 @@ def gail(
     gamma: float = 0.99,
     seed: int = 0,
     ppo_kwargs: dict[str, Any] | None = None,
-) -> tuple[Any, Discriminator, GailLog]:
+) -> GailResult:
     """Train a PPO learner by GAIL; returns the PPO model, the discriminator and the log.
 
     ``entropy_bonus`` is PPO's entropy coefficient; ``gradient_penalty`` weights the
@@ -134,7 +199,6 @@ def gail(
     """
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecEnvWrapper
 
     probe = env_fn()
     observation_space, action_space = probe.observation_space, probe.action_space
@@ -142,29 +206,12 @@ def gail(
     expert = expert_pairs(demonstrations, observation_space, action_space)
     discriminator = Discriminator(expert.shape[1], gradient_penalty=gradient_penalty, seed=seed)
     rng = np.random.default_rng(seed)
-
-    class DiscriminatorReward(VecEnvWrapper):
-        """Replaces rewards by ``-log(1 - D(s, a))``; keeps the env's in ``infos``."""
-
-        def reset(self) -> Any:
-            self.last: Any = self.venv.reset()
-            return self.last
-
-        def step_async(self, actions: np.ndarray) -> None:
-            self.actions = actions
-            self.venv.step_async(actions)
-
-        def step_wait(self) -> Any:
-            observations, rewards, dones, infos = self.venv.step_wait()
-            pairs = np.concatenate(
-                [encode(self.last, observation_space), encode(self.actions, action_space)], 1
-            )
-            for info, reward in zip(infos, rewards, strict=True):
-                info["env_reward"] = float(reward)
-            self.last = observations
-            return observations, discriminator.reward(pairs), dones, infos
-
-    envs = DiscriminatorReward(make_vec_env(env_fn, n_envs=n_envs, seed=seed))
+    envs = DiscriminatorReward(
+        make_vec_env(env_fn, n_envs=n_envs, seed=seed),
+        discriminator,
+        observation_space,
+        action_space,
+    )
     options = {"n_steps": max(steps // n_envs, 8), "ent_coef": entropy_bonus, **(ppo_kwargs or {})}
     model = PPO("MlpPolicy", envs, gamma=gamma, seed=seed, verbose=0, device="cpu", **options)
     log = GailLog()
@@ -187,11 +234,17 @@ def gail(
         log.discriminator_accuracy.append(result.get("accuracy", float("nan")))
         log.learner_return.append(_mean_return(model, env_fn, seed))
         log.environment_steps.append(int(model.num_timesteps))
-    return model, discriminator, log
+    return GailResult(model, discriminator, log)
 
 
 def _mean_return(model: Any, env_fn: Callable[[], gym.Env[Any, Any]], seed: int) -> float:
-    """The learner's undiscounted environment return over 5 episodes (deterministic actions)."""
+    """The learner's undiscounted environment return over 5 episodes (deterministic actions).
+
+    Not SB3's ``evaluate_policy``, which would change the logged numbers: it seeds only the
+    first reset (here episode ``i`` starts from ``reset(seed=seed + i)``), sums the vector
+    environment's float32 rewards (here full-precision floats) and prefers a ``Monitor``'s
+    rounded episode returns.
+    """
     env = env_fn()
     totals = []
     for episode in range(5):

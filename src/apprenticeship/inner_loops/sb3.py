@@ -33,13 +33,13 @@ never spans two outer iterations). :meth:`~StableBaselinesInnerLoop.save_checkpo
 :meth:`~StableBaselinesInnerLoop.load_checkpoint` therefore let a killed run, resumed with the
 outer loop's ``resume=``, repeat the uninterrupted history exactly.
 
-The policies it returns are frozen copies (:class:`FrozenPolicy`) of the model's network at that
+The policies it returns are frozen copies
+(:class:`~apprenticeship.network_policies.FrozenPolicy`) of the model's network at that
 iteration, so later training does not change earlier responses.
 """
 
 from __future__ import annotations
 
-import copy
 import json
 import time
 from collections.abc import Callable
@@ -54,116 +54,64 @@ from apprenticeship.envs.rollouts import monte_carlo_feature_expectations_env
 from apprenticeship.envs.wrappers import FeatureRewardWrapper
 from apprenticeship.features import FeatureMap
 from apprenticeship.inner_loops.base import InnerLoopResponse
+from apprenticeship.network_policies import (
+    FrozenPolicy,
+    ObservationNormalizer,
+    RandomPolicy,
+    frozen_network_copy,
+)
+
+__all__ = [
+    "FrozenPolicy",
+    "Learner",
+    "ObservationNormalizer",
+    "RandomPolicy",
+    "RewardPlateau",
+    "StableBaselinesInnerLoop",
+]
 
 Learner = Literal["ppo", "sac", "dqn"]
 
 
-class FrozenPolicy:
-    """A snapshot of an SB3 policy network: ``policy(observations) -> actions``.
+class RewardPlateau:
+    """An SB3 callback (the callable form ``callback(locals, globals) -> bool``) that ends
+    training once the mean reward per step has not improved by ``min_improvement`` (relative
+    to its scale) over ``patience`` consecutive windows of ``check_every`` steps.
 
-    ``observation_normalizer``, if given, maps raw observations to the network's inputs (a
-    frozen copy of ``VecNormalize``'s statistics at the time of the snapshot).
+    ``normalized``, a ``VecNormalize`` or ``None``, gives the rewards before normalisation.
     """
 
     def __init__(
-        self,
-        network: Any,
-        deterministic: bool = True,
-        observation_normalizer: ObservationNormalizer | None = None,
+        self, patience: int, check_every: int, min_improvement: float, normalized: Any
     ) -> None:
-        self.network = network
-        self.deterministic = deterministic
-        self.observation_normalizer = observation_normalizer
+        self.patience = patience
+        self.check_every = check_every
+        self.min_improvement = min_improvement
+        self.normalized = normalized
+        self.window_total = 0.0
+        self.window_steps = 0
+        self.best = -np.inf
+        self.stale = 0
+        self.stopped_early = False
 
-    def __call__(self, observations: np.ndarray) -> np.ndarray:
-        if self.observation_normalizer is not None:
-            observations = self.observation_normalizer(observations)
-        actions, _ = self.network.predict(observations, deterministic=self.deterministic)
-        return np.asarray(actions)
-
-    def __repr__(self) -> str:
-        return f"FrozenPolicy({type(self.network).__name__})"
-
-
-def _frozen_copy(network: Any) -> Any:
-    """A new policy network of the same class and constructor arguments, with equal weights.
-
-    (``copy.deepcopy`` fails on SB3 policies whose tensors are not graph leaves.)
-    """
-    frozen = type(network)(**network._get_constructor_parameters())
-    frozen.load_state_dict(network.state_dict())
-    frozen.set_training_mode(False)
-    return frozen
-
-
-class ObservationNormalizer:
-    """``clip((o - mean) / sqrt(var + epsilon), -clip, clip)`` with frozen statistics."""
-
-    def __init__(self, mean: np.ndarray, var: np.ndarray, clip: float, epsilon: float) -> None:
-        self.mean = np.array(mean, dtype=np.float64)
-        self.scale = np.sqrt(np.array(var, dtype=np.float64) + epsilon)
-        self.clip = float(clip)
-
-    @classmethod
-    def of(cls, vec_normalize: Any) -> ObservationNormalizer:
-        """A frozen copy of a ``VecNormalize``'s observation statistics."""
-        statistics = vec_normalize.obs_rms
-        return cls(statistics.mean, statistics.var, vec_normalize.clip_obs, vec_normalize.epsilon)
-
-    def __call__(self, observations: np.ndarray) -> np.ndarray:
-        normalised = (np.asarray(observations, dtype=np.float64) - self.mean) / self.scale
-        return np.clip(normalised, -self.clip, self.clip).astype(np.float32)
-
-
-def _early_stop_callback(
-    patience: int, check_every: int, min_improvement: float, normalized: Any
-) -> Any:
-    """An SB3 callback ending training once the mean reward per step stops improving."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class RewardPlateau(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.window_total = 0.0
-            self.window_steps = 0
-            self.best = -np.inf
-            self.stale = 0
-            self.stopped_early = False
-
-        def _on_step(self) -> bool:
-            rewards = (
-                normalized.get_original_reward()
-                if normalized is not None
-                else np.asarray(self.locals["rewards"])
-            )
-            self.window_total += float(np.sum(rewards))
-            self.window_steps += len(rewards)
-            if self.window_steps < check_every:
-                return True
-            mean = self.window_total / self.window_steps
-            self.window_total, self.window_steps = 0.0, 0
-            if mean > self.best + min_improvement * max(abs(self.best), 1e-12):
-                self.best, self.stale = mean, 0
-                return True
-            self.stale += 1
-            self.stopped_early = self.stale >= patience
-            return not self.stopped_early
-
-    return RewardPlateau()
-
-
-class RandomPolicy:
-    """Uniformly random actions from an action space (the default ``pi_0``)."""
-
-    def __init__(self, action_space: gym.Space[Any], seed: int) -> None:
-        self.action_space = copy.deepcopy(action_space)
-        self.action_space.seed(seed)
-
-    def __call__(self, observations: np.ndarray) -> np.ndarray:
-        return np.array([self.action_space.sample() for _ in range(len(observations))])
-
-    def __repr__(self) -> str:
-        return "RandomPolicy()"
+    def __call__(self, local_variables: dict[str, Any], global_variables: dict[str, Any]) -> bool:
+        rewards = (
+            self.normalized.get_original_reward()
+            if self.normalized is not None
+            else np.asarray(local_variables["rewards"])
+        )
+        self.window_total += float(np.sum(rewards))
+        self.window_steps += len(rewards)
+        if self.window_steps < self.check_every:
+            return True
+        mean = self.window_total / self.window_steps
+        self.window_total, self.window_steps = 0.0, 0
+        if mean > self.best + self.min_improvement * max(abs(self.best), 1e-12):
+            self.best, self.stale = mean, 0
+            return True
+        self.stale += 1
+        self.stopped_early = self.stale >= self.patience
+        return not self.stopped_early
 
 
 class StableBaselinesInnerLoop:
@@ -308,7 +256,7 @@ class StableBaselinesInnerLoop:
         callback = (
             None
             if self.patience is None
-            else _early_stop_callback(
+            else RewardPlateau(
                 self.patience,
                 self.check_every,
                 self.min_improvement,
@@ -321,7 +269,7 @@ class StableBaselinesInnerLoop:
         self._calls += 1
         training_seconds = time.perf_counter() - start
         policy = FrozenPolicy(
-            _frozen_copy(self.model.policy),
+            frozen_network_copy(self.model.policy),
             observation_normalizer=(
                 ObservationNormalizer.of(self.training_envs)
                 if self._normalize_observations
