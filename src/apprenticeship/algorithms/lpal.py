@@ -212,21 +212,7 @@ def lpal(
         >>> abs(result.margin) < 1e-6, round(float(result.occupancy.sum()), 6)
         (True, 10.0)
     """
-    if not isinstance(mdp, TabularMDP):
-        raise ValueError(f"mdp must be an ap.TabularMDP, got {type(mdp).__name__}")
-    expert = as_float_vector(mu_expert, "mu_expert")
-    if expert.shape[0] != mdp.n_features:
-        raise ValueError(
-            f"mu_expert has {expert.shape[0]} features but the MDP has {mdp.n_features}"
-        )
-    if method not in ("highs-ipm", "highs-ds", "highs"):
-        raise ValueError(f"method must be 'highs-ipm', 'highs-ds' or 'highs', got {method!r}")
-    if not math.isfinite(tol) or not 0.0 < tol <= 1e-3:
-        raise ValueError(f"tol must lie in (0, 1e-3], got {tol}")
-    if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
-        raise ValueError(
-            f"time_limit must be a positive number of seconds or None, got {time_limit}"
-        )
+    expert = _check_arguments(mdp, mu_expert, method, tol, time_limit)
     start = time.perf_counter()
     flow, feature_block = lpal_constraints(mdp)
     n_states, n_actions = mdp.n_states, mdp.n_actions
@@ -240,16 +226,7 @@ def lpal(
     bounds = np.zeros((n_pairs + 1, 2))
     bounds[:, 1] = np.inf
     bounds[-1] = (-np.inf, np.inf)
-    options: dict[str, float | str] = {
-        "primal_feasibility_tolerance": tol,
-        "dual_feasibility_tolerance": tol,
-    }
-    if method == "highs-ipm":
-        options["ipm_optimality_tolerance"] = tol
-        if not crossover:
-            options["run_crossover"] = "off"  # a HiGHS option linprog passes on verbatim
-    if time_limit is not None:
-        options["time_limit"] = float(time_limit)
+    options = _highs_options(method, tol, crossover, time_limit)
     build_seconds = time.perf_counter() - start
     start = time.perf_counter()
     with warnings.catch_warnings():
@@ -274,13 +251,9 @@ def lpal(
     margin = float(solution.x[-1])
     flow_residual = float(np.abs(flow @ occupancy - mdp.initial).max())
     table = occupancy.reshape(n_states, n_actions)
-    state_occupancy = table.sum(axis=1)
-    probabilities = np.full((n_states, n_actions), 1.0 / n_actions)
-    visited = state_occupancy > 0
-    probabilities[visited] = table[visited] / state_occupancy[visited, None]
     mu = np.asarray(feature_block @ occupancy, dtype=np.float64).ravel()
     return LPALResult(
-        policy=TabularPolicy(probabilities),
+        policy=_policy_of(table),
         occupancy=table,
         margin=margin,
         feature_expectations=mu,
@@ -294,3 +267,57 @@ def lpal(
         build_seconds=build_seconds,
         flow_residual=flow_residual,
     )
+
+
+def _check_arguments(
+    mdp: TabularMDP,
+    mu_expert: npt.ArrayLike,
+    method: str,
+    tol: float,
+    time_limit: float | None,
+) -> np.ndarray:
+    """``mu_E`` as a float vector, once every argument of :func:`lpal` is checked."""
+    if not isinstance(mdp, TabularMDP):
+        raise ValueError(f"mdp must be an ap.TabularMDP, got {type(mdp).__name__}")
+    expert = as_float_vector(mu_expert, "mu_expert")
+    if expert.shape[0] != mdp.n_features:
+        raise ValueError(
+            f"mu_expert has {expert.shape[0]} features but the MDP has {mdp.n_features}"
+        )
+    if method not in ("highs-ipm", "highs-ds", "highs"):
+        raise ValueError(f"method must be 'highs-ipm', 'highs-ds' or 'highs', got {method!r}")
+    if not math.isfinite(tol) or not 0.0 < tol <= 1e-3:
+        raise ValueError(f"tol must lie in (0, 1e-3], got {tol}")
+    if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
+        raise ValueError(
+            f"time_limit must be a positive number of seconds or None, got {time_limit}"
+        )
+    return expert
+
+
+def _highs_options(
+    method: str, tol: float, crossover: bool, time_limit: float | None
+) -> dict[str, float | str]:
+    """The options :func:`scipy.optimize.linprog` passes on to HiGHS."""
+    options: dict[str, float | str] = {
+        "primal_feasibility_tolerance": tol,
+        "dual_feasibility_tolerance": tol,
+    }
+    if method == "highs-ipm":
+        options["ipm_optimality_tolerance"] = tol
+        if not crossover:
+            options["run_crossover"] = "off"  # a HiGHS option linprog passes on verbatim
+    if time_limit is not None:
+        options["time_limit"] = float(time_limit)
+    return options
+
+
+def _policy_of(table: np.ndarray) -> TabularPolicy:
+    """The policy of a state-action occupancy ``x(s, a)``: ``x(s, a) / sum_a x(s, a)``, uniform
+    in states that are never visited."""
+    n_states, n_actions = table.shape
+    state_occupancy = table.sum(axis=1)
+    probabilities = np.full((n_states, n_actions), 1.0 / n_actions)
+    visited = state_occupancy > 0
+    probabilities[visited] = table[visited] / state_occupancy[visited, None]
+    return TabularPolicy(probabilities)

@@ -309,16 +309,7 @@ def mwal(
     gamma = check_gamma(gamma)
     _check_range(expert_raw, gamma, "mu_expert")
     n_game = expert_raw.shape[0] * (1 if fold is None else 2)
-    if n_iterations is None:
-        if eps is None:
-            raise ValueError(
-                "give n_iterations (T) or eps (the target regret, from which T follows)"
-            )
-        eps = _check_eps(eps)
-        T = mwal_iterations(n_game, gamma, eps)
-    else:
-        T = check_positive_int(n_iterations, "n_iterations")
-        eps = mwal_regret(n_game, gamma, T) if eps is None else _check_eps(eps)
+    T, eps = _rounds_and_eps(n_game, gamma, n_iterations, eps)
     result = run_outer_loop(
         MWALRule(expert_raw, gamma=gamma, fold=fold, n_iterations=T, eps=eps),
         inner_loop,
@@ -433,6 +424,21 @@ class MWALRule:
         mu = response.feature_expectations
         _check_range(mu, self._gamma, name)
         return _fold(mu, self._gamma, self._fold)
+
+
+def _rounds_and_eps(
+    n_game: int, gamma: float, n_iterations: int | None, eps: float | None
+) -> tuple[int, float]:
+    """``T`` and ``eps`` of a run from those given (see :func:`mwal`)."""
+    if n_iterations is None:
+        if eps is None:
+            raise ValueError(
+                "give n_iterations (T) or eps (the target regret, from which T follows)"
+            )
+        eps = _check_eps(eps)
+        return mwal_iterations(n_game, gamma, eps), eps
+    T = check_positive_int(n_iterations, "n_iterations")
+    return T, mwal_regret(n_game, gamma, T) if eps is None else _check_eps(eps)
 
 
 def _check_eps(eps: float) -> float:
