@@ -6,7 +6,7 @@ For each ``N x N`` paper gridworld (macrocells of ``N / 8`` cells, or the diviso
 nearest it, e.g. 5 for ``N = 50``: 100 features), the expert is the optimal policy of a sparse
 random reward and ``mu_E`` its exact feature expectations. Then:
 
-* **LPAL**: :func:`apprenticeship.algorithms.lpal.lpal` with HiGHS's interior point method, with
+* **LPAL**: :func:`apprenticeship.lpal` with HiGHS's interior point method, with
   crossover to a vertex (the default) and without. It solves the game exactly (to the LP
   tolerance 1e-9): ``B = v* = 0`` here and ``mu(pi) = mu_E``.
 * **projection**: Abbeel & Ng's projection algorithm with :class:`~apprenticeship.TabularInnerLoop`
@@ -28,7 +28,7 @@ import time
 import numpy as np
 
 import apprenticeship as ap
-from apprenticeship.algorithms.lpal import lpal
+from apprenticeship.algorithms.linear_program import lpal
 
 #: The coarser accuracy reported too: ``(1 - gamma) t <= 1e-2``, the scale of the paper's plots.
 COARSE = 1e-2

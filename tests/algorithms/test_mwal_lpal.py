@@ -19,8 +19,8 @@ import pytest
 from scipy.optimize import linprog
 
 import apprenticeship as ap
-from apprenticeship.algorithms.lpal import LPALResult, lpal, lpal_constraints
-from apprenticeship.algorithms.mwal import (
+from apprenticeship.algorithms.linear_program import LPALResult, lpal, lpal_constraints
+from apprenticeship.algorithms.multiplicative_weights import (
     MWALGuarantee,
     mwal,
     mwal_guarantee,

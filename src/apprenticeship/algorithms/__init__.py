@@ -1,6 +1,10 @@
 """Apprenticeship-learning algorithms: the outer loops (projection, max-margin, MWAL) over one
-driver (:mod:`.driver`), their pure update steps (:mod:`.projection_step`,
-:mod:`.max_margin_step`), the mixture (nearest point of the hull), LPAL and the result types."""
+driver (:mod:`.driver`; projection and max-margin in :mod:`.learner`, MWAL in
+:mod:`.multiplicative_weights`), their pure update steps (:mod:`.steps`), the mixture (nearest
+point of the hull, :mod:`.mixing`), LPAL (:mod:`.linear_program`) and the result types.
+
+No submodule shares its name with a function, so ``apprenticeship.algorithms.<module>`` is
+always the module."""
 
 from apprenticeship.algorithms.driver import (
     IterationCallback,
@@ -15,10 +19,9 @@ from apprenticeship.algorithms.learner import (
     max_margin,
     projection,
 )
-from apprenticeship.algorithms.lpal import LPALResult, lpal, lpal_constraints
-from apprenticeship.algorithms.max_margin_step import MaxMarginStep, max_margin_step
+from apprenticeship.algorithms.linear_program import LPALResult, lpal, lpal_constraints
 from apprenticeship.algorithms.mixing import HullProjection, nearest_point_in_hull
-from apprenticeship.algorithms.mwal import (
+from apprenticeship.algorithms.multiplicative_weights import (
     MWALGuarantee,
     MWALRule,
     mwal,
@@ -26,8 +29,13 @@ from apprenticeship.algorithms.mwal import (
     mwal_iterations,
     mwal_regret,
 )
-from apprenticeship.algorithms.projection_step import ProjectionStep, projection_step
 from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
+from apprenticeship.algorithms.steps import (
+    MaxMarginStep,
+    ProjectionStep,
+    max_margin_step,
+    projection_step,
+)
 
 __all__ = [
     "ApprenticeshipResult",

@@ -10,7 +10,7 @@ earlier result, checkpoints, the stop reason and the final
 
 A new outer loop is one class with the members of :class:`UpdateRule` and a public function
 that validates its arguments, builds the rule and returns ``run_outer_loop(rule, ...)``
-(:mod:`.learner` and :mod:`.mwal` are the two examples).
+(:mod:`.learner` and :mod:`.multiplicative_weights` are the examples).
 """
 
 from __future__ import annotations

@@ -24,10 +24,9 @@ from apprenticeship.algorithms.driver import (
     check_mu_expert,
     run_outer_loop,
 )
-from apprenticeship.algorithms.max_margin_step import max_margin_step
 from apprenticeship.algorithms.mixing import nearest_point_in_hull
-from apprenticeship.algorithms.projection_step import projection_step
 from apprenticeship.algorithms.result import ApprenticeshipResult
+from apprenticeship.algorithms.steps import max_margin_step, projection_step
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
 
 __all__ = [

@@ -39,10 +39,10 @@ truncated ``mu_E`` (their known limitation, kept visible rather than patched).
   after ``iterations``); scored by the *mixture* policy (:meth:`ApprenticeshipResult.
   mixture_policy`). The paper's "best policy in the set" is picked with the true reward, so it is
   not used here.
-* ``"mwal"``: Syed & Schapire (2007) (:func:`~apprenticeship.algorithms.mwal.mwal`, ``T =
+* ``"mwal"``: Syed & Schapire (2007) (:func:`~apprenticeship.mwal`, ``T =
   mwal_iterations``); its uniform mixture. Where the signs are unknown (objectworld,
   FrozenLake) with ``fold="complement"``, the game on ``[phi, 1 - phi]``.
-* ``"lpal"``: Syed, Bowling & Schapire (2008) (:func:`~apprenticeship.algorithms.lpal.lpal`);
+* ``"lpal"``: Syed, Bowling & Schapire (2008) (:func:`~apprenticeship.lpal`);
   its stationary policy. Where the signs are unknown it is solved on the same complement fold
   as MWAL: an MDP with features ``[phi, c - phi] / z`` (``c`` the largest feature entry, ``z``
   the largest row norm, so the fold stays in the model's range; a common scale changes no LP
@@ -112,8 +112,8 @@ import scipy.sparse as sp
 
 from apprenticeship._validation import check_positive_int
 from apprenticeship.algorithms.learner import apprenticeship_learning
-from apprenticeship.algorithms.lpal import lpal
-from apprenticeship.algorithms.mwal import Fold, mwal
+from apprenticeship.algorithms.linear_program import lpal
+from apprenticeship.algorithms.multiplicative_weights import Fold, mwal
 from apprenticeship.baselines import (
     mimic_the_expert,
     parameterized_majority,

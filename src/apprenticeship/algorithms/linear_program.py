@@ -1,7 +1,8 @@
 """LPAL: apprenticeship learning as one linear program (Syed, Bowling & Schapire 2008).
 
-The game of MWAL (:mod:`apprenticeship.algorithms.mwal`) solved directly, over the discounted
-state-action occupancy ``x(s, a) = sum_t gamma^t Pr(s_t = s, a_t = a)`` instead of policies:
+The game of MWAL (:mod:`apprenticeship.algorithms.multiplicative_weights`) solved directly, over
+the discounted state-action occupancy ``x(s, a) = sum_t gamma^t Pr(s_t = s, a_t = a)`` instead
+of policies:
 
     maximise ``B`` over ``x >= 0`` and free ``B`` subject to
 
@@ -148,7 +149,7 @@ def lpal_constraints(mdp: TabularMDP) -> tuple[sp.csr_matrix, sp.csr_matrix]:
 
     Example:
         >>> import apprenticeship as ap
-        >>> from apprenticeship.algorithms.lpal import lpal_constraints
+        >>> from apprenticeship.algorithms.linear_program import lpal_constraints
         >>> flow, features = lpal_constraints(ap.gridworld(size=8, macrocell_size=4))
         >>> flow.shape, features.shape, features.nnz
         ((64, 256), (4, 256), 256)
@@ -205,7 +206,7 @@ def lpal(
 
     Example:
         >>> import apprenticeship as ap
-        >>> from apprenticeship.algorithms.lpal import lpal
+        >>> from apprenticeship.algorithms.linear_program import lpal
         >>> mdp = ap.gridworld(size=8, macrocell_size=4, gamma=0.9)
         >>> expert = ap.policy_iteration(mdp, [0.7, 0.3, 0.0, 0.0]).policy
         >>> result = lpal(mdp, ap.feature_expectations(mdp, expert))

@@ -103,7 +103,7 @@ def mwal_regret(n_features: int, gamma: float, n_iterations: int) -> float:
         n_iterations: ``T``, at least 1.
 
     Example:
-        >>> from apprenticeship.algorithms.mwal import mwal_regret
+        >>> from apprenticeship.algorithms.multiplicative_weights import mwal_regret
         >>> round(mwal_regret(4, 0.9, 1000), 4)
         2.1617
         >>> mwal_regret(1, 0.9, 10)
@@ -130,7 +130,8 @@ def mwal_iterations(n_features: int, gamma: float, eps: float) -> int:
         eps: the target regret, positive, in the units of ``mu``.
 
     Example:
-        >>> from apprenticeship.algorithms.mwal import mwal_iterations, mwal_regret
+        >>> from apprenticeship.algorithms.multiplicative_weights import (
+        ...     mwal_iterations, mwal_regret)
         >>> T = mwal_iterations(4, 0.9, 2.0)
         >>> T, mwal_regret(4, 0.9, T) <= 2.0 < mwal_regret(4, 0.9, T - 1)
         (1164, True)
@@ -216,7 +217,7 @@ def mwal_guarantee(result: ApprenticeshipResult) -> MWALGuarantee:
 
     Example:
         >>> import apprenticeship as ap
-        >>> from apprenticeship.algorithms.mwal import mwal, mwal_guarantee
+        >>> from apprenticeship.algorithms.multiplicative_weights import mwal, mwal_guarantee
         >>> inner = ap.ReplayInnerLoop([0.5, 0.5], [[2.0, 1.0], [1.0, 2.0]] * 50)
         >>> result = mwal([1.0, 1.0], inner, n_iterations=100, gamma=0.5)
         >>> guarantee = mwal_guarantee(result)
@@ -289,7 +290,7 @@ def mwal(
     Example:
         >>> import numpy as np
         >>> import apprenticeship as ap
-        >>> from apprenticeship.algorithms.mwal import mwal
+        >>> from apprenticeship.algorithms.multiplicative_weights import mwal
         >>> mdp = ap.gridworld(size=8, macrocell_size=4, gamma=0.9)
         >>> expert = ap.policy_iteration(mdp, [0.7, 0.3, 0.0, 0.0]).policy
         >>> mu_expert = ap.feature_expectations(mdp, expert)
