@@ -6,6 +6,11 @@ record its ``mu``; stop when the margin ``t <= eps``. They differ in how ``w`` a
 chosen: projection keeps ``mu_bar``, the projection of ``mu_E`` onto successive segments, with
 ``w = mu_E - mu_bar``; max-margin solves the max-margin program over all ``mu_j`` so far (the
 distance from ``mu_E`` to their convex hull). The outer loop never looks inside the inner loop.
+
+Each is an :class:`~apprenticeship.algorithms.driver.UpdateRule` (:class:`ProjectionRule`,
+:class:`MaxMarginRule`, over the pure steps of :mod:`~apprenticeship.algorithms.steps`) that
+:func:`~apprenticeship.algorithms.driver.run_outer_loop` drives; :func:`projection` and
+:func:`max_margin` are :func:`apprenticeship_learning` with the algorithm fixed.
 """
 
 from __future__ import annotations
