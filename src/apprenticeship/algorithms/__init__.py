@@ -1,28 +1,56 @@
-"""Apprenticeship-learning algorithms: the outer loops (projection, max-margin, MWAL), their pure
-update steps, the mixture (nearest point of the hull), LPAL and the result types."""
+"""Apprenticeship-learning algorithms: the outer loops (projection, max-margin, MWAL) over one
+driver (:mod:`.driver`; projection and max-margin in :mod:`.learner`, MWAL in
+:mod:`.multiplicative_weights`), their pure update steps (:mod:`.steps`), the mixture (nearest
+point of the hull, :mod:`.mixing`), LPAL (:mod:`.linear_program`) and the result types.
 
-from apprenticeship.algorithms.learner import apprenticeship_learning, max_margin, projection
-from apprenticeship.algorithms.lpal import LPALResult, lpal, lpal_constraints
-from apprenticeship.algorithms.max_margin import MaxMarginStep, max_margin_step
+No submodule shares its name with a function, so ``apprenticeship.algorithms.<module>`` is
+always the module."""
+
+from apprenticeship.algorithms.driver import (
+    IterationCallback,
+    RuleUpdate,
+    UpdateRule,
+    run_outer_loop,
+)
+from apprenticeship.algorithms.learner import (
+    MaxMarginRule,
+    ProjectionRule,
+    apprenticeship_learning,
+    max_margin,
+    projection,
+)
+from apprenticeship.algorithms.linear_program import LPALResult, lpal, lpal_constraints
 from apprenticeship.algorithms.mixing import HullProjection, nearest_point_in_hull
-from apprenticeship.algorithms.mwal import (
+from apprenticeship.algorithms.multiplicative_weights import (
     MWALGuarantee,
+    MWALRule,
     mwal,
     mwal_guarantee,
     mwal_iterations,
     mwal_regret,
 )
-from apprenticeship.algorithms.projection import ProjectionStep, projection_step
 from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
+from apprenticeship.algorithms.steps import (
+    MaxMarginStep,
+    ProjectionStep,
+    max_margin_step,
+    projection_step,
+)
 
 __all__ = [
     "ApprenticeshipResult",
     "HullProjection",
+    "IterationCallback",
     "IterationRecord",
     "LPALResult",
     "MWALGuarantee",
+    "MWALRule",
+    "MaxMarginRule",
     "MaxMarginStep",
+    "ProjectionRule",
     "ProjectionStep",
+    "RuleUpdate",
+    "UpdateRule",
     "apprenticeship_learning",
     "lpal",
     "lpal_constraints",
@@ -35,4 +63,5 @@ __all__ = [
     "nearest_point_in_hull",
     "projection",
     "projection_step",
+    "run_outer_loop",
 ]

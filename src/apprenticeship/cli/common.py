@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any, Literal
 if TYPE_CHECKING:
     from typing import TypeAlias
 
-    from apprenticeship.algorithms.learner import IterationCallback
+    from apprenticeship.algorithms.driver import IterationCallback
     from apprenticeship.algorithms.result import IterationRecord
     from apprenticeship.experiments.progress import ProgressDisplay
 

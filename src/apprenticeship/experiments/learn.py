@@ -17,7 +17,7 @@ from typing import Any, Literal
 import numpy as np
 
 from apprenticeship._validation import check_positive_int
-from apprenticeship.algorithms.learner import IterationCallback
+from apprenticeship.algorithms.driver import IterationCallback
 from apprenticeship.algorithms.result import ApprenticeshipResult
 from apprenticeship.bounds import achieved_accuracy, sample_bound
 from apprenticeship.demonstrations import rollout

@@ -19,7 +19,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from apprenticeship.algorithms.learner import IterationCallback
+from apprenticeship.algorithms.driver import IterationCallback
 from apprenticeship.algorithms.result import ApprenticeshipResult
 from apprenticeship.demonstrations import load_demonstrations
 from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints

@@ -16,7 +16,8 @@ from typing import Any, Literal
 import numpy.typing as npt
 
 from apprenticeship._validation import SeedLike
-from apprenticeship.algorithms.learner import IterationCallback, apprenticeship_learning
+from apprenticeship.algorithms.driver import IterationCallback
+from apprenticeship.algorithms.learner import apprenticeship_learning
 from apprenticeship.algorithms.result import ApprenticeshipResult
 from apprenticeship.inner_loops.base import InnerLoop
 

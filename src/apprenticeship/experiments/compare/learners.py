@@ -17,8 +17,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from apprenticeship.algorithms.learner import apprenticeship_learning
-from apprenticeship.algorithms.lpal import lpal
-from apprenticeship.algorithms.mwal import mwal
+from apprenticeship.algorithms.linear_program import lpal
+from apprenticeship.algorithms.multiplicative_weights import mwal
 from apprenticeship.baselines import (
     mimic_the_expert,
     parameterized_majority,

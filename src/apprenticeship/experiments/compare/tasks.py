@@ -12,7 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from apprenticeship._validation import check_positive_int
-from apprenticeship.algorithms.mwal import Fold
+from apprenticeship.algorithms.multiplicative_weights import Fold
 from apprenticeship.demonstrations import Demonstrations, rollout
 from apprenticeship.experiments.compare.settings import TASKS, TRUNCATION_EPS
 from apprenticeship.feature_expectations import expected_return, truncation_horizon
