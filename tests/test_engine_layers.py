@@ -8,7 +8,7 @@ import pytest
 import scipy.sparse as sp
 
 import apprenticeship as ap
-from apprenticeship.algorithms.lpal import lpal_constraints
+from apprenticeship.algorithms.linear_program import lpal_constraints
 from apprenticeship.rewards import (
     FeatureWeights,
     StateActionRewards,
