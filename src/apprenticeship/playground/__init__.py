@@ -1,0 +1,29 @@
+"""The apprenticeship playground: demonstrate in the browser, watch the apprentice learn.
+
+A small local web app (the ``playground`` extra: Starlette and uvicorn) over the library's public
+API: the seed's worked example in 2-D, and a gridworld where a person demonstrates with the
+keyboard and watches projection, max-margin, MWAL or MaxEnt learn, iteration by iteration.
+Start it with ``apprenticeship playground``; :func:`create_app` builds the ASGI app.
+Nothing here is imported by ``import apprenticeship``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from starlette.applications import Starlette
+
+
+def create_app(max_sessions: int | None = None) -> Starlette:
+    """The playground's ASGI app (imports Starlette: needs the ``playground`` extra)."""
+    from apprenticeship.playground.app import create_app as build
+
+    return build(max_sessions)
+
+
+def __getattr__(name: str) -> Any:
+    raise AttributeError(f"module 'apprenticeship.playground' has no attribute {name!r}")
+
+
+__all__ = ["create_app"]

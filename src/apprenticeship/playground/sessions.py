@@ -1,0 +1,107 @@
+"""Sessions: one per browser tab, each with its own world, run, generator and rate limit.
+
+A session id is a random token the page gets from ``POST /api/session`` and sends with every
+request (the ``X-Session`` header, or ``?session=`` where a header cannot be set). Sessions share
+nothing, so two tabs never see each other's demonstrations or runs.
+"""
+
+from __future__ import annotations
+
+import secrets
+import threading
+import time
+from collections import OrderedDict
+
+from apprenticeship.playground.limits import (
+    MAX_SESSIONS,
+    RATE_BURST,
+    RATE_PER_SECOND,
+    BadRequest,
+)
+from apprenticeship.playground.runs import Run
+from apprenticeship.playground.world import GridConfig, GridWorld
+
+
+class Session:
+    """One tab's state. ``lock`` serialises the requests that touch it."""
+
+    def __init__(self, session_id: str) -> None:
+        self.id = session_id
+        self.lock = threading.RLock()
+        self._world: GridWorld | None = None
+        self.run: Run | None = None
+        self.loaded_result: object | None = None
+        self._tokens = float(RATE_BURST)
+        self._refilled = time.monotonic()
+        self.last_used = time.monotonic()
+
+    @property
+    def world(self) -> GridWorld:
+        """The session's gridworld (a default 16 x 16 one until configured)."""
+        if self._world is None:
+            self._world = GridWorld(GridConfig())
+        return self._world
+
+    @world.setter
+    def world(self, world: GridWorld) -> None:
+        self._world = world
+
+    def charge(self) -> None:
+        """Take one request from the token bucket, or refuse with a 429."""
+        now = time.monotonic()
+        self._tokens = min(RATE_BURST, self._tokens + (now - self._refilled) * RATE_PER_SECOND)
+        self._refilled = now
+        self.last_used = now
+        if self._tokens < 1.0:
+            raise BadRequest("too many requests: slow down", 429)
+        self._tokens -= 1.0
+
+    @property
+    def busy(self) -> bool:
+        """Whether a run is in progress."""
+        return self.run is not None and not self.run.finished
+
+    def require_idle(self) -> None:
+        """Refuse (409) while a run is in progress."""
+        if self.busy:
+            raise BadRequest("a run is in progress: cancel it first", 409)
+
+    def close(self) -> None:
+        """Cancel any run (when the session is dropped)."""
+        if self.run is not None:
+            self.run.cancel()
+
+
+class SessionStore:
+    """The live sessions, at most :data:`MAX_SESSIONS` (the least recently used idle one goes)."""
+
+    def __init__(self, capacity: int = MAX_SESSIONS) -> None:
+        self.capacity = capacity
+        self._sessions: OrderedDict[str, Session] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def create(self) -> Session:
+        """A new session with a fresh random id."""
+        with self._lock:
+            if len(self._sessions) >= self.capacity:
+                idle = [key for key, session in self._sessions.items() if not session.busy]
+                if not idle:
+                    raise BadRequest("too many sessions with runs in progress; try later", 503)
+                self._sessions.pop(idle[0]).close()
+            session = Session(secrets.token_urlsafe(16))
+            self._sessions[session.id] = session
+            return session
+
+    def get(self, session_id: str | None) -> Session:
+        """The session of ``session_id``; a 400 without one, a 404 for an unknown one."""
+        if not session_id:
+            raise BadRequest("no session: send the X-Session header from POST /api/session")
+        with self._lock:
+            session = self._sessions.get(session_id)
+            if session is None:
+                raise BadRequest("unknown or expired session: reload the page", 404)
+            self._sessions.move_to_end(session_id)
+        return session
+
+    def __len__(self) -> int:
+        return len(self._sessions)
