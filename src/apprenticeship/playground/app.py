@@ -22,7 +22,7 @@ from starlette.staticfiles import StaticFiles
 
 import apprenticeship as ap
 from apprenticeship.playground import handlers
-from apprenticeship.playground.limits import MAX_JSON_BYTES, MAX_UPLOAD_BYTES, BadRequest
+from apprenticeship.playground.limits import MAX_JSON_BYTES, MAX_UPLOAD_BYTES, BadRequestError
 from apprenticeship.playground.sessions import Session, SessionStore
 from apprenticeship.playground.worked import SEED_EXAMPLE, worked_example
 
@@ -40,7 +40,7 @@ def static_folder() -> str:
     return str(resources.files("apprenticeship.playground") / "static")
 
 
-def error_response(error: BadRequest) -> JSONResponse:
+def error_response(error: BadRequestError) -> JSONResponse:
     """A refused request: its status and message."""
     return JSONResponse({"error": error.message}, status_code=error.status)
 
@@ -49,13 +49,13 @@ async def read_body(request: Request, limit: int) -> bytes:
     """The request body, refused (413) beyond ``limit`` bytes without reading it all."""
     declared = request.headers.get("content-length")
     if declared is not None and (not declared.isdigit() or int(declared) > limit):
-        raise BadRequest(f"the request body is limited to {limit} bytes", 413)
+        raise BadRequestError(f"the request body is limited to {limit} bytes", 413)
     chunks: list[bytes] = []
     size = 0
     async for chunk in request.stream():
         size += len(chunk)
         if size > limit:
-            raise BadRequest(f"the request body is limited to {limit} bytes", 413)
+            raise BadRequestError(f"the request body is limited to {limit} bytes", 413)
         chunks.append(chunk)
     return b"".join(chunks)
 
@@ -68,9 +68,9 @@ async def read_json(request: Request) -> dict[str, Any]:
     try:
         body = json.loads(payload)
     except (ValueError, UnicodeDecodeError) as error:
-        raise BadRequest(f"the body is not valid JSON: {error}") from error
+        raise BadRequestError(f"the body is not valid JSON: {error}") from error
     if not isinstance(body, dict):
-        raise BadRequest("the request body must be a JSON object")
+        raise BadRequestError("the request body must be a JSON object")
     return body
 
 
@@ -87,7 +87,7 @@ def guarded(function: Callable[[Session, Request], Awaitable[Response]]) -> Endp
             session = request.app.state.sessions.get(session_id(request))
             session.charge()
             return await function(session, request)
-        except BadRequest as error:
+        except BadRequestError as error:
             return error_response(error)
         except ValueError as error:  # the library's validation (messages name the fix)
             return JSONResponse({"error": str(error)}, status_code=400)
@@ -137,7 +137,9 @@ def download_endpoint(
 
         content = await run_in_threadpool(locked)
         disposition = f'attachment; filename="{filename}"'
-        return Response(content, media_type=media_type, headers={"content-disposition": disposition})
+        return Response(
+            content, media_type=media_type, headers={"content-disposition": disposition}
+        )
 
     return guarded(call)
 
@@ -156,7 +158,7 @@ async def new_session(request: Request) -> Response:
     """A new session id (one per tab)."""
     try:
         session = request.app.state.sessions.create()
-    except BadRequest as error:
+    except BadRequestError as error:
         return error_response(error)
     return JSONResponse({"session": session.id})
 
@@ -169,7 +171,7 @@ async def seed_example(request: Request) -> Response:
 def _since(request: Request) -> int:
     value = request.query_params.get("since", "0")
     if not value.isdigit() or len(value) > 9:
-        raise BadRequest("since must be a non-negative integer")
+        raise BadRequestError("since must be a non-negative integer")
     return int(value)
 
 
@@ -183,7 +185,7 @@ async def event_stream(session: Session, request: Request) -> Response:
     """Server-sent events of the run: one ``data:`` line per event, closed after the last."""
     run = session.run
     if run is None:
-        raise BadRequest("no run: start one first", 409)
+        raise BadRequestError("no run: start one first", 409)
     index = _since(request)
 
     async def stream() -> AsyncIterator[str]:

@@ -33,9 +33,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default=DEFAULT_HOST,
         help="address to bind (default 127.0.0.1: this machine only)",
     )
-    parser.add_argument(
-        "--no-browser", action="store_true", help="do not open a browser tab"
-    )
+    parser.add_argument("--no-browser", action="store_true", help="do not open a browser tab")
     parser.set_defaults(command="playground")
     return parser
 

@@ -15,7 +15,7 @@ import zipfile
 from pathlib import Path
 
 import apprenticeship as ap
-from apprenticeship.playground.limits import MAX_UPLOAD_BYTES, BadRequest
+from apprenticeship.playground.limits import MAX_UPLOAD_BYTES, BadRequestError
 
 #: The files of a saved result, the only members a result zip may hold.
 RESULT_MEMBERS = ("result.json", "arrays.npz")
@@ -39,7 +39,7 @@ def demonstrations_from_bytes(payload: bytes) -> ap.Demonstrations:
             return ap.load_demonstrations(path)
         except ap.DemonstrationFormatError as error:
             message = str(error).replace(str(path), "the uploaded file")
-            raise BadRequest(f"not a demonstrations file: {message}") from error
+            raise BadRequestError(f"not a demonstrations file: {message}") from error
 
 
 def result_to_bytes(result: ap.ApprenticeshipResult) -> bytes:
@@ -63,39 +63,43 @@ def result_from_bytes(payload: bytes) -> ap.ApprenticeshipResult:
     try:
         archive = zipfile.ZipFile(io.BytesIO(payload))
     except zipfile.BadZipFile as error:
-        raise BadRequest(f"not a zip file: {error}") from error
+        raise BadRequestError(f"not a zip file: {error}") from error
     with archive, tempfile.TemporaryDirectory(prefix="playground-") as folder:
         members = {}
         for info in archive.infolist():
             if info.is_dir():
                 continue
-            name = info.filename.rsplit("/", 1)[-1]
-            if name not in RESULT_MEMBERS or name in members or info.filename.count("/") > 1:
-                raise BadRequest(
+            parts = info.filename.split("/")
+            name = parts[-1]
+            folder_ok = len(parts) == 1 or (len(parts) == 2 and parts[0] not in ("", ".", ".."))
+            if name not in RESULT_MEMBERS or name in members or not folder_ok or "\\" in name:
+                raise BadRequestError(
                     f"unexpected member {info.filename!r}: a result zip holds only "
                     "result.json and arrays.npz"
                 )
             if info.file_size > MAX_UPLOAD_BYTES:
-                raise BadRequest(f"member {name} is too large")
+                raise BadRequestError(f"member {name} is too large")
             members[name] = info
         if set(members) != set(RESULT_MEMBERS):
-            raise BadRequest("a result zip must hold result.json and arrays.npz")
+            raise BadRequestError("a result zip must hold result.json and arrays.npz")
         target = Path(folder)
         for name, info in members.items():
             try:
                 data = archive.read(info)
             except Exception as error:  # corrupted member: CRC, zlib or header errors
-                raise BadRequest(f"cannot read {name} from the zip: {error}") from error
+                raise BadRequestError(f"cannot read {name} from the zip: {error}") from error
             (target / name).write_bytes(data)
         try:
             return ap.ApprenticeshipResult.load(target)
         except Exception as error:  # the loader's ValueError, or KeyError/TypeError on odd JSON
             message = str(error).replace(str(target), "the uploaded result")
-            raise BadRequest(f"not a saved result: {type(error).__name__}: {message}") from error
+            raise BadRequestError(
+                f"not a saved result: {type(error).__name__}: {message}"
+            ) from error
 
 
 def _check_size(payload: bytes) -> None:
     if not payload:
-        raise BadRequest("the upload is empty")
+        raise BadRequestError("the upload is empty")
     if len(payload) > MAX_UPLOAD_BYTES:
-        raise BadRequest(f"uploads are limited to {MAX_UPLOAD_BYTES // 2**20} MiB", 413)
+        raise BadRequestError(f"uploads are limited to {MAX_UPLOAD_BYTES // 2**20} MiB", 413)

@@ -17,7 +17,7 @@ from apprenticeship.playground.limits import (
     MAX_ANIMATION_STEPS,
     MAX_ITERATIONS,
     MAX_MAXENT_ITERATIONS,
-    BadRequest,
+    BadRequestError,
     get_choice,
     get_float,
     get_int,
@@ -106,7 +106,7 @@ def run_start(session: Session, body: Body) -> dict[str, Any]:
     default_eps = 0.01 / (1.0 - world.mdp.gamma)
     eps = get_float(body, "eps", default_eps, 0.0, 1e6)
     if algorithm == "mwal" and eps == 0.0:
-        raise BadRequest("MWAL needs eps > 0")
+        raise BadRequestError("MWAL needs eps > 0")
     world.finish()
     session.run = Run(
         world, algorithm, eps=eps, max_iterations=max_iterations, step_mode=mode == "step"
@@ -118,7 +118,7 @@ def run_start(session: Session, body: Body) -> dict[str, Any]:
 
 def _run(session: Session) -> Run:
     if session.run is None:
-        raise BadRequest("no run: start one first", 409)
+        raise BadRequestError("no run: start one first", 409)
     return session.run
 
 
@@ -126,7 +126,7 @@ def run_step(session: Session, body: Body) -> dict[str, Any]:
     """Allow one more iteration; with ``wait`` (default), answer once it is computed."""
     run = _run(session)
     if run.finished:
-        raise BadRequest(f"the run is {run.state}", 409)
+        raise BadRequestError(f"the run is {run.state}", 409)
     count = len(run.events)
     run.step()
     if body.get("wait", True) is not False:
@@ -138,7 +138,7 @@ def run_resume(session: Session, body: Body) -> dict[str, Any]:
     """Run on to convergence (or ``max_iterations``)."""
     run = _run(session)
     if run.finished:
-        raise BadRequest(f"the run is {run.state}", 409)
+        raise BadRequestError(f"the run is {run.state}", 409)
     run.resume()
     return run_status(session)
 
@@ -157,11 +157,11 @@ def run_events(session: Session, since: int) -> dict[str, Any]:
     return {**run_status(session), "events": run.events[since:]}
 
 
-def run_status(session: Session) -> dict[str, Any] | None:
-    """The run's algorithm, state and number of events."""
+def run_status(session: Session) -> dict[str, Any]:
+    """The run's algorithm, state and number of events (``{"state": "none"}`` without a run)."""
     run = session.run
     if run is None:
-        return None
+        return {"state": "none"}
     return {
         "algorithm": run.algorithm,
         "state": run.state,
@@ -182,7 +182,7 @@ def _mixture(session: Session) -> ap.MixturePolicy | ap.TabularPolicy:
         return run.mixture
     snapshot = run.presenter.snapshot
     if snapshot is None:
-        raise BadRequest("the run has no policy yet", 409)
+        raise BadRequestError("the run has no policy yet", 409)
     policies, weights = snapshot
     return ap.MixturePolicy(list(policies), weights)
 
@@ -193,7 +193,7 @@ def rollout(session: Session, body: Body) -> dict[str, Any]:
     world = session.world
     mixture = _mixture(session)
     if mixture.n_states != world.mdp.n_states:
-        raise BadRequest("the policy belongs to a grid of another size", 409)
+        raise BadRequestError("the policy belongs to a grid of another size", 409)
     demos = ap.rollout(world.mdp, mixture, 1, steps, world.rng)
     states = demos.observations
     discounts = world.mdp.gamma ** np.arange(states.shape[0])
@@ -224,8 +224,8 @@ def export_result(session: Session) -> bytes:
     run = _run(session)
     if run.result is None:
         if run.algorithm == "maxent":
-            raise BadRequest("MaxEnt does not produce an ApprenticeshipResult to export", 409)
-        raise BadRequest("the run has not finished: run it to the end first", 409)
+            raise BadRequestError("MaxEnt does not produce an ApprenticeshipResult to export", 409)
+        raise BadRequestError("the run has not finished: run it to the end first", 409)
     return files.result_to_bytes(run.result)
 
 
@@ -244,12 +244,12 @@ def import_result(session: Session, payload: bytes) -> dict[str, Any]:
     result = files.result_from_bytes(payload)
     mdp = session.world.mdp
     if result.mu_expert.shape != (mdp.n_features,):
-        raise BadRequest(f"the result has {result.mu_expert.shape[0]} features, this grid has "
+        raise BadRequestError(f"the result has {result.mu_expert.shape[0]} features, this grid has "
                          f"{mdp.n_features}")  # fmt: skip
     if not all(isinstance(policy, ap.TabularPolicy) for policy in result.policies) or any(
         policy.probabilities.shape != (mdp.n_states, mdp.n_actions) for policy in result.policies
     ):
-        raise BadRequest("the result's policies do not belong to this grid's size")
+        raise BadRequestError("the result's policies do not belong to this grid's size")
     session.loaded_result = result
     true = ap.FeatureWeights(session.world.true_weights)
     return {

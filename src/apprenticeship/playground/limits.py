@@ -1,6 +1,6 @@
 """The playground's caps and the validation of every value a request carries.
 
-Every helper raises :class:`BadRequest` (an HTTP 4xx with a message for the person at the page)
+Every helper raises :class:`BadRequestError` (an HTTP 4xx with a message for the person at the page)
 instead of letting a malformed value reach the library, so that no request can produce a 500.
 """
 
@@ -42,7 +42,7 @@ RATE_PER_SECOND = 120.0
 MAX_ANIMATION_STEPS = 2000
 
 
-class BadRequest(Exception):
+class BadRequestError(Exception):
     """A request the playground refuses; ``status`` is the HTTP status (4xx)."""
 
     def __init__(self, message: str, status: int = 400) -> None:
@@ -54,24 +54,22 @@ class BadRequest(Exception):
 def require_mapping(body: Any) -> Mapping[str, Any]:
     """The JSON body as an object, or a 400."""
     if not isinstance(body, Mapping):
-        raise BadRequest("the request body must be a JSON object")
+        raise BadRequestError("the request body must be a JSON object")
     return body
 
 
-def get_int(
-    body: Mapping[str, Any], name: str, default: int | None, low: int, high: int
-) -> int:
+def get_int(body: Mapping[str, Any], name: str, default: int | None, low: int, high: int) -> int:
     """``body[name]`` as an integer in ``[low, high]`` (``default`` when absent)."""
     value = body.get(name, default)
     if value is None:
-        raise BadRequest(f"{name} is required")
+        raise BadRequestError(f"{name} is required")
     if isinstance(value, bool) or not isinstance(value, int):
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         else:
-            raise BadRequest(f"{name} must be an integer, got {value!r}")
+            raise BadRequestError(f"{name} must be an integer, got {value!r}")
     if not low <= value <= high:
-        raise BadRequest(f"{name} must lie in [{low}, {high}], got {value}")
+        raise BadRequestError(f"{name} must lie in [{low}, {high}], got {value}")
     return int(value)
 
 
@@ -87,21 +85,21 @@ def get_float(
     """``body[name]`` as a finite number in ``[low, high]`` (``[low, high)`` if ``open_high``)."""
     value = body.get(name, default)
     if value is None:
-        raise BadRequest(f"{name} is required")
+        raise BadRequestError(f"{name} is required")
     number = as_number(value, name)
     if number < low or number > high or (open_high and number >= high):
         bracket = ")" if open_high else "]"
-        raise BadRequest(f"{name} must lie in [{low}, {high}{bracket}, got {number}")
+        raise BadRequestError(f"{name} must lie in [{low}, {high}{bracket}, got {number}")
     return number
 
 
 def as_number(value: Any, name: str) -> float:
     """A finite JSON number (not a boolean), or a 400."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise BadRequest(f"{name} must be a number, got {value!r}")
+        raise BadRequestError(f"{name} must be a number, got {value!r}")
     number = float(value)
     if not math.isfinite(number):
-        raise BadRequest(f"{name} must be finite")
+        raise BadRequestError(f"{name} must be finite")
     return number
 
 
@@ -109,7 +107,7 @@ def get_choice(body: Mapping[str, Any], name: str, default: str, choices: Sequen
     """``body[name]`` as one of ``choices``."""
     value = body.get(name, default)
     if not isinstance(value, str) or value not in choices:
-        raise BadRequest(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+        raise BadRequestError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
     return value
 
 
@@ -119,10 +117,10 @@ def get_vector(
     """``body[name]`` as a list of ``length`` finite numbers in ``[low, high]``."""
     value = body.get(name)
     if not isinstance(value, list) or len(value) != length:
-        raise BadRequest(f"{name} must be a list of {length} numbers")
+        raise BadRequestError(f"{name} must be a list of {length} numbers")
     numbers = [as_number(item, f"{name}[{index}]") for index, item in enumerate(value)]
     if any(not low <= item <= high for item in numbers):
-        raise BadRequest(f"every entry of {name} must lie in [{low}, {high}]")
+        raise BadRequestError(f"every entry of {name} must lie in [{low}, {high}]")
     return numbers
 
 
@@ -132,5 +130,5 @@ def get_points(
     """``body[name]`` as a list of ``low_count .. high_count`` points of ``dimension`` numbers."""
     value = body.get(name)
     if not isinstance(value, list) or not low_count <= len(value) <= high_count:
-        raise BadRequest(f"{name} must be a list of {low_count} to {high_count} points")
+        raise BadRequestError(f"{name} must be a list of {low_count} to {high_count} points")
     return [get_vector({"p": point}, "p", dimension, -10.0, 10.0) for point in value]

@@ -29,7 +29,7 @@ ALGORITHMS = ("projection", "max_margin", "mwal", "maxent")
 MAXENT_CHUNK = 3
 
 
-class Cancelled(Exception):
+class RunCancelledError(Exception):
     """Raised inside the library's callback to end a cancelled run."""
 
 
@@ -166,7 +166,7 @@ class Run:
                 self._condition.notify_all()
                 self._condition.wait()
             if self._cancelled:
-                raise Cancelled
+                raise RunCancelledError
             if self._permits > 0:
                 self._permits -= 1
             self.state = "running"
@@ -178,7 +178,7 @@ class Run:
                 self._run_maxent()
             else:
                 self._run_outer()
-        except Cancelled:
+        except RunCancelledError:
             self._finish("cancelled", {"type": "cancelled"})
         except Exception as error:  # the library refused the inputs: report, don't crash
             self._finish("error", {"type": "error", "message": f"{type(error).__name__}: {error}"})
@@ -220,7 +220,9 @@ class Run:
     def _run_maxent(self) -> None:
         mdp = self.world.mdp
         uniform = ap.TabularPolicy.uniform(mdp.n_states, mdp.n_actions)
-        self._publish(self.presenter.maxent_start(uniform, time.perf_counter() - self._iteration_start))
+        self._publish(
+            self.presenter.maxent_start(uniform, time.perf_counter() - self._iteration_start)
+        )
         self._gate()
         fitted: ap.MaxEntResult | None = None
         theta = np.zeros(mdp.n_features)

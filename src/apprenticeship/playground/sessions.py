@@ -16,7 +16,7 @@ from apprenticeship.playground.limits import (
     MAX_SESSIONS,
     RATE_BURST,
     RATE_PER_SECOND,
-    BadRequest,
+    BadRequestError,
 )
 from apprenticeship.playground.runs import Run
 from apprenticeship.playground.world import GridConfig, GridWorld
@@ -53,7 +53,7 @@ class Session:
         self._refilled = now
         self.last_used = now
         if self._tokens < 1.0:
-            raise BadRequest("too many requests: slow down", 429)
+            raise BadRequestError("too many requests: slow down", 429)
         self._tokens -= 1.0
 
     @property
@@ -64,7 +64,7 @@ class Session:
     def require_idle(self) -> None:
         """Refuse (409) while a run is in progress."""
         if self.busy:
-            raise BadRequest("a run is in progress: cancel it first", 409)
+            raise BadRequestError("a run is in progress: cancel it first", 409)
 
     def close(self) -> None:
         """Cancel any run (when the session is dropped)."""
@@ -86,7 +86,7 @@ class SessionStore:
             if len(self._sessions) >= self.capacity:
                 idle = [key for key, session in self._sessions.items() if not session.busy]
                 if not idle:
-                    raise BadRequest("too many sessions with runs in progress; try later", 503)
+                    raise BadRequestError("too many sessions with runs in progress; try later", 503)
                 self._sessions.pop(idle[0]).close()
             session = Session(secrets.token_urlsafe(16))
             self._sessions[session.id] = session
@@ -95,11 +95,11 @@ class SessionStore:
     def get(self, session_id: str | None) -> Session:
         """The session of ``session_id``; a 400 without one, a 404 for an unknown one."""
         if not session_id:
-            raise BadRequest("no session: send the X-Session header from POST /api/session")
+            raise BadRequestError("no session: send the X-Session header from POST /api/session")
         with self._lock:
             session = self._sessions.get(session_id)
             if session is None:
-                raise BadRequest("unknown or expired session: reload the page", 404)
+                raise BadRequestError("unknown or expired session: reload the page", 404)
             self._sessions.move_to_end(session_id)
         return session
 

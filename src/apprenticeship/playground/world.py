@@ -28,7 +28,7 @@ from apprenticeship.playground.limits import (
     MAX_TRAJECTORIES,
     MAX_TRANSITIONS,
     MIN_GRID_SIZE,
-    BadRequest,
+    BadRequestError,
     get_choice,
     get_float,
     get_int,
@@ -51,13 +51,14 @@ class GridConfig:
 
     @classmethod
     def from_request(cls, body: Mapping[str, Any]) -> GridConfig:
-        """Validate ``size`` (up to 64), ``macrocell`` (dividing it), ``gamma``, ``slip``, ``seed``."""
+        """Validate ``size`` (up to 64), ``macrocell`` (dividing it), ``gamma``, ``slip``,
+        ``seed``."""
         size = get_int(body, "size", 16, MIN_GRID_SIZE, MAX_GRID_SIZE)
         macrocell = get_int(body, "macrocell", 4, 1, size)
         if size % macrocell:
-            raise BadRequest(f"macrocell ({macrocell}) must divide the grid size ({size})")
+            raise BadRequestError(f"macrocell ({macrocell}) must divide the grid size ({size})")
         if (size // macrocell) ** 2 > MAX_FEATURES:
-            raise BadRequest(
+            raise BadRequestError(
                 f"{(size // macrocell) ** 2} macrocells is too many (at most {MAX_FEATURES}); "
                 "choose larger macrocells"
             )
@@ -72,9 +73,7 @@ class GridWorld:
 
     def __init__(self, config: GridConfig) -> None:
         self.config = config
-        self.mdp = ap.gridworld(
-            config.size, config.macrocell, slip=config.slip, gamma=config.gamma
-        )
+        self.mdp = ap.gridworld(config.size, config.macrocell, slip=config.slip, gamma=config.gamma)
         self.cells = ap.macrocell_of_states(config.size, config.macrocell)
         self.rng = np.random.default_rng(config.seed)
         self.true_weights = ap.sample_sparse_weights(self.mdp.n_features, self.rng)
@@ -123,14 +122,14 @@ class GridWorld:
     def step(self, body: Mapping[str, Any]) -> dict[str, Any]:
         """One demonstrated action: the next state is drawn from ``P(. | s, a)``."""
         if self.current is None:
-            raise BadRequest("start a trajectory first (click a cell or press Space)", 409)
+            raise BadRequestError("start a trajectory first (click a cell or press Space)", 409)
         action = body.get("action")
         if isinstance(action, str) and action in ACTIONS:
             action = ACTIONS.index(action)
         action = get_int({"action": action}, "action", None, 0, len(ACTIONS) - 1)
         states, actions = self.current
         if len(actions) >= MAX_MANUAL_STEPS:
-            raise BadRequest(f"a trajectory may have at most {MAX_MANUAL_STEPS} steps", 409)
+            raise BadRequestError(f"a trajectory may have at most {MAX_MANUAL_STEPS} steps", 409)
         self._check_capacity(0, 1)
         following = self.mdp.sample_next_states(
             np.array([states[-1]]), np.array([action]), self.rng
@@ -143,7 +142,9 @@ class GridWorld:
         """Keep the hand-made trajectory (if it has a step); returns the number kept."""
         if self.current is not None and self.current[1]:
             states, actions = self.current
-            self.trajectories.append(ap.Trajectory(observations=states, actions=actions))
+            self.trajectories.append(
+                ap.Trajectory(observations=np.array(states), actions=np.array(actions))
+            )
         self.current = None
         return len(self.trajectories)
 
@@ -156,7 +157,7 @@ class GridWorld:
         m = get_int(body, "m", 10, 1, MAX_EXPERT_TRAJECTORIES)
         horizon = get_int(body, "horizon", 100, 1, MAX_HORIZON)
         if m * horizon > MAX_EXPERT_TRANSITIONS:
-            raise BadRequest(f"m * horizon must be at most {MAX_EXPERT_TRANSITIONS}")
+            raise BadRequestError(f"m * horizon must be at most {MAX_EXPERT_TRANSITIONS}")
         self._check_capacity(m, m * horizon)
         demos = ap.rollout(self.mdp, self.expert.policy, m, horizon, self.rng)
         self.trajectories.extend(demos)
@@ -167,22 +168,24 @@ class GridWorld:
         observations = np.asarray(demos.observations)
         actions = np.asarray(demos.actions)
         if observations.ndim != 1 or observations.dtype.kind not in "iu":
-            raise BadRequest("the demonstrations' observations must be integer state indices")
+            raise BadRequestError("the demonstrations' observations must be integer state indices")
         if actions.ndim != 1 or actions.dtype.kind not in "iu":
-            raise BadRequest("the demonstrations' actions must be integer action indices")
+            raise BadRequestError("the demonstrations' actions must be integer action indices")
         n = self.mdp.n_states
         if observations.size and (observations.min() < 0 or observations.max() >= n):
-            raise BadRequest(f"the observations must be states 0 .. {n - 1} of this {n}-cell grid")
+            raise BadRequestError(
+                f"the observations must be states 0 .. {n - 1} of this {n}-cell grid"
+            )
         if actions.size and (actions.min() < 0 or actions.max() >= len(ACTIONS)):
-            raise BadRequest("the actions must be 0 .. 3 (north, east, south, west)")
+            raise BadRequestError("the actions must be 0 .. 3 (north, east, south, west)")
         self._check_capacity(len(demos), demos.n_transitions)
         self.trajectories.extend(demos)
 
     def _check_capacity(self, trajectories: int, transitions: int) -> None:
         if len(self.trajectories) + trajectories > MAX_TRAJECTORIES:
-            raise BadRequest(f"a session holds at most {MAX_TRAJECTORIES} trajectories", 409)
+            raise BadRequestError(f"a session holds at most {MAX_TRAJECTORIES} trajectories", 409)
         if self.n_transitions + transitions > MAX_TRANSITIONS:
-            raise BadRequest(f"a session holds at most {MAX_TRANSITIONS} transitions", 409)
+            raise BadRequestError(f"a session holds at most {MAX_TRANSITIONS} transitions", 409)
 
     @property
     def n_transitions(self) -> int:
@@ -193,7 +196,7 @@ class GridWorld:
     def demonstrations(self) -> ap.Demonstrations:
         """The kept trajectories as the library's dataset, or a 409 when there are none."""
         if not self.trajectories:
-            raise BadRequest("no demonstrations yet: demonstrate or let the expert do it", 409)
+            raise BadRequestError("no demonstrations yet: demonstrate or let the expert do it", 409)
         return ap.Demonstrations.from_trajectories(
             self.trajectories, metadata={"source": "apprenticeship playground", **self.metadata}
         )

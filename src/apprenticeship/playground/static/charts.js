@@ -73,5 +73,4 @@ export function drawMixtureChart(svg, weights) {
   });
   const step = Math.max(1, Math.ceil(n / 12));
   for (let i = 0; i < n; i += step) el("text", { x: L + (i + 0.5) * band, y: H - B + 14, "text-anchor": "middle", "font-size": 10, fill: "#6b7280" }, svg, `\u03c0${i}`);
-  el("text", { x: W - R, y: H - 3, "text-anchor": "end", "font-size": 11, fill: "#6b7280" }, svg, "policy i");
 }

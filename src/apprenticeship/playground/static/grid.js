@@ -127,7 +127,7 @@ async function startRun() {
   try { answer = await api("/api/run/start", body); } catch { return; }
   g.run = { algorithm: body.algorithm, state: answer.state, max: body.max_iterations, eps: body.eps, iterations: [], margins: [], header: null };
   $("iter-table").tBodies[0].innerHTML = "";
-  for (const id of ["perf-mixture", "perf-ratio"]) $(id).textContent = "\u2013";
+  for (const id of ["perf-mixture", "perf-ratio", "perf-best"]) $(id).textContent = "\u2013";
   drawMarginChart($("chart-margin"), [], body.eps, body.max_iterations);
   drawMixtureChart($("chart-mixture"), []);
   listen();
@@ -154,6 +154,8 @@ function onEvent(event) {
     drawColorbar($("bar-expert"), scale, "\u00d7 the busiest cell");
     $("perf-expert").textContent = fmt(event.expert_value);
     $("perf-demos").textContent = fmt(event.demonstrator_value);
+    const total = 1 / (1 - g.world.gamma);
+    $("margin-note").textContent = `The margin is in units of \u03bc (each \u03bc sums to 1/(1\u2212\u03b3) = ${total.toFixed(0)} here; the paper plots (1\u2212\u03b3)\u00b7t). ${event.n_trajectories} trajectories give \u03bc_E.`;
   } else if (event.type === "iteration") {
     run.iterations[event.iteration] = event;
     run.margins[event.iteration] = event.margin;
@@ -203,6 +205,8 @@ function showIteration(event) {
   drawMarginChart($("chart-margin"), g.run.margins, g.run.eps, g.run.max);
   drawMixtureChart($("chart-mixture"), event.mixture_weights);
   showPerformance(event.mixture_value);
+  $("perf-best").textContent = fmt(Math.max(...g.run.iterations.filter(Boolean).map((e) => e.value)));
+  status(`iteration ${event.iteration}: margin ${fmt(event.margin)} (\u03b5 = ${g.run.eps})`);
   const row = $("iter-table").tBodies[0].insertRow(0);
   row.dataset.iteration = event.iteration;
   for (const [text, cls] of [[event.iteration, "i"], [fmt(event.margin), "margin"], [fmt(event.value, 3), "value"], [fmt(event.mixture_value, 3), "mixture"], [Math.round(event.seconds * 1000), "ms"]]) {

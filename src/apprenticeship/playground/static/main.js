@@ -15,7 +15,7 @@ async function start() {
   window.playground = { tab: "grid", ready: false };
   for (const tab of document.querySelectorAll(".tab")) tab.addEventListener("click", () => showTab(tab.dataset.tab));
   try {
-    await openSession();
+    window.playground.session = await openSession();
     await initWorked();
     await initGrid();
     const wanted = new URLSearchParams(location.search).get("tab");

@@ -1,0 +1,496 @@
+"""The playground's HTTP API, through Starlette's test client, against the library itself."""
+
+from __future__ import annotations
+
+import io
+import itertools
+import json
+import time
+import zipfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("starlette")
+pytest.importorskip("httpx")
+
+from starlette.testclient import TestClient
+
+import apprenticeship as ap
+from apprenticeship.playground import create_app, sessions
+
+SEED = {
+    "mu_expert": [0.8, 0.6],
+    "mu_0": [0.2, 0.2],
+    "responses": [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]],
+    "eps": 0.1,
+}
+GRID = {"size": 8, "macrocell": 2, "gamma": 0.9, "slip": 0.3, "seed": 3}
+
+
+class Tab:
+    """One browser tab: a client with its own session header."""
+
+    def __init__(self, client: TestClient) -> None:
+        self.client = client
+        answer = client.post("/api/session")
+        assert answer.status_code == 200
+        self.headers = {"X-Session": answer.json()["session"]}
+
+    def post(self, path: str, body: Any = None, status: int = 200) -> Any:
+        answer = self.client.post(path, json=body if body is not None else {}, headers=self.headers)
+        assert answer.status_code == status, answer.text
+        return answer.json()
+
+    def get(self, path: str, status: int = 200) -> Any:
+        answer = self.client.get(path, headers=self.headers)
+        assert answer.status_code == status, answer.text
+        return answer.json()
+
+    def wait_done(self, timeout: float = 60.0) -> dict[str, Any]:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            state = self.get("/api/run")
+            if state["state"] in ("done", "cancelled", "error"):
+                return state
+            time.sleep(0.02)
+        raise AssertionError("the run did not finish")
+
+
+@pytest.fixture
+def client() -> Iterator[TestClient]:
+    with TestClient(create_app()) as test_client:
+        yield test_client
+
+
+@pytest.fixture
+def tab(client: TestClient) -> Tab:
+    return Tab(client)
+
+
+def grid_tab(tab: Tab, m: int = 10, horizon: int = 40, **config: Any) -> Tab:
+    tab.post("/api/grid/config", {**GRID, **config})
+    tab.post("/api/grid/demo/expert", {"m": m, "horizon": horizon})
+    return tab
+
+
+def library_world(config: dict[str, Any]) -> tuple[ap.TabularMDP, np.random.Generator, np.ndarray]:
+    """The model, generator and true weights a session builds for ``config``."""
+    mdp = ap.gridworld(
+        config["size"], config["macrocell"], slip=config["slip"], gamma=config["gamma"]
+    )
+    rng = np.random.default_rng(config["seed"])
+    weights = ap.sample_sparse_weights(mdp.n_features, rng)
+    return mdp, rng, weights
+
+
+def exported_demonstrations(tab: Tab, tmp_path: Path) -> ap.Demonstrations:
+    answer = tab.client.get("/api/export/demonstrations", headers=tab.headers)
+    assert answer.status_code == 200
+    path = tmp_path / "demos.npz"
+    path.write_bytes(answer.content)
+    return ap.load_demonstrations(path)
+
+
+# ---------------------------------------------------------------------- page and sessions
+def test_page_static_files_and_health(client: TestClient) -> None:
+    page = client.get("/")
+    assert page.status_code == 200 and "apprenticeship playground" in page.text
+    for name in ("main.js", "api.js", "worked.js", "grid.js", "maps.js", "charts.js", "style.css"):
+        assert client.get(f"/static/{name}").status_code == 200, name
+    assert "http" not in client.get("/").text.split("<body>")[0].replace("http-equiv", "")
+    assert client.get("/api/health").json() == {"ok": True, "version": ap.__version__}
+    assert client.get("/api/worked/seed").json()["responses"] == SEED["responses"]
+
+
+def test_sessions_are_required_and_checked(client: TestClient) -> None:
+    assert client.get("/api/grid").status_code == 400
+    answer = client.get("/api/grid", headers={"X-Session": "not-a-session"})
+    assert answer.status_code == 404 and "reload" in answer.json()["error"]
+    assert client.get("/api/nowhere").status_code == 404
+    assert client.get("/api/grid/config").status_code == 405
+
+
+def test_least_recently_used_idle_session_is_dropped() -> None:
+    with TestClient(create_app(max_sessions=2)) as client:
+        first, second = Tab(client), Tab(client)
+        second.get("/api/grid")
+        Tab(client)
+        first.get("/api/grid", status=404)
+        second.get("/api/grid")
+
+
+def test_rate_limit_answers_429(tab: Tab, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(sessions, "RATE_PER_SECOND", 0.0)
+    store = tab.client.app.state.sessions  # type: ignore[attr-defined]
+    store.get(tab.headers["X-Session"])._tokens = 2.0
+    tab.get("/api/grid")
+    tab.get("/api/grid")
+    assert "slow down" in tab.get("/api/grid", status=429)["error"]
+
+
+# ---------------------------------------------------------------------- worked example
+@pytest.mark.parametrize("algorithm", ["projection", "max_margin"])
+def test_worked_example_is_the_library_run(tab: Tab, algorithm: str) -> None:
+    answer = tab.post("/api/worked", {**SEED, "algorithm": algorithm})
+    inner = ap.ReplayInnerLoop(SEED["mu_0"], SEED["responses"])
+    run = ap.projection if algorithm == "projection" else ap.max_margin
+    result = run(SEED["mu_expert"], inner, eps=0.1, max_iterations=3)
+    assert answer["margins"] == result.margins
+    assert [round(t, 4) for t in answer["margins"]] == [0.7211, 0.3536, 0.0943]
+    assert answer["mixture_weights"] == result.mixture_weights.tolist()
+    assert answer["guarantee"] == result.guarantee
+    mus = np.array([SEED["mu_0"], *SEED["responses"]])
+    for entry in answer["iterations"]:
+        hull = ap.nearest_point_in_hull(SEED["mu_expert"], mus[: entry["iteration"] + 1])
+        assert entry["hull_point"] == hull.point.tolist()
+        assert entry["hull_weights"] == hull.weights.tolist()
+    if algorithm == "projection":
+        step = ap.projection_step(SEED["mu_expert"], SEED["mu_0"], SEED["responses"][0])
+        first = answer["iterations"][1]
+        assert first["mu_bar"] == step.mu_bar.tolist() and first["step_margin"] == step.margin
+        assert first["beta"] == 1.0 and abs(first["beta_unclipped"] - 0.27 / 0.145) < 1e-12
+    else:
+        step = ap.max_margin_step(SEED["mu_expert"], mus[:1])
+        assert answer["iterations"][0]["next_weights"] == step.weights.tolist()
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"mu_expert": [0.8]},
+        {"mu_expert": "0.8, 0.6"},
+        {"mu_0": [0.2, True]},
+        {"responses": []},
+        {"responses": [[0.5, 0.5]] * 21},
+        {"responses": [[0.5, 0.5, 0.5]]},
+        {"responses": [[0.5, 1e9]]},
+        {"eps": -1},
+        {"eps": "small"},
+        {"algorithm": "simplex"},
+    ],
+)
+def test_worked_example_refuses_bad_input(tab: Tab, change: dict[str, Any]) -> None:
+    assert "error" in tab.post("/api/worked", {**SEED, **change}, status=400)
+
+
+def test_malformed_bodies_are_4xx(tab: Tab) -> None:
+    for payload in (b"{not json", b"[1, 2]", b'{"eps": NaN, "mu_expert": [0.8, 0.6]}', b"\xff\xfe"):
+        answer = tab.client.post("/api/worked", content=payload, headers=tab.headers)
+        assert answer.status_code == 400, payload
+    huge = b'{"a": "' + b"x" * 300_000 + b'"}'
+    assert tab.client.post("/api/worked", content=huge, headers=tab.headers).status_code == 413
+
+
+# ---------------------------------------------------------------------- gridworld
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"size": 65},
+        {"size": 1},
+        {"size": "16"},
+        {"size": 16, "macrocell": 3},
+        {"size": 64, "macrocell": 1},
+        {"gamma": 1.0},
+        {"slip": 1.5},
+        {"seed": -1},
+    ],
+)
+def test_grid_config_is_validated(tab: Tab, change: dict[str, Any]) -> None:
+    assert "error" in tab.post("/api/grid/config", {**GRID, **change}, status=400)
+
+
+def test_grid_config_and_reward_are_the_library_s(tab: Tab) -> None:
+    world = tab.post("/api/grid/config", GRID)
+    _, rng, weights = library_world(GRID)
+    assert world["true_weights"] == weights.tolist()
+    assert world["true_rewards"] == weights[ap.macrocell_of_states(8, 2)].tolist()
+    assert world["n_features"] == 16 and world["n_trajectories"] == 0
+    random = tab.post("/api/grid/reward", {"mode": "random"})
+    assert random["true_weights"] == ap.sample_sparse_weights(16, rng).tolist()
+    one = tab.post("/api/grid/reward", {"mode": "cell", "cell": 5, "value": -0.5})
+    assert one["true_weights"][5] == -0.5
+    every = tab.post("/api/grid/reward", {"mode": "weights", "weights": [0.1] * 16})
+    assert every["true_weights"] == [0.1] * 16
+    for bad in ({"mode": "cell", "cell": 16, "value": 1}, {"mode": "cell", "cell": 0, "value": 2},
+                {"mode": "weights", "weights": [0.1] * 15}, {"mode": "paint"}):  # fmt: skip
+        tab.post("/api/grid/reward", bad, status=400)
+    assert tab.post("/api/grid/config", {"size": 64, "macrocell": 8})["n_features"] == 64
+
+
+def test_demonstrated_steps_follow_the_noisy_dynamics(tab: Tab) -> None:
+    tab.post("/api/grid/config", GRID)
+    tab.post("/api/grid/demo/step", {"action": 1}, status=409)
+    mdp, rng, _ = library_world(GRID)
+    state = tab.post("/api/grid/demo/start", {"state": 9})["state"]
+    actions = [1, 1, 2, "south", 3, 0, 0, "east"] * 3
+    for action in actions:
+        index = ap.playground.world.ACTIONS.index(action) if isinstance(action, str) else action
+        expected = int(mdp.sample_next_states(np.array([state]), np.array([index]), rng)[0])
+        answer = tab.post("/api/grid/demo/step", {"action": action})
+        assert answer["state"] == expected
+        state = expected
+    for bad in ({"action": 4}, {"action": "up"}, {"action": 1.5}, {}):
+        tab.post("/api/grid/demo/step", bad, status=400)
+    world = tab.post("/api/grid/demo/finish")
+    assert world["n_trajectories"] == 1 and world["n_transitions"] == len(actions)
+    tab.post("/api/grid/demo/start", {"state": 64}, status=400)
+    tab.post("/api/grid/demo/start", {})
+    assert tab.post("/api/grid/demo/discard")["n_trajectories"] == 1
+    assert tab.post("/api/grid/demo/clear")["n_trajectories"] == 0
+
+
+def test_expert_demonstrations_and_their_caps(tab: Tab, tmp_path: Path) -> None:
+    tab.post("/api/grid/config", GRID)
+    tab.get("/api/export/demonstrations", status=409)
+    tab.post("/api/grid/demo/expert", {"m": 7, "horizon": 30})
+    mdp, rng, weights = library_world(GRID)
+    expert = ap.policy_iteration(mdp, ap.FeatureWeights(weights)).policy
+    expected = ap.rollout(mdp, expert, 7, 30, rng)
+    demos = exported_demonstrations(tab, tmp_path)
+    assert np.array_equal(demos.observations, expected.observations)
+    assert np.array_equal(demos.actions, expected.actions)
+    for bad in ({"m": 0}, {"m": 501}, {"horizon": 2001}, {"m": 500, "horizon": 1000}, {"m": "x"}):
+        tab.post("/api/grid/demo/expert", bad, status=400)
+
+
+# ---------------------------------------------------------------------- runs
+def test_projection_steps_equal_the_library_run(tab: Tab, tmp_path: Path) -> None:
+    grid_tab(tab)
+    tab.post("/api/run/step", status=409)
+    tab.post("/api/run/start", {"algorithm": "projection", "eps": 0.05, "max_iterations": 20})
+    events = []
+    for _ in range(5):
+        events += tab.post("/api/run/step")["events"]
+    run = tab.get("/api/run")
+    iterations = [event for event in run["events"] if event["type"] == "iteration"]
+    assert [event["iteration"] for event in iterations] == list(range(6))
+    mdp, _, weights = library_world(GRID)
+    demos = exported_demonstrations(tab, tmp_path)
+    mu_expert = ap.empirical_feature_expectations(demos, mdp, mdp.gamma)
+    assert run["events"][0]["mu_expert"] == mu_expert.tolist()
+    result = ap.projection(mu_expert, ap.TabularInnerLoop(mdp), eps=0.05, max_iterations=5, seed=0)
+    assert [event["margin"] for event in iterations] == result.margins
+    assert [event["mu"] for event in iterations] == result.feature_expectations.tolist()
+    assert [event["weights"] for event in iterations[1:]] == [w.tolist() for w in result.weights]
+    margins = result.margins
+    assert all(later < earlier for earlier, later in itertools.pairwise(margins))
+    last = iterations[-1]
+    assert last["mixture_weights"] == result.mixture_weights.tolist()
+    true = ap.FeatureWeights(weights)
+    expected = ap.expected_return(mdp, result.mixture_policy(), true)
+    assert last["mixture_value"] == pytest.approx(expected, rel=1e-12)
+    tab.post("/api/run/cancel")
+    assert tab.get("/api/run")["state"] == "cancelled"
+
+
+@pytest.mark.parametrize("algorithm", ["projection", "max_margin", "mwal"])
+def test_runs_to_the_end_equal_the_library(tab: Tab, tmp_path: Path, algorithm: str) -> None:
+    grid_tab(tab)
+    body = {"algorithm": algorithm, "eps": 0.5, "max_iterations": 8, "mode": "run"}
+    tab.post("/api/run/start", body)
+    run = tab.wait_done()
+    assert run["state"] == "done"
+    done = run["events"][-1]
+    mdp, _, weights = library_world(GRID)
+    mu_expert = ap.empirical_feature_expectations(exported_demonstrations(tab, tmp_path), mdp, 0.9)
+    inner = ap.TabularInnerLoop(mdp)
+    if algorithm == "mwal":
+        result = ap.mwal(mu_expert, inner, eps=0.5, n_iterations=8, seed=0)
+    else:
+        run_library = ap.projection if algorithm == "projection" else ap.max_margin
+        result = run_library(mu_expert, inner, eps=0.5, max_iterations=8, seed=0)
+    assert done["margins"] == result.margins
+    assert done["stop_reason"] == result.stop_reason
+    assert done["mixture_weights"] == result.mixture_weights.tolist()
+    true = ap.FeatureWeights(weights)
+    assert done["mixture_value"] == ap.expected_return(mdp, result.mixture_policy(), true)
+    expert = ap.policy_iteration(mdp, true).policy
+    assert done["expert_value"] == ap.expected_return(mdp, expert, true)
+    answer = tab.client.get("/api/export/result", headers=tab.headers)
+    assert answer.status_code == 200
+    folder = tmp_path / "result"
+    zipfile.ZipFile(io.BytesIO(answer.content)).extractall(folder)
+    assert ap.ApprenticeshipResult.load(folder).margins == result.margins
+    loaded = tab.client.post("/api/import/result", content=answer.content, headers=tab.headers)
+    assert loaded.status_code == 200 and loaded.json()["margins"] == result.margins
+    episode = tab.post("/api/run/rollout", {"steps": 25})
+    assert len(episode["states"]) == 26 and episode["expert_value"] == done["expert_value"]
+
+
+def test_maxent_steps_are_the_library_s(tab: Tab, tmp_path: Path) -> None:
+    grid_tab(tab)
+    tab.post("/api/run/start", {"algorithm": "maxent", "max_iterations": 2})
+    tab.post("/api/run/step")
+    run = tab.get("/api/run")
+    first = run["events"][-1]
+    mdp, _, _ = library_world(GRID)
+    demos = exported_demonstrations(tab, tmp_path)
+    fitted = ap.maxent_irl(mdp, demos, initial_weights=np.zeros(16), max_iterations=3)
+    assert first["iteration"] == 1 and first["weights"] == fitted.weights.tolist()
+    assert first["margin"] == float(np.linalg.norm(fitted.feature_gap))
+    tab.post("/api/run/resume")
+    assert tab.wait_done()["state"] == "done"
+    tab.get("/api/export/result", status=409)
+
+
+def test_cancel_stops_a_long_run(tab: Tab) -> None:
+    grid_tab(tab, size=32, macrocell=4)
+    tab.post("/api/run/start", {"algorithm": "projection", "eps": 0.0, "max_iterations": 300})
+    tab.post("/api/grid/config", GRID, status=409)
+    tab.post("/api/run/start", {"algorithm": "projection"}, status=409)
+    tab.post("/api/grid/demo/expert", {"m": 1}, status=409)
+    tab.post("/api/run/resume")
+    time.sleep(0.3)
+    state = tab.post("/api/run/cancel")
+    assert state["state"] == "cancelled"
+    events = tab.get("/api/run")["events"]
+    assert events[-1]["type"] == "cancelled" and len(events) < 300
+    tab.post("/api/run/step", status=409)
+    tab.get("/api/export/result", status=409)
+    tab.post("/api/run/start", {"algorithm": "max_margin", "max_iterations": 2, "mode": "run"})
+    assert tab.wait_done()["state"] == "done"
+
+
+def test_server_sent_events_carry_every_event(tab: Tab) -> None:
+    grid_tab(tab)
+    tab.get("/api/run/events", status=409)
+    tab.post("/api/run/start", {"algorithm": "projection", "max_iterations": 4, "mode": "run"})
+    tab.wait_done()
+    session = tab.headers["X-Session"]
+    answer = tab.client.get(f"/api/run/events?session={session}")
+    assert answer.headers["content-type"].startswith("text/event-stream")
+    streamed = [
+        json.loads(line[len("data: ") :])
+        for line in answer.text.splitlines()
+        if line.startswith("data: ")
+    ]
+    assert streamed == tab.get("/api/run")["events"]
+    assert streamed[0]["type"] == "start" and streamed[-1]["type"] == "done"
+    later = tab.client.get(f"/api/run/events?session={session}&since=2").text
+    assert later.count("data: ") == len(streamed) - 2
+    tab.get("/api/run/events?since=x", status=400)
+
+
+def test_two_tabs_do_not_share_anything(client: TestClient) -> None:
+    first, second = Tab(client), Tab(client)
+    first.post("/api/grid/config", GRID)
+    second.post("/api/grid/config", {**GRID, "size": 16, "macrocell": 4})
+    first.post("/api/grid/demo/expert", {"m": 10, "horizon": 40})
+    assert second.get("/api/grid")["n_trajectories"] == 0
+    mdp, rng, _ = library_world({**GRID, "size": 16, "macrocell": 4})
+    state = second.post("/api/grid/demo/start", {"state": 0})["state"]
+    first.post("/api/run/start", {"algorithm": "projection", "max_iterations": 5})
+    for _ in range(3):
+        first.post("/api/run/step")
+        following = int(mdp.sample_next_states(np.array([state]), np.array([2]), rng)[0])
+        assert second.post("/api/grid/demo/step", {"action": 2})["state"] == following
+        state = following
+    second.get("/api/run", status=409)
+    second.post("/api/grid/demo/finish")
+    second.post("/api/grid/demo/expert", {"m": 10, "horizon": 40})
+    second.post("/api/run/start", {"algorithm": "max_margin", "max_iterations": 3, "mode": "run"})
+    assert second.wait_done()["events"][0]["algorithm"] == "max_margin"
+    assert first.get("/api/run")["algorithm"] == "projection"
+    assert first.get("/api/grid")["size"] == 8 and second.get("/api/grid")["size"] == 16
+
+
+# ---------------------------------------------------------------------- files
+def test_demonstrations_round_trip_and_bad_uploads(tab: Tab, tmp_path: Path) -> None:
+    grid_tab(tab, m=4, horizon=10)
+    content = tab.client.get("/api/export/demonstrations", headers=tab.headers).content
+    upload = tab.client.post("/api/import/demonstrations", content=content, headers=tab.headers)
+    assert upload.status_code == 200 and upload.json()["n_trajectories"] == 8
+    for payload in (b"", b"not a zip", content[: len(content) // 2]):
+        answer = tab.client.post("/api/import/demonstrations", content=payload, headers=tab.headers)
+        assert answer.status_code == 400
+        assert str(tmp_path) not in answer.text and "/tmp" not in answer.text
+    far = ap.Demonstrations.from_trajectories([ap.Trajectory([0, 1000], [1])])
+    ap.save_demonstrations(far, tmp_path / "far.npz")
+    payload = (tmp_path / "far.npz").read_bytes()
+    answer = tab.client.post("/api/import/demonstrations", content=payload, headers=tab.headers)
+    assert answer.status_code == 400 and "states" in answer.json()["error"]
+    big = b"0" * (33 * 2**20)
+    answer = tab.client.post("/api/import/demonstrations", content=big, headers=tab.headers)
+    assert answer.status_code == 413
+
+
+def _zip(members: dict[str, bytes]) -> bytes:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    return buffer.getvalue()
+
+
+def test_bad_result_uploads_are_refused(tab: Tab) -> None:
+    grid_tab(tab)
+    tab.post("/api/run/start", {"algorithm": "projection", "max_iterations": 3, "mode": "run"})
+    tab.wait_done()
+    good = tab.client.get("/api/export/result", headers=tab.headers).content
+    members = {n: zipfile.ZipFile(io.BytesIO(good)).read(n) for n in ("result.json", "arrays.npz")}
+    bad_uploads = [
+        b"not a zip",
+        _zip({"result.json": members["result.json"]}),
+        _zip({**members, "extra.txt": b"x"}),
+        _zip({"../result.json": members["result.json"], "arrays.npz": members["arrays.npz"]}),
+        _zip({"result.json": b"{}", "arrays.npz": members["arrays.npz"]}),
+        _zip({"result.json": b"[1]", "arrays.npz": members["arrays.npz"]}),
+        _zip({"result.json": members["result.json"], "arrays.npz": b"garbage"}),
+    ]
+    for payload in bad_uploads:
+        answer = tab.client.post("/api/import/result", content=payload, headers=tab.headers)
+        assert answer.status_code == 400, answer.text
+    nested = _zip({f"run/{name}": data for name, data in members.items()})
+    assert tab.client.post("/api/import/result", content=nested, headers=tab.headers).is_success
+    for config, word in (
+        ({"size": 16, "macrocell": 8}, "features"),
+        ({"size": 16, "macrocell": 4}, "size"),
+    ):
+        tab.post("/api/grid/config", {**GRID, **config})
+        answer = tab.client.post("/api/import/result", content=good, headers=tab.headers)
+        assert answer.status_code == 400 and word in answer.json()["error"]
+
+
+def test_rollout_needs_a_policy_and_caps_steps(tab: Tab) -> None:
+    grid_tab(tab)
+    tab.post("/api/run/rollout", {"steps": 10}, status=409)
+    tab.post("/api/run/start", {"algorithm": "projection", "max_iterations": 5})
+    episode = tab.post("/api/run/rollout", {"steps": 10})
+    assert len(episode["states"]) == 11 and episode["component"] == 0
+    tab.post("/api/run/rollout", {"steps": 2001}, status=400)
+    tab.post("/api/run/cancel")
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        "/api/grid/config",
+        "/api/grid/reward",
+        "/api/grid/demo/start",
+        "/api/grid/demo/step",
+        "/api/grid/demo/expert",
+        "/api/run/start",
+        "/api/run/rollout",
+        "/api/worked",
+    ],
+)
+def test_garbage_never_gives_a_500(tab: Tab, path: str) -> None:
+    grid_tab(tab, m=2, horizon=5)
+    bodies: list[Any] = [
+        {"size": None, "state": None, "m": None, "steps": None},
+        {"size": [8], "mode": 3, "action": {"x": 1}, "m": 1e300, "algorithm": None},
+        {"size": -5, "state": -1, "cell": -1, "steps": -1, "eps": -1, "max_iterations": 0},
+        {"size": 1e12, "state": 1e12, "horizon": 1e12, "max_iterations": 10**12},
+        {"algorithm": "mwal", "eps": 0},
+        {"mode": "weights", "weights": None},
+    ]
+    for body in bodies:
+        answer = tab.client.post(path, json=body, headers=tab.headers)
+        assert answer.status_code < 500, (path, body, answer.text)
+        state = tab.client.get("/api/run", headers=tab.headers)
+        if state.status_code == 200 and state.json()["state"] not in ("done", "cancelled", "error"):
+            tab.post("/api/run/cancel")

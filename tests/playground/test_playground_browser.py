@@ -1,0 +1,191 @@
+"""End to end in a real browser: Playwright driving Debian's Chromium against a live server.
+
+The test demonstrates a trajectory by key presses, runs five projection iterations, checks the
+page's margins against the library's (to the four decimals shown) and that they decrease,
+measures the animation's frame rate and saves the screenshots the README shows. Without
+``/usr/bin/chromium`` or Playwright it is skipped locally and fails on CI (``CI=true``), where
+``.ci/run`` installs both.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import apprenticeship as ap
+
+CHROMIUM = Path(os.environ.get("PLAYGROUND_CHROMIUM", "/usr/bin/chromium"))
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+FIGURES = Path(__file__).resolve().parents[2] / "docs" / "figures"
+ON_CI = os.environ.get("CI", "").lower() == "true"
+
+
+def _missing(reason: str) -> None:
+    if ON_CI:
+        pytest.fail(f"CI=true but {reason}; .ci/run must install it", pytrace=False)
+    pytest.skip(reason, allow_module_level=True)
+
+
+try:
+    import uvicorn
+    from playwright.sync_api import Page, sync_playwright
+except ImportError as error:  # pragma: no cover - depends on the environment
+    _missing(f"the browser test needs playwright and uvicorn ({error})")
+
+if not CHROMIUM.exists():  # pragma: no cover - depends on the environment
+    _missing(f"no Chromium at {CHROMIUM} (apt-get install chromium)")
+
+from apprenticeship.playground import create_app  # noqa: E402
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[str]:
+    port = _free_port()
+    config = uvicorn.Config(create_app(), host="127.0.0.1", port=port, log_level="warning")
+    instance = uvicorn.Server(config)
+    thread = threading.Thread(target=instance.run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not instance.started:
+        if time.monotonic() > deadline:
+            raise RuntimeError("the playground server did not start")
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}/"
+    instance.should_exit = True
+    thread.join(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def page(server: str) -> Iterator[Page]:
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        context = browser.new_context(viewport={"width": 1720, "height": 1120})
+        tab = context.new_page()
+        errors: list[str] = []
+        tab.on("pageerror", lambda error: errors.append(str(error)))
+        tab.goto(server)
+        tab.wait_for_function("window.playground && window.playground.ready", timeout=20_000)
+        yield tab
+        assert not errors, errors
+        browser.close()
+
+
+def _table_margins(page: Page) -> list[str]:
+    rows = page.locator("#iter-table tbody tr")
+    pairs = [
+        (int(rows.nth(k).get_attribute("data-iteration") or -1), rows.nth(k).locator("td.margin"))
+        for k in range(rows.count())
+    ]
+    return [cell.inner_text() for _, cell in sorted(pairs, key=lambda pair: pair[0])]
+
+
+def _demonstrations(page: Page, server: str, tmp_path: Path) -> ap.Demonstrations:
+    session = page.evaluate("window.playground.session")
+    answer = page.request.get(f"{server}api/export/demonstrations", headers={"X-Session": session})
+    assert answer.ok
+    path = tmp_path / "demos.npz"
+    path.write_bytes(answer.body())
+    return ap.load_demonstrations(path)
+
+
+def test_demonstrate_learn_and_animate(page: Page, server: str, tmp_path: Path) -> None:
+    page.click("#tab-grid")
+    canvas = page.locator("#map-world")
+    box: Any = canvas.bounding_box()
+    cell = box["width"] / 16
+    canvas.click(position={"x": 2.5 * cell, "y": 2.5 * cell})
+    keys = ["ArrowRight"] * 6 + ["ArrowDown"] * 5 + ["d", "d", "s", "s", "ArrowRight", "s"]
+    for key in keys:
+        page.keyboard.press(key)
+    page.keyboard.press("Enter")
+    page.wait_for_function(
+        "document.getElementById('demo-count').textContent.startsWith('1 trajectories')"
+    )
+    demos = _demonstrations(page, server, tmp_path)
+    assert len(demos) == 1 and demos.n_transitions == len(keys)
+    assert demos.observations[0] == 2 * 16 + 2
+
+    page.fill("#expert-m", "20")
+    page.fill("#expert-h", "100")
+    page.click("#demo-expert")
+    page.wait_for_function(
+        "document.getElementById('demo-count').textContent.startsWith('21 trajectories')"
+    )
+    page.select_option("#run-algorithm", "projection")
+    page.fill("#run-eps", "0.05")
+    page.fill("#run-max", "30")
+    page.click("#run-start")
+    page.wait_for_function("document.querySelectorAll('#iter-table tbody tr').length === 1")
+    for k in range(5):
+        page.click("#run-step")
+        page.wait_for_function(
+            f"document.querySelectorAll('#iter-table tbody tr').length === {k + 2}"
+        )
+
+    demos = _demonstrations(page, server, tmp_path)
+    mdp = ap.gridworld(16, 4, slip=0.3, gamma=0.95)
+    mu_expert = ap.empirical_feature_expectations(demos, mdp, mdp.gamma)
+    result = ap.projection(mu_expert, ap.TabularInnerLoop(mdp), eps=0.05, max_iterations=5, seed=0)
+    shown = _table_margins(page)
+    assert shown == [f"{margin:.4f}" for margin in result.margins]
+    values = [float(text) for text in shown]
+    assert all(later < earlier for earlier, later in itertools.pairwise(values))
+    ratio = float(page.inner_text("#perf-ratio"))
+    assert 0 < ratio <= 1.0 + 1e-9
+
+    page.click("#play")
+    page.wait_for_function("window.playground.animation && window.playground.animation.frames > 60")
+    time.sleep(1.0)
+    stats = page.evaluate("window.playground.animation")
+    print(f"animation: {stats['fps']:.1f} frames per second over {stats['frames']} frames")
+    assert stats["fps"] >= 20
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(FIGURES / "playground.png"))
+
+
+def test_worked_example_shows_the_seed_margins(page: Page) -> None:
+    page.click("#tab-worked")
+    page.wait_for_function("document.querySelectorAll('#worked-table tbody tr').length === 3")
+    margins = page.locator("#worked-table td.margin").all_inner_texts()
+    assert margins == ["0.7211", "0.3536", "0.0943"]
+    inner = ap.ReplayInnerLoop([0.2, 0.2], [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]])
+    expected = ap.projection([0.8, 0.6], inner, eps=0.1).margins
+    assert margins == [f"{margin:.4f}" for margin in expected]
+    page.click("#worked-next")
+    assert "0.3536" in page.inner_text("#worked-explain")
+    page.select_option("#worked-algorithm", "max_margin")
+    page.wait_for_function(
+        "document.getElementById('legend-mubar').textContent.includes('separating')"
+    )
+    assert page.locator("#worked-table td.margin").all_inner_texts() == margins
+    page.select_option("#worked-algorithm", "projection")
+    page.wait_for_function(
+        "document.getElementById('legend-mubar').textContent.includes('running point')"
+    )
+    page.click("#worked-next")
+    page.screenshot(path=str(FIGURES / "playground_worked.png"))
+    assert np.isclose(float(margins[-1]), 0.0943)
