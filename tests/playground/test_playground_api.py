@@ -51,13 +51,16 @@ class Tab:
         return answer.json()
 
     def wait_done(self, timeout: float = 60.0) -> dict[str, Any]:
+        return self.wait_for(("done", "cancelled", "error"), timeout)
+
+    def wait_for(self, states: tuple[str, ...], timeout: float = 60.0) -> dict[str, Any]:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             state = self.get("/api/run")
-            if state["state"] in ("done", "cancelled", "error"):
+            if state["state"] in states:
                 return state
             time.sleep(0.02)
-        raise AssertionError("the run did not finish")
+        raise AssertionError(f"the run did not reach {states}")
 
 
 @pytest.fixture
@@ -253,6 +256,8 @@ def test_expert_demonstrations_and_their_caps(tab: Tab, tmp_path: Path) -> None:
     demos = exported_demonstrations(tab, tmp_path)
     assert np.array_equal(demos.observations, expected.observations)
     assert np.array_equal(demos.actions, expected.actions)
+    automatic = tab.post("/api/grid/demo/expert", {"m": 2})
+    assert automatic["n_transitions"] == 7 * 30 + 2 * ap.truncation_horizon(0.9, 0.01)
     for bad in ({"m": 0}, {"m": 501}, {"horizon": 2001}, {"m": 500, "horizon": 1000}, {"m": "x"}):
         tab.post("/api/grid/demo/expert", bad, status=400)
 
@@ -459,6 +464,7 @@ def test_rollout_needs_a_policy_and_caps_steps(tab: Tab) -> None:
     grid_tab(tab)
     tab.post("/api/run/rollout", {"steps": 10}, status=409)
     tab.post("/api/run/start", {"algorithm": "projection", "max_iterations": 5})
+    tab.wait_for(("waiting",))
     episode = tab.post("/api/run/rollout", {"steps": 10})
     assert len(episode["states"]) == 11 and episode["component"] == 0
     tab.post("/api/run/rollout", {"steps": 2001}, status=400)

@@ -102,6 +102,8 @@ def json_endpoint(handler: Handler) -> Endpoint:
         body = await read_json(request) if request.method == "POST" else {}
 
         def locked() -> Any:
+            if handler in handlers.UNLOCKED:
+                return handler(session, body)
             with session.lock:
                 return handler(session, body)
 

@@ -123,14 +123,19 @@ def _run(session: Session) -> Run:
 
 
 def run_step(session: Session, body: Body) -> dict[str, Any]:
-    """Allow one more iteration; with ``wait`` (default), answer once it is computed."""
-    run = _run(session)
-    if run.finished:
-        raise BadRequestError(f"the run is {run.state}", 409)
-    count = len(run.events)
-    run.step()
+    """Allow one more iteration; with ``wait`` (default), answer once it is computed.
+
+    Called without the session lock (see :data:`UNLOCKED`): the wait must not block the tab's
+    other requests, such as a cancel.
+    """
+    with session.lock:
+        run = _run(session)
+        if run.finished:
+            raise BadRequestError(f"the run is {run.state}", 409)
+        count = len(run.events)
+        target = run.step()
     if body.get("wait", True) is not False:
-        run.wait_for(count + 1, timeout=30.0)
+        run.wait_for(target, timeout=30.0)
     return {**run_status(session), "events": run.events[count:]}
 
 
@@ -144,8 +149,9 @@ def run_resume(session: Session, body: Body) -> dict[str, Any]:
 
 
 def run_cancel(session: Session, body: Body) -> dict[str, Any]:
-    """Cancel the run in progress (a finished run stays as it is)."""
-    run = _run(session)
+    """Cancel the run in progress (a finished run stays as it is); called without the lock."""
+    with session.lock:
+        run = _run(session)
     run.cancel()
     run.join(timeout=30.0)
     return run_status(session)
@@ -261,3 +267,7 @@ def import_result(session: Session, payload: bytes) -> dict[str, Any]:
         "guarantee": result.guarantee,
         "mixture_value": float(ap.expected_return(mdp, result.mixture_policy(), true)),
     }
+
+
+#: Handlers that take the session lock themselves, around their short critical sections only.
+UNLOCKED = frozenset({run_step, run_cancel})

@@ -181,7 +181,8 @@ class Presenter:
         )
         return {
             "type": "done",
-            "stop_reason": fitted.message,
+            "stop_reason": "gradient <= gtol" if fitted.converged else "max_iterations",
+            "lbfgs_message": fitted.message,
             "converged": fitted.converged,
             "iterations": fitted.iterations,
             "margins": None,

@@ -95,7 +95,9 @@ class Run:
         self.result: ap.ApprenticeshipResult | None = None
         self.mixture: ap.MixturePolicy | ap.TabularPolicy | None = None
         self._condition = threading.Condition()
-        self._permits = 0 if step_mode else -1  # -1: no pacing
+        #: Iterations (0, 1, ...) the person has allowed so far; ``None``: no pacing.
+        self._allowed: int | None = 1 if step_mode else None
+        self.published = 0  # iteration events so far
         self._cancelled = False
         self._iteration_start = time.perf_counter()
         self._thread = threading.Thread(target=self._main, name="playground-run", daemon=True)
@@ -105,17 +107,19 @@ class Run:
         self._thread.start()
 
     # ------------------------------------------------------------------ control
-    def step(self) -> None:
-        """Allow one more iteration (step mode)."""
+    def step(self) -> int:
+        """Allow one more iteration (step mode); returns how many iterations are then allowed
+        (the iteration count to wait for)."""
         with self._condition:
-            if self._permits >= 0:
-                self._permits += 1
+            if self._allowed is not None:
+                self._allowed = max(self._allowed, self.published) + 1
             self._condition.notify_all()
+            return self.published + 1 if self._allowed is None else self._allowed
 
     def resume(self) -> None:
         """Run on to convergence without pausing."""
         with self._condition:
-            self._permits = -1
+            self._allowed = None
             self._condition.notify_all()
 
     def cancel(self) -> None:
@@ -136,11 +140,12 @@ class Run:
                 self._condition.wait(timeout)
             return self.events[index:]
 
-    def wait_for(self, count: int, timeout: float) -> bool:
-        """Wait until ``count`` events exist or the run is over; whether it was in time."""
+    def wait_for(self, iterations: int, timeout: float) -> bool:
+        """Wait until ``iterations`` iteration events exist or the run is over (or stopped
+        pacing); whether that happened in time."""
         deadline = time.monotonic() + timeout
         with self._condition:
-            while len(self.events) < count and not self.finished:
+            while self.published < iterations and not self.finished:
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     return False
@@ -156,19 +161,23 @@ class Run:
         with self._condition:
             event["index"] = len(self.events)
             self.events.append(event)
+            if event["type"] == "iteration":
+                self.published += 1
             self._condition.notify_all()
 
     def _gate(self) -> None:
         """Wait for permission to compute the next iteration; raise when cancelled."""
         with self._condition:
-            while self._permits == 0 and not self._cancelled:
+            while (
+                self._allowed is not None
+                and self.published >= self._allowed
+                and not self._cancelled
+            ):
                 self.state = "waiting"
                 self._condition.notify_all()
                 self._condition.wait()
             if self._cancelled:
                 raise RunCancelledError
-            if self._permits > 0:
-                self._permits -= 1
             self.state = "running"
         self._iteration_start = time.perf_counter()
 

@@ -153,11 +153,19 @@ class GridWorld:
         self.current = None
 
     def expert_demonstrations(self, body: Mapping[str, Any]) -> int:
-        """``m`` trajectories of ``horizon`` steps of the optimal policy (noisy dynamics)."""
+        """``m`` trajectories of ``horizon`` steps of the optimal policy (noisy dynamics).
+
+        Without a ``horizon``, the trajectories are :func:`apprenticeship.truncation_horizon`
+        long for a truncation error of at most 0.01 per feature (917 steps at gamma 0.99), so
+        that ``mu_E`` is reachable by the (infinite-horizon) apprentice.
+        """
         m = get_int(body, "m", 10, 1, MAX_EXPERT_TRAJECTORIES)
-        horizon = get_int(body, "horizon", 100, 1, MAX_HORIZON)
+        automatic = min(ap.truncation_horizon(self.mdp.gamma, 0.01), MAX_HORIZON)
+        horizon = get_int(body, "horizon", automatic, 1, MAX_HORIZON)
         if m * horizon > MAX_EXPERT_TRANSITIONS:
-            raise BadRequestError(f"m * horizon must be at most {MAX_EXPERT_TRANSITIONS}")
+            raise BadRequestError(
+                f"m * horizon = {m} * {horizon} must be at most {MAX_EXPERT_TRANSITIONS}"
+            )
         self._check_capacity(m, m * horizon)
         demos = ap.rollout(self.mdp, self.expert.policy, m, horizon, self.rng)
         self.trajectories.extend(demos)

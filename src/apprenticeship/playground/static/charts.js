@@ -46,7 +46,7 @@ export function drawMarginChart(svg, margins, eps, maxIterations) {
   el("line", { x1: L, x2: W - R, y1: H - B, y2: H - B, stroke: "#9ca3af" }, svg);
   if (eps !== null && eps !== undefined && eps <= top) {
     el("line", { x1: L, x2: W - R, y1: y(eps), y2: y(eps), stroke: "#d62728", "stroke-dasharray": "6 4" }, svg);
-    el("text", { x: W - R - 4, y: y(eps) - 5, "text-anchor": "end", "font-size": 12, fill: "#d62728" }, svg, `\u03b5 = ${eps.toPrecision(3)}`);
+    el("text", { x: L + 6, y: y(eps) + 14, "text-anchor": "start", "font-size": 12, fill: "#d62728" }, svg, `\u03b5 = ${eps.toPrecision(3)}`);
   }
   const shown = (m) => m !== null && m !== undefined && Number.isFinite(m);
   const points = margins.map((m, i) => (shown(m) ? `${x(i)},${y(m)}` : null)).filter(Boolean);
@@ -63,10 +63,11 @@ export function drawMixtureChart(svg, weights) {
     return;
   }
   const n = weights.length, band = (W - L - R) / n;
-  const y = (v) => T + (1 - v) * (H - T - B);
-  for (const v of [0, 0.5, 1]) {
+  const top = niceMax(Math.max(...weights));
+  const y = (v) => T + (1 - v / top) * (H - T - B);
+  for (const v of [0, top / 2, top]) {
     el("line", { x1: L, x2: W - R, y1: y(v), y2: y(v), stroke: "#eceff3" }, svg);
-    el("text", { x: L - 5, y: y(v) + 4, "text-anchor": "end", "font-size": 11, fill: "#6b7280" }, svg, v.toFixed(1));
+    el("text", { x: L - 5, y: y(v) + 4, "text-anchor": "end", "font-size": 11, fill: "#6b7280" }, svg, v.toPrecision(2));
   }
   weights.forEach((w, i) => {
     el("rect", { x: L + i * band + band * 0.15, y: y(w), width: Math.max(1, band * 0.7), height: y(0) - y(w), fill: "#9467bd" }, svg);

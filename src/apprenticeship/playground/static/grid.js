@@ -18,7 +18,7 @@ function macrocellOptions(size, selected) {
     option.selected = m === selected;
     select.add(option);
   }
-  if (select.selectedIndex < 0) select.selectedIndex = Math.max(0, select.options.length - 3);
+  if (!selected) select.value = String({ 8: 2, 16: 4, 32: 4, 64: 8 }[size] || select.options[0].value);
 }
 
 function setWorld(world) {
@@ -188,7 +188,7 @@ function showPerformance(value) {
 function showIteration(event) {
   const w = g.world;
   if (event.learned_rewards) {
-    const scale = scaleFor(event.learned_rewards, "reward");
+    const scale = scaleFor(event.learned_rewards, "learned");
     drawHeat($("map-learned"), w.size, event.learned_rewards, scale);
     drawColorbar($("bar-learned"), scale, "w\u00b7\u03c6");
   } else {
@@ -279,7 +279,9 @@ export async function initGrid() {
   $("demo-discard").addEventListener("click", () => enqueue(async () => setWorld(await api("/api/grid/demo/discard", {}))));
   $("demo-clear").addEventListener("click", () => enqueue(async () => setWorld(await api("/api/grid/demo/clear", {}))));
   $("demo-expert").addEventListener("click", () => enqueue(async () => {
-    setWorld(await api("/api/grid/demo/expert", { m: Number($("expert-m").value), horizon: Number($("expert-h").value) }));
+    const body = { m: Number($("expert-m").value) };
+    if ($("expert-h").value !== "") body.horizon = Number($("expert-h").value);
+    setWorld(await api("/api/grid/demo/expert", body));
     status("the optimal expert demonstrated");
   }));
   $("run-start").addEventListener("click", () => enqueue(startRun));

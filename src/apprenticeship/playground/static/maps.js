@@ -20,11 +20,14 @@ export function scaleFor(values, kind) {
   for (const v of values) { if (v < low) low = v; if (v > high) high = v; }
   if (!Number.isFinite(low)) { low = 0; high = 1; }
   if (kind === "occupancy") return { palette: PALETTES.occupancy, low: 0, high: Math.max(high, 1e-12), power: 0.5 };
-  if (low < 0 && high > 0) {
-    const m = Math.max(-low, high);
+  if (kind === "learned" && (low >= 0 || high <= 0)) {
+    // One sign only: a constant shift does not change the policy, so span min .. max.
+    return { palette: PALETTES.reward, low, high: high > low ? high : low + 1e-12 };
+  }
+  if (low < 0) {
+    const m = Math.max(-low, high, 1e-12);
     return { palette: PALETTES.diverging, low: -m, high: m };
   }
-  if (high <= 0) return { palette: PALETTES.reward.slice().reverse(), low: Math.min(low, -1e-12), high: 0 };
   return { palette: PALETTES.reward, low: 0, high: Math.max(high, 1e-12) };
 }
 
@@ -67,7 +70,7 @@ const MOVES = [[0, -1], [1, 0], [0, 1], [-1, 0]]; // north, east, south, west as
 /** One small arrow per cell in the direction of the policy's most likely action. */
 export function drawArrows(canvas, size, actions) {
   const context = canvas.getContext("2d"), cell = canvas.width / size;
-  const stride = cell < 6 ? 2 : 1;
+  const stride = Math.max(1, Math.ceil(8 / cell));
   context.strokeStyle = "rgba(17, 24, 39, 0.7)";
   context.fillStyle = "rgba(17, 24, 39, 0.7)";
   context.lineWidth = Math.max(1, cell / 12);
