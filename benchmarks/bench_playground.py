@@ -3,7 +3,7 @@
 ``python benchmarks/bench_playground.py [--iterations 10] [--size 32] [--http]``:
 a session
 configures a ``size x size`` paper gridworld (``size / 8`` macrocells: 64 features,
-gamma 0.99), the optimal expert demonstrates 50 trajectories of 300 steps, and each algorithm
+gamma 0.99), the optimal expert demonstrates 50 trajectories of 917 steps, and each algorithm
 starts a run in step mode; each ``POST /api/run/step`` (which answers once the iteration's event
 is published) is timed end to end: the request, the library's iteration (planning, exact ``mu``,
 the outer step; the "library ms" column), the page's maps (the iteration's exact occupancy,
@@ -19,11 +19,14 @@ import argparse
 import statistics
 import threading
 import time
+import warnings
 from typing import Any
 
-from starlette.testclient import TestClient
-
 from apprenticeship.playground import create_app
+
+with warnings.catch_warnings():  # Starlette >= 1.x suggests httpx2 for its test client
+    warnings.simplefilter("ignore")
+    from starlette.testclient import TestClient
 
 ALGORITHMS = ("projection", "max_margin", "mwal", "maxent")
 
@@ -63,7 +66,7 @@ def bench(client: Any, algorithm: str, size: int, iterations: int) -> dict[str, 
     headers = {"X-Session": client.post("/api/session").json()["session"]}
     config = {"size": size, "macrocell": size // 8, "gamma": 0.99, "seed": 1}
     client.post("/api/grid/config", json=config, headers=headers).raise_for_status()
-    expert = {"m": 50, "horizon": 300}
+    expert = {"m": 50}  # the page's default length: truncation costs <= 0.01 (917 steps)
     client.post("/api/grid/demo/expert", json=expert, headers=headers).raise_for_status()
     body: dict[str, Any] = {"algorithm": algorithm, "max_iterations": iterations + 1}
     if algorithm in ("projection", "max_margin"):

@@ -126,6 +126,25 @@ def test_least_recently_used_idle_session_is_dropped() -> None:
         second.get("/api/grid")
 
 
+def test_session_creation_is_rate_limited(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(sessions, "SESSION_CREATION_PER_SECOND", 0.0)
+    with TestClient(create_app()) as client:
+        client.app.state.sessions._tokens = 2.0  # type: ignore[attr-defined]
+        assert client.post("/api/session").status_code == 200
+        assert client.post("/api/session").status_code == 200
+        assert client.post("/api/session").status_code == 429
+
+
+def test_stale_busy_sessions_can_be_dropped(monkeypatch: pytest.MonkeyPatch) -> None:
+    with TestClient(create_app(max_sessions=1)) as client:
+        tab = grid_tab(Tab(client))
+        tab.post("/api/run/start", {"algorithm": "projection", "max_iterations": 3})
+        assert client.post("/api/session").status_code == 503
+        monkeypatch.setattr(sessions, "STALE_SESSION_SECONDS", 0.0)
+        assert client.post("/api/session").status_code == 200
+        tab.get("/api/grid", status=404)
+
+
 def test_rate_limit_answers_429(tab: Tab, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(sessions, "RATE_PER_SECOND", 0.0)
     store = tab.client.app.state.sessions  # type: ignore[attr-defined]

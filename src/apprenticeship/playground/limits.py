@@ -35,6 +35,11 @@ MAX_JSON_BYTES = 256 * 1024
 MAX_UPLOAD_BYTES = 32 * 2**20
 #: Most live sessions (browser tabs); the least recently used idle one is dropped beyond this.
 MAX_SESSIONS = 32
+#: Sessions created per second (a token bucket shared by all tabs), and its burst.
+SESSION_CREATION_PER_SECOND = 5.0
+SESSION_CREATION_BURST = 40
+#: A session untouched this long may be dropped even with a run in progress.
+STALE_SESSION_SECONDS = 1800.0
 #: Request rate per session: a token bucket of this many requests, refilled at this rate.
 RATE_BURST = 400
 RATE_PER_SECOND = 120.0

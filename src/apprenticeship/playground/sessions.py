@@ -16,6 +16,9 @@ from apprenticeship.playground.limits import (
     MAX_SESSIONS,
     RATE_BURST,
     RATE_PER_SECOND,
+    SESSION_CREATION_BURST,
+    SESSION_CREATION_PER_SECOND,
+    STALE_SESSION_SECONDS,
     BadRequestError,
 )
 from apprenticeship.playground.runs import Run
@@ -61,6 +64,11 @@ class Session:
         """Whether a run is in progress."""
         return self.run is not None and not self.run.finished
 
+    @property
+    def evictable(self) -> bool:
+        """Idle, or untouched for :data:`STALE_SESSION_SECONDS` (a tab closed mid-run)."""
+        return not self.busy or time.monotonic() - self.last_used > STALE_SESSION_SECONDS
+
     def require_idle(self) -> None:
         """Refuse (409) while a run is in progress."""
         if self.busy:
@@ -79,12 +87,23 @@ class SessionStore:
         self.capacity = capacity
         self._sessions: OrderedDict[str, Session] = OrderedDict()
         self._lock = threading.Lock()
+        self._tokens = float(SESSION_CREATION_BURST)
+        self._refilled = time.monotonic()
 
     def create(self) -> Session:
-        """A new session with a fresh random id."""
+        """A new session with a fresh random id (creation is rate-limited, 429)."""
         with self._lock:
+            now = time.monotonic()
+            self._tokens = min(
+                SESSION_CREATION_BURST,
+                self._tokens + (now - self._refilled) * SESSION_CREATION_PER_SECOND,
+            )
+            self._refilled = now
+            if self._tokens < 1.0:
+                raise BadRequestError("too many new sessions: try again in a moment", 429)
+            self._tokens -= 1.0
             if len(self._sessions) >= self.capacity:
-                idle = [key for key, session in self._sessions.items() if not session.busy]
+                idle = [key for key, session in self._sessions.items() if session.evictable]
                 if not idle:
                     raise BadRequestError("too many sessions with runs in progress; try later", 503)
                 self._sessions.pop(idle[0]).close()
