@@ -8,6 +8,7 @@ validated, and a refused request gets a 4xx JSON ``{"error": message}``, never a
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 from collections.abc import AsyncIterator, Awaitable, Callable
 from importlib import resources
@@ -264,9 +265,16 @@ def routes() -> list[Route | Mount]:
 
 
 def create_app(max_sessions: int | None = None) -> Starlette:
-    """The playground app; each app has its own sessions."""
-    app = Starlette(routes=routes())
-    app.state.sessions = SessionStore() if max_sessions is None else SessionStore(max_sessions)
+    """The playground app; each app has its own sessions (runs are cancelled at shutdown)."""
+    store = SessionStore() if max_sessions is None else SessionStore(max_sessions)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: Starlette) -> AsyncIterator[None]:
+        yield
+        await run_in_threadpool(store.close_all)
+
+    app = Starlette(routes=routes(), lifespan=lifespan)
+    app.state.sessions = store
 
     async def not_found(request: Request, exc: Exception) -> Response:
         return JSONResponse({"error": f"no such endpoint: {request.url.path}"}, status_code=404)

@@ -122,5 +122,16 @@ class SessionStore:
             self._sessions.move_to_end(session_id)
         return session
 
+    def close_all(self, timeout: float = 5.0) -> None:
+        """Cancel every run and wait for its thread (the server is shutting down)."""
+        with self._lock:
+            sessions = list(self._sessions.values())
+            self._sessions.clear()
+        for session in sessions:
+            session.close()
+        for session in sessions:
+            if session.run is not None:
+                session.run.join(timeout)
+
     def __len__(self) -> int:
         return len(self._sessions)
