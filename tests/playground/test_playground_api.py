@@ -17,50 +17,18 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("httpx")
 
+from playground_helpers import (
+    GRID,
+    SEED,
+    Tab,
+    exported_demonstrations,
+    grid_tab,
+    library_world,
+)
 from starlette.testclient import TestClient
 
 import apprenticeship as ap
 from apprenticeship.playground import create_app, sessions
-
-SEED = {
-    "mu_expert": [0.8, 0.6],
-    "mu_0": [0.2, 0.2],
-    "responses": [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]],
-    "eps": 0.1,
-}
-GRID = {"size": 8, "macrocell": 2, "gamma": 0.9, "slip": 0.3, "seed": 3}
-
-
-class Tab:
-    """One browser tab: a client with its own session header."""
-
-    def __init__(self, client: TestClient) -> None:
-        self.client = client
-        answer = client.post("/api/session")
-        assert answer.status_code == 200
-        self.headers = {"X-Session": answer.json()["session"]}
-
-    def post(self, path: str, body: Any = None, status: int = 200) -> Any:
-        answer = self.client.post(path, json=body if body is not None else {}, headers=self.headers)
-        assert answer.status_code == status, answer.text
-        return answer.json()
-
-    def get(self, path: str, status: int = 200) -> Any:
-        answer = self.client.get(path, headers=self.headers)
-        assert answer.status_code == status, answer.text
-        return answer.json()
-
-    def wait_done(self, timeout: float = 60.0) -> dict[str, Any]:
-        return self.wait_for(("done", "cancelled", "error"), timeout)
-
-    def wait_for(self, states: tuple[str, ...], timeout: float = 60.0) -> dict[str, Any]:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            state = self.get("/api/run")
-            if state["state"] in states:
-                return state
-            time.sleep(0.02)
-        raise AssertionError(f"the run did not reach {states}")
 
 
 @pytest.fixture
@@ -72,30 +40,6 @@ def client() -> Iterator[TestClient]:
 @pytest.fixture
 def tab(client: TestClient) -> Tab:
     return Tab(client)
-
-
-def grid_tab(tab: Tab, m: int = 10, horizon: int = 40, **config: Any) -> Tab:
-    tab.post("/api/grid/config", {**GRID, **config})
-    tab.post("/api/grid/demo/expert", {"m": m, "horizon": horizon})
-    return tab
-
-
-def library_world(config: dict[str, Any]) -> tuple[ap.TabularMDP, np.random.Generator, np.ndarray]:
-    """The model, generator and true weights a session builds for ``config``."""
-    mdp = ap.gridworld(
-        config["size"], config["macrocell"], slip=config["slip"], gamma=config["gamma"]
-    )
-    rng = np.random.default_rng(config["seed"])
-    weights = ap.sample_sparse_weights(mdp.n_features, rng)
-    return mdp, rng, weights
-
-
-def exported_demonstrations(tab: Tab, tmp_path: Path) -> ap.Demonstrations:
-    answer = tab.client.get("/api/export/demonstrations", headers=tab.headers)
-    assert answer.status_code == 200
-    path = tmp_path / "demos.npz"
-    path.write_bytes(answer.content)
-    return ap.load_demonstrations(path)
 
 
 # ---------------------------------------------------------------------- page and sessions
@@ -420,102 +364,3 @@ def test_two_tabs_do_not_share_anything(client: TestClient) -> None:
     assert second.wait_done()["events"][0]["algorithm"] == "max_margin"
     assert first.get("/api/run")["algorithm"] == "projection"
     assert first.get("/api/grid")["size"] == 8 and second.get("/api/grid")["size"] == 16
-
-
-# ---------------------------------------------------------------------- files
-def test_demonstrations_round_trip_and_bad_uploads(tab: Tab, tmp_path: Path) -> None:
-    grid_tab(tab, m=4, horizon=10)
-    content = tab.client.get("/api/export/demonstrations", headers=tab.headers).content
-    upload = tab.client.post("/api/import/demonstrations", content=content, headers=tab.headers)
-    assert upload.status_code == 200 and upload.json()["n_trajectories"] == 8
-    for payload in (b"", b"not a zip", content[: len(content) // 2]):
-        answer = tab.client.post("/api/import/demonstrations", content=payload, headers=tab.headers)
-        assert answer.status_code == 400
-        assert str(tmp_path) not in answer.text and "/tmp" not in answer.text
-    far = ap.Demonstrations.from_trajectories([ap.Trajectory([0, 1000], [1])])
-    ap.save_demonstrations(far, tmp_path / "far.npz")
-    payload = (tmp_path / "far.npz").read_bytes()
-    answer = tab.client.post("/api/import/demonstrations", content=payload, headers=tab.headers)
-    assert answer.status_code == 400 and "states" in answer.json()["error"]
-    big = b"0" * (33 * 2**20)
-    answer = tab.client.post("/api/import/demonstrations", content=big, headers=tab.headers)
-    assert answer.status_code == 413
-
-
-def _zip(members: dict[str, bytes]) -> bytes:
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w") as archive:
-        for name, data in members.items():
-            archive.writestr(name, data)
-    return buffer.getvalue()
-
-
-def test_bad_result_uploads_are_refused(tab: Tab) -> None:
-    grid_tab(tab)
-    tab.post("/api/run/start", {"algorithm": "projection", "max_iterations": 3, "mode": "run"})
-    tab.wait_done()
-    good = tab.client.get("/api/export/result", headers=tab.headers).content
-    members = {n: zipfile.ZipFile(io.BytesIO(good)).read(n) for n in ("result.json", "arrays.npz")}
-    bad_uploads = [
-        b"not a zip",
-        _zip({"result.json": members["result.json"]}),
-        _zip({**members, "extra.txt": b"x"}),
-        _zip({"../result.json": members["result.json"], "arrays.npz": members["arrays.npz"]}),
-        _zip({"result.json": b"{}", "arrays.npz": members["arrays.npz"]}),
-        _zip({"result.json": b"[1]", "arrays.npz": members["arrays.npz"]}),
-        _zip({"result.json": members["result.json"], "arrays.npz": b"garbage"}),
-    ]
-    for payload in bad_uploads:
-        answer = tab.client.post("/api/import/result", content=payload, headers=tab.headers)
-        assert answer.status_code == 400, answer.text
-    nested = _zip({f"run/{name}": data for name, data in members.items()})
-    assert tab.client.post("/api/import/result", content=nested, headers=tab.headers).is_success
-    for config, word in (
-        ({"size": 16, "macrocell": 8}, "features"),
-        ({"size": 16, "macrocell": 4}, "size"),
-    ):
-        tab.post("/api/grid/config", {**GRID, **config})
-        answer = tab.client.post("/api/import/result", content=good, headers=tab.headers)
-        assert answer.status_code == 400 and word in answer.json()["error"]
-
-
-def test_rollout_needs_a_policy_and_caps_steps(tab: Tab) -> None:
-    grid_tab(tab)
-    tab.post("/api/run/rollout", {"steps": 10}, status=409)
-    tab.post("/api/run/start", {"algorithm": "projection", "max_iterations": 5})
-    tab.wait_for(("waiting",))
-    episode = tab.post("/api/run/rollout", {"steps": 10})
-    assert len(episode["states"]) == 11 and episode["component"] == 0
-    tab.post("/api/run/rollout", {"steps": 2001}, status=400)
-    tab.post("/api/run/cancel")
-
-
-@pytest.mark.parametrize(
-    "path",
-    [
-        "/api/grid/config",
-        "/api/grid/reward",
-        "/api/grid/demo/start",
-        "/api/grid/demo/step",
-        "/api/grid/demo/expert",
-        "/api/run/start",
-        "/api/run/rollout",
-        "/api/worked",
-    ],
-)
-def test_garbage_never_gives_a_500(tab: Tab, path: str) -> None:
-    grid_tab(tab, m=2, horizon=5)
-    bodies: list[Any] = [
-        {"size": None, "state": None, "m": None, "steps": None},
-        {"size": [8], "mode": 3, "action": {"x": 1}, "m": 1e300, "algorithm": None},
-        {"size": -5, "state": -1, "cell": -1, "steps": -1, "eps": -1, "max_iterations": 0},
-        {"size": 1e12, "state": 1e12, "horizon": 1e12, "max_iterations": 10**12},
-        {"algorithm": "mwal", "eps": 0},
-        {"mode": "weights", "weights": None},
-    ]
-    for body in bodies:
-        answer = tab.client.post(path, json=body, headers=tab.headers)
-        assert answer.status_code < 500, (path, body, answer.text)
-        state = tab.client.get("/api/run", headers=tab.headers)
-        if state.status_code == 200 and state.json()["state"] not in ("done", "cancelled", "error"):
-            tab.post("/api/run/cancel")

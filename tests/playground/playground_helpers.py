@@ -1,0 +1,76 @@
+"""Shared helpers of the playground's API tests: a browser tab as a client, the library's world."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from starlette.testclient import TestClient
+
+import apprenticeship as ap
+
+SEED = {
+    "mu_expert": [0.8, 0.6],
+    "mu_0": [0.2, 0.2],
+    "responses": [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]],
+    "eps": 0.1,
+}
+GRID = {"size": 8, "macrocell": 2, "gamma": 0.9, "slip": 0.3, "seed": 3}
+
+
+class Tab:
+    """One browser tab: a client with its own session header."""
+
+    def __init__(self, client: TestClient) -> None:
+        self.client = client
+        answer = client.post("/api/session")
+        assert answer.status_code == 200
+        self.headers = {"X-Session": answer.json()["session"]}
+
+    def post(self, path: str, body: Any = None, status: int = 200) -> Any:
+        answer = self.client.post(path, json=body if body is not None else {}, headers=self.headers)
+        assert answer.status_code == status, answer.text
+        return answer.json()
+
+    def get(self, path: str, status: int = 200) -> Any:
+        answer = self.client.get(path, headers=self.headers)
+        assert answer.status_code == status, answer.text
+        return answer.json()
+
+    def wait_done(self, timeout: float = 60.0) -> dict[str, Any]:
+        return self.wait_for(("done", "cancelled", "error"), timeout)
+
+    def wait_for(self, states: tuple[str, ...], timeout: float = 60.0) -> dict[str, Any]:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            state = self.get("/api/run")
+            if state["state"] in states:
+                return state
+            time.sleep(0.02)
+        raise AssertionError(f"the run did not reach {states}")
+
+
+def grid_tab(tab: Tab, m: int = 10, horizon: int = 40, **config: Any) -> Tab:
+    tab.post("/api/grid/config", {**GRID, **config})
+    tab.post("/api/grid/demo/expert", {"m": m, "horizon": horizon})
+    return tab
+
+
+def library_world(config: dict[str, Any]) -> tuple[ap.TabularMDP, np.random.Generator, np.ndarray]:
+    """The model, generator and true weights a session builds for ``config``."""
+    mdp = ap.gridworld(
+        config["size"], config["macrocell"], slip=config["slip"], gamma=config["gamma"]
+    )
+    rng = np.random.default_rng(config["seed"])
+    weights = ap.sample_sparse_weights(mdp.n_features, rng)
+    return mdp, rng, weights
+
+
+def exported_demonstrations(tab: Tab, tmp_path: Path) -> ap.Demonstrations:
+    answer = tab.client.get("/api/export/demonstrations", headers=tab.headers)
+    assert answer.status_code == 200
+    path = tmp_path / "demos.npz"
+    path.write_bytes(answer.content)
+    return ap.load_demonstrations(path)
