@@ -189,3 +189,28 @@ def test_worked_example_shows_the_seed_margins(page: Page) -> None:
     page.click("#worked-next")
     page.screenshot(path=str(FIGURES / "playground_worked.png"))
     assert np.isclose(float(margins[-1]), 0.0943)
+
+    # Drag mu_E from (0.8, 0.6) to about (0.6, 0.75): the server recomputes with the library.
+    box: Any = page.locator("#worked-svg").bounding_box()
+
+    def screen(x: float, y: float) -> tuple[float, float]:
+        scale = box["width"] / 560
+        return box["x"] + (50 + 460 * x) * scale, box["y"] + (510 - 460 * y) * scale
+
+    page.mouse.move(*screen(0.8, 0.6))
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(*screen(0.8 - 0.02 * k, 0.6 + 0.015 * k))
+    page.mouse.up()
+    page.wait_for_function(
+        "Math.abs(window.playground.worked.points.mu_expert[0] - 0.6) < 0.01"
+        " && Math.abs(window.playground.worked.points.mu_expert[1] - 0.75) < 0.01"
+    )
+    page.wait_for_timeout(300)
+    sent = page.evaluate("window.playground.worked")
+    points = sent["points"]
+    inner = ap.ReplayInnerLoop(points["mu_0"], points["responses"])
+    expected = ap.projection(points["mu_expert"], inner, eps=0.1, max_iterations=3).margins
+    assert sent["margins"] == expected
+    shown = page.locator("#worked-table td.margin").all_inner_texts()
+    assert shown == [f"{margin:.4f}" for margin in expected] and shown != margins

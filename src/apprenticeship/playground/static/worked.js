@@ -40,6 +40,7 @@ async function recompute() {
   try {
     const body = { ...state.points, eps: state.eps, algorithm: state.algorithm };
     state.data = await api("/api/worked", body);
+    window.playground.worked = { points: body, margins: state.data.margins };
     state.iteration = Math.min(state.iteration, state.data.iterations.length - 1);
     draw();
   } catch (error) {
