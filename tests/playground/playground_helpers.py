@@ -3,13 +3,27 @@
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from starlette.testclient import TestClient
+
+with warnings.catch_warnings():  # Starlette >= 1.x suggests httpx2 for its test client
+    warnings.simplefilter("ignore")
+    from starlette.testclient import TestClient
 
 import apprenticeship as ap
+
+__all__ = [
+    "GRID",
+    "SEED",
+    "Tab",
+    "TestClient",
+    "exported_demonstrations",
+    "grid_tab",
+    "library_world",
+]
 
 SEED = {
     "mu_expert": [0.8, 0.6],

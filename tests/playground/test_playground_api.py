@@ -21,11 +21,11 @@ from playground_helpers import (
     GRID,
     SEED,
     Tab,
+    TestClient,
     exported_demonstrations,
     grid_tab,
     library_world,
 )
-from starlette.testclient import TestClient
 
 import apprenticeship as ap
 from apprenticeship.playground import create_app, sessions

@@ -13,8 +13,7 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("httpx")
 
-from playground_helpers import GRID, Tab, grid_tab
-from starlette.testclient import TestClient
+from playground_helpers import GRID, Tab, TestClient, grid_tab
 
 import apprenticeship as ap
 from apprenticeship.playground import create_app
