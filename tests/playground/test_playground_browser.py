@@ -186,7 +186,8 @@ def test_worked_example_shows_the_seed_margins(page: Page) -> None:
     page.wait_for_function(
         "document.getElementById('legend-mubar').textContent.includes('running point')"
     )
-    page.click("#worked-next")
+    # Iteration 1 shows the segment, the orthogonal projection, w and the margin.
+    assert page.inner_text("#worked-iter") == "iteration 1 of 2"
     page.screenshot(path=str(FIGURES / "playground_worked.png"))
     assert np.isclose(float(margins[-1]), 0.0943)
 

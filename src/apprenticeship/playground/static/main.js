@@ -9,6 +9,7 @@ function showTab(name) {
   document.getElementById("pane-worked").hidden = name !== "worked";
   document.getElementById("pane-grid").hidden = name !== "grid";
   window.playground.tab = name;
+  status(name === "worked" ? "drag the points; step with previous / next" : "");
 }
 
 async function start() {
