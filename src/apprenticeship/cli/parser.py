@@ -6,6 +6,7 @@ import argparse
 from collections.abc import Sequence
 
 from apprenticeship.cli import experiments, tabular
+from apprenticeship.playground import command as playground
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -17,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     tabular.add_commands(commands)
     experiments.add_commands(commands)
+    playground.add_parser(commands).set_defaults(handler=playground.run)
     return parser
 
 
