@@ -30,10 +30,8 @@ inconsistent offsets, non-finite values) raises :class:`DemonstrationFormatError
 
 from __future__ import annotations
 
-import io
 import json
 import os
-import zipfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -43,6 +41,7 @@ import numpy as np
 from apprenticeship._validation import check_positive_int
 from apprenticeship.mdp import TabularMDP
 from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
+from apprenticeship.storage import StoredFileError, atomic_write, npz_bytes, parse_json, read_npz
 
 FORMAT_NAME = "apprenticeship.demonstrations"
 FORMAT_VERSION = 1
@@ -56,11 +55,12 @@ REQUIRED_KEYS = {
     "truncated",
 }
 OPTIONAL_KEYS = {"rewards", "metadata"}
-#: Members larger than this (uncompressed) are refused rather than read into memory.
-MAX_MEMBER_BYTES = 8 * 2**30
+#: The most bytes a demonstrations file's arrays may declare together (uncompressed) unless
+#: the caller passes a larger ``max_bytes``: checked from the headers, before reading.
+MAX_BYTES = 2**30
 
 
-class DemonstrationFormatError(ValueError):
+class DemonstrationFormatError(StoredFileError):
     """A demonstration file or array set does not follow the documented format."""
 
 
@@ -188,7 +188,10 @@ class Demonstrations(Sequence[Trajectory]):
             ("rewards", rewards),
         ):
             if value is not None:
-                value = np.array(value)
+                # Copy what the caller may still change; a read-only array that owns its data
+                # (what the loader passes) is kept as it is, so a file is not held twice.
+                if value.flags.writeable or value.base is not None:
+                    value = np.array(value)
                 value.setflags(write=False)
             object.__setattr__(self, name, value)
         object.__setattr__(self, "metadata", dict(self.metadata))
@@ -346,18 +349,23 @@ def save_demonstrations(demonstrations: Demonstrations, path: str | os.PathLike[
             arrays["metadata"] = np.array(json.dumps(dict(demonstrations.metadata)))
         except TypeError as error:
             raise ValueError(f"metadata must be JSON-serialisable: {error}") from error
-    with open(path, "wb") as handle:
-        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
+    atomic_write(path, npz_bytes(arrays))
 
 
-def load_demonstrations(path: str | os.PathLike[str]) -> Demonstrations:
+def load_demonstrations(
+    path: str | os.PathLike[str], *, max_bytes: int = MAX_BYTES
+) -> Demonstrations:
     """Read a dataset in the documented format without pickle.
+
+    Args:
+        path: the ``.npz`` file.
+        max_bytes: the most bytes its arrays may declare together (checked before reading).
 
     Raises:
         DemonstrationFormatError: the file is missing, not a zip of ``.npy`` arrays, corrupted,
-            truncated, or its arrays do not follow the format.
+            truncated, too large, or its arrays do not follow the format.
     """
-    arrays = read_npz_arrays(path)
+    arrays = read_npz_arrays(path, budget=max_bytes)
     missing = REQUIRED_KEYS - arrays.keys()
     unknown = arrays.keys() - REQUIRED_KEYS - OPTIONAL_KEYS
     if missing or unknown:
@@ -379,13 +387,12 @@ def load_demonstrations(path: str | os.PathLike[str]) -> Demonstrations:
     metadata: dict[str, Any] = {}
     if "metadata" in arrays:
         _check_scalar(arrays["metadata"], "metadata", "U")
-        try:
-            decoded = json.loads(str(arrays["metadata"]))
-        except ValueError as error:
-            raise DemonstrationFormatError(f"metadata is not valid JSON: {error}") from error
+        decoded = parse_json(str(arrays["metadata"]), "metadata", DemonstrationFormatError)
         if not isinstance(decoded, dict):
             raise DemonstrationFormatError("metadata must be a JSON object")
         metadata = decoded
+    for array in arrays.values():
+        array.setflags(write=False)  # fresh arrays no one else holds: the dataset keeps them
     return Demonstrations(
         observations=arrays["observations"],
         actions=arrays["actions"],
@@ -413,42 +420,24 @@ def _check_scalar(array: np.ndarray, name: str, kind: str) -> None:
 
 
 def read_npz_arrays(
-    path: str | os.PathLike[str], skip: tuple[str, ...] = ()
+    path: str | os.PathLike[str], skip: tuple[str, ...] = (), *, budget: int = MAX_BYTES
 ) -> dict[str, np.ndarray]:
-    """Read every ``.npy`` member of a zip fully into memory, refusing anything unexpected.
+    """Read every ``.npy`` member of a zip into memory, refusing anything unexpected.
 
-    Never unpickles; members larger than :data:`MAX_MEMBER_BYTES` are refused. Members named in
-    ``skip`` (without ``.npy``) are passed over unread. Shared by :func:`load_demonstrations` and
+    Never unpickles. The members' headers are read first: object or structured dtypes are
+    refused, and the arrays' declared sizes together must fit ``budget`` bytes (default
+    :data:`MAX_BYTES`) before any is allocated; each member is then read once (see
+    :func:`apprenticeship.storage.read_npz`). Members named in ``skip`` (without ``.npy``) are
+    passed over unread. Shared by :func:`load_demonstrations` and
     :func:`apprenticeship.interop.load_imitation_npz`.
 
     Raises:
-        DemonstrationFormatError: if the file is missing, not a zip of ``.npy`` members, or
-            holds anything unexpected.
+        DemonstrationFormatError: if the file is missing, not a zip of ``.npy`` members, too
+            large, or holds anything unexpected.
     """
-    try:
-        with zipfile.ZipFile(path) as archive:
-            arrays: dict[str, np.ndarray] = {}
-            for info in archive.infolist():
-                if not info.filename.endswith(".npy"):
-                    raise DemonstrationFormatError(f"unexpected member {info.filename!r}")
-                if info.filename[: -len(".npy")] in skip:
-                    continue
-                if info.file_size > MAX_MEMBER_BYTES:
-                    raise DemonstrationFormatError(f"member {info.filename!r} is too large")
-                payload = archive.read(info)
-                arrays[info.filename[: -len(".npy")]] = np.load(
-                    io.BytesIO(payload), allow_pickle=False
-                )
-            return arrays
-    except DemonstrationFormatError:
-        raise
-    except FileNotFoundError as error:
-        raise DemonstrationFormatError(f"no demonstrations file at {os.fspath(path)!r}") from error
-    except Exception as error:  # zip, zlib, npy header and data errors of every kind
-        raise DemonstrationFormatError(
-            f"{os.fspath(path)!r} is not a readable demonstrations file "
-            f"({type(error).__name__}: {error})"
-        ) from error
+    return read_npz(
+        path, budget=budget, error=DemonstrationFormatError, skip=skip, what="demonstrations file"
+    )
 
 
 # ---------------------------------------------------------------------- rollouts

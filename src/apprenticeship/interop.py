@@ -26,10 +26,12 @@ from typing import Any
 import numpy as np
 
 from apprenticeship.demonstrations import (
+    MAX_BYTES,
     DemonstrationFormatError,
     Demonstrations,
     read_npz_arrays,
 )
+from apprenticeship.storage import atomic_write, npz_bytes
 
 
 def save_imitation_npz(demonstrations: Demonstrations, path: str | os.PathLike[str]) -> None:
@@ -42,13 +44,18 @@ def save_imitation_npz(demonstrations: Demonstrations, path: str | os.PathLike[s
     }
     if demonstrations.rewards is not None:
         arrays["rews"] = demonstrations.rewards
-    with open(path, "wb") as handle:
-        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]
+    atomic_write(path, npz_bytes(arrays))
 
 
-def load_imitation_npz(path: str | os.PathLike[str]) -> Demonstrations:
-    """Read imitation's ``.npz`` layout; raises :class:`DemonstrationFormatError` if malformed."""
-    arrays = read_npz_arrays(path, skip=("infos",))
+def load_imitation_npz(
+    path: str | os.PathLike[str], *, max_bytes: int = MAX_BYTES
+) -> Demonstrations:
+    """Read imitation's ``.npz`` layout; raises :class:`DemonstrationFormatError` if malformed.
+
+    ``max_bytes`` caps the arrays' declared total size, checked before reading (as for
+    :func:`~apprenticeship.demonstrations.load_demonstrations`).
+    """
+    arrays = read_npz_arrays(path, skip=("infos",), budget=max_bytes)
     missing = {"obs", "acts", "terminal", "indices"} - arrays.keys()
     if missing:
         raise DemonstrationFormatError(
@@ -61,6 +68,8 @@ def load_imitation_npz(path: str | os.PathLike[str]) -> Demonstrations:
     if terminal.dtype != np.bool_:
         raise DemonstrationFormatError("terminal must be a bool array")
     actions = np.asarray(arrays["acts"])
+    if actions.ndim < 1:
+        raise DemonstrationFormatError("acts must be an array with one entry per action")
     offsets = np.concatenate(([0], indices.astype(np.int64), [actions.shape[0]]))
     return Demonstrations(
         observations=arrays["obs"],
@@ -187,7 +196,24 @@ def load_minari(dataset_id: str, *, root: str | os.PathLike[str] | None = None) 
                 f"no local Minari dataset {dataset_id!r} under "
                 f"{os.fspath(root) if root is not None else 'the Minari datasets path'}"
             ) from error
-        episodes = list(dataset.iterate_episodes())
+        except Exception as error:  # a damaged dataset: h5py, JSON and space errors
+            raise DemonstrationFormatError(
+                f"local Minari dataset {dataset_id!r} is not readable ({type(error).__name__}: "
+                f"{error})"
+            ) from error
+        try:
+            return _from_minari_episodes(dataset_id, list(dataset.iterate_episodes()))
+        except DemonstrationFormatError:
+            raise
+        except Exception as error:  # damaged episodes: missing keys, wrong lengths or types
+            raise DemonstrationFormatError(
+                f"local Minari dataset {dataset_id!r} has unreadable episodes "
+                f"({type(error).__name__}: {error})"
+            ) from error
+
+
+def _from_minari_episodes(dataset_id: str, episodes: list[Any]) -> Demonstrations:
+    """Minari's episodes as one dataset (raises on non-array spaces or no episodes)."""
     if not episodes:
         raise DemonstrationFormatError(f"Minari dataset {dataset_id!r} has no episodes")
     for episode in episodes:

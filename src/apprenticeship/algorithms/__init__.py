@@ -29,7 +29,11 @@ from apprenticeship.algorithms.multiplicative_weights import (
     mwal_iterations,
     mwal_regret,
 )
-from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
+from apprenticeship.algorithms.result import (
+    ApprenticeshipResult,
+    IterationRecord,
+    ResultFormatError,
+)
 from apprenticeship.algorithms.steps import (
     MaxMarginStep,
     ProjectionStep,
@@ -49,6 +53,7 @@ __all__ = [
     "MaxMarginStep",
     "ProjectionRule",
     "ProjectionStep",
+    "ResultFormatError",
     "RuleUpdate",
     "UpdateRule",
     "apprenticeship_learning",

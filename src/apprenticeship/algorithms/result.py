@@ -1,14 +1,14 @@
 """The outcome of an apprenticeship run: its history, policies, mixture and guarantee.
 
 Saved as a directory holding ``result.json`` (scalars, statistics, metadata) and ``arrays.npz``
-(every vector and, for tabular policies, their probabilities); loading uses no pickle.
+(every vector and, for tabular policies, their probabilities), committed by ``manifest.json``;
+loading uses no pickle and checks every field (:class:`ResultFormatError` otherwise).
 """
 
 from __future__ import annotations
 
-import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,9 +17,25 @@ import numpy as np
 import numpy.typing as npt
 
 from apprenticeship.policies import MixturePolicy, TabularPolicy
+from apprenticeship.storage import (
+    MANIFEST_NAME,
+    CommittedDirectory,
+    DirectoryWriter,
+    StoredFileError,
+    read_json,
+    read_npz,
+)
 
 RESULT_FORMAT = "apprenticeship.result"
 RESULT_VERSION = 1
+#: The files of a saved result.
+RESULT_FILES = ("result.json", "arrays.npz")
+#: The most bytes a result's ``arrays.npz`` may declare unless the caller allows more.
+MAX_RESULT_BYTES = 2**30
+
+
+class ResultFormatError(StoredFileError):
+    """A saved result is missing, damaged, too large or inconsistent (a ``ValueError``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,27 +174,32 @@ class ApprenticeshipResult:
 
     # ------------------------------------------------------------------ persistence
     def save(self, directory: str | os.PathLike[str]) -> Path:
-        """Write ``result.json`` and ``arrays.npz`` into ``directory`` (created if needed)."""
+        """Write ``result.json`` and ``arrays.npz`` into ``directory`` (created if needed),
+        committed together under ``manifest.json`` (see :mod:`apprenticeship.storage`): a
+        reader sees the previous result or this one, never a mix."""
         folder = Path(directory)
-        folder.mkdir(parents=True, exist_ok=True)
-        meta, arrays = _to_storable(self)
-        np.savez_compressed(folder / "arrays.npz", **arrays)  # type: ignore[arg-type]
-        (folder / "result.json").write_text(json.dumps(meta, indent=2))
+        writer = DirectoryWriter(folder, "result")
+        stage_result(writer, self)
+        writer.commit()
         return folder
 
     @classmethod
-    def load(cls, directory: str | os.PathLike[str]) -> ApprenticeshipResult:
-        """Read a result written by :meth:`save`."""
-        folder = Path(directory)
-        try:
-            meta = json.loads((folder / "result.json").read_text())
-            with np.load(folder / "arrays.npz", allow_pickle=False) as archive:
-                arrays = {key: archive[key] for key in archive.files}
-        except (OSError, ValueError) as error:
-            raise ValueError(f"{folder} does not hold a readable result: {error}") from error
-        if meta.get("format") != RESULT_FORMAT or meta.get("version") != RESULT_VERSION:
-            raise ValueError(f"{folder}/result.json is not an apprenticeship result (version 1)")
-        return _from_storable(meta, arrays)
+    def load(
+        cls, directory: str | os.PathLike[str], *, max_bytes: int = MAX_RESULT_BYTES
+    ) -> ApprenticeshipResult:
+        """Read a result written by :meth:`save`, checking every field.
+
+        With a ``manifest.json`` the files must match its digests; without one (a result
+        copied as its two files) they are read as they are. Either way they are validated.
+
+        Args:
+            directory: the result's directory.
+            max_bytes: the most bytes ``arrays.npz`` may declare (checked before reading).
+
+        Raises:
+            ResultFormatError: naming what is missing, damaged or inconsistent.
+        """
+        return load_result(directory, max_bytes=max_bytes)
 
 
 def _to_storable(result: ApprenticeshipResult) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -220,39 +241,195 @@ def _to_storable(result: ApprenticeshipResult) -> tuple[dict[str, Any], dict[str
     return meta, arrays
 
 
-def _from_storable(
-    meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray]
+def stage_result(writer: DirectoryWriter, result: ApprenticeshipResult) -> None:
+    """Stage ``result``'s two files in ``writer`` (committed with whatever else it holds)."""
+    meta, arrays = _to_storable(result)
+    writer.add_npz("arrays.npz", arrays)
+    writer.add_json("result.json", meta)
+
+
+def load_result(
+    directory: str | os.PathLike[str], *, max_bytes: int = MAX_RESULT_BYTES
 ) -> ApprenticeshipResult:
-    mus = arrays["feature_expectations"]
-    weights: Sequence[np.ndarray | None] = [None, *arrays["weights"]]
-    mu_bars = arrays.get("mu_bar")
+    """Read and validate a saved result (see :meth:`ApprenticeshipResult.load`)."""
+    folder = Path(directory)
+    if (folder / MANIFEST_NAME).exists():
+        return load_committed_result(
+            CommittedDirectory.open(folder, "result", error=ResultFormatError), max_bytes
+        )
+    if not (folder / "result.json").exists():
+        raise ResultFormatError(f"{folder} does not hold a saved result (no result.json)")
+    meta = read_json(folder / "result.json", error=ResultFormatError)
+    arrays = read_npz(
+        folder / "arrays.npz", budget=max_bytes, error=ResultFormatError, what="result arrays file"
+    )
+    return result_from_storable(meta, arrays, str(folder))
+
+
+def load_committed_result(
+    committed: CommittedDirectory, max_bytes: int = MAX_RESULT_BYTES
+) -> ApprenticeshipResult:
+    """The result among a committed directory's files (their digests checked)."""
+    meta = committed.read_json("result.json")
+    arrays = committed.read_npz("arrays.npz", budget=max_bytes)
+    return result_from_storable(meta, arrays, str(committed.folder))
+
+
+#: The outer loops a saved result may come from, and the stop reasons they give.
+ALGORITHMS = ("projection", "max_margin", "mwal")
+STOP_REASONS = ("margin <= eps", "max_iterations", "stalled", "completed", "in progress")
+_META_LISTS = ("margins", "betas", "repeated", "statistics", "wall_seconds")
+_ARRAY_KEYS = {"mu_expert", "feature_expectations", "weights", "mixture_weights"}
+_OPTIONAL_ARRAYS = {"projection_weights", "mu_bar", "policy_probabilities"}
+
+
+def _fail(label: str, message: str) -> ResultFormatError:
+    return ResultFormatError(f"{label} is not a consistent saved result: {message}")
+
+
+def _number(value: Any, name: str, label: str, *, optional: bool = False) -> float | None:
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise _fail(label, f"{name} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _float_array(
+    arrays: Mapping[str, np.ndarray], key: str, shape: tuple[int, ...], label: str
+) -> np.ndarray:
+    array = arrays[key]
+    if array.dtype.kind != "f" or array.shape != shape:
+        raise _fail(label, f"{key} must be a float array of shape {shape}, got "
+                           f"{array.dtype} {array.shape}")  # fmt: skip
+    if not np.isfinite(array).all():
+        raise _fail(label, f"{key} holds NaN or infinite values")
+    return array.astype(np.float64)
+
+
+def _distribution(array: np.ndarray, key: str, label: str) -> None:
+    if (array < -1e-9).any() or abs(float(array.sum()) - 1.0) > 1e-6:
+        raise _fail(label, f"{key} must be non-negative and sum to 1")
+
+
+def _check_meta(meta: Any, label: str, n_records: int) -> None:
+    """The scalars and per-iteration lists of ``result.json``."""
+    if not isinstance(meta, dict):
+        raise _fail(label, "result.json must hold a JSON object")
+    if meta.get("format") != RESULT_FORMAT or meta.get("version") != RESULT_VERSION:
+        raise _fail(label, f"result.json is not an {RESULT_FORMAT} of version {RESULT_VERSION}")
+    if meta.get("algorithm") not in ALGORITHMS:
+        raise _fail(label, f"unknown algorithm {meta.get('algorithm')!r}; known: {ALGORITHMS}")
+    if meta.get("stop_reason") not in STOP_REASONS:
+        raise _fail(label, f"unknown stop_reason {meta.get('stop_reason')!r}")
+    if not isinstance(meta.get("converged"), bool):
+        raise _fail(label, "converged must be true or false")
+    if _number(meta.get("eps"), "eps", label) < 0:  # type: ignore[operator]
+        raise _fail(label, "eps must be >= 0")
+    gamma = _number(meta.get("gamma"), "gamma", label, optional=True)
+    if gamma is not None and not 0.0 <= gamma < 1.0:
+        raise _fail(label, f"gamma must lie in [0, 1), got {gamma}")
+    for key in _META_LISTS:
+        if not isinstance(meta.get(key), list) or len(meta[key]) != n_records:
+            raise _fail(label, f"{key} must be a list of {n_records} entries, one per iteration")
+    for index in range(n_records):
+        _number(meta["margins"][index], f"margins[{index}]", label)
+        _number(meta["betas"][index], f"betas[{index}]", label, optional=True)
+        if _number(meta["wall_seconds"][index], "wall_seconds", label) < 0:  # type: ignore[operator]
+            raise _fail(label, "wall_seconds must be >= 0")
+        if not isinstance(meta["repeated"][index], bool):
+            raise _fail(label, f"repeated[{index}] must be true or false")
+        statistics = meta["statistics"][index]
+        if not isinstance(statistics, dict) or not all(
+            isinstance(value, (int, float)) and not isinstance(value, bool)
+            for value in statistics.values()
+        ):
+            raise _fail(label, f"statistics[{index}] must map names to numbers")
+    if meta.get("policy_kind") not in ("tabular", "label"):
+        raise _fail(label, "policy_kind must be 'tabular' or 'label'")
+
+
+def _policies(
+    meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray], label: str, n_records: int
+) -> tuple[Any, ...]:
+    """Exactly one policy per iteration: tabular probabilities or stored labels."""
+    if meta["policy_kind"] == "label":
+        labels = meta.get("policy_labels")
+        if "policy_probabilities" in arrays or not isinstance(labels, list):
+            raise _fail(label, "a result of policy labels holds a policy_labels list only")
+        if len(labels) != n_records or not all(
+            isinstance(item, (int, float, str)) and not isinstance(item, bool) for item in labels
+        ):
+            raise _fail(label, f"policy_labels must hold {n_records} numbers or strings")
+        return tuple(labels)
+    probabilities = arrays.get("policy_probabilities")
+    if probabilities is None or probabilities.ndim != 3 or probabilities.shape[0] != n_records:
+        raise _fail(label, f"policy_probabilities must hold {n_records} tabular policies")
+    if probabilities.dtype.kind != "f":
+        raise _fail(label, "policy_probabilities must be a float array")
+    try:
+        return tuple(TabularPolicy(p) for p in probabilities)
+    except (ValueError, TypeError) as error:
+        raise _fail(label, f"a stored policy is invalid: {error}") from error
+
+
+def result_from_storable(
+    meta: Any, arrays: Mapping[str, np.ndarray], label: str = "the result"
+) -> ApprenticeshipResult:
+    """Rebuild a result from ``result.json`` and ``arrays.npz``, checking every field.
+
+    Raises:
+        ResultFormatError: naming the first field that is missing, of the wrong type or shape,
+            not finite, or inconsistent with the others.
+    """
+    missing, unknown = _ARRAY_KEYS - arrays.keys(), arrays.keys() - _ARRAY_KEYS - _OPTIONAL_ARRAYS
+    if missing or unknown:
+        raise _fail(label, f"arrays.npz: missing {sorted(missing)}, unexpected {sorted(unknown)}")
+    mus_raw, mu_raw = arrays["feature_expectations"], arrays["mu_expert"]
+    if mu_raw.ndim != 1 or mu_raw.shape[0] < 1 or mus_raw.ndim != 2 or mus_raw.shape[0] < 1:
+        raise _fail(label, "mu_expert must be a vector and feature_expectations a matrix")
+    n_records, k = mus_raw.shape[0], mu_raw.shape[0]
+    _check_meta(meta, label, n_records)
+    mu_expert = _float_array(arrays, "mu_expert", (k,), label)
+    mus = _float_array(arrays, "feature_expectations", (n_records, k), label)
+    weights = _float_array(arrays, "weights", (n_records - 1, k), label)
+    mixture = _float_array(arrays, "mixture_weights", (n_records,), label)
+    _distribution(mixture, "mixture_weights", label)
+    if ("projection_weights" in arrays) != ("mu_bar" in arrays):
+        raise _fail(label, "projection_weights and mu_bar come together")
+    projection = mu_bars = None
+    if "projection_weights" in arrays:
+        projection = _float_array(arrays, "projection_weights", (n_records,), label)
+        _distribution(projection, "projection_weights", label)
+        mu_bars = _float_array(arrays, "mu_bar", (n_records, k), label)
+    policies = _policies(meta, arrays, label, n_records)
     history = tuple(
         IterationRecord(
             iteration=index,
-            weights=weights[index],
+            weights=None if index == 0 else weights[index - 1],
             feature_expectations=mus[index],
             margin=float(meta["margins"][index]),
             mu_bar=None if mu_bars is None else mu_bars[index],
-            beta=meta["betas"][index],
-            repeated=bool(meta["repeated"][index]),
-            statistics=meta["statistics"][index],
+            beta=None if meta["betas"][index] is None else float(meta["betas"][index]),
+            repeated=meta["repeated"][index],
+            statistics={str(key): value for key, value in meta["statistics"][index].items()},
             wall_seconds=float(meta["wall_seconds"][index]),
         )
-        for index in range(mus.shape[0])
+        for index in range(n_records)
     )
-    if meta["policy_kind"] == "tabular":
-        policies: tuple[Any, ...] = tuple(TabularPolicy(p) for p in arrays["policy_probabilities"])
-    else:
-        policies = tuple(meta["policy_labels"])
-    return ApprenticeshipResult(
+    result = ApprenticeshipResult(
         algorithm=meta["algorithm"],
-        mu_expert=arrays["mu_expert"],
+        mu_expert=mu_expert,
         eps=float(meta["eps"]),
         history=history,
         policies=policies,
-        mixture_weights=arrays["mixture_weights"],
-        projection_weights=arrays.get("projection_weights"),
-        converged=bool(meta["converged"]),
+        mixture_weights=mixture,
+        projection_weights=projection,
+        converged=meta["converged"],
         stop_reason=meta["stop_reason"],
-        gamma=meta["gamma"],
+        gamma=None if meta["gamma"] is None else float(meta["gamma"]),
     )
+    stored = _number(meta.get("guarantee"), "guarantee", label)
+    if not np.isclose(result.guarantee, stored, rtol=1e-6, atol=1e-12):  # type: ignore[arg-type]
+        raise _fail(label, f"its guarantee {stored} is not that of its arrays")
+    return result

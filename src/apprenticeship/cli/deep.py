@@ -90,7 +90,7 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
         summary,
         _learn_lines(summary),
         lambda plots: (
-            f"wrote {args.out} (result, summary.json, model.zip, inner/ checkpoint"
+            f"wrote {args.out} (result, summary.json, inner/ checkpoint"
             + ", plots" * bool(plots)
             + ")"
         ),

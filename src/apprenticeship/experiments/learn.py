@@ -9,16 +9,15 @@ A saved run (:func:`save_run`) is read back for its figures by :func:`run_tables
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from apprenticeship._validation import check_positive_int
+from apprenticeship._validation import check_gamma, check_positive_int
 from apprenticeship.algorithms.driver import IterationCallback
-from apprenticeship.algorithms.result import ApprenticeshipResult
+from apprenticeship.algorithms.result import ApprenticeshipResult, load_result, stage_result
 from apprenticeship.bounds import achieved_accuracy, sample_bound
 from apprenticeship.demonstrations import rollout
 from apprenticeship.experiments.plots import RunTables, log_occupancy, plot_run_figures, pyplot
@@ -34,10 +33,21 @@ from apprenticeship.inner_loops.tabular import TabularInnerLoop
 from apprenticeship.mdp import TabularMDP
 from apprenticeship.planning import policy_iteration
 from apprenticeship.policies import TabularPolicy
+from apprenticeship.storage import (
+    MANIFEST_NAME,
+    CommittedDirectory,
+    DirectoryWriter,
+    StoredFileError,
+    read_json,
+    read_npz,
+)
 from apprenticeship.worlds.gridworld import gridworld, sample_sparse_weights
 from apprenticeship.worlds.random_mdp import random_mdp
 
 Environment = Literal["gridworld", "random", "frozenlake"]
+#: The largest tabular task ``learn`` builds (a 1024 x 1024 gridworld), and its action cap.
+MAX_TASK_STATES = 2**20
+MAX_TASK_ACTIONS = 64
 
 
 @dataclass(frozen=True)
@@ -59,6 +69,38 @@ class TaskConfig:
                 "environment must be 'gridworld', 'random' or 'frozenlake', "
                 f"got {self.environment!r}"
             )
+        for name in ("size", "macrocell", "states", "actions", "features"):
+            check_positive_int(getattr(self, name), name)
+        check_positive_int(self.seed, "seed", minimum=0)
+        check_gamma(self.gamma)
+        if self.size * self.size > MAX_TASK_STATES or self.states > MAX_TASK_STATES:
+            raise ValueError(
+                f"a task of {max(self.size * self.size, self.states):,} states is larger than "
+                f"the {MAX_TASK_STATES:,} this command builds; choose a smaller size or states"
+            )
+        if self.actions > MAX_TASK_ACTIONS or self.features > self.states:
+            raise ValueError(
+                f"actions must be at most {MAX_TASK_ACTIONS} and features at most states "
+                f"({self.states}), got {self.actions} and {self.features}"
+            )
+
+    @classmethod
+    def from_stored(cls, stored: Any, label: str) -> TaskConfig:
+        """A configuration read back from ``task.json``, checked like user input.
+
+        Raises:
+            ValueError: naming the file and the field that is wrong.
+        """
+        if not isinstance(stored, dict) or not isinstance(stored.get("config"), dict):
+            raise ValueError(f"{label} must hold a JSON object with a 'config' object")
+        config = stored["config"]
+        unknown = set(config) - {field.name for field in fields(cls)}
+        if unknown:
+            raise ValueError(f"{label}: unknown task settings {sorted(unknown)}")
+        try:
+            return cls(**config)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{label} holds an invalid task: {error}") from error
 
 
 def build_task(config: TaskConfig) -> tuple[TabularMDP, np.ndarray]:
@@ -146,9 +188,8 @@ def learn(
         callback=callback,
         directory=RunDirectory(
             out,
-            marker="result.json",
-            holding="result",
-            save=lambda folder, partial: save_run(folder, None, partial, artefacts),
+            holding="learn run",
+            save=lambda writer, partial: stage_run(writer, None, partial, artefacts),
         ),
         resume=resume,
     )
@@ -187,19 +228,32 @@ def save_run(
     result: ApprenticeshipResult,
     artefacts: dict[str, Any],
 ) -> None:
-    """Write the result directory plus ``task.json`` and ``expert.npz`` (what the plots need)."""
-    result.save(directory)
+    """Write the result directory plus ``task.json`` and ``expert.npz`` (what the plots need),
+    committed together under one manifest."""
+    writer = DirectoryWriter(directory, "learn run")
+    stage_run(writer, summary, result, artefacts)
+    writer.commit()
+
+
+def stage_run(
+    writer: DirectoryWriter,
+    summary: LearnSummary | None,
+    result: ApprenticeshipResult,
+    artefacts: dict[str, Any],
+) -> None:
+    """Stage the files of :func:`save_run` in ``writer``."""
+    stage_result(writer, result)
     config: TaskConfig = artefacts["config"]
-    task = {"config": asdict(config)}
+    task: dict[str, Any] = {"config": asdict(config)}
     if summary is not None:
         task["summary"] = asdict(summary)
-    (directory / "task.json").write_text(json.dumps(task, indent=2))
+    writer.add_json("task.json", task)
     expert: TabularPolicy = artefacts["expert"]
-    np.savez_compressed(
-        directory / "expert.npz",
-        true_weights=artefacts["true_weights"],
-        expert_probabilities=expert.probabilities,
-    )
+    writer.add_npz(
+        "expert.npz",
+        {"true_weights": artefacts["true_weights"],
+         "expert_probabilities": expert.probabilities},
+    )  # fmt: skip
 
 
 def run_tables(directory: str | Path) -> RunTables:
@@ -213,7 +267,7 @@ def run_tables(directory: str | Path) -> RunTables:
         directory: a run directory.
     """
     folder = Path(directory)
-    result = ApprenticeshipResult.load(folder)
+    result = load_result(folder)
     scale = 1.0 - result.gamma if result.gamma is not None else 1.0
     return RunTables(
         algorithm=result.algorithm,
@@ -227,15 +281,17 @@ def run_tables(directory: str | Path) -> RunTables:
 
 
 def _gridworld_heatmaps(folder: Path, result: ApprenticeshipResult) -> dict[str, np.ndarray]:
-    task_file = folder / "task.json"
-    if not task_file.exists():
+    stored = _read_task_files(folder)
+    if stored is None:
         return {}
-    config = TaskConfig(**json.loads(task_file.read_text())["config"])
+    config = TaskConfig.from_stored(stored[0], f"{folder / 'task.json'}")
     if config.environment != "gridworld":
         return {}
     mdp, true_weights = build_task(config)
-    with np.load(folder / "expert.npz", allow_pickle=False) as archive:
-        expert = TabularPolicy(archive["expert_probabilities"])
+    probabilities = stored[1].get("expert_probabilities")
+    if probabilities is None or probabilities.shape != (mdp.n_states, mdp.n_actions):
+        raise ValueError(f"{folder / 'expert.npz'} does not hold the task's expert policy")
+    expert = TabularPolicy(probabilities)
     learned = result.weights[-1] if result.weights else np.zeros(mdp.n_features)
     panels = {
         "true reward": mdp.features @ true_weights,
@@ -249,6 +305,22 @@ def _gridworld_heatmaps(folder: Path, result: ApprenticeshipResult) -> dict[str,
         title: np.asarray(values).reshape(config.size, config.size)
         for title, values in panels.items()
     }
+
+
+def _read_task_files(folder: Path) -> tuple[Any, dict[str, np.ndarray]] | None:
+    """``task.json`` and ``expert.npz`` of a run (committed ones when there is a manifest),
+    or ``None`` when the run has none."""
+    try:
+        if (folder / MANIFEST_NAME).exists():
+            committed = CommittedDirectory.open(folder, "learn run")
+            if "task.json" not in committed or "expert.npz" not in committed:
+                return None
+            return committed.read_json("task.json"), committed.read_npz("expert.npz")
+        if not (folder / "task.json").exists():
+            return None
+        return read_json(folder / "task.json"), read_npz(folder / "expert.npz")
+    except StoredFileError as error:
+        raise ValueError(f"cannot read the task of {folder}: {error}") from error
 
 
 def plot_run(directory: str | Path) -> list[Path]:

@@ -12,7 +12,7 @@ for unbounded dimensions.
 
 from __future__ import annotations
 
-import json
+import io
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -20,7 +20,7 @@ from typing import Any, Literal
 import numpy as np
 
 from apprenticeship.algorithms.driver import IterationCallback
-from apprenticeship.algorithms.result import ApprenticeshipResult
+from apprenticeship.algorithms.result import ApprenticeshipResult, stage_result
 from apprenticeship.demonstrations import load_demonstrations
 from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
 from apprenticeship.feature_expectations import empirical_feature_expectations
@@ -31,6 +31,10 @@ from apprenticeship.features import (
     TileCoding,
     check_feature_map,
 )
+from apprenticeship.storage import CommittedDirectory, DirectoryWriter
+
+#: What a deep run's directory holds (its manifest's kind).
+RUN_KIND = "deep learn run"
 
 
 def parse_feature_spec(
@@ -101,9 +105,10 @@ def learn_gymnasium(
 ) -> tuple[GymLearnSummary, ApprenticeshipResult]:
     """Run one deep apprenticeship experiment; ``eps`` is on the ``(1 - gamma)``-scaled axis.
 
-    With ``out`` the result and the inner loop's checkpoint (``out/inner``: model, call count)
-    are saved after every iteration; ``resume=True`` continues the run saved there and repeats
-    the history an uninterrupted run would have had.
+    With ``out`` the result and the inner loop's checkpoint (``out/inner``: the model's arrays
+    and counters, the call count; no pickle) are saved after every iteration as one commit;
+    ``resume=True`` continues the run saved there (refusing a damaged or inconsistent one)
+    and repeats the history an uninterrupted run would have had.
     """
     import gymnasium
 
@@ -129,9 +134,12 @@ def learn_gymnasium(
         patience=patience,
     )
 
-    def save(folder: Path, partial: ApprenticeshipResult) -> None:
-        inner_loop.save_checkpoint(folder / "inner")
-        partial.save(folder)
+    def save(writer: DirectoryWriter, partial: ApprenticeshipResult) -> None:
+        inner_loop.stage_checkpoint(writer, "inner/")
+        stage_result(writer, partial)
+
+    def restore(committed: CommittedDirectory, previous: ApprenticeshipResult) -> None:
+        inner_loop.restore_checkpoint(committed, "inner/", calls=previous.iterations)
 
     result = learn_with_checkpoints(
         mu_expert,
@@ -142,13 +150,7 @@ def learn_gymnasium(
         max_iterations=max_iterations,
         seed=seed,
         callback=callback,
-        directory=RunDirectory(
-            out,
-            marker="inner/inner_loop.json",
-            holding="checkpoint",
-            save=save,
-            restore=lambda folder: inner_loop.load_checkpoint(folder / "inner"),
-        ),
+        directory=RunDirectory(out, holding=RUN_KIND, save=save, restore=restore),
         resume=resume,
     )
     summary = GymLearnSummary(
@@ -165,11 +167,13 @@ def learn_gymnasium(
         seconds=result.history[-1].wall_seconds,
     )
     if out is not None:
-        result.save(out)
-        (out / "summary.json").write_text(json.dumps(asdict(summary), indent=2))
-        if inner_loop.model is not None:
-            inner_loop.model.save(out / "model.zip")
-        np.save(out / "mu_expert.npy", mu_expert)
+        writer = DirectoryWriter(out, RUN_KIND)
+        save(writer, result)
+        writer.add_json("summary.json", asdict(summary))
+        buffer = io.BytesIO()
+        np.save(buffer, np.asarray(mu_expert, np.float64), allow_pickle=False)
+        writer.add_bytes("mu_expert.npy", buffer.getvalue())
+        writer.commit()
     return summary, result
 
 

@@ -18,8 +18,13 @@ import numpy.typing as npt
 from apprenticeship._validation import SeedLike
 from apprenticeship.algorithms.driver import IterationCallback
 from apprenticeship.algorithms.learner import apprenticeship_learning
-from apprenticeship.algorithms.result import ApprenticeshipResult
+from apprenticeship.algorithms.result import (
+    ApprenticeshipResult,
+    ResultFormatError,
+    load_committed_result,
+)
 from apprenticeship.inner_loops.base import InnerLoop
+from apprenticeship.storage import MANIFEST_NAME, CommittedDirectory, DirectoryWriter
 
 
 @dataclass(frozen=True)
@@ -53,38 +58,50 @@ class RunOutcome:
 class RunDirectory:
     """Where a run is saved after every iteration, and how it is resumed.
 
+    Every checkpoint is one commit (:class:`~apprenticeship.storage.DirectoryWriter`): the
+    result and whatever else the run stages land together under one ``manifest.json``, so a
+    run killed at any moment leaves the previous checkpoint or the new one, never a mix.
+
     Attributes:
         path: the directory; ``None`` saves nothing (and cannot resume).
-        marker: the file, relative to ``path``, that a resumable run has written.
-        holding: what the marker stands for, in the error raised when it is missing.
-        save: writes a partial (or final) result into ``path``.
-        restore: reloads what besides the result a resumed run needs (an inner loop's
-            checkpoint), or ``None``.
+        holding: what the directory holds (``"learn run"``, ...), named in messages.
+        save: stages a partial (or final) result's files in a writer.
+        restore: reloads from the committed files what besides the result a resumed run needs
+            (an inner loop's checkpoint), given the result read back; or ``None``.
     """
 
     path: Path | None
-    marker: str
     holding: str
-    save: Callable[[Path, ApprenticeshipResult], None]
-    restore: Callable[[Path], None] | None = None
+    save: Callable[[DirectoryWriter, ApprenticeshipResult], None]
+    restore: Callable[[CommittedDirectory, ApprenticeshipResult], None] | None = None
 
     def resume(self) -> ApprenticeshipResult:
         """The run saved in ``path``, after restoring the rest.
 
         Raises:
-            ValueError: without ``path`` or its marker file.
+            ValueError: without ``path`` or a committed run there; a
+                :class:`~apprenticeship.ResultFormatError` if its files are damaged.
         """
-        if self.path is None or not (self.path / self.marker).exists():
+        if self.path is None:
             raise ValueError(f"resume needs --out DIR holding an earlier run's {self.holding}")
-        previous = ApprenticeshipResult.load(self.path)
+        if not (self.path / MANIFEST_NAME).exists():
+            raise ValueError(
+                f"resume needs --out DIR holding an earlier run's {self.holding}, and {self.path} "
+                f"holds none (no {MANIFEST_NAME}: the run was stopped before its first "
+                "iteration was saved); run again without --resume"
+            )
+        committed = CommittedDirectory.open(self.path, self.holding, error=ResultFormatError)
+        previous = load_committed_result(committed)
         if self.restore is not None:
-            self.restore(self.path)
+            self.restore(committed, previous)
         return previous
 
     def checkpoint(self, partial: ApprenticeshipResult) -> None:
-        """Save ``partial`` (a no-op without ``path``)."""
+        """Save ``partial`` as one commit (a no-op without ``path``)."""
         if self.path is not None:
-            self.save(self.path, partial)
+            writer = DirectoryWriter(self.path, self.holding)
+            self.save(writer, partial)
+            writer.commit()
 
 
 def learn_with_checkpoints(

@@ -40,7 +40,6 @@ iteration, so later training does not change earlier responses.
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -54,14 +53,22 @@ from apprenticeship.envs.rollouts import monte_carlo_feature_expectations_env
 from apprenticeship.envs.wrappers import FeatureRewardWrapper
 from apprenticeship.features import FeatureMap
 from apprenticeship.inner_loops.base import InnerLoopResponse
+from apprenticeship.inner_loops.sb3_checkpoint import (
+    CHECKPOINT_KIND,
+    CheckpointFormatError,
+    restore_checkpoint,
+    stage_checkpoint,
+)
 from apprenticeship.network_policies import (
     FrozenPolicy,
     ObservationNormalizer,
     RandomPolicy,
     frozen_network_copy,
 )
+from apprenticeship.storage import CommittedDirectory, DirectoryWriter
 
 __all__ = [
+    "CheckpointFormatError",
     "FrozenPolicy",
     "Learner",
     "ObservationNormalizer",
@@ -178,6 +185,8 @@ class StableBaselinesInnerLoop:
             raise ValueError(f"min_improvement must be >= 0, got {min_improvement}")
         self.min_improvement = float(min_improvement)
         self.model: Any = None
+        #: The call count at which the current model was built (it seeds the model).
+        self.model_built_at = 0
         self._calls = 0
         from stable_baselines3.common.env_util import make_vec_env
         from stable_baselines3.common.vec_env import VecNormalize
@@ -244,7 +253,7 @@ class StableBaselinesInnerLoop:
         if self.normalize:
             self._reset_reward_statistics(observations_too=not continuing)
         if not continuing:
-            self.model = self._new_model()
+            self.model = self.new_model(self._calls)
         else:
             if getattr(self.model, "replay_buffer", None) is not None:
                 self.model.replay_buffer.reset()  # its rewards belong to the previous w
@@ -324,42 +333,50 @@ class StableBaselinesInnerLoop:
             )
 
     def save_checkpoint(self, path: str | Path) -> None:
-        """Save the model (weights, optimiser, timesteps) and the call count to ``path``."""
-        folder = Path(path)
-        folder.mkdir(parents=True, exist_ok=True)
-        if self.model is not None:
-            self.model.save(folder / "model.zip")
-        if self.normalize:  # VecNormalize.save would pickle; keep its statistics as arrays
-            observations, returns = self.training_envs.obs_rms, self.training_envs.ret_rms
-            np.savez(
-                folder / "normalization.npz",
-                obs_mean=observations.mean, obs_var=observations.var,
-                obs_count=observations.count, ret_mean=returns.mean, ret_var=returns.var,
-                ret_count=returns.count,
-            )  # fmt: skip
-        (folder / "inner_loop.json").write_text(json.dumps({"calls": self._calls}))
+        """Save the model's tensors and counters, the normalisation statistics and the call
+        count to ``path``, committed under one manifest; nothing in it needs pickle (see
+        :mod:`apprenticeship.inner_loops.sb3_checkpoint`)."""
+        writer = DirectoryWriter(path, CHECKPOINT_KIND)
+        self.stage_checkpoint(writer)
+        writer.commit()
 
-    def load_checkpoint(self, path: str | Path) -> None:
-        """Continue from :meth:`save_checkpoint`: the next response repeats the original run's."""
+    def stage_checkpoint(self, writer: DirectoryWriter, prefix: str = "") -> None:
+        """Stage the checkpoint's files in ``writer`` under ``prefix`` (e.g. ``"inner/"``)."""
+        stage_checkpoint(self, writer, prefix)
+
+    def load_checkpoint(self, path: str | Path, *, calls: int | None = None) -> None:
+        """Continue from :meth:`save_checkpoint`: the next response repeats the original run's.
+
+        Rebuilds the model from this loop's own settings and loads only arrays into it (no
+        pickle). ``calls``, when given, must equal the checkpoint's call count.
+
+        Raises:
+            CheckpointFormatError: (a ``ValueError``) if the checkpoint is missing, damaged,
+                or does not fit this loop.
+        """
+        committed = CommittedDirectory.open(path, CHECKPOINT_KIND, error=CheckpointFormatError)
+        self.restore_checkpoint(committed, calls=calls)
+
+    def restore_checkpoint(
+        self, committed: CommittedDirectory, prefix: str = "", *, calls: int | None = None
+    ) -> None:
+        """Restore from files staged by :meth:`stage_checkpoint` in a committed directory."""
+        restore_checkpoint(self, committed, prefix, calls)
+
+    @property
+    def calls(self) -> int:
+        """How many best responses this loop has computed (restored from a checkpoint)."""
+        return self._calls
+
+    @calls.setter
+    def calls(self, value: int) -> None:
+        self._calls = check_positive_int(value, "calls", minimum=0)
+
+    def new_model(self, at_call: int) -> Any:
+        """A fresh SB3 model of this loop's settings, seeded as it is at call ``at_call``."""
         from stable_baselines3 import DQN, PPO, SAC
 
-        folder = Path(path)
-        self._calls = int(json.loads((folder / "inner_loop.json").read_text())["calls"])
-        if self.normalize and (folder / "normalization.npz").exists():
-            with np.load(folder / "normalization.npz", allow_pickle=False) as stored:
-                for name, statistics in (
-                    ("obs", self.training_envs.obs_rms),
-                    ("ret", self.training_envs.ret_rms),
-                ):
-                    statistics.mean = stored[f"{name}_mean"]
-                    statistics.var = stored[f"{name}_var"]
-                    statistics.count = float(stored[f"{name}_count"])
-        if (folder / "model.zip").exists():
-            algorithm: Any = {"ppo": PPO, "sac": SAC, "dqn": DQN}[self.learner]
-            self.model = algorithm.load(folder / "model.zip", env=self.training_envs, device="cpu")
-
-    def _new_model(self) -> Any:
-        from stable_baselines3 import DQN, PPO, SAC
+        self.model_built_at = at_call
 
         algorithm = {"ppo": PPO, "sac": SAC, "dqn": DQN}[self.learner]
         options = dict(self.learner_kwargs)
@@ -374,7 +391,7 @@ class StableBaselinesInnerLoop:
             "MlpPolicy",
             self.training_envs,
             gamma=self._gamma,
-            seed=self.seed + self._calls,
+            seed=self.seed + at_call,
             verbose=0,
             device="cpu",
             **options,

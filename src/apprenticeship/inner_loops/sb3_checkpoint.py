@@ -1,0 +1,244 @@
+"""Checkpoints of the stable-baselines3 inner loop as JSON and arrays: nothing needs pickle.
+
+SB3's own ``model.save``/``PPO.load`` keep part of the model as cloudpickle, so loading a
+tampered ``model.zip`` runs arbitrary code. A checkpoint here holds instead:
+
+* ``inner_loop.json``: the call count, the learner, the call at which the model was built (its
+  seed), the model's counters (``num_timesteps`` and the like, plain numbers), its action
+  space's random state, and the *structure* of its parameter and optimiser state dictionaries,
+  with every tensor replaced by an index;
+* ``parameters.npz``: those tensors, as numeric arrays (read within a budget, no pickle);
+* ``normalization.npz``: ``VecNormalize``'s running statistics, with ``normalize=True``.
+
+Loading rebuilds the model from the inner loop's own settings (never from the file) and copies
+the arrays into its networks and optimisers (SB3's ``set_parameters`` with tensors we built);
+anything that does not fit raises :class:`CheckpointFormatError`. The files are committed under
+one manifest (:mod:`apprenticeship.storage`), so a kill leaves the old checkpoint or the new one.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from apprenticeship.storage import CommittedDirectory, DirectoryWriter, StoredFileError
+
+CHECKPOINT_KIND = "sb3 checkpoint"
+CHECKPOINT_FORMAT = "apprenticeship.sb3_checkpoint"
+#: The model's counters a resumed run needs to continue exactly (those SB3 defines).
+MODEL_COUNTERS = (
+    "num_timesteps",
+    "_total_timesteps",
+    "_num_timesteps_at_start",
+    "_n_updates",
+    "_n_calls",
+    "_episode_num",
+    "_current_progress_remaining",
+    "exploration_rate",
+)
+_MAX_PARAMETER_BYTES = 2**30
+
+
+class CheckpointFormatError(StoredFileError):
+    """An inner-loop checkpoint is missing, damaged or does not fit the inner loop."""
+
+
+# ---------------------------------------------------------------------- saving
+def stage_checkpoint(inner: Any, writer: DirectoryWriter, prefix: str = "") -> None:
+    """Stage ``inner``'s checkpoint files in ``writer`` under ``prefix``."""
+    arrays: dict[str, np.ndarray] = {}
+    description: dict[str, Any] = {
+        "format": CHECKPOINT_FORMAT,
+        "version": 1,
+        "calls": inner.calls,
+        "learner": inner.learner,
+        "model": None,
+    }
+    model = inner.model
+    if model is not None:
+        state_dicts, variables = model._get_torch_save_params()  # SB3's list of what to save
+        parameters = model.get_parameters()
+        description["model"] = {
+            "built_at": inner.model_built_at,
+            "counters": {
+                name: _plain(getattr(model, name))
+                for name in MODEL_COUNTERS
+                if hasattr(model, name)
+            },
+            "action_space_random": _random_state(model.action_space),
+            "state_dicts": {name: _flatten(parameters[name], arrays) for name in state_dicts},
+            "variables": {name: _flatten(_attribute(model, name), arrays) for name in variables},
+        }
+        writer.add_npz(prefix + "parameters.npz", arrays)
+    if inner.normalize:
+        observations, returns = inner.training_envs.obs_rms, inner.training_envs.ret_rms
+        writer.add_npz(
+            prefix + "normalization.npz",
+            {"obs_mean": observations.mean, "obs_var": observations.var,
+             "obs_count": np.asarray(observations.count, np.float64),
+             "ret_mean": np.asarray(returns.mean, np.float64),
+             "ret_var": np.asarray(returns.var, np.float64),
+             "ret_count": np.asarray(returns.count, np.float64)},
+        )  # fmt: skip
+    writer.add_json(prefix + "inner_loop.json", description)
+
+
+def _plain(value: Any) -> Any:
+    """A counter as a JSON number."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    return float(value)
+
+
+def _random_state(space: Any) -> Any:
+    generator = getattr(space, "_np_random", None)
+    return None if generator is None else generator.bit_generator.state
+
+
+def _attribute(model: Any, dotted: str) -> Any:
+    value = model
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value
+
+
+def _flatten(value: Any, arrays: dict[str, np.ndarray]) -> Any:
+    """``value`` (nested dicts, lists, numbers and tensors) as JSON, tensors moved to arrays."""
+    import torch
+
+    if isinstance(value, torch.Tensor):
+        key = f"t{len(arrays)}"
+        arrays[key] = value.detach().cpu().numpy().copy()
+        return {"tensor": key}
+    if isinstance(value, dict):
+        return {"dict": [[key, _flatten(item, arrays)] for key, item in value.items()]}
+    if isinstance(value, (list, tuple)):
+        kind = "list" if isinstance(value, list) else "tuple"
+        return {kind: [_flatten(item, arrays) for item in value]}
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return {"value": value}
+    raise TypeError(f"cannot store a {type(value).__name__} in a checkpoint")
+
+
+# ---------------------------------------------------------------------- loading
+def restore_checkpoint(
+    inner: Any, committed: CommittedDirectory, prefix: str = "", calls: int | None = None
+) -> None:
+    """Restore ``inner`` from the files :func:`stage_checkpoint` committed.
+
+    Raises:
+        CheckpointFormatError: naming what is missing, damaged or does not fit.
+    """
+    label = f"{committed.folder / prefix}"
+    name = prefix + "inner_loop.json"
+    if name not in committed:
+        raise CheckpointFormatError(f"{label} holds no inner-loop checkpoint ({name})")
+    description = committed.read_json(name)
+    if not isinstance(description, dict) or description.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointFormatError(f"{label}: {name} is not an {CHECKPOINT_FORMAT} file")
+    stored_calls = description.get("calls")
+    if type(stored_calls) is not int or stored_calls < 0:
+        raise CheckpointFormatError(f"{label}: the checkpoint has no valid call count ('calls')")
+    if calls is not None and stored_calls != calls:
+        raise CheckpointFormatError(
+            f"{label}: the checkpoint has {stored_calls} inner-loop calls but the saved history "
+            f"needs {calls}; the run directory is inconsistent: start the run again"
+        )
+    if description.get("learner") != inner.learner:
+        raise CheckpointFormatError(
+            f"{label}: the checkpoint is of learner {description.get('learner')!r}, not "
+            f"{inner.learner!r}"
+        )
+    model = description.get("model")
+    if model is None and stored_calls > 0 and inner.warm_start:
+        raise CheckpointFormatError(f"{label}: the checkpoint of a trained run holds no model")
+    try:
+        if model is not None:
+            _restore_model(inner, committed, prefix, model)
+        if inner.normalize:
+            _restore_normalization(inner, committed, prefix)
+    except CheckpointFormatError:
+        raise
+    except Exception as error:  # wrong structure, shapes or dtypes for this model
+        raise CheckpointFormatError(
+            f"{label}: the checkpoint does not fit this inner loop ({type(error).__name__}: "
+            f"{error})"
+        ) from error
+    inner.calls = stored_calls
+
+
+def _restore_model(inner: Any, committed: CommittedDirectory, prefix: str, model: Any) -> None:
+    if not isinstance(model, dict) or type(model.get("built_at")) is not int:
+        raise CheckpointFormatError("the checkpoint's model description is malformed")
+    arrays = committed.read_npz(prefix + "parameters.npz", budget=_MAX_PARAMETER_BYTES)
+    rebuilt = inner.new_model(model["built_at"])
+    state_dicts = {key: _unflatten(value, arrays) for key, value in model["state_dicts"].items()}
+    rebuilt.set_parameters(state_dicts, exact_match=True, device="cpu")
+    import torch
+
+    with torch.no_grad():
+        for key, value in model["variables"].items():
+            _attribute(rebuilt, key).copy_(_unflatten(value, arrays))
+    for key, value in model["counters"].items():
+        if (
+            key not in MODEL_COUNTERS
+            or isinstance(value, bool)
+            or not isinstance(value, (int, float))
+        ):
+            raise CheckpointFormatError(f"the checkpoint's counter {key!r} is not a number")
+        setattr(rebuilt, key, value)
+    state = model.get("action_space_random")
+    if state is not None:
+        rebuilt.action_space.np_random.bit_generator.state = state
+    inner.model = rebuilt
+
+
+def _unflatten(value: Any, arrays: dict[str, np.ndarray]) -> Any:
+    import torch
+
+    if not isinstance(value, dict) or len(value) != 1:
+        raise CheckpointFormatError("the checkpoint's parameter structure is malformed")
+    ((kind, content),) = value.items()
+    if kind == "tensor":
+        if content not in arrays:
+            raise CheckpointFormatError(f"parameters.npz has no array {content!r}")
+        return torch.from_numpy(np.array(arrays[content]))
+    if kind == "dict" and isinstance(content, list):
+        entries = {}
+        for pair in content:
+            if not isinstance(pair, list) or len(pair) != 2 or not isinstance(pair[0], (int, str)):
+                raise CheckpointFormatError("the checkpoint's parameter structure is malformed")
+            entries[pair[0]] = _unflatten(pair[1], arrays)
+        return entries
+    if kind in ("list", "tuple") and isinstance(content, list):
+        items = [_unflatten(item, arrays) for item in content]
+        return items if kind == "list" else tuple(items)
+    if kind == "value" and (content is None or isinstance(content, (bool, int, float, str))):
+        return content
+    raise CheckpointFormatError("the checkpoint's parameter structure is malformed")
+
+
+def _restore_normalization(inner: Any, committed: CommittedDirectory, prefix: str) -> None:
+    name = prefix + "normalization.npz"
+    if name not in committed:
+        raise CheckpointFormatError(f"a normalize=True checkpoint needs {name}")
+    stored = committed.read_npz(name)
+    envs = inner.training_envs
+    for key, statistics in (("obs", envs.obs_rms), ("ret", envs.ret_rms)):
+        mean, var = stored.get(f"{key}_mean"), stored.get(f"{key}_var")
+        count = stored.get(f"{key}_count")
+        shape = np.shape(statistics.mean)
+        if (
+            mean is None
+            or var is None
+            or count is None
+            or mean.shape != shape
+            or (var.shape != shape or count.shape != ())
+        ):
+            raise CheckpointFormatError(f"{name}: the {key} statistics have the wrong shapes")
+        if not (np.isfinite(mean).all() and np.isfinite(var).all() and (var >= 0).all()):
+            raise CheckpointFormatError(f"{name}: the {key} statistics are not finite")
+        statistics.mean, statistics.var, statistics.count = mean, var, float(count)
