@@ -6,22 +6,22 @@ from pathlib import Path
 
 import pytest
 
-from apprenticeship.algorithms.result import ApprenticeshipResult
+from apprenticeship.algorithms.result import ApprenticeshipResult, stage_result
 from apprenticeship.experiments.learn import TaskConfig, build_task, learn
 from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
 from apprenticeship.feature_expectations import feature_expectations
 from apprenticeship.inner_loops.tabular import TabularInnerLoop
 from apprenticeship.planning import policy_iteration
+from apprenticeship.storage import DirectoryWriter
 
 CONFIG = TaskConfig(size=8, macrocell=4)
 
 
 def test_resume_without_a_saved_run_says_what_is_missing(tmp_path: Path) -> None:
-    directory = RunDirectory(tmp_path, marker="inner/x.json", holding="checkpoint",
-                             save=lambda folder, partial: None)  # fmt: skip
+    directory = RunDirectory(tmp_path, holding="checkpoint", save=lambda writer, partial: None)
     with pytest.raises(ValueError, match="an earlier run's checkpoint"):
         directory.resume()
-    with pytest.raises(ValueError, match="an earlier run's result"):
+    with pytest.raises(ValueError, match="an earlier run's learn run"):
         learn(CONFIG, demonstrations=2, resume=True)
 
 
@@ -30,11 +30,11 @@ def test_a_checkpoint_after_every_iteration_and_a_resumed_run(tmp_path: Path) ->
     mu_expert = feature_expectations(mdp, policy_iteration(mdp, weights).policy)
     saved: list[int] = []
 
-    def save(folder: Path, partial: ApprenticeshipResult) -> None:
+    def save(writer: DirectoryWriter, partial: ApprenticeshipResult) -> None:
         saved.append(partial.iterations)
-        partial.save(folder)
+        stage_result(writer, partial)
 
-    directory = RunDirectory(tmp_path, marker="result.json", holding="result", save=save)
+    directory = RunDirectory(tmp_path, holding="result", save=save)
     options = {"algorithm": "projection", "scaled_eps": 0.0, "gamma": mdp.gamma, "seed": 0,
                "callback": None, "directory": directory}  # fmt: skip
     first = learn_with_checkpoints(

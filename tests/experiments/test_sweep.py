@@ -53,7 +53,7 @@ def test_store_resumes_an_interrupted_sweep(tmp_path: Path) -> None:
     # Simulate an interruption in the middle of writing the next line.
     with store.open("a") as handle:
         handle.write('{"key": "fig4/1/5/mim')
-    assert set(load_store(store)) == set(first)
+    assert {key.split("#")[0] for key in load_store(store)} == set(first)
     computed: list[str] = []
 
     def recording(parameters: dict) -> dict:  # type: ignore[type-arg]
@@ -63,7 +63,7 @@ def test_store_resumes_an_interrupted_sweep(tmp_path: Path) -> None:
     everything = run_sweep(recording, cells, store=store, executor="serial", progress=False)
     assert len(computed) == len(cells) - 5  # finished cells were not run again
     assert comparable({k: everything[k] for k in first}) == comparable(first)
-    assert set(load_store(store)) == {cell.key for cell in cells}
+    assert {key.split("#")[0] for key in load_store(store)} == {cell.key for cell in cells}
 
 
 def test_sweep_errors() -> None:

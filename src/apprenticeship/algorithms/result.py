@@ -258,7 +258,7 @@ def load_result(
             CommittedDirectory.open(folder, "result", error=ResultFormatError), max_bytes
         )
     if not (folder / "result.json").exists():
-        raise ResultFormatError(f"{folder} does not hold a saved result (no result.json)")
+        raise ResultFormatError(f"{folder} does not hold a readable result (no result.json)")
     meta = read_json(folder / "result.json", error=ResultFormatError)
     arrays = read_npz(
         folder / "arrays.npz", budget=max_bytes, error=ResultFormatError, what="result arrays file"

@@ -3,8 +3,10 @@
 A *cell* is a key and a JSON-serialisable dict of parameters (including its own seed); the cell
 function maps the parameters to a JSON-serialisable dict of results and must depend on nothing
 else, so a cell gives the same result whichever executor, process or machine runs it. Finished
-cells are appended to a JSON-lines store as they complete, so an interrupted sweep, run again
-with the same store, only computes the cells still missing. Progress over cells is shown with
+cells are appended to a JSON-lines store as they complete (one checksummed line each, keyed by
+the cell's key and a digest of all its parameters), so an interrupted sweep, run again with the
+same store, only computes the cells still missing, and a store shared by runs of other settings
+never serves a result computed under different ones. Progress over cells is shown with
 rich when it is installed and the output is a terminal.
 
 Executors:
@@ -16,6 +18,7 @@ Executors:
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -25,6 +28,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from apprenticeship.experiments.progress import progress_display
+from apprenticeship.storage import StoredFileError, atomic_write, parse_json
 
 Executor = Literal["process", "serial", "ray"]
 CellFunction = Callable[[Mapping[str, Any]], Mapping[str, Any]]
@@ -44,19 +48,60 @@ class Cell:
             raise ValueError(f"cell {self.key!r}: parameters must be JSON-serialisable") from error
 
 
+def cell_digest(cell: Cell) -> str:
+    """A digest of everything the cell depends on: its key and all its parameters."""
+    text = json.dumps({"key": cell.key, "parameters": dict(cell.parameters)}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _line_check(entry: Mapping[str, Any]) -> str:
+    body = {name: entry.get(name) for name in ("key", "digest", "result")}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
+
+
+#: The longest store line read (a cell's results are a few kilobytes).
+MAX_LINE_BYTES = 16 * 2**20
+
+
 def load_store(store: Path) -> dict[str, dict[str, Any]]:
-    """The finished cells in a JSON-lines store (a truncated last line is ignored)."""
+    """The finished cells in a JSON-lines store, by ``key#digest`` (see :func:`cell_digest`).
+
+    A torn last line (an interrupted append) is ignored: that cell runs again. Any other line
+    that is not an intact entry (damaged, deeper than the JSON depth cap, failing its
+    checksum) raises :class:`~apprenticeship.storage.StoredFileError`: the store was changed
+    after it was written, and mixing what is left with new cells would be unsafe.
+    """
     finished: dict[str, dict[str, Any]] = {}
     if not store.exists():
         return finished
-    for line in store.read_text().splitlines():
-        try:
-            entry = json.loads(line)
-        except ValueError:
-            continue  # an interrupted write: that cell runs again
-        if isinstance(entry, dict) and "key" in entry and "result" in entry:
-            finished[str(entry["key"])] = entry["result"]
+    data = store.read_bytes()
+    lines = data.split(b"\n")
+    torn = lines.pop() if lines else b""  # after the last newline: b"" unless the end is torn
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        entry = _entry(line, f"{store}, line {number}")
+        finished[f"{entry['key']}#{entry['digest']}"] = entry["result"]
+    del torn  # an interrupted append: its cell runs again
     return finished
+
+
+def _entry(line: bytes, label: str) -> dict[str, Any]:
+    if len(line) > MAX_LINE_BYTES:
+        raise StoredFileError(f"{label} is longer than {MAX_LINE_BYTES} bytes")
+    entry = parse_json(line, label)
+    if (
+        not isinstance(entry, dict)
+        or not isinstance(entry.get("key"), str)
+        or not isinstance(entry.get("digest"), str)
+        or not isinstance(entry.get("result"), dict)
+        or entry.get("check") != _line_check(entry)
+    ):
+        raise StoredFileError(
+            f"{label} is not an intact cell entry (damaged, or written by an older version); "
+            "remove that line (its cell runs again) or the whole store"
+        )
+    return entry
 
 
 def run_sweep(
@@ -87,7 +132,13 @@ def run_sweep(
     if executor not in ("process", "serial", "ray"):
         raise ValueError(f"executor must be 'process', 'serial' or 'ray', got {executor!r}")
     path = Path(store) if store is not None else None
-    results = load_store(path) if path is not None else {}
+    stored = load_store(path) if path is not None else {}
+    digests = {cell.key: cell_digest(cell) for cell in cells}
+    results = {
+        cell.key: stored[f"{cell.key}#{digests[cell.key]}"]
+        for cell in cells
+        if f"{cell.key}#{digests[cell.key]}" in stored
+    }
     pending = [cell for cell in cells if cell.key not in results]
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -97,21 +148,30 @@ def run_sweep(
         for key, result in _execute(function, pending, executor, workers, address):
             results[key] = dict(result)
             if path is not None:
-                with path.open("a") as handle:
-                    handle.write(json.dumps({"key": key, "result": results[key]}) + "\n")
+                _append(path, {"key": key, "digest": digests[key], "result": results[key]})
             bar.advance()
     return {key: results[key] for key in keys}
 
 
+def _append(path: Path, entry: dict[str, Any]) -> None:
+    """Append one checksummed line in a single write, flushed to disk."""
+    line = json.dumps({**entry, "check": _line_check(entry)}) + "\n"
+    with path.open("ab") as handle:
+        handle.write(line.encode())
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
 def _end_with_newline(path: Path) -> None:
-    """Terminate a line cut short by an interruption, so new entries start on their own line."""
+    """Terminate a line cut short by an interruption, so new entries start on their own line
+    (the torn line then reads as damaged: it is cut off instead)."""
     if path.exists() and path.stat().st_size:
         with path.open("rb") as handle:
             handle.seek(-1, os.SEEK_END)
             last = handle.read(1)
         if last != b"\n":
-            with path.open("a") as handle:
-                handle.write("\n")
+            data = path.read_bytes()
+            atomic_write(path, data[: data.rfind(b"\n") + 1])
 
 
 def _execute(

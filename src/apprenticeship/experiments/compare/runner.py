@@ -24,9 +24,10 @@ from apprenticeship.experiments.compare.summary import format_table, summarize, 
 from apprenticeship.experiments.compare.tasks import TaskSpec, build_task, task_demonstrations
 from apprenticeship.experiments.plots import plot_compare
 from apprenticeship.experiments.report import write_csv
-from apprenticeship.experiments.sweep import Cell, Executor, load_store, run_sweep
+from apprenticeship.experiments.sweep import Cell, Executor, cell_digest, load_store, run_sweep
 from apprenticeship.feature_expectations import expected_return
 from apprenticeship.mdp import StateRewards
+from apprenticeship.storage import atomic_write
 from apprenticeship.metrics import expected_value_difference, misprediction_rate
 
 
@@ -163,12 +164,12 @@ def run_compare(
         "rows": rows,
         "table": table,
         "target": target_check(table),
-        "computed": sum(cell.key not in before for cell in cells),
+        "computed": sum(f"{cell.key}#{cell_digest(cell)}" not in before for cell in cells),
         "seconds": time.perf_counter() - start,
         "settings": asdict(settings),
     }
-    (directory / "table.md").write_text(format_table(summary) + "\n")
-    (directory / "summary.json").write_text(json.dumps(summary, indent=2))
+    atomic_write(directory / "table.md", (format_table(summary) + "\n").encode())
+    atomic_write(directory / "summary.json", json.dumps(summary, indent=2).encode())
     if plots:
         with contextlib.suppress(ImportError):  # plots need the `plots` extra
             plot_compare(table, directory, labels=LABELS, dashed=BASELINES)
