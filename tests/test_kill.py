@@ -1,0 +1,92 @@
+"""Kill tests: SIGKILL ``learn --out`` and a small sweep at random moments; every directory
+left behind resumes to the uninterrupted history bit for bit, or is refused in one line."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import apprenticeship as ap
+from apprenticeship.cli import main
+
+SRC = str(Path(__file__).resolve().parent.parent / "src")
+LEARN = ["learn", "--size", "16", "--macrocell", "4", "--demonstrations", "5",
+         "--max-iterations", "25", "--scaled-eps", "1e-9", "--no-plots", "--json"]  # fmt: skip
+SWEEP = """
+import sys
+sys.path.insert(0, {tests!r})
+from experiments.test_sweep import dispatch, tiny_cells
+from apprenticeship.experiments.sweep import run_sweep
+run_sweep(dispatch, tiny_cells(), store=sys.argv[1], executor="serial", progress=False)
+"""
+
+
+def killed_run(arguments: list[str], delay: float) -> None:
+    environment = {**os.environ, "PYTHONPATH": SRC}
+    process = subprocess.Popen(arguments, env=environment, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)  # fmt: skip
+    time.sleep(delay)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+
+
+def history(result: ap.ApprenticeshipResult) -> tuple[list[float], np.ndarray, np.ndarray]:
+    probabilities = np.array([policy.probabilities for policy in result.policies])
+    return result.margins, result.feature_expectations, probabilities
+
+
+@pytest.mark.slow
+def test_killed_learn_runs_resume_exactly_or_are_refused(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main([*LEARN, "--out", str(tmp_path / "whole")]) == 0
+    capsys.readouterr()
+    reference = history(ap.ApprenticeshipResult.load(tmp_path / "whole"))
+    rng = np.random.default_rng(0)
+    outcomes = {"resumed": 0, "refused": 0}
+    for index in range(24):
+        folder = tmp_path / f"killed{index}"
+        command = [sys.executable, "-m", "apprenticeship.cli", *LEARN, "--out", str(folder)]
+        killed_run(command, float(rng.uniform(0.5, 3.5)))
+        try:
+            code = main([*LEARN, "--out", str(folder), "--resume"])
+        except SystemExit as stop:
+            code = stop.code
+        captured = capsys.readouterr()
+        if code == 0:
+            outcomes["resumed"] += 1
+            resumed = history(ap.ApprenticeshipResult.load(folder))
+            assert resumed[0] == reference[0]  # margins, bit for bit
+            np.testing.assert_array_equal(resumed[1], reference[1])
+            np.testing.assert_array_equal(resumed[2], reference[2])
+        else:
+            outcomes["refused"] += 1
+            assert code == 2 and len(captured.err.strip().splitlines()) == 1, captured.err
+            assert "resume" in captured.err
+    assert outcomes["resumed"] >= 8  # most kills fall after the first checkpoint
+
+
+@pytest.mark.slow
+def test_a_killed_sweep_completes_to_the_uninterrupted_results(tmp_path: Path) -> None:
+    from experiments.test_sweep import comparable, dispatch, tiny_cells
+
+    from apprenticeship.experiments.sweep import run_sweep
+
+    cells = tiny_cells()
+    reference = comparable(run_sweep(dispatch, cells, executor="serial", progress=False))
+    script = SWEEP.format(tests=str(Path(__file__).resolve().parent))
+    rng = np.random.default_rng(1)
+    for index in range(8):
+        store = tmp_path / f"cells{index}.jsonl"
+        killed_run([sys.executable, "-c", script, str(store)], float(rng.uniform(0.5, 3.0)))
+        finished = comparable(run_sweep(dispatch, cells, store=store, executor="serial",
+                                        progress=False))  # fmt: skip
+        assert finished == reference
+        lines = store.read_text().splitlines()
+        assert len({json.loads(line)["key"] for line in lines}) == len(cells) == len(lines)
