@@ -119,3 +119,32 @@ def test_the_progress_bar_counts_stored_and_new_cells(
         {"description": "cells", "total": 1, "completed": 0, "enabled": False, "advanced": 1},
         {"description": "fig4", "total": 4, "completed": 1, "enabled": True, "advanced": 3},
     ]
+
+
+def test_a_store_never_serves_a_cell_computed_with_other_parameters(tmp_path: Path) -> None:
+    # The same key under another seed (what reproduce --seed 7 on a seed-0 directory did).
+    store = tmp_path / "cells.jsonl"
+    first = run_sweep(dispatch, tiny_cells()[:1], store=store, executor="serial", progress=False)
+    other = [Cell(cell.key, {**cell.parameters, "seed": 7}) for cell in tiny_cells()[:1]]
+    again = run_sweep(dispatch, other, store=store, executor="serial", progress=False)
+    key = other[0].key
+    assert comparable(again)[key] == comparable(
+        run_sweep(dispatch, other, executor="serial", progress=False)
+    )[key]
+    assert comparable(again)[key] != comparable(first)[key]
+
+
+def test_a_damaged_store_line_is_refused_and_a_torn_last_line_re_run(tmp_path: Path) -> None:
+    store = tmp_path / "cells.jsonl"
+    cells = tiny_cells()[:3]
+    run_sweep(dispatch, cells, store=store, executor="serial", progress=False)
+    lines = store.read_text().splitlines()
+    store.write_text("\n".join(lines) + "\n" + lines[0][:20])  # torn last line: tolerated
+    assert len(load_store(store)) == 3
+    damaged = lines[1].replace('"result": {', '"result": {"evil": 1, ', 1)
+    store.write_text("\n".join([lines[0], damaged, lines[2]]) + "\n")
+    with pytest.raises(ValueError, match="line 2 is not an intact cell entry"):
+        run_sweep(dispatch, cells, store=store, executor="serial", progress=False)
+    store.write_text('{"a": ' + "[" * 100_000 + "]" * 100_000 + "}\n")
+    with pytest.raises(ValueError, match="line 1"):
+        load_store(store)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -262,3 +264,77 @@ def test_warm_start_resets_the_critic_but_keeps_the_actor() -> None:
     assert not policy.optimizer.state
     optimised = {id(p) for group in policy.optimizer.param_groups for p in group["params"]}
     assert optimised == {id(p) for p in policy.parameters()}
+
+
+def recommit(folder, change) -> None:  # type: ignore[no-untyped-def]
+    """Re-commit ``folder`` with ``inner/inner_loop.json`` changed by ``change`` (or removed)."""
+    import json
+
+    from apprenticeship.storage import CommittedDirectory, DirectoryWriter
+
+    committed = CommittedDirectory.open(folder, "run")
+    writer = DirectoryWriter(folder, "deep learn run")
+    for name in committed.files:
+        data = committed.read_bytes(name)
+        if name == "inner/inner_loop.json":
+            description = change(json.loads(data))
+            if description is None:
+                continue
+            data = json.dumps(description).encode()
+        writer.add_bytes(name, data)
+    writer.commit()
+
+
+@pytest.mark.slow
+def test_resume_runs_no_code_from_the_checkpoint_and_refuses_inconsistent_ones(
+    tmp_path, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    import pickle
+    import shutil
+    import zipfile
+
+    import gymnasium
+
+    from apprenticeship.cli import main
+    from apprenticeship.envs.rollouts import record_demonstrations
+
+    env = gymnasium.make("FrozenLake-v1")
+    demos = record_demonstrations(env, lambda obs: 1, 5, seed=0)
+    demos.save(tmp_path / "expert.npz")
+    out = tmp_path / "run"
+    arguments = ["learn", "--env", "FrozenLake-v1", "--demos", str(tmp_path / "expert.npz"),
+                 "--timesteps", "64", "--n-envs", "2", "--max-iterations", "1",
+                 "--evaluation-episodes", "2", "--scaled-eps", "1e-9", "--gamma", "0.95",
+                 "--out", str(out), "--json", "--no-plots"]  # fmt: skip
+    assert main(arguments) == 0
+    first = json.loads(capsys.readouterr().out)
+    # A planted SB3 zip whose `data` member would write a marker file when unpickled.
+    marker = tmp_path / "marker"
+
+    class Payload:
+        def __reduce__(self):  # type: ignore[no-untyped-def]
+            return (open, (str(marker), "w"))
+
+    with zipfile.ZipFile(out / "inner" / "model.zip", "w") as archive:
+        archive.writestr("data", pickle.dumps(Payload()))
+        archive.writestr("policy.pth", pickle.dumps(Payload()))
+    shutil.copy(out / "inner" / "model.zip", out / "model.zip")
+    assert main([*arguments, "--max-iterations", "2", "--resume"]) == 0
+    resumed = json.loads(capsys.readouterr().out)
+    assert not marker.exists() and resumed["margins"][:2] == first["margins"]
+    # A checkpoint without its call count, or with one the history does not match: refused.
+    for change, message in ((lambda d: {k: v for k, v in d.items() if k != "calls"}, "call count"),
+                            (lambda d: {**d, "calls": 7}, "has 7 inner-loop calls but the saved"),
+                            (lambda d: None, "no inner-loop checkpoint")):  # fmt: skip
+        recommit(out, change)
+        with pytest.raises(SystemExit) as stop:
+            main([*arguments, "--max-iterations", "3", "--resume"])
+        error = capsys.readouterr().err.strip()
+        assert stop.value.code == 2 and message in error and len(error.splitlines()) == 1
+    # A deleted parameters file: refused, never a fresh model.
+    assert main(arguments) == 0
+    capsys.readouterr()
+    (out / "inner" / "parameters.npz").unlink()
+    with pytest.raises(SystemExit):
+        main([*arguments, "--max-iterations", "2", "--resume"])
+    assert "parameters.npz is missing" in capsys.readouterr().err
