@@ -74,9 +74,8 @@ def test_killed_learn_runs_resume_exactly_or_are_refused(tmp_path: Path, capsys)
 
 @pytest.mark.slow
 def test_a_killed_sweep_completes_to_the_uninterrupted_results(tmp_path: Path) -> None:
-    from experiments.test_sweep import comparable, dispatch, tiny_cells
-
     from apprenticeship.experiments.sweep import run_sweep
+    from experiments.test_sweep import comparable, dispatch, tiny_cells
 
     cells = tiny_cells()
     reference = comparable(run_sweep(dispatch, cells, executor="serial", progress=False))

@@ -154,7 +154,7 @@ def test_a_small_file_declaring_gigabytes_is_refused_before_reading(tmp_path: Pa
         ap.load_demonstrations(tmp_path / "big.npz", max_bytes=2**20)
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 16 * 1024  # KiB
     (tmp_path / "bomb.npz").write_bytes(forged_bomb())
-    with pytest.raises(ap.DemonstrationFormatError, match="compression ratio|declares"):
+    with pytest.raises(ap.DemonstrationFormatError, match=r"compression ratio|declares"):
         ap.load_demonstrations(tmp_path / "bomb.npz")
 
 

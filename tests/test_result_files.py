@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import resource
 import time
@@ -20,7 +19,9 @@ from apprenticeship.storage import npz_bytes
 @pytest.fixture(scope="module")
 def saved(tmp_path_factory: pytest.TempPathFactory) -> tuple[ap.ApprenticeshipResult, Path]:
     mdp = ap.gridworld(size=8, macrocell_size=4)
-    expert = ap.policy_iteration(mdp, ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))).policy
+    expert = ap.policy_iteration(
+        mdp, ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))
+    ).policy
     result = ap.projection(ap.feature_expectations(mdp, expert), ap.TabularInnerLoop(mdp),
                            eps=0.0, max_iterations=5, seed=0)  # fmt: skip
     folder = result.save(tmp_path_factory.mktemp("result"))
@@ -63,7 +64,7 @@ def test_a_file_changed_after_the_save_is_refused(saved, tmp_path: Path) -> None
     meta, _ = parts(folder)
     meta["margins"][2] = 0.0
     (folder / "result.json").write_text(json.dumps(meta))
-    with pytest.raises(ap.ResultFormatError, match="differs from what manifest.json committed"):
+    with pytest.raises(ap.ResultFormatError, match=r"differs from what manifest.json committed"):
         ap.ApprenticeshipResult.load(folder)
 
 
@@ -72,10 +73,14 @@ def test_a_file_changed_after_the_save_is_refused(saved, tmp_path: Path) -> None
     [
         (lambda m, a: m["margins"].__setitem__(1, float("nan")), "margins\\[1\\] must be a finite"),
         (lambda m, a: m.__setitem__("algorithm", "gradient"), "unknown algorithm"),
-        (lambda m, a: a.__setitem__("mixture_weights", a["mixture_weights"] * 2),
-         "mixture_weights must be non-negative and sum to 1"),
-        (lambda m, a: a.__setitem__("policy_probabilities", a["policy_probabilities"][:0]),
-         "policy_probabilities must hold 6 tabular policies"),
+        (
+            lambda m, a: a.__setitem__("mixture_weights", a["mixture_weights"] * 2),
+            "mixture_weights must be non-negative and sum to 1",
+        ),
+        (
+            lambda m, a: a.__setitem__("policy_probabilities", a["policy_probabilities"][:0]),
+            "policy_probabilities must hold 6 tabular policies",
+        ),
         (lambda m, a: a.__setitem__("weights", a["weights"][:, :3]), "weights must be a float"),
         (lambda m, a: m.__setitem__("guarantee", 12.5), "guarantee 12.5 is not that of"),
         (lambda m, a: m.__setitem__("gamma", 1.5), "gamma must lie in"),
@@ -93,7 +98,7 @@ def test_inconsistent_results_are_refused(saved, tmp_path: Path, change, match) 
 
 def test_a_small_arrays_file_cannot_ask_for_more_than_the_budget(saved, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     folder = copy(saved[1], tmp_path / "r")
-    meta, arrays = parts(folder)
+    _, arrays = parts(folder)
     arrays["policy_probabilities"] = np.zeros((6, 2**10, 2**9))  # 25 MiB of zeros, 25 kB zipped
     rewrite(folder, arrays=arrays)
     assert (folder / "arrays.npz").stat().st_size < 100_000
@@ -152,7 +157,7 @@ def check_case(folder: Path) -> str:
 
 def run_fuzz(saved_folder: Path, tmp_path: Path, cases: int, seed: int) -> dict[str, int]:
     rng = np.random.default_rng(seed)
-    meta, arrays = parts(saved_folder)
+    meta, _ = parts(saved_folder)
     files = {name: (saved_folder / name).read_bytes() for name in ("result.json", "arrays.npz")}
     counts = {"loaded": 0, "refused": 0}
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -193,8 +198,11 @@ def test_every_loaded_fuzz_case_is_consistent(saved, tmp_path: Path) -> None:  #
             result = ap.ApprenticeshipResult.load(folder)
         except ValueError:
             continue
-        assert np.isfinite(result.margins).all() and result.algorithm in ("projection",
-                                                                          "max_margin", "mwal")
+        assert np.isfinite(result.margins).all() and result.algorithm in (
+            "projection",
+            "max_margin",
+            "mwal",
+        )
         assert len(result.policies) == len(result.history)
         assert abs(result.mixture_weights.sum() - 1) < 1e-6
 

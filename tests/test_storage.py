@@ -41,8 +41,10 @@ def zipped(members: dict[str, bytes]) -> bytes:
 
 
 def test_round_trip_of_every_allowed_kind() -> None:
-    arrays = {"f": np.arange(6.0).reshape(2, 3), "F": np.asfortranarray(np.arange(6).reshape(2, 3)),
-              "b": np.array([True, False]), "s": np.array("text"), "e": np.zeros((0, 4))}  # fmt: skip
+    arrays = {"f": np.arange(6.0).reshape(2, 3),
+              "F": np.asfortranarray(np.arange(6).reshape(2, 3)),
+              "b": np.array([True, False]), "s": np.array("text"),
+              "e": np.zeros((0, 4))}  # fmt: skip
     loaded = read_npz(io.BytesIO(npz_bytes(arrays)), label="x")
     assert loaded.keys() == arrays.keys()
     for key, array in arrays.items():
@@ -94,7 +96,7 @@ def test_a_member_claiming_more_than_deflate_can_expand_is_refused() -> None:
 
 
 def test_json_nesting_is_capped_without_recursion_errors() -> None:
-    with pytest.raises(StoredFileError, match="not valid JSON|deeper"):
+    with pytest.raises(StoredFileError, match=r"not valid JSON|deeper"):
         parse_json("[" * 100_000 + "]" * 100_000, "deep")
     with pytest.raises(StoredFileError, match="deeper than 64"):
         parse_json("[" * 70 + "]" * 70, "deep")
@@ -133,7 +135,7 @@ def test_a_reader_sees_the_old_set_or_the_new_one(tmp_path: Path, monkeypatch) -
 def test_a_file_changed_after_its_commit_is_refused(tmp_path: Path) -> None:
     commit(tmp_path, 1)
     (tmp_path / "a.json").write_text('{"value": 9}')
-    with pytest.raises(StoredFileError, match="differs from what manifest.json committed"):
+    with pytest.raises(StoredFileError, match=r"differs from what manifest.json committed"):
         CommittedDirectory.open(tmp_path, "test").read_json("a.json")
-    with pytest.raises(StoredFileError, match="no manifest.json"):
+    with pytest.raises(StoredFileError, match=r"no manifest.json"):
         CommittedDirectory.open(tmp_path / "sub", "test")

@@ -93,7 +93,8 @@ def npz_bytes(arrays: Mapping[str, np.ndarray], *, compress: bool = True) -> byt
         if np.asarray(array).dtype.hasobject:
             raise ValueError(f"array {name!r} holds Python objects; only numeric arrays are stored")
     buffer = io.BytesIO()
-    (np.savez_compressed if compress else np.savez)(buffer, **arrays)  # type: ignore[operator]
+    save = np.savez_compressed if compress else np.savez
+    save(buffer, **arrays)  # type: ignore[arg-type]
     return buffer.getvalue()
 
 
@@ -414,7 +415,8 @@ def _read_member(
     """Read one member once, straight into its array (chunked; the zip's CRC is checked)."""
     shape, fortran, dtype, offset = header
     array = np.empty(shape, dtype=dtype, order="F" if fortran else "C")
-    view = memoryview(array.reshape(-1, order="A").view(np.uint8)) if array.size else None
+    flat: Any = array.reshape(-1, order="A").view(np.uint8)
+    view = memoryview(flat) if array.size else None
     with archive.open(info) as handle:
         handle.read(offset)
         position = 0

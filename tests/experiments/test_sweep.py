@@ -128,9 +128,10 @@ def test_a_store_never_serves_a_cell_computed_with_other_parameters(tmp_path: Pa
     other = [Cell(cell.key, {**cell.parameters, "seed": 7}) for cell in tiny_cells()[:1]]
     again = run_sweep(dispatch, other, store=store, executor="serial", progress=False)
     key = other[0].key
-    assert comparable(again)[key] == comparable(
-        run_sweep(dispatch, other, executor="serial", progress=False)
-    )[key]
+    assert (
+        comparable(again)[key]
+        == comparable(run_sweep(dispatch, other, executor="serial", progress=False))[key]
+    )
     assert comparable(again)[key] != comparable(first)[key]
 
 

@@ -108,7 +108,9 @@ def test_learn_command_on_a_gymnasium_environment(tmp_path, capsys) -> None:  # 
     summary = json.loads(capsys.readouterr().out)
     assert summary["iterations"] == 2 and summary["environment_steps"] == 256
     assert summary["features"] == 16 and summary["demonstrations"] == 20
-    assert (out / "inner" / "parameters.npz").stat().st_size > 0 and not (out / "model.zip").exists()
+    assert (out / "inner" / "parameters.npz").stat().st_size > 0 and not (
+        out / "model.zip"
+    ).exists()
     assert (out / "margins.png").exists()  # plots of the run
     assert len(ap.ApprenticeshipResult.load(out).margins) == 3
     # Resume the saved run to 3 iterations: its first ones are kept, one more is added.

@@ -27,8 +27,8 @@ from apprenticeship.experiments.report import write_csv
 from apprenticeship.experiments.sweep import Cell, Executor, cell_digest, load_store, run_sweep
 from apprenticeship.feature_expectations import expected_return
 from apprenticeship.mdp import StateRewards
-from apprenticeship.storage import atomic_write
 from apprenticeship.metrics import expected_value_difference, misprediction_rate
+from apprenticeship.storage import atomic_write
 
 
 def compare_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
