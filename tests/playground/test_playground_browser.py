@@ -2,7 +2,8 @@
 
 The test demonstrates a trajectory by key presses, runs five projection iterations, checks the
 page's margins against the library's (to the four decimals shown) and that they decrease,
-measures the animation's frame rate and saves the screenshots the README shows. Without
+measures the animation's frame rate and takes the screenshots the README shows
+(``PLAYGROUND_UPDATE_FIGURES=1`` writes them to docs/figures). Without
 ``/usr/bin/chromium`` or Playwright it is skipped locally and fails on CI (``CI=true``), where
 ``.ci/run`` installs both.
 """
@@ -34,8 +35,15 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-FIGURES = Path(__file__).resolve().parents[2] / "docs" / "figures"
+#: The README's screenshots are refreshed only on request (``PLAYGROUND_UPDATE_FIGURES=1``), so
+#: that a test run leaves the checkout as it was; otherwise they go to pytest's temporary folder.
+DOC_FIGURES = Path(__file__).resolve().parents[2] / "docs" / "figures"
+UPDATE_FIGURES = os.environ.get("PLAYGROUND_UPDATE_FIGURES") == "1"
 ON_CI = os.environ.get("CI", "").lower() == "true"
+
+
+def _figures(tmp_path: Path) -> Path:
+    return DOC_FIGURES if UPDATE_FIGURES else tmp_path
 
 
 def _missing(reason: str) -> None:
@@ -163,11 +171,11 @@ def test_demonstrate_learn_and_animate(page: Page, server: str, tmp_path: Path) 
     stats = page.evaluate("window.playground.animation")
     print(f"animation: {stats['fps']:.1f} frames per second over {stats['frames']} frames")
     assert stats["fps"] >= 20
-    FIGURES.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(FIGURES / "playground.png"))
+    _figures(tmp_path).mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(_figures(tmp_path) / "playground.png"))
 
 
-def test_worked_example_shows_the_seed_margins(page: Page) -> None:
+def test_worked_example_shows_the_seed_margins(page: Page, tmp_path: Path) -> None:
     page.click("#tab-worked")
     page.wait_for_function("document.querySelectorAll('#worked-table tbody tr').length === 3")
     margins = page.locator("#worked-table td.margin").all_inner_texts()
@@ -188,7 +196,7 @@ def test_worked_example_shows_the_seed_margins(page: Page) -> None:
     )
     # Iteration 1 shows the segment, the orthogonal projection, w and the margin.
     assert page.inner_text("#worked-iter") == "iteration 1 of 2"
-    page.screenshot(path=str(FIGURES / "playground_worked.png"))
+    page.screenshot(path=str(_figures(tmp_path) / "playground_worked.png"))
     assert np.isclose(float(margins[-1]), 0.0943)
 
     # Drag mu_E from (0.8, 0.6) to about (0.6, 0.75): the server recomputes with the library.
