@@ -42,7 +42,8 @@ def test_the_three_transition_layouts_give_one_stacked_matrix() -> None:
     rows = stacked.toarray().reshape(5, 3, 5)  # [state, action, next state]
     np.testing.assert_allclose(rows.transpose(1, 0, 2), dense, rtol=1e-14)
     np.testing.assert_allclose(per_action.toarray(), stacked.toarray(), rtol=1e-14)
-    np.testing.assert_array_equal(again.toarray(), stacked.toarray())
+    # Re-validating rescales a copy (the caller's matrix is never changed), within an ulp.
+    np.testing.assert_allclose(again.toarray(), stacked.toarray(), rtol=1e-15)
 
 
 def test_average_over_actions_is_the_dense_policy_matrix() -> None:

@@ -7,6 +7,7 @@ with it and how to fix it. All checks are O(size of the input); none builds dens
 from __future__ import annotations
 
 import numbers
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -14,6 +15,11 @@ import numpy.typing as npt
 #: Absolute tolerance on ``sum(row) - 1`` for probability vectors (transition rows, policy rows,
 #: initial distributions, mixture weights). Inputs within it are rescaled to sum to 1 exactly.
 PROBABILITY_ATOL = 1e-6
+
+#: Largest magnitude accepted where squares and dot products are formed (feature expectations in
+#: the outer-loop steps and the hull projection): ``(1e150)^2 = 1e300`` leaves room for sums over
+#: millions of features before float64 (max ~1.8e308) overflows.
+SQUARE_SAFE_MAGNITUDE = 1e150
 
 #: Slack allowed on feature bounds (``0 <= phi <= 1`` and ``||phi(s)||_2 <= 1``) for round-off.
 FEATURE_ATOL = 1e-9
@@ -100,17 +106,75 @@ def check_finite(array: npt.NDArray[np.floating], name: str) -> None:
         first = np.unravel_index(int(np.argmax(bad)), array.shape) if array.ndim else ()
         index = tuple(int(i) for i in first)
         raise ValueError(
-            f"{name} contains NaN or infinite values (first at index {index}); "
-            "replace or drop them before building the model"
+            f"{name} contains NaN or infinite values (first at index {index}); replace or drop them"
+        )
+
+
+def check_real_dtype(array: Any, name: str) -> None:
+    """Raise unless ``array`` (a numpy array or scipy sparse matrix) holds real numbers (bool,
+    integer or float).
+
+    NumPy would otherwise parse strings (``"0.5"``) and silently drop imaginary parts.
+    """
+    dtype = np.dtype(array.dtype)
+    if dtype.kind not in "biuf":
+        raise ValueError(
+            f"{name} must hold real numbers (bool, integer or float), got dtype {dtype} "
+            f"({_KIND_NAMES.get(dtype.kind, 'non-numeric')}); convert the values to float first"
+        )
+
+
+_KIND_NAMES = {
+    "c": "complex numbers",
+    "U": "strings",
+    "S": "bytes",
+    "O": "Python objects",
+    "M": "dates",
+    "m": "time deltas",
+    "V": "raw records",
+}
+
+
+def as_real_array(values: object, name: str, *, copy: bool = False) -> np.ndarray:
+    """Convert to a float64 array, refusing strings, complex numbers and other non-reals.
+
+    An object array (e.g. a ragged or mixed list) is accepted only when every entry is a real
+    number. ``copy=True`` always returns a new array (never a view of the caller's data).
+    """
+    try:
+        raw = np.asarray(values)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be an array of numbers: {error}") from error
+    if raw.dtype.kind == "O":
+        missing = object()
+        bad = next((item for item in raw.ravel() if not isinstance(item, numbers.Real)), missing)
+        if bad is not missing:
+            raise ValueError(
+                f"{name} must hold real numbers only, got {type(bad).__name__} {bad!r}; convert "
+                "the values to float first"
+            )
+    else:
+        check_real_dtype(raw, name)
+    try:
+        return np.array(raw, dtype=np.float64) if copy else raw.astype(np.float64, copy=False)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be an array of numbers: {error}") from error
+
+
+def check_squarable(array: np.ndarray, name: str) -> None:
+    """Raise if ``array`` is too large in magnitude to square and sum in float64."""
+    largest = float(np.abs(array).max()) if array.size else 0.0
+    if largest > SQUARE_SAFE_MAGNITUDE:
+        raise ValueError(
+            f"{name} has an entry of magnitude {largest:.3g}, above {SQUARE_SAFE_MAGNITUDE:g}: "
+            "its squares overflow float64; rescale the inputs (feature expectations are at most "
+            "1 / (1 - gamma) for features in [0, 1])"
         )
 
 
 def as_float_vector(values: npt.ArrayLike, name: str, length: int | None = None) -> np.ndarray:
     """Convert to a finite 1-D float64 array, optionally of a given length."""
-    try:
-        array = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{name} must be a 1-D array of numbers: {error}") from error
+    array = as_real_array(values, name)
     if array.ndim != 1:
         raise ValueError(f"{name} must be 1-D, got shape {array.shape}; flatten it or pass one row")
     if length is not None and array.shape[0] != length:

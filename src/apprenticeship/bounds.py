@@ -17,6 +17,7 @@ the scaled axis of the paper's plots).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 from apprenticeship._validation import check_gamma, check_positive_int, check_real
@@ -34,8 +35,10 @@ def iteration_bound(n_features: int, gamma: float, eps: float) -> float:
     k = check_positive_int(n_features, "n_features")
     gamma = check_gamma(gamma)
     eps = check_real(eps, "eps", minimum=0, strict=True)
-    ratio = k / ((1.0 - gamma) * eps)
-    return k / ((1.0 - gamma) ** 2 * eps**2) * max(math.log(ratio), 1.0)
+    scaled = (1.0 - gamma) * eps
+    if scaled * scaled == 0.0:
+        return math.inf  # (1 - gamma) eps underflows: the bound exceeds float64's range
+    return k / scaled**2 * max(math.log(k / scaled), 1.0)
 
 
 def sample_bound(n_features: int, gamma: float, eps: float, delta: float) -> int:
@@ -49,9 +52,14 @@ def sample_bound(n_features: int, gamma: float, eps: float, delta: float) -> int
     k = check_positive_int(n_features, "n_features")
     gamma = check_gamma(gamma)
     eps = check_real(eps, "eps", minimum=0, strict=True)
-    if not 0 < delta < 1:
-        raise ValueError(f"delta must lie in (0, 1), got {delta}")
-    return math.ceil(2 * k / (eps * (1.0 - gamma)) ** 2 * math.log(2 * k / delta))
+    delta = _check_delta(delta)
+    scaled = (eps * (1.0 - gamma)) ** 2
+    count = 2 * k / scaled * math.log(2 * k / delta) if scaled > 0 else math.inf
+    if not math.isfinite(count):
+        raise ValueError(
+            f"eps = {eps:g} is too small: the sample count overflows float64; ask for a larger eps"
+        )
+    return math.ceil(count)
 
 
 def achieved_accuracy(n_features: int, gamma: float, n_trajectories: int, delta: float) -> float:
@@ -60,8 +68,7 @@ def achieved_accuracy(n_features: int, gamma: float, n_trajectories: int, delta:
     k = check_positive_int(n_features, "n_features")
     gamma = check_gamma(gamma)
     m = check_positive_int(n_trajectories, "n_trajectories")
-    if not 0 < delta < 1:
-        raise ValueError(f"delta must lie in (0, 1), got {delta}")
+    delta = _check_delta(delta)
     return math.sqrt(2 * k * math.log(2 * k / delta) / m) / (1.0 - gamma)
 
 
@@ -89,3 +96,13 @@ def bounds(n_features: int, gamma: float, eps: float, delta: float = 0.05) -> Bo
         trajectories=sample_bound(n_features, gamma, eps, delta),
         horizon=truncation_horizon(gamma, eps),
     )
+
+
+def _check_delta(delta: object) -> float:
+    """A failure probability in the open interval ``(0, 1)``."""
+    valid = isinstance(delta, numbers.Real) and not isinstance(delta, bool)
+    if not (valid and 0 < float(delta) < 1):  # type: ignore[arg-type]
+        raise ValueError(
+            f"delta must lie in (0, 1) (a failure probability, e.g. 0.05), got {delta!r}"
+        )
+    return float(delta)  # type: ignore[arg-type]

@@ -90,13 +90,9 @@ def _minari_root(root: str | os.PathLike[str] | None) -> Iterator[None]:
 
 
 def _import_minari() -> Any:
-    try:
-        import minari
-    except ImportError as error:  # pragma: no cover - depends on the installation
-        raise ImportError(
-            "Minari import/export needs the minari extra: pip install 'apprenticeship[minari]'"
-        ) from error
-    return minari
+    from apprenticeship._extras import require_extra
+
+    return require_extra("minari", "Minari import/export")
 
 
 def save_minari(

@@ -11,6 +11,7 @@ import numpy.typing as npt
 from apprenticeship._validation import (
     PROBABILITY_ATOL,
     as_distribution,
+    as_real_array,
     check_finite,
     check_positive_int,
     check_probability_rows,
@@ -35,12 +36,7 @@ class TabularPolicy:
     """
 
     def __init__(self, probabilities: npt.ArrayLike) -> None:
-        try:
-            table = np.array(probabilities, dtype=np.float64)
-        except (TypeError, ValueError) as error:
-            raise ValueError(
-                f"policy probabilities must be a numeric (S, A) array: {error}"
-            ) from error
+        table = as_real_array(probabilities, "policy probabilities", copy=True)
         if table.ndim != 2 or 0 in table.shape:
             raise ValueError(
                 f"policy probabilities must have shape (S, A) with S, A >= 1, got {table.shape}"
@@ -160,7 +156,7 @@ class MixturePolicy:
                     f"mixture component {index} has shape {(policy.n_states, policy.n_actions)}, "
                     f"component 0 has {shape}; all components must share the MDP's (S, A)"
                 )
-        clipped = np.asarray(weights, dtype=np.float64)
+        clipped = as_real_array(weights, "mixture weights lambda")
         if clipped.ndim == 1 and clipped.size == len(components):
             # Solver output may carry round-off negatives such as -1e-17.
             clipped = np.where((clipped < 0) & (clipped > -PROBABILITY_ATOL), 0.0, clipped)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import as_float_vector, check_finite
+from apprenticeship._validation import as_float_vector, as_real_array, check_finite
 from apprenticeship.tabular_features import TabularFeatures
 
 
@@ -105,13 +105,7 @@ def resolve_reward(reward: RewardLike, features: TabularFeatures) -> np.ndarray:
         return state_action_rewards(reward.values, n_states, n_actions)
     if isinstance(reward, FeatureWeights):
         return features.weighted(as_float_vector(reward.weights, "feature weights w", n_features))
-    try:
-        array = np.asarray(reward, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise ValueError(
-            f"reward must be a numeric array (state rewards, state-action rewards or feature "
-            f"weights): {error}"
-        ) from error
+    array = as_real_array(reward, "reward (state rewards, state-action rewards or feature weights)")
     if array.ndim == 2:
         return state_action_rewards(array, n_states, n_actions)
     if array.ndim != 1:
@@ -165,12 +159,7 @@ def state_action_rewards(values: npt.ArrayLike, n_states: int, n_actions: int) -
         array([[1., 2.],
                [3., 4.]])
     """
-    try:
-        array = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise ValueError(
-            f"state-action rewards must be a numeric ({n_states}, {n_actions}) array: {error}"
-        ) from error
+    array = as_real_array(values, f"state-action rewards (a ({n_states}, {n_actions}) array)")
     if array.ndim == 1 and array.shape[0] == n_states * n_actions:
         array = array.reshape(n_states, n_actions)
     if array.shape != (n_states, n_actions):

@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from apprenticeship._validation import FEATURE_ATOL, check_finite
+from apprenticeship._validation import FEATURE_ATOL, as_real_array, check_finite, check_real_dtype
 
 #: Features: a dense ``(S, k)`` array or a scipy sparse ``(S, k)`` CSR matrix (scipy is untyped,
 #: hence ``Any``).
@@ -224,19 +224,16 @@ def _validated(
     fix = "rescale them with ap.normalize_features(features)"
     n_pairs = n_states * n_actions
     if sp.issparse(features):
-        matrix = sp.csr_matrix(features, dtype=np.float64)
+        check_real_dtype(features, "features")
+        # A copy: the caller's matrix must neither be changed here nor change the model later.
+        matrix = sp.csr_matrix(features, dtype=np.float64, copy=True)
         matrix.sum_duplicates()
         values = matrix.data
         shape = matrix.shape
         row_norms_sq = np.asarray(matrix.multiply(matrix).sum(axis=1)).ravel()
         result: Features = matrix
     else:
-        try:
-            dense = np.array(features, dtype=np.float64)
-        except (TypeError, ValueError) as error:
-            raise ValueError(
-                f"features must be a numeric (S, k), (S * A, k) or (S, A, k) array: {error}"
-            ) from error
+        dense = as_real_array(features, "features", copy=True)
         if dense.ndim == 3:
             if dense.shape[:2] != (n_states, n_actions):
                 raise ValueError(
@@ -284,6 +281,9 @@ def _validated(
             f"feature vectors must have ||phi(s)||_2 <= 1, but state {row} has norm "
             f"{norm:.6g}; {fix}"
         )
+    if sp.issparse(result):
+        for array in (result.data, result.indices, result.indptr):
+            array.setflags(write=False)
     return result, state_action
 
 
@@ -313,7 +313,8 @@ def normalize_features(features: npt.ArrayLike | sp.spmatrix | sp.sparray) -> Fe
                [0.70710678, 0.70710678]])
     """
     if sp.issparse(features):
-        matrix = sp.csr_matrix(features, dtype=np.float64)
+        check_real_dtype(features, "features")
+        matrix = sp.csr_matrix(features, dtype=np.float64, copy=True)
         check_finite(matrix.data, "features")
         if matrix.data.size and matrix.data.min() < 0:
             raise ValueError(
@@ -326,7 +327,7 @@ def normalize_features(features: npt.ArrayLike | sp.spmatrix | sp.sparray) -> Fe
         norms = np.sqrt(np.asarray(scaled.multiply(scaled).sum(axis=1)).ravel())
         largest = float(norms.max()) if norms.size else 0.0
         return sp.csr_matrix(scaled / largest) if largest > 1 else scaled
-    dense = np.array(features, dtype=np.float64)
+    dense = as_real_array(features, "features", copy=True)
     if dense.ndim == 3:
         flat = normalize_features(dense.reshape(-1, dense.shape[2]))
         return np.asarray(flat).reshape(dense.shape)

@@ -18,7 +18,12 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from apprenticeship._validation import check_finite, check_probability_rows
+from apprenticeship._validation import (
+    as_real_array,
+    check_finite,
+    check_probability_rows,
+    check_real_dtype,
+)
 
 __all__ = ["as_stacked_transitions", "average_over_actions", "state_action_selector"]
 
@@ -90,7 +95,9 @@ def as_stacked_transitions(
         ((6, 3), 2)
     """
     if sp.issparse(transitions):
-        stacked = sp.csr_matrix(transitions, dtype=np.float64)
+        check_real_dtype(transitions, "transitions")
+        # A copy: validation normalises in place, and the caller's matrix must stay theirs.
+        stacked = sp.csr_matrix(transitions, dtype=np.float64, copy=True)
         n_rows, n_states = stacked.shape
         if n_states == 0 or n_rows % n_states != 0:
             raise ValueError(
@@ -99,7 +106,14 @@ def as_stacked_transitions(
             )
         n_actions = n_rows // n_states
     elif isinstance(transitions, Sequence) and transitions and sp.issparse(transitions[0]):
-        per_action = [sp.csr_matrix(matrix, dtype=np.float64) for matrix in transitions]
+        for action, matrix in enumerate(transitions):
+            if not sp.issparse(matrix):
+                raise ValueError(
+                    f"transitions[{action}] is a {type(matrix).__name__}, but transitions[0] is "
+                    "sparse; pass every action's matrix as scipy sparse (or one dense (A, S, S))"
+                )
+            check_real_dtype(matrix, f"transition matrix of action {action}")
+        per_action = [sp.csr_matrix(matrix, dtype=np.float64, copy=True) for matrix in transitions]
         n_states = per_action[0].shape[0]
         for action, matrix in enumerate(per_action):
             if matrix.shape != (n_states, n_states):
@@ -110,13 +124,7 @@ def as_stacked_transitions(
         n_actions = len(per_action)
         stacked = _interleave_actions(sp.vstack(per_action, format="csr"), n_states, n_actions)
     else:
-        try:
-            dense = np.asarray(transitions, dtype=np.float64)
-        except (TypeError, ValueError) as error:
-            raise ValueError(
-                "transitions must be a dense (A, S, S) array, a sequence of sparse (S, S) "
-                f"matrices or one sparse (S * A, S) matrix: {error}"
-            ) from error
+        dense = as_real_array(transitions, "transitions")
         if dense.ndim != 3 or dense.shape[1] != dense.shape[2]:
             raise ValueError(
                 f"dense transitions must have shape (A, S, S), got {dense.shape}; index them as "
@@ -177,3 +185,5 @@ def _validate_stochastic(stacked: sp.csr_matrix, n_actions: int) -> None:
         ),
     )
     stacked.data /= np.repeat(row_sums, np.diff(stacked.indptr))
+    for array in (stacked.data, stacked.indices, stacked.indptr):
+        array.setflags(write=False)  # the validated model's transitions are frozen

@@ -20,7 +20,8 @@ def test_plots_import_no_experiment() -> None:
         node.module or "" for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
     } | {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
          for alias in node.names}  # fmt: skip
-    assert not {name for name in imported if name.startswith("apprenticeship")}
+    allowed = {"apprenticeship._extras"}  # the optional-dependency helper, not an experiment
+    assert not {name for name in imported if name.startswith("apprenticeship")} - allowed
 
 
 def test_run_tables_of_a_saved_gridworld_run(tmp_path: Path) -> None:

@@ -23,7 +23,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import as_float_vector
+from apprenticeship._validation import as_float_vector, check_squarable
 from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
 
@@ -101,6 +101,7 @@ class UpdateRule(Protocol):
 def check_mu_expert(mu_expert: npt.ArrayLike, inner_loop: InnerLoop[Any]) -> np.ndarray:
     """``mu_E`` as a float vector with the inner loop's number of features."""
     expert = as_float_vector(mu_expert, "mu_expert")
+    check_squarable(expert, "mu_expert")
     if expert.shape[0] != inner_loop.n_features:
         raise ValueError(
             f"mu_expert has {expert.shape[0]} features but the inner loop has "

@@ -21,7 +21,7 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import SeedLike, as_generator, check_positive_int
+from apprenticeship._validation import SeedLike, as_generator, check_positive_int, check_real
 from apprenticeship.algorithms.driver import (
     Checkpoint,
     IterationCallback,
@@ -88,8 +88,7 @@ def apprenticeship_learning(
     if algorithm not in ("projection", "max_margin"):
         raise ValueError(f"algorithm must be 'projection' or 'max_margin', got {algorithm!r}")
     expert = check_mu_expert(mu_expert, inner_loop)
-    if not np.isfinite(eps) or eps < 0:
-        raise ValueError(f"eps must be a non-negative number, got {eps}")
+    eps = check_real(eps, "eps", minimum=0, wording="a non-negative number (e.g. eps=0.01)")
     max_iterations = check_positive_int(max_iterations, "max_iterations", minimum=0)
     rule_type = ProjectionRule if algorithm == "projection" else MaxMarginRule
     return run_outer_loop(

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from apprenticeship._validation import as_float_vector, as_real_array, check_finite, check_squarable
+
 
 @dataclass(frozen=True)
 class HullProjection:
@@ -38,12 +40,15 @@ def nearest_point_in_hull(
         >>> hull.point.round(6).tolist(), round(hull.distance, 12)
         ([1.0, 1.0], 0.0)
     """
-    goal = np.asarray(target, dtype=np.float64)
-    vertices = np.atleast_2d(np.asarray(points, dtype=np.float64))
-    if vertices.shape[0] == 0 or vertices.shape[1] != goal.shape[0]:
+    goal = as_float_vector(target, "target")
+    vertices = np.atleast_2d(as_real_array(points, "points"))
+    if vertices.ndim != 2 or vertices.shape[0] == 0 or vertices.shape[1] != goal.shape[0]:
         raise ValueError(
             f"points must be an (n, {goal.shape[0]}) array with n >= 1, got {vertices.shape}"
         )
+    check_finite(vertices, "points")
+    check_squarable(goal, "target")
+    check_squarable(vertices, "points")
     shifted = vertices - goal  # find the min-norm point of conv(shifted)
     weights = _wolfe(shifted, tol)
     point = weights @ vertices

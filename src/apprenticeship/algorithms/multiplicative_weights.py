@@ -138,8 +138,7 @@ def mwal_iterations(n_features: int, gamma: float, eps: float) -> int:
     """
     k = check_positive_int(n_features, "n_features")
     gamma = check_gamma(gamma)
-    if not math.isfinite(eps) or not eps > 0:
-        raise ValueError(f"eps must be a positive number (the regret in units of mu), got {eps}")
+    eps = _check_eps(eps)
     if k == 1:
         return 1
     c = eps * (1.0 - gamma) / 4.0

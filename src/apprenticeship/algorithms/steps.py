@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from apprenticeship._validation import as_float_vector, check_squarable
 from apprenticeship.algorithms.mixing import nearest_point_in_hull
 
 #: ``||mu_new - mu_bar||^2`` below this (relative to ``||mu_E||^2 + 1``) counts as no movement.
@@ -53,9 +54,9 @@ def projection_step(
         >>> step.beta, step.mu_bar.tolist(), round(step.margin, 4)
         (1.0, [0.55, 0.35], 0.3536)
     """
-    expert = np.asarray(mu_expert, dtype=np.float64)
-    current = np.asarray(mu_bar, dtype=np.float64)
-    new = np.asarray(mu_new, dtype=np.float64)
+    expert = _feature_vector(mu_expert, "mu_expert")
+    current = _feature_vector(mu_bar, "mu_bar", expert.shape[0])
+    new = _feature_vector(mu_new, "mu_new", expert.shape[0])
     direction = new - current
     denominator = float(direction @ direction)
     if denominator <= DEGENERATE_TOLERANCE * (float(expert @ expert) + 1.0):
@@ -85,8 +86,15 @@ def max_margin_step(mu_expert: npt.ArrayLike, feature_expectations: npt.ArrayLik
         >>> round(step.margin, 4), step.weights.round(4).tolist()
         (0.7211, [0.8321, 0.5547])
     """
-    expert = np.asarray(mu_expert, dtype=np.float64)
+    expert = _feature_vector(mu_expert, "mu_expert")
     hull = nearest_point_in_hull(expert, feature_expectations)
     if hull.distance <= 1e-12 * (1.0 + float(np.linalg.norm(expert))):
         return MaxMarginStep(0.0, np.zeros_like(expert), hull.weights)
     return MaxMarginStep(hull.distance, (expert - hull.point) / hull.distance, hull.weights)
+
+
+def _feature_vector(values: npt.ArrayLike, name: str, length: int | None = None) -> np.ndarray:
+    """A finite 1-D float vector small enough to square (the steps form dot products)."""
+    vector = as_float_vector(values, name, length)
+    check_squarable(vector, name)
+    return vector

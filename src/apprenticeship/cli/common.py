@@ -21,6 +21,10 @@ if TYPE_CHECKING:
     #: adds its sub-parsers to it.
     Commands: TypeAlias = argparse._SubParsersAction[argparse.ArgumentParser]
 
+#: The tabular environments of ``learn --env`` (with a known true reward); anything else is a
+#: Gymnasium id.
+TABULAR_ENVIRONMENTS = ("gridworld", "random", "frozenlake")
+
 
 def seed(text: str) -> int:
     """The ``--seed`` type: a non-negative integer (what ``numpy.random.default_rng`` takes)."""
@@ -80,6 +84,29 @@ class DeprecatedAlias(argparse.Action):
             file=sys.stderr,
         )
         setattr(namespace, self.dest, values)
+
+
+def writable_file(path: str, flag: str) -> Path:
+    """``path`` for a file a command will write, checked before any work starts: its folder
+    must exist and it must not be a folder itself."""
+    target = Path(path)
+    if target.is_dir():
+        raise ValueError(f"{flag} {path} is a directory; give a file name (e.g. {path}/out.npz)")
+    if not target.parent.is_dir():
+        raise ValueError(
+            f"{flag} {path}: the folder {target.parent} does not exist; create it first "
+            f"(mkdir -p {target.parent}) or choose another path"
+        )
+    return target
+
+
+def readable_file(path: str, flag: str) -> Path:
+    """``path`` for a file a command will read, checked before any work starts."""
+    source = Path(path)
+    if not source.is_file():
+        what = "is a directory" if source.is_dir() else "does not exist"
+        raise ValueError(f"{flag} {path} {what}; give the path of an existing file")
+    return source
 
 
 def add_json_option(parser: argparse.ArgumentParser, help: str = "print one JSON object") -> None:

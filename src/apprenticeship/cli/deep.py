@@ -11,9 +11,12 @@ import argparse
 import json
 from typing import TYPE_CHECKING
 
+from apprenticeship._extras import require_extra
 from apprenticeship.cli.common import (
+    TABULAR_ENVIRONMENTS,
     learn_run,
     print_summary,
+    readable_file,
     report_learn_run,
 )
 
@@ -63,10 +66,11 @@ def add_gymnasium_options(learn: argparse.ArgumentParser) -> None:
 def run_learn_gymnasium(args: argparse.Namespace) -> int:
     """``learn --env ENV_ID --demos FILE``: projection or max-margin with an SB3 inner loop,
     or GAIL."""
-    from apprenticeship.experiments.learn_gym import learn_gymnasium
-
     if not args.demos:
         raise ValueError(f"--env {args.env} is a Gymnasium environment: pass --demos FILE")
+    check_gymnasium_run(args)
+    from apprenticeship.experiments.learn_gym import learn_gymnasium
+
     if args.algorithm == "gail":
         return run_gail(args)
     with learn_run(args) as options:
@@ -95,6 +99,24 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
             + ")"
         ),
     )
+
+
+def check_gymnasium_run(args: argparse.Namespace) -> None:
+    """Before any work: the deep extra is installed, ``--env`` is a registered Gymnasium id
+    and ``--demos`` an existing file (and ``--out`` can be created)."""
+    gymnasium = require_extra("gymnasium", f"learn --env {args.env}")
+    require_extra("torch", f"learn --env {args.env} (the deep inner loop)", "deep")
+    require_extra("stable_baselines3", f"learn --env {args.env} (the deep inner loop)", "deep")
+    import apprenticeship.envs  # noqa: F401 - registers the package's environments
+
+    try:
+        gymnasium.spec(args.env)
+    except gymnasium.error.Error as error:
+        raise ValueError(
+            f"--env {args.env} is neither a tabular task ({', '.join(TABULAR_ENVIRONMENTS)}) nor a "
+            f"registered Gymnasium environment ({error}); check the id (e.g. CartPole-v1)"
+        ) from None
+    readable_file(args.demos, "--demos")
 
 
 def _learn_lines(summary: GymLearnSummary) -> list[str]:

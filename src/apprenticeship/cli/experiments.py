@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from apprenticeship._extras import extra_available, require_extra
 from apprenticeship.cli.common import (
     add_executor_options,
     add_json_option,
@@ -50,6 +52,7 @@ def _add_plot(commands: Commands) -> None:
 
 def run_plot(args: argparse.Namespace) -> int:
     """``apprenticeship plot DIR``: print the path of each figure written."""
+    require_extra("matplotlib", "apprenticeship plot")  # before reading the run
     from apprenticeship.experiments.learn import plot_run
 
     for path in plot_run(Path(args.directory)):
@@ -136,6 +139,13 @@ def run_reproduce_highway(args: argparse.Namespace) -> int:
     """``apprenticeship reproduce highway``: Table 1 and a GIF per style."""
     from apprenticeship.experiments.reproductions.highway import format_table, reproduce_highway
 
+    gifs = extra_available("PIL")
+    if not gifs:  # the reproduction skips its GIFs without Pillow: say so, and do not claim them
+        print(
+            "apprenticeship: warning: no GIFs: Pillow is not installed; install the 'plots' "
+            "extra: pip install 'apprenticeship[plots]'",
+            file=sys.stderr,
+        )
     out = Path(args.out)
     summary = reproduce_highway(
         out,
@@ -144,7 +154,7 @@ def run_reproduce_highway(args: argparse.Namespace) -> int:
         **executor_options(args),
         progress=not args.json,
     )
-    files = "table1.md, highway.json, a GIF per style for expert and learner"
+    files = "table1.md, highway.json" + (", a GIF per style for expert and learner" * gifs)
     return _save_report(out, summary, format_table(summary), ("highway.json", "table1.md"),
                         files, as_json=args.json)  # fmt: skip
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from typing import NoReturn
 
+from apprenticeship._extras import missing_extra
 from apprenticeship.cli import experiments, tabular
 from apprenticeship.playground import command as playground
 
@@ -23,10 +25,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one command; a ``ValueError`` from the library exits with status 2 and its message."""
+    """Run one command. A user error ends in one line on stderr and exit status 2: a
+    ``ValueError`` from the library (its message), a missing optional extra (which one to
+    install: :mod:`apprenticeship._extras`), or a file that cannot be read or written."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.handler(args))
     except ValueError as error:
-        parser.exit(2, f"apprenticeship: error: {error}\n")
+        fail(parser, str(error))
+    except ImportError as error:
+        message = missing_extra(error)
+        if message is None:
+            raise  # not a missing extra: a broken installation or a bug, keep the traceback
+        fail(parser, message)
+    except OSError as error:
+        fail(parser, os_error_message(error))
+
+
+def fail(parser: argparse.ArgumentParser, message: str) -> NoReturn:
+    """Exit with status 2 and ``message`` as one line (argparse's error format)."""
+    parser.exit(2, f"{parser.prog}: error: {' '.join(message.split())}\n")
+
+
+def os_error_message(error: OSError) -> str:
+    """A failed read or write, naming the path and what to check."""
+    path = f" {error.filename}" if error.filename is not None else ""
+    reason = error.strerror or str(error)
+    return f"cannot access{path}: {reason}; check that the path exists and is writable/readable"

@@ -13,6 +13,7 @@ import numpy as np
 
 from apprenticeship.cli import deep
 from apprenticeship.cli.common import (
+    TABULAR_ENVIRONMENTS,
     DeprecatedAlias,
     add_json_option,
     add_seed_option,
@@ -20,6 +21,7 @@ from apprenticeship.cli.common import (
     learn_run,
     print_summary,
     report_learn_run,
+    writable_file,
 )
 
 if TYPE_CHECKING:
@@ -28,9 +30,6 @@ if TYPE_CHECKING:
     from apprenticeship.experiments.progress import ProgressDisplay
     from apprenticeship.planning import PlanningCallback
 
-#: The tabular environments of ``learn --env`` (with a known true reward); anything else is a
-#: Gymnasium id.
-TABULAR_ENVIRONMENTS = ("gridworld", "random", "frozenlake")
 #: The seed's worked example: ``mu_E``, ``mu_0`` and the inner loop's responses.
 SEED_EXPERT = (0.80, 0.60)
 SEED_INITIAL = (0.20, 0.20)
@@ -74,6 +73,8 @@ def run_gridworld(args: argparse.Namespace) -> int:
     from apprenticeship.experiments.expert_report import expert_report, format_expert_report
     from apprenticeship.experiments.progress import progress_display
 
+    if args.save_demonstrations:  # before the planning, not after it
+        writable_file(args.save_demonstrations, "--save-demonstrations")
     with progress_display("planning the expert", enabled=not args.json) as display:
         report = expert_report(
             args.size,
@@ -213,6 +214,12 @@ def run_learn(args: argparse.Namespace) -> int:
         return deep.run_learn_gymnasium(args)
     if args.algorithm == "gail":
         raise ValueError("--algorithm gail needs a Gymnasium environment (--env ENV_ID --demos)")
+    if args.demos:
+        raise ValueError(
+            f"--demos is for Gymnasium environments, but --env {args.env} is a tabular task that "
+            "samples its own expert demonstrations; drop --demos (set their number with -m N), "
+            "or pass a Gymnasium id with --env"
+        )
     config = TaskConfig(
         environment=args.env, size=args.size, macrocell=args.macrocell, states=args.states,
         actions=args.actions, features=args.random_features, gamma=args.gamma, seed=args.seed,

@@ -22,14 +22,10 @@ def pyplot() -> Any:
     Raises:
         ImportError: without matplotlib (the ``plots`` extra), saying how to install it.
     """
-    try:
-        import matplotlib
-    except ImportError as error:
-        raise ImportError("plots need matplotlib: pip install 'apprenticeship[plots]'") from error
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from apprenticeship._extras import require_extra
 
-    return plt
+    require_extra("matplotlib", "plots").use("Agg")
+    return require_extra("matplotlib.pyplot", "plots")
 
 
 def save_figure(figure: Any, path: Path) -> Path:

@@ -138,10 +138,9 @@ def _execute(
 def _execute_ray(
     function: CellFunction, cells: Sequence[Cell], address: str | None
 ) -> Iterator[tuple[str, Mapping[str, Any]]]:
-    try:
-        import ray
-    except ImportError as error:
-        raise ImportError("executor='ray' needs Ray: pip install 'apprenticeship[ray]'") from error
+    from apprenticeship._extras import require_extra
+
+    ray = require_extra("ray", "executor='ray'")
     if not ray.is_initialized():
         ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
     remote = ray.remote(function)

@@ -59,20 +59,32 @@ with ``eps_t = E_{s2 ~ P(.|s_t,a_t)} V_theta(s2) - V_theta(s_{t+1})``. (Finite h
 :func:`maxent_irl` reports ``g`` (``dual_objective``) and, given demonstrations, ``L(theta)``
 (``log_likelihood``, with the learned time-indexed policy for a finite horizon).
 
-**Existence.** If ``mu_E`` lies on the boundary of the achievable feature expectations (e.g. from
-a deterministic optimal expert) the supremum of ``g`` is approached only as ``||theta|| -> inf``;
-L-BFGS then runs to ``max_iterations`` with ever more deterministic policies. A small ``l2``
-makes the maximiser exist.
+**Existence and divergence.** If ``mu_E`` lies on the boundary of the achievable feature
+expectations (e.g. from a deterministic optimal expert) the supremum of ``g`` is approached only
+as ``||theta|| -> inf``: L-BFGS then drives ``theta`` up with ever more deterministic policies
+until the gradient vanishes in round-off, and its "convergence" says nothing about ``theta``. Any
+``l2 > 0`` makes the maximiser exist (``||theta|| <= ||mu_E - mu|| / l2``). :func:`maxent_irl`
+reports such a run as ``diverged=True`` (and ``converged=False``) and warns
+(:class:`MaxEntDivergenceWarning`): the learned soft policy then gives some action a probability
+below ``exp(DIVERGENCE_LOG_PROBABILITY)`` (about ``5e-32``, the square of float64's relative
+precision): no ``mu_E`` known to float64 precision can ask for so small a probability, since it
+changes ``mu`` by far less than round-off, so ``theta`` is no longer determined by the data.
+The policy of such a run is still a usable near-deterministic policy; its ``weights`` are not a
+maximiser. The default ``l2 = 0`` is kept, because every documented example (soft or sampled
+experts, whose ``mu_E`` lies inside the achievable set) converges with it and a positive default
+would move their answers by ``l2 theta``; pass e.g. ``l2=1e-3`` for optimal experts.
 """
 
 from __future__ import annotations
 
+import functools
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import minimize
+from scipy.optimize import OptimizeResult, minimize
 
 from apprenticeship._validation import as_float_vector, check_positive_int, check_real
 from apprenticeship.demonstrations import Demonstrations
@@ -95,9 +107,11 @@ from apprenticeship.policies import TabularPolicy
 Planner = SoftPlannerName
 
 __all__ = [
+    "DIVERGENCE_LOG_PROBABILITY",
     "FTOL",
     "GRADIENT_RELATIVE_TOLERANCE",
     "PLANNING_RELATIVE_TOLERANCE",
+    "MaxEntDivergenceWarning",
     "MaxEntResult",
     "Planner",
     "SoftPlannerName",
@@ -110,6 +124,15 @@ GRADIENT_RELATIVE_TOLERANCE = 1e-8
 
 #: L-BFGS-B's relative function-decrease tolerance: tiny, so ``gtol`` decides convergence.
 FTOL = 1e-15
+
+#: A run has diverged when its soft policy gives an action a log-probability below this:
+#: ``2 log(float64 eps)``, about ``-72`` (probability ``5e-32``); see the module docstring.
+DIVERGENCE_LOG_PROBABILITY = 2.0 * float(np.log(np.finfo(np.float64).eps))
+
+
+class MaxEntDivergenceWarning(RuntimeWarning):
+    """``theta`` grew without bound: ``mu_E`` is (within round-off) on the boundary of the
+    achievable feature expectations, so ``g`` has no maximiser; pass ``l2 > 0``."""
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -133,7 +156,7 @@ class MaxEntResult:
         iterations: L-BFGS iterations.
         evaluations: objective evaluations (one soft planning and one occupancy each).
         converged: every component of the gradient at ``weights`` is at most ``gtol`` (or
-            L-BFGS-B reported success).
+            L-BFGS-B reported success), and the run did not diverge.
         message: L-BFGS-B's message.
         seconds: wall-clock time of the whole run.
         causal: the maximum causal entropy (True) or the non-causal MaxEnt 2008 model.
@@ -142,6 +165,10 @@ class MaxEntResult:
         objective_history: the maximised (regularised) objective at every evaluation.
         gradient_norm_history: the Euclidean norm of its gradient at every evaluation; the
             last entry is at the returned ``weights``.
+        diverged: ``theta`` grew without bound (the dual has no maximiser: ``mu_E`` on the
+            boundary of the achievable set, e.g. an optimal deterministic expert, with
+            ``l2 = 0``); detected by the policy's smallest log-probability falling below
+            :data:`DIVERGENCE_LOG_PROBABILITY`. ``converged`` is then False.
     """
 
     weights: np.ndarray
@@ -162,6 +189,7 @@ class MaxEntResult:
     l2: float
     objective_history: np.ndarray
     gradient_norm_history: np.ndarray
+    diverged: bool = False
 
     def __post_init__(self) -> None:
         k = np.asarray(self.weights).shape
@@ -172,6 +200,8 @@ class MaxEntResult:
             raise ValueError("objective_history and gradient_norm_history must align")
         if self.iterations < 0 or self.evaluations < 0 or self.seconds < 0:
             raise ValueError("iterations, evaluations and seconds must be non-negative")
+        if self.diverged and self.converged:
+            raise ValueError("a diverged run cannot be converged")
         for name in (
             "weights",
             "rewards",
@@ -199,6 +229,7 @@ class MaxEntResult:
         return (
             f"MaxEntResult(causal={self.causal}, horizon={self.horizon}, "
             f"iterations={self.iterations}, converged={self.converged}, "
+            f"{'diverged=True, ' if self.diverged else ''}"
             f"gap={float(np.linalg.norm(self.feature_gap)):.3g}, seconds={self.seconds:.3g})"
         )
 
@@ -266,9 +297,11 @@ def maxent_irl(
         jac=True,
         method="L-BFGS-B",
         options={"maxiter": max_iterations, "gtol": gtol, "ftol": FTOL},
+        callback=functools.partial(_stop_if_diverging, dual),
     )
     theta = np.asarray(optimum.x, dtype=np.float64)
     planning, _, gradient = dual.evaluate(theta)
+    diverged = _diverged(planning, theta, l2)
     feature_expectations = soft_feature_expectations(
         mdp, soft_occupancy_measure(mdp, planning), planning
     )
@@ -289,7 +322,7 @@ def maxent_irl(
         iterations=int(optimum.nit),
         evaluations=len(dual.objectives),
         # A line search may stop on round-off at a point that meets the criterion anyway.
-        converged=bool(optimum.success) or float(np.abs(gradient).max()) <= gtol,
+        converged=not diverged and (bool(optimum.success) or float(np.abs(gradient).max()) <= gtol),
         message=str(optimum.message),
         seconds=time.perf_counter() - start,
         causal=causal,
@@ -297,6 +330,7 @@ def maxent_irl(
         l2=l2,
         objective_history=np.array(dual.objectives),
         gradient_norm_history=np.array(dual.gradient_norms),
+        diverged=diverged,
     )
 
 
@@ -347,6 +381,32 @@ def maxent_dual(
 
 
 # ---------------------------------------------------------------------- internals
+def _stop_if_diverging(dual: MaxEntDual, intermediate_result: OptimizeResult) -> None:
+    """L-BFGS-B's callback: stop once the policy shows divergence (no point in going on, and
+    ``theta`` would otherwise grow until the planners overflow)."""
+    planning, _, _ = dual.evaluate(np.asarray(intermediate_result.x, dtype=np.float64))
+    if float(planning.log_probabilities.min()) < DIVERGENCE_LOG_PROBABILITY:
+        raise StopIteration
+
+
+def _diverged(planning: SoftPlanningResult, theta: np.ndarray, l2: float) -> bool:
+    """Whether ``theta`` ran off to infinity (module docstring); warns if so."""
+    smallest = float(planning.log_probabilities.min())
+    if smallest >= DIVERGENCE_LOG_PROBABILITY:
+        return False
+    warnings.warn(
+        MaxEntDivergenceWarning(
+            f"maxent_irl diverged: ||theta|| = {float(np.linalg.norm(theta)):.3g} and the "
+            f"learned policy gives an action probability exp({smallest:.3g}), so mu_E lies on "
+            "the boundary of the achievable feature expectations (e.g. an optimal deterministic "
+            f"expert) and the dual has no maximiser with l2 = {l2:g}; pass l2 > 0 (e.g. "
+            "l2=1e-3) for weights that mean something (the policy is still usable)"
+        ),
+        stacklevel=3,
+    )
+    return True
+
+
 def _checked_options(
     mdp: TabularMDP,
     causal: bool,

@@ -85,7 +85,19 @@ class MaxEntDual:
             solve = (
                 soft_value_iteration if self.planner == "value_iteration" else soft_policy_iteration
             )
-            planning = solve(mdp, reward, causal=self.causal, tol=tol, initial_values=self.values)
+            try:
+                planning = solve(
+                    mdp, reward, causal=self.causal, tol=tol, initial_values=self.values
+                )
+            except RuntimeError as error:  # SuperLU's "Factor is exactly singular"
+                if "singular" not in str(error).lower():
+                    raise
+                raise ValueError(
+                    f"the {'causal' if self.causal else 'non-causal'} soft Bellman system is "
+                    f"numerically singular at gamma = {mdp.gamma} (||theta|| = "
+                    f"{float(np.linalg.norm(theta)):.3g}): {error}. Use causal=True, a smaller "
+                    "gamma, planner='value_iteration', or l2 > 0 to keep theta bounded"
+                ) from error
             self.values = np.array(planning.values)
         occupancy = soft_occupancy_measure(mdp, planning, optimistic=not self.causal)
         mu = soft_feature_expectations(mdp, occupancy, planning)

@@ -50,7 +50,7 @@ import numpy.typing as npt
 import scipy.sparse as sp
 
 from apprenticeship._linear import SolveMethod, solve_discounted
-from apprenticeship._validation import as_float_vector, check_positive_int
+from apprenticeship._validation import as_float_vector, check_positive_int, check_real
 from apprenticeship.mdp import RewardLike, TabularMDP
 from apprenticeship.planning.tolerance import (
     DEFAULT_RELATIVE_TOLERANCE,
@@ -322,6 +322,8 @@ def _settings(
     evaluation_tol = EVALUATION_RELATIVE_TOLERANCE * scale
     if tie_tolerance is None:
         tie_tolerance = 1e-12 * scale + (2 * evaluation_tol if sweeps is None else 0.0)
+    else:
+        tie_tolerance = check_real(tie_tolerance, "tie_tolerance", minimum=0)
     return _Settings(rewards, sweeps, tol, evaluation_tol, tie_tolerance, max_iterations)
 
 

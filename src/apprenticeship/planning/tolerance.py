@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from apprenticeship._validation import check_real
+
 #: Default ``tol`` of the exact planners, in units of :func:`value_scale`.
 DEFAULT_RELATIVE_TOLERANCE = 1e-6
 
@@ -45,7 +47,7 @@ def value_scale(rewards: np.ndarray, gamma: float) -> float:
         (4.0, 1.0)
     """
     largest = float(np.abs(rewards).max()) if rewards.size else 0.0
-    return largest / (1.0 - gamma) if largest > 0 else 1.0
+    return _finite_scale(largest / (1.0 - gamma), largest, gamma) if largest > 0 else 1.0
 
 
 def soft_value_scale(table: np.ndarray, gamma: float) -> float:
@@ -58,7 +60,19 @@ def soft_value_scale(table: np.ndarray, gamma: float) -> float:
         1.0
     """
     largest = float(np.abs(table).max()) if table.size else 0.0
-    return (largest + float(np.log(table.shape[1]))) / (1.0 - gamma) or 1.0
+    scale = (largest + float(np.log(table.shape[1]))) / (1.0 - gamma) or 1.0
+    return _finite_scale(scale, largest, gamma)
+
+
+def _finite_scale(scale: float, largest: float, gamma: float) -> float:
+    """``scale``, or a ValueError saying the reward is too large for float64 values."""
+    if not np.isfinite(scale):
+        raise ValueError(
+            f"the reward is too large: max |R| = {largest:.6g} with gamma = {gamma} makes the "
+            "values (up to max |R| / (1 - gamma)) overflow float64; rescale the reward (e.g. "
+            "divide it by max |R|: the optimal policies do not change)"
+        )
+    return scale
 
 
 def default_tolerance(tol: float | None, relative: float, scale: float) -> float:
@@ -69,10 +83,9 @@ def default_tolerance(tol: float | None, relative: float, scale: float) -> float
         >>> default_tolerance(None, 0.25, 4.0), default_tolerance(0.5, 0.25, 4.0)
         (1.0, 0.5)
     """
-    value = relative * scale if tol is None else float(tol)
-    if not np.isfinite(value) or value <= 0:
-        raise ValueError(f"tol must be a positive number, got {value}")
-    return value
+    if tol is None:
+        return relative * scale
+    return check_real(tol, "tol", minimum=0, strict=True)
 
 
 @dataclass(frozen=True)

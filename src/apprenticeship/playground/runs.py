@@ -246,7 +246,7 @@ class Run:
             event = self.presenter.maxent_iteration(iteration, fitted, seconds)
             event["lbfgs_iterations"] = lbfgs_iterations
             self._publish(event)
-            if fitted.converged:
+            if fitted.converged or fitted.diverged:
                 break
             self._gate()
         assert fitted is not None
