@@ -218,3 +218,44 @@ def test_the_steps_keep_the_seeds_worked_numbers() -> None:
 def test_the_steps_refuse_mismatched_lengths() -> None:
     with pytest.raises(ValueError, match="mu_bar must have length 2"):
         ap.projection_step([0.8, 0.6], [0.2, 0.2, 0.1], [0.55, 0.35])
+
+
+# ---------------------------------------------------------------------- indices and flags
+def test_negative_or_fractional_indices_are_refused_not_wrapped() -> None:
+    mdp = ap.gridworld(size=4, macrocell_size=2, gamma=0.9)
+    # numpy would read -1 as the last state, and 1.7 as 1: both silently wrong before.
+    with pytest.raises(ValueError, match=r"states must lie in \[0, 16\)"):
+        mdp.features_of([0, -1])
+    with pytest.raises(ValueError, match="whole-number indices"):
+        mdp.features_of([0.0, 1.7])
+    np.testing.assert_array_equal(mdp.features_of([0.0, 5.0]), mdp.features_of([0, 5]))
+    with pytest.raises(ValueError, match=r"actions must lie in \[0, 4\)"):
+        mdp.transitions_for_actions(np.full(mdp.n_states, -1))
+    with pytest.raises(ValueError, match="action must be an integer"):
+        mdp.transition_matrix("0")  # type: ignore[arg-type]
+    policy = ap.TabularPolicy.uniform(mdp.n_states, mdp.n_actions)
+    with pytest.raises(ValueError, match=r"states must lie in \[0, 16\)"):
+        policy.sample_actions([16], np.random.default_rng(0))
+
+
+def test_an_occupancy_of_strings_or_nan_is_refused() -> None:
+    mdp = ap.gridworld(size=4, macrocell_size=2, gamma=0.9)
+    with pytest.raises(ValueError, match="occupancy must hold real numbers"):
+        mdp.expected_features(np.full(mdp.n_states, "1"))
+    with pytest.raises(ValueError, match="occupancy contains NaN"):
+        mdp.expected_features(np.full(mdp.n_states, np.nan))
+
+
+def test_soft_planning_needs_a_boolean_causal() -> None:
+    mdp = ap.gridworld(size=4, macrocell_size=2, gamma=0.9)
+    with pytest.raises(ValueError, match="causal must be True"):
+        soft_value_iteration(mdp, np.ones(mdp.n_states), causal="no")  # type: ignore[arg-type]
+
+
+def test_the_outer_loop_checks_a_given_gamma_and_the_hull_tol() -> None:
+    mdp = ap.gridworld(size=4, macrocell_size=2, gamma=0.9)
+    mu = np.full(mdp.n_features, 0.5)
+    with pytest.raises(ValueError, match="gamma must"):
+        ap.projection(mu, ap.TabularInnerLoop(mdp), eps=0.1, gamma="0.9")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="tol must be a positive number"):
+        ap.nearest_point_in_hull([0.8, 0.6], [[0.2, 0.2]], tol=-1.0)

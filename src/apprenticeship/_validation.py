@@ -161,6 +161,26 @@ def as_real_array(values: object, name: str, *, copy: bool = False) -> np.ndarra
         raise ValueError(f"{name} must be an array of numbers: {error}") from error
 
 
+def as_index_array(values: object, name: str, size: int) -> np.ndarray:
+    """Validate indices into ``range(size)`` (states or actions) as an int64 array.
+
+    Integers, or floats holding whole numbers (e.g. tabular observations stored as float), are
+    accepted; fractions, negatives (which numpy would silently wrap around) and indices
+    ``>= size`` are refused.
+    """
+    raw = np.asarray(values)
+    if raw.dtype.kind not in "iuf" or (raw.dtype.kind == "f" and not np.isfinite(raw).all()):
+        raise ValueError(f"{name} must be integer indices in [0, {size}), got dtype {raw.dtype}")
+    index = raw.astype(np.int64)
+    if raw.dtype.kind == "f" and not np.array_equal(index, raw):
+        raise ValueError(f"{name} must be whole-number indices in [0, {size}), got fractions")
+    if index.size and (int(index.min()) < 0 or int(index.max()) >= size):
+        raise ValueError(
+            f"{name} must lie in [0, {size}), got values in [{index.min()}, {index.max()}]"
+        )
+    return index
+
+
 def check_squarable(array: np.ndarray, name: str) -> None:
     """Raise if ``array`` is too large in magnitude to square and sum in float64."""
     largest = float(np.abs(array).max()) if array.size else 0.0

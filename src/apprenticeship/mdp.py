@@ -32,7 +32,12 @@ import numpy.typing as npt
 import scipy.sparse as sp
 
 from apprenticeship import rewards as _rewards
-from apprenticeship._validation import as_distribution, check_gamma
+from apprenticeship._validation import (
+    as_distribution,
+    as_index_array,
+    check_gamma,
+    check_positive_int,
+)
 from apprenticeship.rewards import FeatureWeights, RewardLike, StateActionRewards, StateRewards
 from apprenticeship.tabular_features import Features, TabularFeatures, normalize_features
 from apprenticeship.transitions import as_stacked_transitions, average_over_actions
@@ -150,9 +155,10 @@ class TabularMDP:
 
     def transition_matrix(self, action: int) -> sp.csr_matrix:
         """``P(. | ., action)`` as an ``S x S`` CSR matrix."""
-        if not 0 <= action < self.n_actions:
+        index = check_positive_int(action, "action", minimum=0)
+        if index >= self.n_actions:
             raise ValueError(f"action must be in [0, {self.n_actions}), got {action}")
-        return self._transitions[action :: self.n_actions]
+        return self._transitions[index :: self.n_actions]
 
     def policy_transition_matrix(self, policy: TabularPolicy) -> sp.csr_matrix:
         """``P_pi(s, s2) = sum_a pi(a | s) P(s2 | s, a)`` as an ``S x S`` CSR matrix (O(nnz))."""
@@ -164,7 +170,7 @@ class TabularMDP:
 
     def transitions_for_actions(self, actions: npt.ArrayLike) -> sp.csr_matrix:
         """``P(. | s, actions[s])`` for a deterministic action per state, as an ``S x S`` CSR."""
-        chosen = np.asarray(actions, dtype=np.int64)
+        chosen = as_index_array(actions, "actions", self.n_actions)
         if chosen.shape != (self.n_states,):
             raise ValueError(f"actions must have shape ({self.n_states},), got {chosen.shape}")
         rows = np.arange(self.n_states, dtype=np.int64) * self.n_actions + chosen

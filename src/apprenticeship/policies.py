@@ -11,6 +11,7 @@ import numpy.typing as npt
 from apprenticeship._validation import (
     PROBABILITY_ATOL,
     as_distribution,
+    as_index_array,
     as_real_array,
     check_finite,
     check_positive_int,
@@ -103,7 +104,7 @@ class TabularPolicy:
 
     def sample_actions(self, states: npt.ArrayLike, rng: np.random.Generator) -> np.ndarray:
         """Draw one action for each state in ``states`` (vectorised inverse-CDF sampling)."""
-        index = np.asarray(states, dtype=np.int64)
+        index = as_index_array(states, "states", self.n_states)
         actions = self.deterministic_actions
         if actions is not None:
             return np.asarray(actions[index], dtype=np.int64)

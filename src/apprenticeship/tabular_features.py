@@ -27,7 +27,13 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from apprenticeship._validation import FEATURE_ATOL, as_real_array, check_finite, check_real_dtype
+from apprenticeship._validation import (
+    FEATURE_ATOL,
+    as_index_array,
+    as_real_array,
+    check_finite,
+    check_real_dtype,
+)
 
 #: Features: a dense ``(S, k)`` array or a scipy sparse ``(S, k)`` CSR matrix (scipy is untyped,
 #: hence ``Any``).
@@ -112,30 +118,20 @@ class TabularFeatures:
         Returns:
             The feature rows, shape ``(n, k)``.
         """
-        index = np.asarray(states, dtype=np.int64)
+        index = as_index_array(states, "states", self.n_states)
         if actions is not None or self.state_action:
             if actions is None:
                 raise ValueError(
                     "this MDP has state-action features phi(s, a); pass actions=... as well "
                     "as states to features_of"
                 )
-            chosen = np.asarray(actions, dtype=np.int64)
+            chosen = as_index_array(actions, "actions", self.n_actions)
             if chosen.shape != index.shape:
                 raise ValueError(
                     f"states and actions must have the same shape, got {index.shape} and "
                     f"{chosen.shape}"
                 )
-            if chosen.size and (chosen.min() < 0 or chosen.max() >= self.n_actions):
-                raise ValueError(
-                    f"actions must lie in [0, {self.n_actions}), got "
-                    f"[{chosen.min()}, {chosen.max()}]"
-                )
             if self.state_action:
-                if index.size and (index.min() < 0 or index.max() >= self.n_states):
-                    raise ValueError(
-                        f"states must lie in [0, {self.n_states}), got "
-                        f"[{index.min()}, {index.max()}]"
-                    )
                 index = index * self.n_actions + chosen
         rows = self.matrix[index]
         return rows.toarray() if sp.issparse(rows) else np.asarray(rows)
@@ -154,7 +150,8 @@ class TabularFeatures:
         Returns:
             The weighted feature sum, shape ``(k,)``.
         """
-        weights = np.asarray(occupancy, dtype=np.float64)
+        weights = as_real_array(occupancy, "occupancy")
+        check_finite(weights, "occupancy")
         n_states, n_actions = self.n_states, self.n_actions
         if weights.shape == (n_states, n_actions):
             if self.state_action:

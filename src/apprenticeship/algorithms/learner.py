@@ -21,7 +21,13 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import SeedLike, as_generator, check_positive_int, check_real
+from apprenticeship._validation import (
+    SeedLike,
+    as_generator,
+    check_gamma,
+    check_positive_int,
+    check_real,
+)
 from apprenticeship.algorithms.driver import (
     Checkpoint,
     IterationCallback,
@@ -95,7 +101,7 @@ def apprenticeship_learning(
         rule_type(expert, eps=eps, max_iterations=max_iterations),
         inner_loop,
         rng=as_generator(seed),
-        gamma=inner_loop.gamma if gamma is None else gamma,
+        gamma=inner_loop.gamma if gamma is None else check_gamma(gamma),
         initial_policy=initial_policy,
         callback=callback,
         resume=resume,

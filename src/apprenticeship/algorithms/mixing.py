@@ -14,7 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import as_float_vector, as_real_array, check_finite, check_squarable
+from apprenticeship._validation import (
+    as_float_vector,
+    as_real_array,
+    check_finite,
+    check_real,
+    check_squarable,
+)
 
 
 @dataclass(frozen=True)
@@ -49,6 +55,7 @@ def nearest_point_in_hull(
     check_finite(vertices, "points")
     check_squarable(goal, "target")
     check_squarable(vertices, "points")
+    tol = check_real(tol, "tol", minimum=0, strict=True)
     shifted = vertices - goal  # find the min-norm point of conv(shifted)
     weights = _wolfe(shifted, tol)
     point = weights @ vertices

@@ -210,6 +210,7 @@ def soft_value_iteration(
         >>> finite.values.shape, len(finite.policies)
         ((6, 64), 5)
     """
+    causal = _check_causal(causal)
     table = mdp.reward_table(reward)
     if horizon is not None:
         return _backward_induction(mdp, table, check_positive_int(horizon, "horizon"), causal)
@@ -241,6 +242,7 @@ def soft_policy_iteration(
         >>> bool(np.abs(newton.values - slow.values).max() < 2e-9), newton.iterations < 20
         (True, True)
     """
+    causal = _check_causal(causal)
     table = mdp.reward_table(reward)
     return _infinite_horizon(mdp, table, causal, True, tol, max_iterations, initial_values)
 
@@ -430,6 +432,14 @@ def _backward_induction(
         error_bound=0.0,
         method="backward_induction",
     )
+
+
+def _check_causal(causal: object) -> bool:
+    if not isinstance(causal, bool | np.bool_):
+        raise ValueError(
+            f"causal must be True (maximum causal entropy) or False (MaxEnt 2008), got {causal!r}"
+        )
+    return bool(causal)
 
 
 def _check_result(mdp: TabularMDP, result: SoftPlanningResult) -> None:
