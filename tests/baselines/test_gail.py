@@ -89,7 +89,14 @@ def test_learn_command_runs_gail(tmp_path, capsys) -> None:  # type: ignore[no-u
     assert main(arguments) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["environment_steps"] == [128, 256] and len(summary["learner_return"]) == 2
-    assert (tmp_path / "gail" / "model.zip").exists()
+    # The policy's parameters are plain arrays under a manifest; nothing needs pickle.
+    from apprenticeship.storage import CommittedDirectory
+
+    committed = CommittedDirectory.open(tmp_path / "gail", "gail run")
+    parameters = committed.read_npz("policy.npz")
+    assert parameters and all(array.dtype.kind == "f" for array in parameters.values())
+    assert committed.read_json("summary.json") == summary
+    assert not (tmp_path / "gail" / "model.zip").exists()
     with pytest.raises(SystemExit):
         main(["learn", "--algorithm", "gail"])
     assert "needs a Gymnasium environment" in capsys.readouterr().err

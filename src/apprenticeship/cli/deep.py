@@ -8,7 +8,6 @@ stable-baselines3, torch) is imported only when such a run starts.
 from __future__ import annotations
 
 import argparse
-import json
 from typing import TYPE_CHECKING
 
 from apprenticeship._extras import require_extra
@@ -159,12 +158,15 @@ def run_gail(args: argparse.Namespace) -> int:
         "learner_return": log.learner_return,
     }
     if args.out:
-        from pathlib import Path
+        from apprenticeship.storage import DirectoryWriter
 
-        folder = Path(args.out)
-        folder.mkdir(parents=True, exist_ok=True)
-        model.save(folder / "model.zip")
-        (folder / "summary.json").write_text(json.dumps(summary, indent=2))
+        # The policy's parameters as plain arrays (no SB3 zip: loading one unpickles), committed
+        # with the summary under one manifest.
+        writer = DirectoryWriter(args.out, "gail run")
+        state = model.policy.state_dict()
+        writer.add_npz("policy.npz", {name: tensor.cpu().numpy() for name, tensor in state.items()})
+        writer.add_json("summary.json", summary)
+        writer.commit()
     lines = [
         f"round {index + 1}: {steps:,} steps, discriminator accuracy {accuracy:.3f}, "
         f"learner return {value:.3f}"
