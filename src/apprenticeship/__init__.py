@@ -11,6 +11,7 @@ from importlib.metadata import version as _distribution_version
 
 # Re-exported as attributes only (the ``as`` says so to ruff and mypy), not part of ``__all__``.
 from apprenticeship._linear import DIRECT_SOLVER_MAX_STATES as DIRECT_SOLVER_MAX_STATES
+from apprenticeship._registration import register_when_gymnasium_loads as _register_environments
 from apprenticeship._validation import PROBABILITY_ATOL as PROBABILITY_ATOL
 from apprenticeship.algorithms import (
     ApprenticeshipResult,
@@ -104,6 +105,8 @@ from apprenticeship.worlds import (
     random_mdp,
     sample_sparse_weights,
 )
+
+_register_environments()  # gym.make("apprenticeship/Highway-v0"), gymnasium imported or not
 
 try:
     __version__ = _distribution_version("apprenticeship")

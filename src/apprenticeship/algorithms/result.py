@@ -180,6 +180,69 @@ class ApprenticeshipResult:
             raise ValueError(f"{folder}/result.json is not an apprenticeship result (version 1)")
         return _from_storable(meta, arrays)
 
+    # ------------------------------------------------------------------ rich views
+    def to_dataframe(self) -> Any:
+        """One row per iteration as a ``pandas.DataFrame`` (needs pandas, imported here).
+
+        Columns: ``iteration``, ``margin``, ``scaled_margin`` (``(1 - gamma) t``, NaN without
+        ``gamma``), ``beta``, ``repeated``, ``mixture_weight`` (``lambda_i``), ``wall_seconds``,
+        then the inner loop's statistics (one column per key).
+        """
+        try:
+            import pandas as pd
+        except ImportError as error:
+            raise ImportError("to_dataframe() needs pandas: pip install pandas") from error
+        scale = np.nan if self.gamma is None else 1.0 - self.gamma
+        rows = [
+            {
+                "iteration": record.iteration,
+                "margin": record.margin,
+                "scaled_margin": scale * record.margin,
+                "beta": np.nan if record.beta is None else record.beta,
+                "repeated": record.repeated,
+                "mixture_weight": float(weight),
+                "wall_seconds": record.wall_seconds,
+                **dict(record.statistics),
+            }
+            for record, weight in zip(self.history, self.mixture_weights, strict=True)
+        ]
+        return pd.DataFrame(rows).set_index("iteration")
+
+    def plot(self) -> Any:
+        """The run at a glance (needs matplotlib): the margin per iteration (log scale) with
+        ``eps`` and the guarantee, and ``mu_E`` against the mixture's ``mu`` feature by feature
+        (both ``(1 - gamma)``-scaled when ``gamma`` is known).
+
+        Returns:
+            The ``matplotlib.figure.Figure`` (drawn with the session's backend).
+        """
+        try:
+            import matplotlib.pyplot as plt
+        except ImportError as error:
+            raise ImportError(
+                "plot() needs matplotlib: pip install 'apprenticeship[plots]'"
+            ) from error
+        scale, prefix = (1.0, "") if self.gamma is None else (1.0 - self.gamma, "(1 - gamma) ")
+        figure, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
+        left.semilogy(range(len(self.history)), scale * np.asarray(self.margins), marker="o",
+                      label="margin t")  # fmt: skip
+        if self.eps > 0:
+            left.axhline(scale * self.eps, color="grey", linestyle="--", label="eps")
+        left.axhline(scale * self.guarantee, color="tab:green", linestyle=":",
+                     label="guarantee ||mu(mixture) - mu_E||")  # fmt: skip
+        left.set_xlabel("iteration")
+        left.set_ylabel(f"{prefix}margin")
+        left.set_title(f"{self.algorithm}: {self.iterations} iterations, {self.stop_reason}")
+        left.legend(fontsize=8)
+        index = np.arange(self.mu_expert.size)
+        right.bar(index - 0.2, scale * self.mu_expert, width=0.4, label="expert mu_E")
+        right.bar(index + 0.2, scale * self.mixture_feature_expectations, width=0.4,
+                  label="mixture mu")  # fmt: skip
+        right.set_xlabel("feature")
+        right.set_ylabel(f"{prefix}feature expectation")
+        right.legend(fontsize=8)
+        return figure
+
 
 def _to_storable(result: ApprenticeshipResult) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     history = result.history

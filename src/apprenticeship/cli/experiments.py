@@ -199,6 +199,7 @@ def _add_compare(commands: Commands) -> None:
     versus.add_argument("--quick", action="store_true", help="small preset (about a minute)")
     add_executor_options(versus)
     versus.add_argument("--out", default="results/compare", help="output directory")
+    add_json_option(versus, help="print the summary as JSON (and no progress display)")
     versus.set_defaults(handler=run_compare)
 
 
@@ -223,11 +224,11 @@ def run_compare(args: argparse.Namespace) -> int:
         settings,
         args.out,
         **executor_options(args),
-        progress=True,
+        progress=not args.json,
     )
-    print(format_table(summary))
-    print(f"wrote {args.out} (cells.jsonl, compare.csv, table.md, summary.json, plots)")
-    return 0
+    files = "cells.jsonl, compare.csv, table.md, summary.json, plots"
+    text = f"{format_table(summary)}\nwrote {args.out} ({files})"
+    return print_summary(summary, text, as_json=args.json)
 
 
 def _override(settings: Any, **overrides: Any) -> Any:

@@ -15,11 +15,22 @@ def build_parser() -> argparse.ArgumentParser:
         prog="apprenticeship",
         description="Apprenticeship learning via inverse RL (Abbeel & Ng 2004).",
     )
+    parser.add_argument(
+        "--version", action="version", version=f"%(prog)s {_version()}",
+        help="print the installed version and exit",
+    )  # fmt: skip
     commands = parser.add_subparsers(dest="command", required=True)
     tabular.add_commands(commands)
     experiments.add_commands(commands)
     playground.add_parser(commands).set_defaults(handler=playground.run)
     return parser
+
+
+def _version() -> str:
+    """The installed package's version (``apprenticeship.__version__``)."""
+    from apprenticeship import __version__
+
+    return __version__
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -16,8 +16,12 @@ from typing import Any
 import numpy as np
 
 
-def pyplot() -> Any:
-    """``matplotlib.pyplot`` on the non-interactive Agg backend.
+def pyplot(*, backend: str | None = "Agg") -> Any:
+    """``matplotlib.pyplot``, switched to ``backend`` (non-interactive Agg by default, for files).
+
+    Args:
+        backend: the backend to use, or ``None`` to keep the session's (a notebook's inline one,
+            for the figures that results' ``plot()`` methods return).
 
     Raises:
         ImportError: without matplotlib (the ``plots`` extra), saying how to install it.
@@ -26,7 +30,8 @@ def pyplot() -> Any:
         import matplotlib
     except ImportError as error:
         raise ImportError("plots need matplotlib: pip install 'apprenticeship[plots]'") from error
-    matplotlib.use("Agg")
+    if backend is not None:
+        matplotlib.use(backend)
     import matplotlib.pyplot as plt
 
     return plt
@@ -122,36 +127,135 @@ def log_occupancy(occupancy: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- curves over m
+#: Distinct colours for up to 12 series (matplotlib's default cycle repeats after 10).
+PALETTE = (
+    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
+    "#e377c2", "#7f7f7f", "#bcbd22", "#17becf", "#000000", "#b8860b",
+)  # fmt: skip
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">", "*", "h", "p")
+
+#: The range of each metric that :func:`plot_compare` draws: intervals are clipped to it
+#: (EVD is never negative; no policy beats the optimal expert's performance ratio of 1).
+METRIC_RANGES: dict[str, tuple[float | None, float | None]] = {
+    "evd": (0.0, None),
+    "performance": (None, 1.0),
+    "misprediction": (0.0, 1.0),
+}
+
+
+def clipped_errors(
+    means: np.ndarray, halves: np.ndarray, bounds: tuple[float | None, float | None]
+) -> np.ndarray:
+    """Asymmetric error bars ``[[below], [above]]`` for ``mean +- half`` clipped to ``bounds``.
+
+    Example:
+        >>> import numpy as np
+        >>> from apprenticeship.experiments.plots import clipped_errors
+        >>> clipped_errors(np.array([0.5, 2.0]), np.array([1.0, 1.0]), (0.0, None)).tolist()
+        [[0.5, 1.0], [1.0, 1.0]]
+    """
+    low, high = bounds
+    below = halves if low is None else np.minimum(halves, np.maximum(means - low, 0.0))
+    above = halves if high is None else np.minimum(halves, np.maximum(high - means, 0.0))
+    return np.array([below, above])
+
+
 def _curves_over_m(
     axis: Any,
     series: Mapping[str, Mapping[str, Any]],
     labels: Mapping[str, str],
-    mean_error: Callable[[Mapping[str, Any]], tuple[float, float]],
+    mean_error: Callable[[Mapping[str, Any]], tuple[float, float, float]],
     dashed: Collection[str] = (),
+    bounds: tuple[float | None, float | None] = (None, None),
 ) -> None:
     """One error-bar line per series of ``labels`` present in ``series`` (``{str(m): cell}``),
-    against ``m`` on a log axis; ``mean_error(cell)`` gives a cell's ``(mean, error)``."""
-    for name, label in labels.items():
+    against ``m`` on a log axis labelled at the ``m`` drawn; ``mean_error(cell)`` gives a
+    cell's ``(mean, error below, error above)``, the bars clipped to ``bounds``. A series keeps
+    its colour and marker (its position in ``labels``) in every panel."""
+    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator, ScalarFormatter
+
+    drawn: set[int] = set()
+    for index, (name, label) in enumerate(labels.items()):
         if name not in series:
             continue
         cells = series[name]
         ms = sorted(int(m) for m in cells)
-        points = [mean_error(cells[str(m)]) for m in ms]
-        axis.errorbar(ms, [mean for mean, _ in points], yerr=[error for _, error in points],
-                      marker="o", capsize=3, label=label,
-                      linestyle="--" if name in dashed else "-")  # fmt: skip
+        points = np.nan_to_num(np.array([mean_error(cells[str(m)]) for m in ms], np.float64))
+        below = clipped_errors(points[:, 0], points[:, 1], bounds)[0]
+        above = clipped_errors(points[:, 0], points[:, 2], bounds)[1]
+        axis.errorbar(ms, points[:, 0], yerr=[below, above], capsize=3, label=label,
+                      color=PALETTE[index % len(PALETTE)], marker=MARKERS[index % len(MARKERS)],
+                      linestyle="--" if name in dashed else "-", elinewidth=0.8)  # fmt: skip
+        drawn.update(ms)
     axis.set_xscale("log")
+    # Label exactly the m drawn: matplotlib's log locator labels minor ticks in short ranges,
+    # and their labels collided.
+    axis.xaxis.set_major_locator(FixedLocator(sorted(drawn)))
+    axis.xaxis.set_major_formatter(ScalarFormatter())
+    axis.xaxis.set_minor_locator(NullLocator())
+    axis.xaxis.set_minor_formatter(NullFormatter())
     axis.set_xlabel("number of expert trajectories m")
 
 
-def _interval_of(metric: str) -> Callable[[Mapping[str, Any]], tuple[float, float]]:
-    """Reads a summary cell's ``[mean, half_width]`` of ``metric`` (no half-width: 0)."""
+def _interval_of(metric: str) -> Callable[[Mapping[str, Any]], tuple[float, float, float]]:
+    """Reads a summary cell's interval of ``metric``: its bootstrap interval
+    ``{metric}_bootstrap = [low, high]`` where the summary has one, else ``[mean, half_width]``
+    (no half-width: 0)."""
 
-    def interval(cell: Mapping[str, Any]) -> tuple[float, float]:
+    def interval(cell: Mapping[str, Any]) -> tuple[float, float, float]:
         mean, half = cell[metric]
-        return mean, half or 0.0
+        bootstrap = cell.get(f"{metric}_bootstrap")
+        if bootstrap is not None and None not in bootstrap:
+            return mean, mean - bootstrap[0], bootstrap[1] - mean
+        return mean, half or 0.0, half or 0.0
 
     return interval
+
+
+#: ``compare``'s figures: metric key and axis title.
+COMPARE_METRICS = {"evd": "expected value difference", "performance": "performance / expert"}
+
+
+def compare_figure(
+    table: Mapping[str, Any],
+    metric: str,
+    *,
+    labels: Mapping[str, str],
+    dashed: Collection[str] = (),
+    backend: str | None = "Agg",
+) -> Any:
+    """The figure of one metric against ``m`` (log x), one panel per task and one line per
+    algorithm with its 95% interval over seeds: the percentile bootstrap interval of the mean
+    where the table has one (it lies within the metric's range by construction), else the
+    t-interval clipped to the metric's range (:data:`METRIC_RANGES`).
+    EVD is drawn on a symmetric-log y axis (linear below 0.01), so that learners near 0 stay
+    visible beside baselines one or two orders of magnitude above them.
+
+    Args:
+        table: ``table[task][algorithm][str(m)][metric] = [mean, half_width]`` (``compare``'s
+            summary table).
+        metric: ``"evd"`` or ``"performance"``.
+        labels: the algorithms to draw, in legend order, and their legend labels.
+        dashed: algorithms drawn with dashed lines (the baselines).
+        backend: see :func:`pyplot`.
+    """
+    if metric not in COMPARE_METRICS:
+        raise ValueError(f"metric must be one of {sorted(COMPARE_METRICS)}, got {metric!r}")
+    plt = pyplot(backend=backend)
+    figure, axes = plt.subplots(1, len(table), figsize=(4.5 * len(table) + 2.5, 4.2),
+                                squeeze=False, layout="constrained")  # fmt: skip
+    for axis, (task, algorithms) in zip(axes[0], table.items(), strict=True):
+        _curves_over_m(axis, algorithms, labels, _interval_of(metric), dashed,
+                       METRIC_RANGES[metric])  # fmt: skip
+        if metric == "evd":
+            axis.set_yscale("symlog", linthresh=0.01)
+            axis.set_ylim(0.0, 2.0 * axis.get_ylim()[1])  # room above the top line's bars
+        axis.set_ylabel(COMPARE_METRICS[metric])
+        axis.set_title(task)
+        axis.grid(alpha=0.3)
+    handles, names = axes[0][0].get_legend_handles_labels()
+    figure.legend(handles, names, loc="outside right center", fontsize=8)
+    return figure
 
 
 def plot_compare(
@@ -161,8 +265,7 @@ def plot_compare(
     labels: Mapping[str, str],
     dashed: Collection[str] = (),
 ) -> list[Path]:
-    """``evd.png`` and ``performance.png``: the metric against ``m`` (log x), one panel per task
-    and one line per algorithm with its 95% interval as error bars.
+    """``evd.png`` and ``performance.png`` (:func:`compare_figure`) in ``out``.
 
     Args:
         table: ``table[task][algorithm][str(m)][metric] = [mean, half_width]`` (``compare``'s
@@ -171,19 +274,12 @@ def plot_compare(
         labels: the algorithms to draw, in legend order, and their legend labels.
         dashed: algorithms drawn with dashed lines (the baselines).
     """
-    plt = pyplot()
     paths = []
-    for metric, title in (
-        ("evd", "expected value difference"),
-        ("performance", "performance / expert"),
-    ):
-        figure, axes = plt.subplots(1, len(table), figsize=(5.5 * len(table), 4.5), squeeze=False)
-        for axis, (task, algorithms) in zip(axes[0], table.items(), strict=True):
-            _curves_over_m(axis, algorithms, labels, _interval_of(metric), dashed)
-            axis.set_ylabel(title)
-            axis.set_title(task)
-        axes[0][0].legend(fontsize=7)
-        paths.append(save_figure(figure, out / f"{metric}.png"))
+    for metric in COMPARE_METRICS:
+        figure = compare_figure(table, metric, labels=labels, dashed=dashed)
+        figure.savefig(out / f"{metric}.png", dpi=100, bbox_inches="tight")
+        pyplot().close(figure)
+        paths.append(out / f"{metric}.png")
     return paths
 
 
@@ -206,7 +302,9 @@ def plot_performance_against_m(
     """
     plt = pyplot()
     figure, axis = plt.subplots(figsize=(7, 5))
-    _curves_over_m(axis, fig4, labels, lambda cell: (cell["best"], cell["best_se"]))
+    _curves_over_m(
+        axis, fig4, labels, lambda cell: (cell["best"], cell["best_se"], cell["best_se"])
+    )
     axis.set_ylabel("performance / expert performance")
     axis.set_title(title)
     axis.legend(fontsize=8)

@@ -123,7 +123,13 @@ from apprenticeship.experiments.compare.settings import (
     TRUNCATION_EPS,
     CompareSettings,
 )
-from apprenticeship.experiments.compare.summary import format_table, summarize, target_check
+from apprenticeship.experiments.compare.summary import (
+    CompareSummary,
+    bootstrap_interval,
+    format_table,
+    summarize,
+    target_check,
+)
 from apprenticeship.experiments.compare.tasks import (
     Task,
     TaskSpec,
@@ -144,12 +150,14 @@ __all__ = [
     "TASKS",
     "TRUNCATION_EPS",
     "CompareSettings",
+    "CompareSummary",
     "LearnFunction",
     "Learned",
     "Learner",
     "Task",
     "TaskSpec",
     "applies",
+    "bootstrap_interval",
     "build_task",
     "compare_cell",
     "compare_cells",

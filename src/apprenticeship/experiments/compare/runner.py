@@ -20,7 +20,12 @@ from apprenticeship.experiments.compare.settings import (
     LABELS,
     CompareSettings,
 )
-from apprenticeship.experiments.compare.summary import format_table, summarize, target_check
+from apprenticeship.experiments.compare.summary import (
+    CompareSummary,
+    format_table,
+    summarize,
+    target_check,
+)
 from apprenticeship.experiments.compare.tasks import TaskSpec, build_task, task_demonstrations
 from apprenticeship.experiments.plots import plot_compare
 from apprenticeship.experiments.report import write_csv
@@ -129,7 +134,7 @@ def run_compare(
     address: str | None = None,
     progress: bool = True,
     plots: bool = True,
-) -> dict[str, Any]:
+) -> CompareSummary:
     """Run every cell through the sweep runner; write the CSV, table, summary and plots.
 
     Args:
@@ -142,9 +147,10 @@ def run_compare(
         plots: write ``evd.png`` and ``performance.png`` (skipped without matplotlib).
 
     Returns:
-        The summary: ``rows`` (one per cell), ``table`` (per task, algorithm and ``m``: means and
-        95% intervals), ``target`` (:func:`target_check`), ``computed`` (cells run now, not
-        from the store), ``seconds`` and ``settings``.
+        The summary, a :class:`CompareSummary` (a dict): ``rows`` (one per cell), ``table``
+        (per task, algorithm and ``m``: means and 95% intervals), ``target``
+        (:func:`target_check`), ``computed`` (cells run now, not from the store), ``seconds``
+        and ``settings``.
     """
     directory = Path(out)
     directory.mkdir(parents=True, exist_ok=True)
@@ -172,7 +178,7 @@ def run_compare(
     if plots:
         with contextlib.suppress(ImportError):  # plots need the `plots` extra
             plot_compare(table, directory, labels=LABELS, dashed=BASELINES)
-    return summary
+    return CompareSummary(summary)
 
 
 def _row(settings: CompareSettings, cell: Cell, result: Mapping[str, Any]) -> dict[str, Any]:

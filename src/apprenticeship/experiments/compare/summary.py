@@ -1,12 +1,17 @@
 """``compare``'s statistics and report: per-cell rows summarised over seeds (:func:`summarize`),
-the target check (:func:`target_check`) and the Markdown tables (:func:`format_table`)."""
+the target check (:func:`target_check`), the Markdown tables (:func:`format_table`) and the
+returned summary object (:class:`CompareSummary`)."""
 
 from __future__ import annotations
 
+import json
 import math
 import statistics
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from apprenticeship.experiments.compare.settings import ALGORITHMS, BASELINES, LABELS, LEARNERS
 from apprenticeship.experiments.report import (
@@ -28,8 +33,10 @@ TABLE_METRICS = (
 def summarize(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """Means and 95% intervals over seeds: ``table[task][algorithm][str(m)][metric]``.
 
-    Each metric (``evd``, ``performance``, ``misprediction``) holds ``[mean, half_width]``;
-    ``seconds`` holds the mean wall time and ``n`` the number of seeds.
+    Each metric (``evd``, ``performance``, ``misprediction``) holds ``[mean, half_width]`` of
+    the Student-t interval (the tables') and ``{metric}_bootstrap`` the percentile bootstrap
+    interval ``[low, high]`` of the mean (:func:`bootstrap_interval`, the figures'); ``seconds``
+    holds the mean wall time and ``n`` the number of seeds.
 
     Args:
         rows: the rows of ``compare.csv`` (dicts with ``task``, ``algorithm``, ``m`` and metrics).
@@ -41,10 +48,47 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     for (task, algorithm, m), members in groups.items():
         entry: dict[str, Any] = {"n": len(members)}
         for metric in ("evd", "performance", "misprediction"):
-            entry[metric] = list(confidence_interval([row[metric] for row in members]))
+            values = [row[metric] for row in members]
+            entry[metric] = list(confidence_interval(values))
+            entry[f"{metric}_bootstrap"] = list(bootstrap_interval(values))
         entry["seconds"] = statistics.fmean(float(row["seconds"]) for row in members)
         table.setdefault(task, {}).setdefault(algorithm, {})[str(m)] = entry
     return table
+
+
+def bootstrap_interval(
+    values: Sequence[float | None], *, resamples: int = 2000, seed: int = 0
+) -> tuple[float | None, float | None]:
+    """The 95% percentile bootstrap interval of the mean of ``values`` (``None`` / NaN dropped).
+
+    It lies within ``[min(values), max(values)]``, so it never leaves the metric's range (an
+    EVD's interval stays non-negative, where a t-interval over two seeds ran to -200). Written
+    here rather than with ``scipy.stats.bootstrap``, which warns on the constant and two-value
+    samples these tables hold; the seed makes it deterministic.
+
+    Args:
+        values: the per-seed values.
+        resamples: the number of bootstrap resamples.
+        seed: the resampling generator's seed.
+
+    Returns:
+        ``(low, high)``; ``(None, None)`` when no value is kept.
+
+    Example:
+        >>> from apprenticeship.experiments.compare.summary import bootstrap_interval
+        >>> bootstrap_interval([1.0, 1.0, 1.0])
+        (1.0, 1.0)
+        >>> low, high = bootstrap_interval([0.0, 1.0, 2.0, 3.0])
+        >>> 0.0 <= low < 1.5 < high <= 3.0
+        True
+    """
+    kept = np.array([float(v) for v in values if v is not None and math.isfinite(float(v))])
+    if kept.size == 0:
+        return None, None
+    rng = np.random.default_rng(seed)
+    means = kept[rng.integers(0, kept.size, size=(resamples, kept.size))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    return float(max(low, kept.min())), float(min(high, kept.max()))
 
 
 def _demonstration_counts(algorithms: Mapping[str, Mapping[str, Any]]) -> list[int]:
@@ -157,3 +201,63 @@ def _task_tables(task: str, algorithms: Mapping[str, Mapping[str, Any]]) -> list
             lines.append(markdown_row([LABELS[name], *entries]))
         lines.append("")
     return lines
+
+
+class CompareSummary(dict[str, Any]):
+    """What :func:`~apprenticeship.experiments.compare.run_compare` returns: the summary dict
+    (``rows``, ``table``, ``target``, ``computed``, ``seconds``, ``settings``; exactly what
+    ``summary.json`` holds, so ``json.dumps`` and ``summary["table"]`` work as on a dict), with
+    a short ``repr``, :meth:`plot` and :meth:`to_dataframe`.
+
+    It subclasses ``dict`` rather than being a frozen dataclass so that every existing reader
+    of the summary (the CLI's ``--json``, the tests, ``summary.json``) keeps working unchanged.
+
+    Example:
+        >>> from apprenticeship.experiments.compare.summary import CompareSummary
+        >>> row = {"task": "t", "algorithm": "mimic", "m": 4, "seed": 0, "evd": 0.5,
+        ...        "performance": 0.9, "misprediction": 0.1, "seconds": 0.01}
+        >>> CompareSummary({"rows": [row], "table": summarize([row]), "seconds": 1.0})
+        CompareSummary(1 cells; tasks ['t']; algorithms ['mimic']; m [4]; 1 seeds; 1 s)
+    """
+
+    @classmethod
+    def load(cls, directory: str | Path) -> CompareSummary:
+        """Read the ``summary.json`` that a ``compare`` run wrote into ``directory``."""
+        path = Path(directory) / "summary.json"
+        try:
+            return cls(json.loads(path.read_text()))
+        except (OSError, ValueError) as error:
+            raise ValueError(
+                f"{path} is not a readable compare summary ({error}); run "
+                "`apprenticeship compare --out DIR` first"
+            ) from error
+
+    def __repr__(self) -> str:
+        rows = self.get("rows", [])
+        tasks = list(dict.fromkeys(row["task"] for row in rows))
+        algorithms = list(dict.fromkeys(row["algorithm"] for row in rows))
+        ms = sorted({int(row["m"]) for row in rows})
+        seeds = len({row["seed"] for row in rows})
+        return (
+            f"CompareSummary({len(rows)} cells; tasks {tasks}; algorithms {algorithms}; m {ms}; "
+            f"{seeds} seeds; {self.get('seconds', 0.0):.0f} s)"
+        )
+
+    def plot(self, metric: str = "evd") -> Any:
+        """The figure of ``metric`` (``"evd"`` or ``"performance"``) against ``m``, one panel per
+        task (:func:`~apprenticeship.experiments.plots.compare_figure`); needs matplotlib.
+
+        Returns:
+            The ``matplotlib.figure.Figure`` (drawn with the session's backend).
+        """
+        from apprenticeship.experiments.plots import compare_figure
+
+        return compare_figure(self["table"], metric, labels=LABELS, dashed=BASELINES, backend=None)
+
+    def to_dataframe(self) -> Any:
+        """The per-cell rows (``compare.csv``'s) as a ``pandas.DataFrame``; needs pandas."""
+        try:
+            import pandas as pd
+        except ImportError as error:
+            raise ImportError("to_dataframe() needs pandas: pip install pandas") from error
+        return pd.DataFrame(list(self["rows"]))
