@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 BENCH_VENV := .venv-bench
 BENCH_STAMP := $(BENCH_VENV)/.installed
 
-.PHONY: run test test-fast bench clean
+.PHONY: run test test-fast docs bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 10), "Python 3.10+ is required"'
@@ -23,18 +23,24 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/apprenticeship learn --out runs/gridworld
 
-## test: set up and run the whole suite: pytest (exit code 5, "no tests", is an error), the
-## import-linter layer contracts of pyproject.toml, ruff, mypy
+## test: set up and run the whole suite: pytest (exit code 5, "no tests", is an error; its
+## tests/test_docs.py builds the documentation site with warnings as errors, executing the
+## gallery), the import-linter layer contracts of pyproject.toml, ruff, mypy
 test: $(STAMP)
 	$(BIN)/python -m pytest
 	$(BIN)/lint-imports --no-cache
-	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples docs
+	$(BIN)/ruff format --check src tests benchmarks examples docs
 	$(BIN)/mypy
 
 ## test-fast: the fast tier for the edit-test loop: pytest -m "not slow" (no ruff, mypy, lint)
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -m "not slow"
+
+## docs: build the documentation site (Sphinx; the gallery's examples run) into docs/_build/html,
+## warnings as errors; offline (intersphinx reads docs/_inventories/)
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
 
 $(BENCH_STAMP): pyproject.toml
 	$(PYTHON) -m venv $(BENCH_VENV)
@@ -47,4 +53,4 @@ bench: $(BENCH_STAMP)
 	$(BENCH_VENV)/bin/python benchmarks/bench_planning.py
 
 clean:
-	rm -rf $(VENV) $(BENCH_VENV)
+	rm -rf $(VENV) $(BENCH_VENV) docs/_build docs/auto_examples

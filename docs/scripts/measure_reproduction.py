@@ -12,6 +12,7 @@ Fig. 4: the all-64-features IRL row at small ``m`` with demonstrations of severa
 Usage (writes JSON to docs/measurements/):
     python docs/scripts/measure_reproduction.py fig3 --instances 40
     python docs/scripts/measure_reproduction.py fig4 --instances 20
+    python docs/scripts/measure_reproduction.py fig4 --instances 20 --lengths 60 75 --tag _short
 """
 
 from __future__ import annotations
@@ -115,6 +116,7 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=None)
     parser.add_argument("--lengths", type=int, nargs="+", default=[50, 100, 200, 300, 500, 917])
     parser.add_argument("-m", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--tag", default="", help="suffix of the output file's name")
     args = parser.parse_args()
     start = time.perf_counter()
     if args.question == "fig3":
@@ -123,7 +125,7 @@ def main() -> None:
         result = fig4(args.instances, args.lengths, args.m, args.iterations or 15)
     result["seconds"] = time.perf_counter() - start
     OUT.mkdir(exist_ok=True)
-    (OUT / f"{args.question}.json").write_text(json.dumps(result, indent=1))
+    (OUT / f"{args.question}{args.tag}.json").write_text(json.dumps(result, indent=1))
     print(f"{args.question}: {result['seconds']:.0f} s", flush=True)
 
 
