@@ -30,7 +30,7 @@ print("max-margin margins:", np.round(max_margin.margins, 4))  # 0.7211, 0.3536,
 
 # %%
 # Each projection step, and each margin as a circle around ``mu_E``.
-figure, axis = plt.subplots(figsize=(6.5, 5.5))
+figure, axis = plt.subplots(figsize=(6.5, 5.5), layout="constrained")
 mus = projection.feature_expectations
 bars = np.array([record.mu_bar for record in projection.history])
 axis.plot(*mu_expert, "k*", markersize=15, label="expert mu_E")
@@ -56,7 +56,7 @@ plt.show()
 
 # %%
 # The margins per iteration for both algorithms, and the guarantee of the final mixture.
-figure, axis = plt.subplots(figsize=(6, 3.5))
+figure, axis = plt.subplots(figsize=(6, 3.5), layout="constrained")
 axis.plot(projection.margins, "o-", label="projection")
 axis.plot(max_margin.margins, "s-", label="max-margin")
 axis.set_xlabel("iteration i")

@@ -55,7 +55,7 @@ print(result)
 
 # %%
 # ``mu_E`` against each response's ``mu_i``: the learner moves its visits towards the goal.
-figure, axis = plt.subplots(figsize=(7, 3.5))
+figure, axis = plt.subplots(figsize=(7, 3.5), layout="constrained")
 width = 0.8 / (result.iterations + 2)
 cells = np.arange(7)
 axis.bar(cells, mu_expert, width=width, color="black", label="expert mu_E")

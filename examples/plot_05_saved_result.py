@@ -45,7 +45,7 @@ print(f"(1 - gamma)-scaled guarantee: {result.scaled_guarantee:.5f}")
 # The mixture: which policies it draws (one per episode, at t = 0) and how often.
 frame = result.to_dataframe()
 print(frame[["margin", "scaled_margin", "mixture_weight"]].round(4).to_string())
-figure, axis = plt.subplots(figsize=(7, 3))
+figure, axis = plt.subplots(figsize=(7, 3), layout="constrained")
 axis.bar(frame.index, frame["mixture_weight"])
 axis.set_xlabel("policy pi_i (iteration)")
 axis.set_ylabel("mixture weight lambda_i")

@@ -51,11 +51,13 @@ for key, value in results.items():
 
 # %%
 # Performance of the mixture over the seeds, for 1 and 10 demonstrations.
-figure, axis = plt.subplots(figsize=(5, 3.5))
+figure, axis = plt.subplots(figsize=(5, 3.5), layout="constrained")
 for m in (1, 10):
     values = [results[f"seed={seed},m={m}"]["performance"] for seed in range(3)]
     axis.plot([m] * len(values), values, "o", label=f"m = {m}")
 axis.set_xscale("log")
+axis.set_xticks([1, 10], ["1", "10"])
+axis.set_xlim(0.6, 16)
 axis.set_xlabel("demonstrations m")
 axis.set_ylabel("mixture / expert (true reward)")
 axis.legend()

@@ -13,6 +13,7 @@ Usage (writes JSON to docs/measurements/):
     python docs/scripts/measure_reproduction.py fig3 --instances 40
     python docs/scripts/measure_reproduction.py fig4 --instances 20
     python docs/scripts/measure_reproduction.py fig4 --instances 20 --lengths 60 75 --tag _short
+    python docs/scripts/measure_reproduction.py plot     # docs/figures/fig3_hull.png
 """
 
 from __future__ import annotations
@@ -109,15 +110,53 @@ def fig4(instances: int, lengths: list[int], ms: list[int], iterations: int) -> 
     return {"instances": instances, "iterations": iterations, "table": summary}
 
 
+def plot_fig3() -> Path:
+    """docs/figures/fig3_hull.png from fig3.json: both projection curves, max-margin's and the
+    paper's points."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from apprenticeship.experiments.reproductions.gridworld import PAPER_FIG3
+
+    data = json.loads((OUT / "fig3.json").read_text())
+    figure, axis = plt.subplots(figsize=(7, 4.5), layout="constrained")
+    labels = {
+        "mu_bar": "projection: ||mu_E - mu_bar_i|| (its own iterate)",
+        "hull": "projection: distance to the hull of mu_0..mu_i (the mixture)",
+        "max_margin": "max-margin (the hull of its own iterates)",
+    }
+    for name, label in labels.items():
+        curve = data["curves"][name]
+        mean, se = np.array(curve["mean"]), np.array(curve["se"])
+        axis.errorbar(range(len(mean)), mean, yerr=se, capsize=2, label=label)
+    for name, marker in (("projection", "o"), ("max_margin", "s")):
+        points = PAPER_FIG3[name]
+        axis.plot(list(points), list(points.values()), marker, color="black", fillstyle="none",
+                  label=f"paper, {name.replace('_', '-')}")  # fmt: skip
+    axis.set_yscale("log")
+    axis.set_xlabel("iteration")
+    axis.set_ylabel("(1 - gamma) distance to mu_E")
+    axis.set_title(f"128 x 128 gridworld, exact mu_E, {data['instances']} instances (mean +- s.e.)")
+    axis.legend(fontsize=8)
+    path = Path(__file__).resolve().parents[1] / "figures" / "fig3_hull.png"
+    figure.savefig(path, dpi=90)
+    return path
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("question", choices=("fig3", "fig4"))
+    parser.add_argument("question", choices=("fig3", "fig4", "plot"))
     parser.add_argument("--instances", type=int, default=20)
     parser.add_argument("--iterations", type=int, default=None)
     parser.add_argument("--lengths", type=int, nargs="+", default=[50, 100, 200, 300, 500, 917])
     parser.add_argument("-m", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--tag", default="", help="suffix of the output file's name")
     args = parser.parse_args()
+    if args.question == "plot":
+        print(plot_fig3())
+        return
     start = time.perf_counter()
     if args.question == "fig3":
         result = fig3(args.instances, args.iterations or 30)

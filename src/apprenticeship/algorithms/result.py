@@ -232,7 +232,7 @@ class ApprenticeshipResult:
                      label="guarantee ||mu(mixture) - mu_E||")  # fmt: skip
         left.set_xlabel("iteration")
         left.set_ylabel(f"{prefix}margin")
-        left.set_title(f"{self.algorithm}: {self.iterations} iterations, {self.stop_reason}")
+        left.set_title(f"{self.algorithm}: {self.iterations} iterations (stop: {self.stop_reason})")
         left.legend(fontsize=8)
         index = np.arange(self.mu_expert.size)
         right.bar(index - 0.2, scale * self.mu_expert, width=0.4, label="expert mu_E")

@@ -196,7 +196,9 @@ def _add_compare(commands: Commands) -> None:
         "--objectworld-horizon", type=int, metavar="H",
         help="objectworld demonstration length (default: the 0.01-horizon, 66; Levine et al.: 8)",
     )  # fmt: skip
-    versus.add_argument("--quick", action="store_true", help="small preset (about a minute)")
+    versus.add_argument(
+        "--quick", action="store_true", help="small preset (124 cells: minutes on 2 cores)"
+    )
     add_executor_options(versus)
     versus.add_argument("--out", default="results/compare", help="output directory")
     add_json_option(versus, help="print the summary as JSON (and no progress display)")

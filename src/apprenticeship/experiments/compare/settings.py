@@ -137,7 +137,7 @@ class CompareSettings:
 
     @classmethod
     def quick(cls) -> CompareSettings:
-        """A small preset (under a minute on 2 cores): a 16 x 16 gridworld, the 32 x 32
+        """A small preset (124 cells, 236 s on 2 busy cores): a 16 x 16 gridworld, the 32 x 32
         objectworld, ``m`` in (4, 64), 2 seeds, lower iteration caps."""
         return cls(demonstrations=(4, 64), seeds=2, gridworld_size=16, iterations=20,
                    mwal_iterations=50, maxent_iterations=100,
