@@ -36,6 +36,7 @@ def built_site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "MPLBACKEND": "Agg"}
     result = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
+         "-D", "sphinx_gallery_conf.run_stale_examples=1",  # run every example, even unchanged
          str(DOCS), str(out)],
         capture_output=True, text=True, env=env, timeout=1200,
     )  # fmt: skip
