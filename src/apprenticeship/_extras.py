@@ -22,7 +22,6 @@ EXTRAS = {
     "PIL": "plots",  # Pillow comes with matplotlib
     "torch": "deep",
     "stable_baselines3": "deep",
-    "gymnasium": "gymnasium",
     "ray": "ray",
     "rich": "cli",
     "minari": "minari",

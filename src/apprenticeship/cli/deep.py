@@ -103,7 +103,8 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
 def check_gymnasium_run(args: argparse.Namespace) -> None:
     """Before any work: the deep extra is installed, ``--env`` is a registered Gymnasium id
     and ``--demos`` an existing file (and ``--out`` can be created)."""
-    gymnasium = require_extra("gymnasium", f"learn --env {args.env}")
+    import gymnasium
+
     require_extra("torch", f"learn --env {args.env} (the deep inner loop)", "deep")
     require_extra("stable_baselines3", f"learn --env {args.env} (the deep inner loop)", "deep")
     import apprenticeship.envs  # noqa: F401 - registers the package's environments

@@ -206,9 +206,12 @@ def _add_compare(commands: Commands) -> None:
         "--objectworld-horizon", type=int, metavar="H",
         help="objectworld demonstration length (default: the 0.01-horizon, 66; Levine et al.: 8)",
     )  # fmt: skip
-    versus.add_argument("--quick", action="store_true", help="small preset (about a minute)")
+    versus.add_argument(
+        "--quick", action="store_true", help="small preset (124 cells: minutes on 2 cores)"
+    )
     add_executor_options(versus)
     versus.add_argument("--out", default="results/compare", help="output directory")
+    add_json_option(versus, help="print the summary as JSON (and no progress display)")
     versus.set_defaults(handler=run_compare)
 
 
@@ -233,11 +236,11 @@ def run_compare(args: argparse.Namespace) -> int:
         settings,
         args.out,
         **executor_options(args),
-        progress=True,
+        progress=not args.json,
     )
-    print(format_table(summary))
-    print(f"wrote {args.out} (cells.jsonl, compare.csv, table.md, summary.json, plots)")
-    return 0
+    files = "cells.jsonl, compare.csv, table.md, summary.json, plots"
+    text = f"{format_table(summary)}\nwrote {args.out} ({files})"
+    return print_summary(summary, text, as_json=args.json)
 
 
 def _override(settings: Any, **overrides: Any) -> Any:

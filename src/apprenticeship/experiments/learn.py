@@ -114,12 +114,8 @@ def build_task(config: TaskConfig) -> tuple[TabularMDP, np.ndarray]:
             config.states, config.actions, config.features, gamma=config.gamma, seed=rng
         )
         return mdp, sample_sparse_weights(mdp.n_features, rng)
-    try:
-        import gymnasium
-    except ImportError as error:  # pragma: no cover - depends on the installation
-        raise ValueError(
-            "the frozenlake task needs gymnasium: pip install 'apprenticeship[gymnasium]'"
-        ) from error
+    import gymnasium
+
     from apprenticeship.worlds.toy_text import from_gymnasium
 
     mdp = from_gymnasium(gymnasium.make("FrozenLake-v1"), gamma=config.gamma, terminal="sink")
