@@ -12,7 +12,9 @@ A snapshot holds ``apprenticeship demo --json``, ``learn --json`` (the summary `
 as JSON), the tables and CSVs of ``reproduce gridworld --quick`` and the CSV of
 ``compare --quick``, all with their default seeds. Wall-clock fields (names with ``seconds``,
 ``_s``, ``time`` or ``wall``) are dropped before comparing: they are the only thing allowed to
-change.
+change. ``diff --rtol 1e-12`` allows last-bit differences in numbers (``compare``'s process pool
+can change the last bits of a few objectworld values from one run to the next, with the same code)
+and prints the largest relative difference of each file that differs.
 """
 
 from __future__ import annotations
@@ -88,7 +90,39 @@ def _comparable(path: Path) -> Any:
     return None
 
 
-def diff(before: Path, after: Path) -> int:
+def _as_number(value: Any) -> float | None:
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, (int, float)):
+        return float(value)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return None
+    return None
+
+
+def _largest_difference(old: Any, new: Any) -> float:
+    """The largest relative difference between matching numbers (inf where the structure or a
+    non-number differs)."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        if old.keys() != new.keys():
+            return math.inf
+        return max((_largest_difference(old[k], new[k]) for k in old), default=0.0)
+    if isinstance(old, list) and isinstance(new, list):
+        if len(old) != len(new):
+            return math.inf
+        return max((_largest_difference(a, b) for a, b in zip(old, new, strict=True)), default=0.0)
+    first, second = _as_number(old), _as_number(new)
+    if first is None or second is None:
+        return 0.0 if old == new else math.inf
+    if first == second:
+        return 0.0
+    return abs(first - second) / max(abs(first), abs(second))
+
+
+def diff(before: Path, after: Path, rtol: float = 0.0) -> int:
     names = sorted(
         str(path.relative_to(before))
         for path in before.rglob("*")
@@ -101,8 +135,10 @@ def diff(before: Path, after: Path) -> int:
             continue
         if not (after / name).exists():
             problems.append(f"{name}: missing after")
-        elif old != _comparable(after / name):
-            problems.append(f"{name}: differs")
+        else:
+            largest = _largest_difference(old, _comparable(after / name))
+            if largest > rtol:
+                problems.append(f"{name}: differs (largest relative difference {largest:.3g})")
     for line in problems:
         print(line)
     print(f"{len(names)} files compared, {len(problems)} differ")
@@ -116,11 +152,14 @@ def main() -> int:
     compare = commands.add_parser("diff")
     compare.add_argument("before", type=Path)
     compare.add_argument("after", type=Path)
+    compare.add_argument(
+        "--rtol", type=float, default=0.0, help="relative tolerance for numbers (default 0: exact)"
+    )
     args = parser.parse_args()
     if args.command == "record":
         record(args.out)
         return 0
-    return diff(args.before, args.after)
+    return diff(args.before, args.after, args.rtol)
 
 
 if __name__ == "__main__":
