@@ -234,6 +234,7 @@ class MaxEntResult:
         )
 
 
+# Over 80 lines: its docstring is some fifty (the model, every option); the body is under fifty.
 def maxent_irl(
     mdp: TabularMDP,
     expert: Demonstrations | npt.ArrayLike,
