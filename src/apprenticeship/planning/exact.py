@@ -264,17 +264,42 @@ def _row_max(q_values: np.ndarray) -> np.ndarray:
 
 def _greedy(
     q_values: np.ndarray, best: np.ndarray, current: np.ndarray | None, tie_tolerance: float
-) -> np.ndarray:
-    """Tie-broken greedy actions: keep ``current`` within the tolerance, else lowest index."""
+) -> tuple[np.ndarray, bool]:
+    """Tie-broken greedy actions: keep ``current`` within the tolerance, else lowest index.
+
+    Returns the actions and whether any differs from ``current`` (True without ``current``).
+    The lowest-index search runs only on the states whose current action fell out of the
+    tolerance, usually few once the values settle.
+    """
     threshold = best - tie_tolerance
     n_states, n_actions = q_values.shape
-    lowest = np.zeros(n_states, dtype=np.int64)
-    for action in range(n_actions - 1, -1, -1):
-        lowest[q_values[:, action] >= threshold] = action
     if current is None:
-        return lowest
-    keep = q_values[np.arange(n_states), current] >= threshold
-    return np.where(keep, current, lowest)
+        return _lowest_within(q_values, threshold), True
+    flat = np.arange(n_states, dtype=np.int64) * n_actions + current
+    moved = np.flatnonzero(q_values.ravel().take(flat) < threshold)
+    if moved.size == 0:
+        return current, False
+    actions = current.copy()
+    actions[moved] = _lowest_within(q_values[moved], threshold[moved])
+    return actions, True
+
+
+def _sweep(
+    matrix: sp.csr_matrix, values: np.ndarray, policy_reward: np.ndarray, gamma: float
+) -> np.ndarray:
+    """``R_pi + gamma P_pi V`` in the mat-vec's buffer (the bits of the plain expression)."""
+    updated = matrix @ values
+    updated *= gamma
+    updated += policy_reward
+    return updated
+
+
+def _lowest_within(q_values: np.ndarray, threshold: np.ndarray) -> np.ndarray:
+    """Per row, the lowest action whose Q-value reaches ``threshold``."""
+    lowest = np.zeros(q_values.shape[0], dtype=np.int64)
+    for action in range(q_values.shape[1] - 1, -1, -1):
+        lowest[q_values[:, action] >= threshold] = action
+    return lowest
 
 
 @dataclass(frozen=True)
@@ -378,17 +403,21 @@ def _plan(
     actions = np.zeros(n_states, dtype=np.int64)
     iteration = 0
     for iteration in range(1, settings.max_iterations + 1):
-        q_values = reward_columns + gamma * (transitions @ values).reshape(n_states, n_actions)
+        # Q = R + gamma P V, computed in the mat-vec's own buffer (same bits as R + gamma (P V)).
+        q_values = transitions @ values
+        q_values *= gamma
+        q_values = q_values.reshape(n_states, n_actions)
+        q_values += reward_columns
         backed_up = _row_max(q_values)
-        actions = _greedy(q_values, backed_up, current, settings.tie_tolerance)
+        actions, changed = _greedy(q_values, backed_up, current, settings.tie_tolerance)
         change = backed_up - values
-        residual = float(np.abs(change).max())
         bounds = MacQueenBounds.of(change, gamma)
+        residual = max(bounds.high, -bounds.low)  # max |T V - V| without another pass
         bound = bounds.greedy_loss_bound
         if callback is not None:
             callback(iteration, bound)
         if sweeps is None:
-            if values_are_exact and current is not None and np.array_equal(actions, current):
+            if values_are_exact and not changed:
                 converged = True
                 break
         elif bounds.greedy_within(settings.tol):
@@ -398,9 +427,7 @@ def _plan(
             values = backed_up + shift
             q_values = q_values + gamma * shift
             break
-        if sweeps != 0 and (
-            matrix is None or current is None or not np.array_equal(actions, current)
-        ):
+        if sweeps != 0 and (matrix is None or changed):
             matrix = mdp.transitions_for_actions(actions)
             if rewards.ndim == 2:
                 policy_reward = rewards[np.arange(n_states), actions]
@@ -414,7 +441,7 @@ def _plan(
             continue
         values = backed_up
         for _ in range(sweeps):
-            values = policy_reward + gamma * (matrix @ values)
+            values = _sweep(matrix, values, policy_reward, gamma)
         evaluation_count += sweeps
     return PlanningResult(
         values=values,

@@ -1,0 +1,133 @@
+"""The discounted sparse solves: every method against closed forms and dense solves, and the
+fixed point's contraction-derived iteration cap and non-convergence error."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import apprenticeship as ap
+from apprenticeship import _linear
+from apprenticeship._linear import (
+    DiscountedSystem,
+    SolverConvergenceError,
+    auto_method,
+    fixed_point_iteration_cap,
+    solve_discounted,
+)
+
+SWAP = sp.csr_matrix(np.array([[0.0, 1.0], [1.0, 0.0]]))
+
+
+def _random_stochastic(n_states: int, seed: int) -> sp.csr_matrix:
+    rng = np.random.default_rng(seed)
+    dense = rng.random((n_states, n_states)) * (rng.random((n_states, n_states)) < 0.2)
+    dense += np.eye(n_states, k=1) + np.eye(n_states, k=1 - n_states)  # no empty rows
+    return sp.csr_matrix(dense / dense.sum(axis=1, keepdims=True))
+
+
+@pytest.mark.slow
+def test_swap_chain_at_gamma_0_9999_reaches_the_requested_tolerance() -> None:
+    # d = (I - g M^T)^-1 e_0 for the 2-cycle: d_0 = 1 / (1 - g^2), d_1 = g / (1 - g^2). The
+    # contraction needs ~184,000 iterations here; a fixed cap of 100,000 stopped 0.45 short.
+    gamma, tol = 0.9999, 1e-4
+    solve = solve_discounted(
+        SWAP, np.array([1.0, 0.0]), gamma, transpose=True, tol=tol, method="iterative"
+    )
+    exact = np.array([1.0, gamma]) / (1.0 - gamma**2)
+    assert np.abs(solve.x - exact).sum() <= tol
+    assert solve.error_bound <= tol
+    assert solve.iterations > 100_000
+
+
+def test_hitting_the_cap_raises_instead_of_returning(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Only round-off can keep the bound above tol past the contraction's count (in practice the
+    # iteration lands on an exact floating-point fixed point first); a negative slack stands in
+    # for that case: the solver must raise rather than return a result that misses tol.
+    monkeypatch.setattr(_linear, "FIXED_POINT_SLACK", -0.5)
+    matrix = _random_stochastic(40, seed=1)
+    rhs = np.random.default_rng(2).random(40)
+    with pytest.raises(SolverConvergenceError, match="above tol=1e-09.*method='direct'"):
+        solve_discounted(matrix, rhs, 0.9, tol=1e-9, method="iterative")
+
+
+@pytest.mark.parametrize("gamma", [0.3, 0.9, 0.99])
+@pytest.mark.parametrize("transpose", [False, True])
+def test_fixed_point_stops_within_the_contraction_count(gamma: float, transpose: bool) -> None:
+    matrix = _random_stochastic(40, seed=3)
+    rhs = np.random.default_rng(4).random(40)
+    tol = 1e-9
+    solve = solve_discounted(
+        matrix, rhs, gamma, transpose=transpose, tol=tol, method="iterative"
+    )
+    operator = matrix.T if transpose else matrix
+    exact = np.linalg.solve(np.eye(40) - gamma * operator.toarray(), rhs)
+    error = np.abs(solve.x - exact)
+    assert (error.sum() if transpose else error.max()) <= tol
+    # The first bound is gamma / (1 - gamma) ||b + gamma M b - b||; it shrinks by gamma per step.
+    first = gamma / (1 - gamma) * np.abs(gamma * (operator @ rhs))
+    first_bound = float(first.sum() if transpose else first.max())
+    needed = 1 + math.ceil(math.log(tol / first_bound) / math.log(gamma))
+    assert solve.iterations <= needed <= fixed_point_iteration_cap(gamma, first_bound, tol)
+
+
+@pytest.mark.parametrize("ordering_threshold", [0, 10**9])  # MMD_AT_PLUS_A, COLAMD
+def test_direct_orderings_agree_with_a_dense_solve(
+    ordering_threshold: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(_linear, "COLAMD_MAX_STATES", ordering_threshold)
+    matrix = _random_stochastic(60, seed=5)
+    rhs = np.random.default_rng(6).random(60)
+    system = DiscountedSystem(matrix, 0.95, "direct")
+    dense = np.eye(60) - 0.95 * matrix.toarray()
+    np.testing.assert_allclose(system.solve(rhs).x, np.linalg.solve(dense, rhs), atol=1e-11)
+    np.testing.assert_allclose(
+        system.solve(rhs, transpose=True).x, np.linalg.solve(dense.T, rhs), atol=1e-11
+    )
+
+
+@pytest.mark.slow  # loading MKL takes seconds
+def test_pardiso_agrees_with_a_dense_solve() -> None:
+    pytest.importorskip("pypardiso")
+    matrix = _random_stochastic(60, seed=7)
+    rhs = np.random.default_rng(8).random(60)
+    system = DiscountedSystem(matrix, 0.95, "pardiso")
+    dense = np.eye(60) - 0.95 * matrix.toarray()
+    for transpose, operator in ((False, dense), (True, dense.T)):
+        solve = system.solve(rhs, transpose=transpose)
+        assert solve.method == "pardiso"
+        np.testing.assert_allclose(solve.x, np.linalg.solve(operator, rhs), atol=1e-11)
+
+
+def test_pardiso_without_the_extra_names_the_fix(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(_linear, "pardiso_available", lambda: False)
+    with pytest.raises(ValueError, match=r"apprenticeship\[fast\]"):
+        DiscountedSystem(SWAP, 0.5, "pardiso")
+    assert auto_method(_linear.DIRECT_SOLVER_MAX_STATES + 1) == "iterative"
+
+
+def test_auto_picks_direct_up_to_the_public_threshold() -> None:
+    assert ap.DIRECT_SOLVER_MAX_STATES == _linear.DIRECT_SOLVER_MAX_STATES
+    assert auto_method(_linear.DIRECT_SOLVER_MAX_STATES) == "direct"
+    expected = "pardiso" if _linear.pardiso_available() else "iterative"
+    assert auto_method(_linear.DIRECT_SOLVER_MAX_STATES + 1) == expected
+
+
+def test_unknown_method_is_a_value_error() -> None:
+    with pytest.raises(ValueError, match="method must be"):
+        DiscountedSystem(SWAP, 0.5, "cholesky")  # type: ignore[arg-type]
+
+
+@pytest.mark.slow
+def test_issue_case_gamma_0_9999_on_32_x_32_meets_tol() -> None:
+    # The audit's case: a fixed cap of 100,000 iterations returned mu 0.44 off at gamma 0.9999.
+    # The uniform policy's P_pi is symmetric (bumps stay put), so the uniform D is stationary
+    # and each of the 64 macrocells gets d = (16 / 1024) / (1 - gamma) = 156.25 exactly.
+    mdp = ap.gridworld(32, 4, gamma=0.9999)
+    policy = ap.TabularPolicy.uniform(mdp.n_states, mdp.n_actions)
+    tol = 1e-8  # relative 1e-12 of sum(d) = 10^4: above round-off (the bound is exact math)
+    mu = ap.feature_expectations(mdp, policy, method="iterative", tol=tol)
+    assert np.abs(mu - 156.25).max() <= tol
