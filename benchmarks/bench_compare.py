@@ -19,6 +19,8 @@ Cases (``--size`` is the grid side):
   second line reports the ratio of the two in each checkout;
 * ``projection``: 30 projection iterations (eps = 0) with the warm tabular inner loop, as
   ``bench_learning.py`` runs them;
+* ``projection_mmd``: the same with ``COLAMD_MAX_STATES = 0`` in the new checkout (the
+  fill-reducing ordering at every size; a no-op in the landed one);
 * ``maxent``: maximum-causal-entropy IRL from 100 expert trajectories (``--iterations``);
 * ``lpal``: LPAL (``ap.lpal``) against the exact ``mu_E`` of a sparse random reward.
 
@@ -69,6 +71,19 @@ CASES: dict[str, str] = {
                  "ratio_to_bare": seconds / bare}
     """,
     "projection": """
+        mdp = ap.gridworld(SIZE, max(SIZE // 8, 1))
+        weights = ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))
+        expert = ap.policy_iteration(mdp, weights, evaluation_sweeps=20).policy
+        mu_expert = ap.feature_expectations(mdp, expert)
+        start = time.perf_counter()
+        result = ap.apprenticeship_learning(mu_expert, ap.TabularInnerLoop(mdp),
+                                            algorithm="projection", eps=0.0, max_iterations=30)
+        seconds = time.perf_counter() - start
+        extra = {"margin": float(result.margins[-1])}
+    """,
+    "projection_mmd": """
+        from apprenticeship import _linear
+        _linear.COLAMD_MAX_STATES = 0  # new code: MMD_AT_PLUS_A at every size (landed: no-op)
         mdp = ap.gridworld(SIZE, max(SIZE // 8, 1))
         weights = ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))
         expert = ap.policy_iteration(mdp, weights, evaluation_sweeps=20).policy

@@ -50,7 +50,7 @@ def test_hitting_the_cap_raises_instead_of_returning(monkeypatch: pytest.MonkeyP
     monkeypatch.setattr(_linear, "FIXED_POINT_SLACK", -0.5)
     matrix = _random_stochastic(40, seed=1)
     rhs = np.random.default_rng(2).random(40)
-    with pytest.raises(SolverConvergenceError, match="above tol=1e-09.*method='direct'"):
+    with pytest.raises(SolverConvergenceError, match=r"above tol=1e-09.*method='direct'"):
         solve_discounted(matrix, rhs, 0.9, tol=1e-9, method="iterative")
 
 
@@ -60,9 +60,7 @@ def test_fixed_point_stops_within_the_contraction_count(gamma: float, transpose:
     matrix = _random_stochastic(40, seed=3)
     rhs = np.random.default_rng(4).random(40)
     tol = 1e-9
-    solve = solve_discounted(
-        matrix, rhs, gamma, transpose=transpose, tol=tol, method="iterative"
-    )
+    solve = solve_discounted(matrix, rhs, gamma, transpose=transpose, tol=tol, method="iterative")
     operator = matrix.T if transpose else matrix
     exact = np.linalg.solve(np.eye(40) - gamma * operator.toarray(), rhs)
     error = np.abs(solve.x - exact)

@@ -59,8 +59,10 @@ def occupancy_measure(
 ) -> np.ndarray:
     """The discounted state occupancy ``d = sum_t gamma^t Pr(s_t = s)``, shape ``(S,)``.
 
-    Solves ``(I - gamma P_pi^T) d = D`` (SuperLU up to 100,000 states, else the fixed point
-    with a rigorous l1 error bound ``tol``). Mixtures give ``sum_i lambda_i d_i``.
+    Solves ``(I - gamma P_pi^T) d = D`` (SuperLU up to ``DIRECT_SOLVER_MAX_STATES`` states,
+    above PARDISO with the ``fast`` extra, else the fixed point with a rigorous l1 error bound
+    ``tol``, raising ``SolverConvergenceError`` if round-off keeps it from ``tol``: see
+    ``docs/performance.md``). Mixtures give ``sum_i lambda_i d_i``.
     """
     if isinstance(policy, MixturePolicy):
         return policy.expectation(lambda pi: occupancy_measure(mdp, pi, tol=tol, method=method))
@@ -87,7 +89,7 @@ def state_action_occupancy(
         mdp: the model.
         policy: a :class:`TabularPolicy` or :class:`MixturePolicy`.
         tol: bound on the l1 error when the iterative solver is used.
-        method: the linear solver, ``"auto"``, ``"direct"`` or ``"iterative"``.
+        method: the linear solver, ``"auto"``, ``"direct"``, ``"iterative"`` or ``"pardiso"``.
 
     Returns:
         ``x``, shape ``(S, A)``; its rows sum to :func:`occupancy_measure`.
@@ -126,7 +128,7 @@ def feature_expectations(
         mdp: the model (its features define ``mu``).
         policy: a :class:`TabularPolicy` or :class:`MixturePolicy`.
         tol: bound on each component's error when the iterative solver is used.
-        method: the linear solver, ``"auto"``, ``"direct"`` or ``"iterative"``.
+        method: the linear solver, ``"auto"``, ``"direct"``, ``"iterative"`` or ``"pardiso"``.
 
     Returns:
         ``mu(pi)``, shape ``(k,)``.

@@ -224,7 +224,7 @@ def policy_values(
         reward: any form :meth:`TabularMDP.reward_table` accepts.
         tol: bounds the sup-norm error when the iterative solver is used (default:
             ``1e-12 * max|R| / (1 - gamma)``).
-        method: the linear solver, ``"auto"``, ``"direct"`` or ``"iterative"``.
+        method: the linear solver, ``"auto"``, ``"direct"``, ``"iterative"`` or ``"pardiso"``.
 
     Returns:
         ``V^pi``, shape ``(S,)``.
