@@ -94,7 +94,8 @@ def test_pardiso_agrees_with_a_dense_solve() -> None:
     rhs = np.random.default_rng(8).random(60)
     system = DiscountedSystem(matrix, 0.95, "pardiso")
     dense = np.eye(60) - 0.95 * matrix.toarray()
-    for transpose, operator in ((False, dense), (True, dense.T)):
+    # One factor is held at a time: the third solve refactorises the first direction.
+    for transpose, operator in ((False, dense), (True, dense.T), (False, dense)):
         solve = system.solve(rhs, transpose=transpose)
         assert solve.method == "pardiso"
         np.testing.assert_allclose(solve.x, np.linalg.solve(operator, rhs), atol=1e-11)

@@ -99,7 +99,7 @@ class DiscountedSystem:
     With a direct method the factorisation is computed once, on first use. SuperLU's factor
     serves both ``(I - gamma M) x = b`` and the transposed system (``trans="T"``): so one
     factorisation gives a policy's values for any reward *and* its occupancy measure.
-    PARDISO factorises each direction once, on its first use.
+    PARDISO factorises one direction at a time (see :meth:`_pardiso_solve`).
     """
 
     def __init__(self, matrix: sp.csr_matrix, gamma: float, method: SolveMethod = "auto") -> None:
@@ -149,17 +149,25 @@ class DiscountedSystem:
         return DiscountedSolve(np.asarray(x), "direct", 1, 0.0)
 
     def _pardiso_solve(self, rhs: np.ndarray, transpose: bool) -> np.ndarray:
-        """PARDISO's solve, factorising ``I - gamma M`` (or its transpose) on first use."""
-        if transpose not in self._pardiso:
+        """PARDISO's solve of ``I - gamma M`` (or its transpose), factorised on first use.
+
+        One factorisation is held at a time: asking for the other direction frees it first, so
+        a system used both ways (the tabular inner loop) never holds two large factors.
+        """
+        held = self._pardiso.get(transpose)
+        if held is None:
             import pypardiso  # the optional extra
 
+            for solver, _ in self._pardiso.values():
+                solver.free_memory(everything=True)
+            self._pardiso.clear()
             operator = self.matrix.T if transpose else self.matrix
             n_states = self.matrix.shape[0]
             system = sp.csr_matrix(sp.identity(n_states, format="csr") - self.gamma * operator)
             solver = pypardiso.PyPardisoSolver()
             solver.factorize(system)
-            self._pardiso[transpose] = (solver, system)
-        solver, system = self._pardiso[transpose]
+            held = self._pardiso[transpose] = (solver, system)
+        solver, system = held
         return np.asarray(solver.solve(system, rhs), dtype=np.float64)
 
 

@@ -142,3 +142,42 @@ def test_iterative_and_direct_evaluation_agree() -> None:
     direct = ap.policy_values(mdp, policy, weights, method="direct")
     iterative = ap.policy_values(mdp, policy, weights, method="iterative", tol=1e-11)
     assert np.abs(direct - iterative).max() <= 1e-11
+
+
+def _reference_value_iteration(
+    mdp: ap.TabularMDP, rewards: np.ndarray, tie: float, sweeps: int
+) -> list[np.ndarray]:
+    """The documented tie rule, written plainly: every greedy step's actions for ``sweeps``
+    value-iteration backups (keep the current action within ``tie`` of the best, else the
+    lowest-index action within ``tie``)."""
+    values = np.zeros(mdp.n_states)
+    current: np.ndarray | None = None
+    history = []
+    for _ in range(sweeps):
+        q = rewards[:, None] + mdp.gamma * (mdp.transitions @ values).reshape(
+            mdp.n_states, mdp.n_actions
+        )
+        best = q.max(axis=1)
+        actions = np.empty(mdp.n_states, dtype=np.int64)
+        for state in range(mdp.n_states):
+            within = np.flatnonzero(q[state] >= best[state] - tie)
+            keep = current is not None and current[state] in within
+            actions[state] = current[state] if keep and current is not None else within[0]
+        history.append(actions)
+        current, values = actions, best
+    return history
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_greedy_steps_follow_the_documented_tie_rule(seed: int) -> None:
+    # Rewards on a coarse grid of values make exact and near ties common; every greedy step
+    # of the planner (seen through max_iterations) must match the plain implementation.
+    mdp = ap.random_mdp(30, 4, 3, branching=2, gamma=0.9, seed=seed)
+    rewards = np.random.default_rng(seed).integers(0, 3, 30).astype(np.float64)
+    tie = 1e-3
+    reference = _reference_value_iteration(mdp, rewards, tie, 12)
+    for sweeps, expected in enumerate(reference, start=1):
+        result = ap.value_iteration(
+            mdp, ap.StateRewards(rewards), max_iterations=sweeps, tol=1e-14, tie_tolerance=tie
+        )
+        np.testing.assert_array_equal(result.policy.deterministic_actions, expected)
