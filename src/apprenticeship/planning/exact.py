@@ -412,7 +412,7 @@ def _plan(
         actions, changed = _greedy(q_values, backed_up, current, settings.tie_tolerance)
         change = backed_up - values
         bounds = MacQueenBounds.of(change, gamma)
-        residual = max(bounds.high, -bounds.low)  # max |T V - V| without another pass
+        residual = max(abs(bounds.high), abs(bounds.low))  # max |T V - V|, no extra pass
         bound = bounds.greedy_loss_bound
         if callback is not None:
             callback(iteration, bound)
