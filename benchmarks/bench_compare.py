@@ -14,6 +14,7 @@ Cases (``--size`` is the grid side):
 
 * ``plan_mu``: ``ap.gridworld(size, size // 8)``, modified policy iteration (20 sweeps) from
   scratch, then the exact ``mu`` of its policy (what ``bench_planning.py`` times as plan + mu);
+* ``plan_mu_no_extra``: the same as if ``pypardiso`` were not installed;
 * ``backup``: 200 value-iteration backups (``max_iterations=200``) and, for reference, 200 bare
   ``P @ V``, reshape and row-max passes (column-wise maxima, the fastest numpy form); the
   second line reports the ratio of the two in each checkout;
@@ -44,6 +45,17 @@ NEW_SRC = HERE.parent / "src"
 
 CASES: dict[str, str] = {
     "plan_mu": """
+        mdp = ap.gridworld(SIZE, max(SIZE // 8, 1))
+        weights = ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))
+        start = time.perf_counter()
+        plan = ap.policy_iteration(mdp, weights, evaluation_sweeps=20)
+        mu = ap.feature_expectations(mdp, plan.policy)
+        seconds = time.perf_counter() - start
+        extra = {"mu0": float(mu[0]), "iterations": plan.iterations}
+    """,
+    "plan_mu_no_extra": """
+        from apprenticeship import _linear
+        _linear.pardiso_available = lambda: False  # as without the fast extra (landed: no-op)
         mdp = ap.gridworld(SIZE, max(SIZE // 8, 1))
         weights = ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))
         start = time.perf_counter()
