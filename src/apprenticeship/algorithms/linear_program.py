@@ -173,6 +173,7 @@ def lpal_constraints(mdp: TabularMDP) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     return flow, feature_block
 
 
+# Over 80 lines: a thirty-line docstring and eleven spelled-out options; the body is about fifty.
 def lpal(
     mdp: TabularMDP,
     mu_expert: npt.ArrayLike,

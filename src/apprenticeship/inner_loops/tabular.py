@@ -38,8 +38,8 @@ class TabularInnerLoop:
         evaluation_sweeps: sweeps per policy for modified policy iteration.
         warm_start: start each plan from the previous response's policy, evaluated under the
             new reward. The linear system of each response's policy is kept, so its LU
-            factorisation (up to ``DIRECT_SOLVER_MAX_STATES`` states) serves both that policy's ``mu`` and the
-            next call's warm start.
+            factorisation (up to ``DIRECT_SOLVER_MAX_STATES`` states) serves both that
+            policy's ``mu`` and the next call's warm start.
         tol: planning tolerance (default: the planners' relative ``1e-6``).
         initial: the default ``pi_0``; the uniformly random policy unless given.
 
