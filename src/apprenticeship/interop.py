@@ -31,7 +31,7 @@ from apprenticeship.demonstrations import (
     Demonstrations,
     read_npz_arrays,
 )
-from apprenticeship.storage import atomic_write, npz_bytes
+from apprenticeship.storage import atomic_write, npz_bytes, read_json
 
 
 def save_imitation_npz(demonstrations: Demonstrations, path: str | os.PathLike[str]) -> None:
@@ -177,14 +177,21 @@ def save_minari(
         return Path(dataset.spec.data_path).parent
 
 
-def load_minari(dataset_id: str, *, root: str | os.PathLike[str] | None = None) -> Demonstrations:
+def load_minari(
+    dataset_id: str,
+    *,
+    root: str | os.PathLike[str] | None = None,
+    max_bytes: int = MAX_BYTES,
+) -> Demonstrations:
     """Read a local Minari dataset as :class:`Demonstrations` (never downloads).
 
-    Raises :class:`DemonstrationFormatError` if the dataset is missing or its episodes are not
-    array-valued.
+    The shapes and dtypes its HDF5 files declare are checked against ``max_bytes`` before
+    Minari reads anything. Raises :class:`DemonstrationFormatError` if the dataset is missing,
+    damaged, too large or its episodes are not array-valued.
     """
     minari = _import_minari()
     with _minari_root(root):
+        _check_minari_arrays(minari.storage.get_dataset_path(dataset_id), dataset_id, max_bytes)
         try:
             dataset = minari.load_dataset(dataset_id, download=False)
         except FileNotFoundError as error:
@@ -234,3 +241,58 @@ def _from_minari_episodes(dataset_id: str, episodes: list[Any]) -> Demonstration
         ),
         rewards=np.concatenate([np.asarray(episode.rewards, np.float64) for episode in episodes]),
     )
+
+
+def _check_minari_arrays(directory: Path, dataset_id: str, max_bytes: int) -> None:
+    """Refuse a dataset whose HDF5 files declare non-numeric data or more than ``max_bytes`` in
+    all (read from the files' metadata only: nothing is allocated for the data), or whose
+    ``metadata.json`` counts other episodes than the file holds (Minari allocates by it)."""
+    total, episodes = 0, 0
+    for path in sorted(Path(directory).glob("data/*.hdf5")):
+        try:
+            size, count = _declared_bytes(path, dataset_id)
+            total, episodes = total + size, episodes + count
+        except DemonstrationFormatError:
+            raise
+        except Exception as error:  # h5py raises OSError, KeyError, ValueError, RuntimeError
+            raise DemonstrationFormatError(
+                f"local Minari dataset {dataset_id!r} is not readable ({type(error).__name__}: "
+                f"{error})"
+            ) from error
+        if total > max_bytes:
+            raise DemonstrationFormatError(
+                f"local Minari dataset {dataset_id!r} declares {total:,} bytes of arrays, more "
+                f"than max_bytes={max_bytes:,}; pass a larger max_bytes if it is genuine"
+            )
+    metadata_path = Path(directory) / "data" / "metadata.json"
+    if metadata_path.exists():
+        metadata = read_json(metadata_path, error=DemonstrationFormatError)
+        declared = metadata.get("total_episodes") if isinstance(metadata, dict) else None
+        if type(declared) is not int or declared != episodes:
+            raise DemonstrationFormatError(
+                f"local Minari dataset {dataset_id!r}: metadata.json's total_episodes is "
+                f"{declared!r} but its data holds {episodes} episodes"
+            )
+
+
+def _declared_bytes(path: Path, dataset_id: str) -> tuple[int, int]:
+    """The bytes the numeric datasets of one HDF5 file declare (shapes times item sizes), and
+    its number of top-level groups (Minari's episodes)."""
+    import h5py
+
+    sizes: list[int] = []
+
+    def visit(name: str, item: Any) -> None:
+        if not isinstance(item, h5py.Dataset):
+            return
+        if item.dtype.kind not in "biuf":
+            raise DemonstrationFormatError(
+                f"local Minari dataset {dataset_id!r} holds {item.dtype} data in {name}; only "
+                "numeric arrays convert to Demonstrations"
+            )
+        sizes.append(int(np.prod(item.shape, dtype=np.float64)) * item.dtype.itemsize)
+
+    with h5py.File(path, "r") as file:
+        file.visititems(visit)
+        episodes = sum(isinstance(item, h5py.Group) for item in file.values())
+    return sum(sizes), episodes
