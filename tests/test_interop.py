@@ -28,7 +28,7 @@ def test_imitation_npz_round_trip_and_layout(tmp_path: Path) -> None:
     path = tmp_path / "imitation.npz"
     save_imitation_npz(dataset, path)
     with np.load(path, allow_pickle=False) as archive:
-        assert sorted(archive.files) == ["acts", "indices", "obs", "rews", "terminal"]
+        assert sorted(archive.files) == ["acts", "indices", "infos", "obs", "rews", "terminal"]
         np.testing.assert_array_equal(archive["indices"], [2, 2])  # cumulative lengths 2, 0, 1
     loaded = load_imitation_npz(path)
     np.testing.assert_array_equal(loaded.offsets, dataset.offsets)
@@ -136,3 +136,76 @@ def test_malformed_imitation_files_are_refused(tmp_path: Path) -> None:
         load_imitation_npz(tmp_path / "int_terminal.npz")
     with pytest.raises(ap.DemonstrationFormatError, match="no demonstrations file"):
         load_imitation_npz(tmp_path / "absent.npz")
+
+
+def test_infos_are_what_imitation_reads_and_our_reader_never_loads_them(tmp_path: Path) -> None:
+    # imitation's reader splits `infos` at `indices` next to `acts` and its Trajectory wants
+    # one dict per action; rollout_stats calls infos[-1].get(...).
+    dataset = sample_dataset()
+    path = tmp_path / "imitation.npz"
+    save_imitation_npz(dataset, path)
+    with np.load(path, allow_pickle=True) as archive:  # our own file: the test may unpickle
+        infos = archive["infos"]
+        pieces = np.split(infos, archive["indices"])
+        acts = np.split(archive["acts"], archive["indices"])
+    assert infos.dtype == object and len(infos) == dataset.n_transitions == 3
+    assert all(info == {} for info in infos)
+    assert [len(piece) for piece in pieces] == [len(act) for act in acts] == [2, 0, 1]
+    with np.load(path, allow_pickle=False) as archive, pytest.raises(ValueError, match="pickle"):
+        archive["infos"]  # the member is pickled: a pickle-free reader must skip it
+    assert load_imitation_npz(path) == load_imitation_npz(path)
+    np.testing.assert_array_equal(load_imitation_npz(path).actions, dataset.actions)
+    # infos=False: a pickle-free file, read back the same, without the member.
+    plain = tmp_path / "plain.npz"
+    save_imitation_npz(dataset, plain, infos=False)
+    with np.load(plain, allow_pickle=False) as archive:
+        assert "infos" not in archive.files
+    assert load_imitation_npz(plain) == load_imitation_npz(path)
+    # Any other pickled member is still refused.
+    np.savez(tmp_path / "evil.npz", obs=np.arange(2), acts=np.zeros(1, dtype=int),
+             terminal=np.array([True]), indices=np.zeros(0, dtype=np.int64),
+             rews=np.array([{}], dtype=object))  # fmt: skip
+    with pytest.raises(ap.DemonstrationFormatError):
+        load_imitation_npz(tmp_path / "evil.npz")
+
+
+def test_demonstration_files_are_told_apart(tmp_path: Path) -> None:
+    from apprenticeship.experiments.learn_gym import load_demonstrations_file
+
+    dataset = sample_dataset()
+    ours, theirs = tmp_path / "ours.npz", tmp_path / "theirs.npz"
+    ap.save_demonstrations(dataset, ours)
+    save_imitation_npz(dataset, theirs)
+    assert load_demonstrations_file(ours) == dataset
+    assert load_demonstrations_file(theirs) == load_imitation_npz(theirs)
+    assert load_demonstrations_file(theirs, "imitation") == load_imitation_npz(theirs)
+    with pytest.raises(ap.DemonstrationFormatError, match="dtype object"):
+        load_demonstrations_file(theirs, "ours")
+    np.savez(tmp_path / "other.npz", x=np.arange(3))
+    with pytest.raises(ap.DemonstrationFormatError, match="--demos-format"):
+        load_demonstrations_file(tmp_path / "other.npz")
+    (tmp_path / "text.npz").write_text("hello")
+    with pytest.raises(ap.DemonstrationFormatError, match="cannot read"):
+        load_demonstrations_file(tmp_path / "text.npz")
+    hugging_face = tmp_path / "hf"
+    hugging_face.mkdir()
+    (hugging_face / "dataset_info.json").write_text("{}")
+    with pytest.raises(ap.DemonstrationFormatError, match="Hugging Face"):
+        load_demonstrations_file(hugging_face)
+    with pytest.raises(ap.DemonstrationFormatError, match="not a Minari"):
+        load_demonstrations_file(tmp_path)
+    with pytest.raises(ValueError, match="unknown demonstrations format"):
+        load_demonstrations_file(ours, "pickle")
+
+
+def test_a_minari_directory_is_detected(tmp_path: Path) -> None:
+    pytest.importorskip("minari")
+    from apprenticeship.experiments.learn_gym import load_demonstrations_file
+    from apprenticeship.interop import load_minari, save_minari
+
+    dataset = sample_dataset()
+    demos = ap.Demonstrations.from_trajectories([t for t in dataset if len(t.actions)])
+    directory = save_minari(demos, "test/detect-v0", env="FrozenLake-v1", root=tmp_path)
+    expected = load_minari("test/detect-v0", root=tmp_path)
+    assert load_demonstrations_file(directory) == expected
+    assert load_demonstrations_file(directory, "minari") == expected

@@ -77,7 +77,8 @@ def _bounds(low: npt.ArrayLike, high: npt.ArrayLike) -> tuple[np.ndarray, np.nda
     if not (np.isfinite(lower).all() and np.isfinite(upper).all()) or (upper <= lower).any():
         raise ValueError(
             "low and high must be finite with high > low in every dimension; for unbounded Box "
-            "spaces (e.g. velocities) pass the range you expect to see"
+            "spaces (e.g. velocities) pass the range you expect to see, or take it from the "
+            "demonstrations (apprenticeship.features.range_from_data)"
         )
     return lower, upper
 
@@ -176,12 +177,94 @@ class CallableFeatures:
         return np.asarray(self.function(observations), dtype=np.float64)
 
 
-def features_for_space(space: Any, **options: Any) -> FeatureMap:
-    """The default map for a space: one-hot for ``Discrete``, RBF for a bounded ``Box``."""
+#: The fraction of the observed spread added on each side of a range taken from data.
+DATA_RANGE_MARGIN = 0.05
+
+
+def range_from_data(
+    low: npt.ArrayLike,
+    high: npt.ArrayLike,
+    observations: npt.ArrayLike,
+    *,
+    margin: float = DATA_RANGE_MARGIN,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``low`` and ``high`` with their non-finite entries taken from ``observations``.
+
+    Only the dimensions whose bound is infinite (or NaN) change: there the bound becomes the
+    observations' minimum (maximum) minus (plus) ``margin`` times their spread, at least
+    ``margin`` itself when a dimension is constant. Finite bounds stay as given. Features built
+    on the result still clip observations outside it into ``[0, 1]``.
+
+    Example:
+        >>> low, high = range_from_data([0.0, -np.inf], [1.0, np.inf], [[0.5, -2.0], [0.5, 2.0]])
+        >>> low.tolist(), high.tolist()
+        ([0.0, -2.2], [1.0, 2.2])
+    """
+    lower = np.array(low, dtype=np.float64).reshape(-1)
+    upper = np.array(high, dtype=np.float64).reshape(-1)
+    if lower.shape != upper.shape:
+        raise ValueError("low and high must have the same shape")
+    given = np.asarray(observations, dtype=np.float64)
+    points = given.reshape(given.shape[0], -1) if given.ndim > 1 else given.reshape(-1, 1)
+    if points.size == 0 or points.shape[1] != lower.size:
+        raise ValueError(
+            f"observations of {lower.size} dimensions are needed to take the feature range from "
+            f"data, got an array of shape {given.shape}"
+        )
+    if not np.isfinite(points).all():
+        raise ValueError("observations must be finite to take the feature range from them")
+    if not margin >= 0:
+        raise ValueError(f"margin must be non-negative, got {margin}")
+    smallest, largest = points.min(axis=0), points.max(axis=0)
+    pad = np.maximum(margin * (largest - smallest), margin if margin > 0 else 1e-6)
+    lower = np.where(np.isfinite(lower), lower, smallest - pad)
+    upper = np.where(np.isfinite(upper), upper, largest + pad)
+    return lower, upper
+
+
+def parse_feature_range(text: str) -> tuple[np.ndarray, np.ndarray]:
+    """``LOW:HIGH`` (every dimension), ``L1:H1,L2:H2,...`` (one per dimension) or a JSON list of
+    ``[low, high]`` pairs, as ``(low, high)`` arrays (``inf``/``-inf`` keep a bound open).
+
+    Example:
+        >>> parse_feature_range("-1:1,-3:3")
+        (array([-1., -3.]), array([1., 3.]))
+    """
+    import json
+
+    try:
+        if text.strip().startswith("["):
+            pairs = [(float(a), float(b)) for a, b in json.loads(text)]
+        else:
+            pairs = [(float(a), float(b)) for a, b in (part.split(":") for part in text.split(","))]
+    except (ValueError, TypeError) as error:
+        raise ValueError(
+            f"feature range {text!r}: use LOW:HIGH, L1:H1,L2:H2,... or a JSON list of "
+            "[low, high] pairs"
+        ) from error
+    if not pairs:
+        raise ValueError(f"feature range {text!r} is empty")
+    low, high = np.array(pairs, dtype=np.float64).T
+    if (high <= low).any():
+        raise ValueError(f"feature range {text!r}: every HIGH must exceed its LOW")
+    return low, high
+
+
+def features_for_space(
+    space: Any, *, observations: npt.ArrayLike | None = None, **options: Any
+) -> FeatureMap:
+    """The default map for a space: one-hot for ``Discrete``, RBF for a ``Box``.
+
+    A ``Box`` with unbounded dimensions needs ``observations`` (e.g. the demonstrations'): those
+    dimensions take their range from the data (:func:`range_from_data`).
+    """
     if hasattr(space, "n") and not hasattr(space, "nvec"):
         return OneHotFeatures(int(space.n))
     if hasattr(space, "low") and hasattr(space, "high"):
-        return RadialBasisFeatures(space.low, space.high, **options)
+        low, high = space.low, space.high
+        if observations is not None:
+            low, high = range_from_data(low, high, observations)
+        return RadialBasisFeatures(low, high, **options)
     raise ValueError(
         f"no default feature map for {space!r}; pass a FeatureMap (e.g. CallableFeatures)"
     )

@@ -3,9 +3,14 @@
 * imitation's ``.npz`` trajectory layout (``imitation.data.types.save`` before its move to
   HuggingFace datasets): ``obs`` (all observations, ``T_i + 1`` per trajectory), ``acts``,
   ``terminal`` (one bool per trajectory), ``indices`` (the cumulative action counts of every
-  trajectory but the last) and optionally ``rews``. Its ``infos`` member (pickled objects) is
-  neither read nor written: loading never unpickles. A trajectory that is not ``terminal`` is
-  marked ``truncated`` here.
+  trajectory but the last) and optionally ``rews``. imitation's reader (``serialize.load`` in
+  imitation 1.0.1) also requires ``infos``: one ``dict`` per action, stored as an object array,
+  i.e. pickled. :func:`save_imitation_npz` writes it (an empty dict per step) so that imitation
+  loads the file and its tools (``rollout_stats``) work; ``infos=False`` leaves it out for a
+  pickle-free file imitation cannot load. Reading never unpickles: :func:`load_imitation_npz`
+  skips ``infos`` unread and refuses any other pickled member. A trajectory that is not
+  ``terminal`` is marked ``truncated`` here. imitation's newer Hugging Face ``datasets``
+  directories are not read.
 * Minari datasets (``minari >= 0.5``, the ``minari`` extra, imported only by
   :func:`save_minari` / :func:`load_minari`): written and read in a local dataset directory
   (``root``, else Minari's ``MINARI_DATASETS_PATH`` or ``~/.minari/datasets``), never downloaded.
@@ -18,6 +23,7 @@
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -34,8 +40,18 @@ from apprenticeship.demonstrations import (
 from apprenticeship.storage import atomic_write, npz_bytes
 
 
-def save_imitation_npz(demonstrations: Demonstrations, path: str | os.PathLike[str]) -> None:
-    """Write ``demonstrations`` in imitation's ``.npz`` layout (see the module docstring)."""
+def save_imitation_npz(
+    demonstrations: Demonstrations, path: str | os.PathLike[str], *, infos: bool = True
+) -> None:
+    """Write ``demonstrations`` in imitation's ``.npz`` layout (see the module docstring).
+
+    Args:
+        demonstrations: the trajectories.
+        path: the file, written atomically.
+        infos: write imitation's ``infos`` member (an empty ``dict`` per action, pickled as an
+            object array: imitation's ``serialize.load`` requires it); ``False`` writes a
+            pickle-free file that this library reads but imitation does not.
+    """
     arrays = {
         "obs": demonstrations.observations,
         "acts": demonstrations.actions,
@@ -44,7 +60,15 @@ def save_imitation_npz(demonstrations: Demonstrations, path: str | os.PathLike[s
     }
     if demonstrations.rewards is not None:
         arrays["rews"] = demonstrations.rewards
-    atomic_write(path, npz_bytes(arrays))
+    if not infos:
+        atomic_write(path, npz_bytes(arrays))
+        return
+    empty = np.empty(demonstrations.n_transitions, dtype=object)
+    empty[:] = [{} for _ in range(demonstrations.n_transitions)]
+    buffer = io.BytesIO()
+    members: dict[str, Any] = {**arrays, "infos": empty}
+    np.savez_compressed(buffer, **members)  # numpy pickles the object member
+    atomic_write(path, buffer.getvalue())
 
 
 def load_imitation_npz(

@@ -8,6 +8,7 @@ stable-baselines3, torch) is imported only when such a run starts.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from apprenticeship._extras import require_extra
@@ -26,12 +27,31 @@ if TYPE_CHECKING:
 def add_gymnasium_options(learn: argparse.ArgumentParser) -> None:
     """The ``learn`` options for Gymnasium environments, as their own help group."""
     deep = learn.add_argument_group("Gymnasium environments (the deep extra)")
-    deep.add_argument("--demos", metavar="FILE", help="expert demonstrations (.npz)")
+    deep.add_argument(
+        "--demos",
+        metavar="FILE",
+        help="expert demonstrations: our .npz (apprenticeship record), imitation's .npz or a "
+        "local Minari dataset directory",
+    )
+    deep.add_argument(
+        "--demos-format",
+        choices=["auto", "ours", "imitation", "minari"],
+        default="auto",
+        help="the format of --demos (default: told from its contents)",
+    )
     deep.add_argument(
         "--features",
         metavar="SPEC",
         default="onehot",
         help="onehot (default), rbf[:N] or tile[:TILINGS:TILES]",
+    )
+    deep.add_argument(
+        "--feature-range",
+        metavar="RANGE",
+        help="rbf/tile range: LOW:HIGH for every dimension, L1:H1,L2:H2,... or a JSON list of "
+        "[low, high] pairs (inf leaves a bound open); dimensions still unbounded take their "
+        "range from the demonstrations (min/max plus a 5%% margin); write --feature-range=-1:1 "
+        "when RANGE starts with a minus sign",
     )
     deep.add_argument(
         "--inner", choices=["ppo", "sac", "dqn"], default="ppo", help="forward RL learner (ppo)"
@@ -72,11 +92,17 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
 
     if args.algorithm == "gail":
         return run_gail(args)
+    from apprenticeship.features import parse_feature_range
+
+    low, high = parse_feature_range(args.feature_range) if args.feature_range else (None, None)
     with learn_run(args) as options:
         summary, _ = learn_gymnasium(
             args.env,
             args.demos,
             args.features,
+            low=low,
+            high=high,
+            demos_format=args.demos_format,
             inner=args.inner,
             warm_start=args.warm_start,
             gamma=args.gamma,
@@ -116,7 +142,8 @@ def check_gymnasium_run(args: argparse.Namespace) -> None:
             f"--env {args.env} is neither a tabular task ({', '.join(TABULAR_ENVIRONMENTS)}) nor a "
             f"registered Gymnasium environment ({error}); check the id (e.g. CartPole-v1)"
         ) from None
-    readable_file(args.demos, "--demos")
+    if not Path(args.demos).is_dir():  # a Minari dataset is a directory
+        readable_file(args.demos, "--demos")
 
 
 def _learn_lines(summary: GymLearnSummary) -> list[str]:
@@ -138,11 +165,11 @@ def run_gail(args: argparse.Namespace) -> int:
 
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
     from apprenticeship.baselines.gail import gail
-    from apprenticeship.demonstrations import load_demonstrations
+    from apprenticeship.experiments.learn_gym import load_demonstrations_file
 
     trained = gail(
         lambda: gymnasium.make(args.env),
-        load_demonstrations(args.demos),
+        load_demonstrations_file(args.demos, args.demos_format),
         rounds=args.max_iterations,
         steps=args.timesteps,
         n_envs=args.n_envs,

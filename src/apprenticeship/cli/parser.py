@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from apprenticeship._extras import missing_extra
-from apprenticeship.cli import experiments, tabular
+from apprenticeship.cli import experiments, record, tabular
 from apprenticeship.playground import command as playground
 
 
@@ -24,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     tabular.add_commands(commands)
     experiments.add_commands(commands)
+    record.add_commands(commands)
     playground.add_parser(commands).set_defaults(handler=playground.run)
     return parser
 

@@ -16,7 +16,7 @@ feature (:func:`~apprenticeship.truncation_error_bound`).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -39,13 +39,17 @@ def record_demonstrations(
     *,
     seed: int,
     max_steps: int | None = None,
+    metadata: Mapping[str, Any] | None = None,
 ) -> Demonstrations:
     """Record ``n_episodes`` episodes of ``policy(observation) -> action`` in ``env``.
 
     Episode ``i`` is reset with seed ``seed + i``; an episode also ends after ``max_steps``
-    steps (marked truncated). Rewards are the environment's.
+    steps (marked truncated). Rewards are the environment's. ``metadata`` (JSON values) is
+    kept with the dataset and saved with it.
     """
     n_episodes = check_positive_int(n_episodes, "n_episodes")
+    if max_steps is not None:
+        max_steps = check_positive_int(max_steps, "max_steps")
     trajectories = []
     for episode in range(n_episodes):
         observation, _ = env.reset(seed=seed + episode)
@@ -68,7 +72,7 @@ def record_demonstrations(
                 rewards=np.asarray(rewards),
             )
         )
-    return Demonstrations.from_trajectories(trajectories)
+    return Demonstrations.from_trajectories(trajectories, metadata)
 
 
 def monte_carlo_feature_expectations_env(

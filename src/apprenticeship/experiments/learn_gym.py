@@ -6,13 +6,21 @@ max-margin with the stable-baselines3 inner loop (the ``deep`` extra).
 
 Feature specifications: ``onehot`` (``Discrete`` observations), ``rbf`` or ``rbf:N`` (``N``
 centres per dimension, default 5), ``tile`` or ``tile:T:N`` (``T`` tilings of ``N`` tiles per
-dimension, default 8 and 8). ``rbf`` and ``tile`` need a bounded ``Box``; pass ``low``/``high``
-for unbounded dimensions.
+dimension, default 8 and 8). ``rbf`` and ``tile`` need a range per dimension: the
+observation space's bounds, then ``low``/``high`` where given (``inf`` keeps a bound open), and
+the bounds still infinite are taken from the demonstrations' observations
+(:func:`~apprenticeship.features.range_from_data`).
+
+Demonstration files (:func:`load_demonstrations_file`): the library's ``.npz``, imitation's
+``.npz`` layout or a local Minari dataset directory, told apart by their contents or named by
+``demos_format``.
 """
 
 from __future__ import annotations
 
 import io
+import json
+import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -21,7 +29,11 @@ import numpy as np
 
 from apprenticeship.algorithms.driver import IterationCallback
 from apprenticeship.algorithms.result import ApprenticeshipResult, stage_result
-from apprenticeship.demonstrations import load_demonstrations
+from apprenticeship.demonstrations import (
+    DemonstrationFormatError,
+    Demonstrations,
+    load_demonstrations,
+)
 from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.features import (
@@ -30,17 +42,103 @@ from apprenticeship.features import (
     RadialBasisFeatures,
     TileCoding,
     check_feature_map,
+    range_from_data,
 )
+from apprenticeship.interop import load_imitation_npz, load_minari
 from apprenticeship.storage import CommittedDirectory, DirectoryWriter
 
 #: What a deep run's directory holds (its manifest's kind).
 RUN_KIND = "deep learn run"
 
 
+#: The ``demos_format`` names :func:`load_demonstrations_file` accepts.
+DEMONSTRATION_FORMATS = ("auto", "ours", "imitation", "minari")
+
+
+def load_demonstrations_file(path: str | Path, demos_format: str = "auto") -> Demonstrations:
+    """Read demonstrations in the library's ``.npz``, imitation's ``.npz`` or a Minari directory.
+
+    ``"auto"`` tells them apart without unpickling: a directory holding ``data/metadata.json`` is
+    a Minari dataset; an ``.npz`` with a ``format`` member is the library's, one with ``obs`` and
+    ``indices`` is imitation's. Raises :class:`DemonstrationFormatError` naming the problem.
+    """
+    if demos_format not in DEMONSTRATION_FORMATS:
+        raise ValueError(
+            f"unknown demonstrations format {demos_format!r}: use one of "
+            f"{', '.join(DEMONSTRATION_FORMATS)}"
+        )
+    location = Path(path)
+    if demos_format == "auto":
+        demos_format = _detect_format(location)
+    if demos_format == "minari":
+        return _load_minari_directory(location)
+    if demos_format == "imitation":
+        return load_imitation_npz(location)
+    return load_demonstrations(location)
+
+
+def _detect_format(location: Path) -> str:
+    if location.is_dir():
+        if (location / "data" / "metadata.json").is_file():
+            return "minari"
+        if (location / "dataset_info.json").is_file():
+            raise DemonstrationFormatError(
+                f"{str(location)!r} looks like a Hugging Face datasets directory (imitation's "
+                "current format), which is not read here; save it with imitation's npz layout "
+                "or export it to Minari"
+            )
+        raise DemonstrationFormatError(
+            f"{str(location)!r} is a directory but not a Minari dataset (no data/metadata.json)"
+        )
+    try:
+        with zipfile.ZipFile(location) as archive:
+            names = {name.removesuffix(".npy") for name in archive.namelist()}
+    except (OSError, zipfile.BadZipFile) as error:
+        raise DemonstrationFormatError(
+            f"cannot read demonstrations {str(location)!r} ({error}); pass an .npz file (ours or "
+            "imitation's) or a Minari dataset directory"
+        ) from None
+    if "format" in names:
+        return "ours"
+    if {"obs", "acts", "indices"} <= names:
+        return "imitation"
+    raise DemonstrationFormatError(
+        f"{str(location)!r} is an .npz file of neither this library's demonstrations nor "
+        "imitation's layout; name the format with --demos-format ours|imitation|minari"
+    )
+
+
+def _load_minari_directory(location: Path) -> Demonstrations:
+    """A Minari dataset directory (``ROOT/NAMESPACE/NAME-vN``) read through :func:`load_minari`."""
+    metadata = location / "data" / "metadata.json"
+    try:
+        dataset_id = str(json.loads(metadata.read_text())["dataset_id"])
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise DemonstrationFormatError(
+            f"{str(location)!r} is not a readable Minari dataset directory ({error})"
+        ) from None
+    depth = len(dataset_id.split("/"))
+    root = location.absolute().parents[depth - 1]
+    if root.joinpath(*dataset_id.split("/")).resolve() != location.resolve():
+        raise DemonstrationFormatError(
+            f"Minari dataset {dataset_id!r} must sit at ROOT/{dataset_id}, not {str(location)!r}"
+        )
+    return load_minari(dataset_id, root=root)
+
+
 def parse_feature_spec(
-    spec: str, observation_space: Any, low: Any = None, high: Any = None
+    spec: str,
+    observation_space: Any,
+    low: Any = None,
+    high: Any = None,
+    *,
+    observations: Any = None,
 ) -> FeatureMap:
-    """Build a feature map from ``onehot``, ``rbf[:N]`` or ``tile[:T:N]`` (see the module)."""
+    """Build a feature map from ``onehot``, ``rbf[:N]`` or ``tile[:T:N]`` (see the module).
+
+    ``rbf``/``tile`` bounds: ``low``/``high`` where finite, else the space's, and the ones still
+    infinite from ``observations`` (when given).
+    """
     name, *numbers = spec.split(":")
     try:
         values = [int(number) for number in numbers]
@@ -51,8 +149,7 @@ def parse_feature_spec(
             raise ValueError("onehot features need a Discrete observation space")
         return OneHotFeatures(int(observation_space.n))
     if name in ("rbf", "tile"):
-        lower = observation_space.low if low is None else low
-        upper = observation_space.high if high is None else high
+        lower, upper = _range(observation_space, low, high, observations)
         if name == "rbf" and len(values) <= 1:
             return RadialBasisFeatures(lower, upper, *(values or [5]))
         if name == "tile" and len(values) in (0, 2):
@@ -61,6 +158,27 @@ def parse_feature_spec(
     raise ValueError(
         f"unknown feature spec {spec!r}: use onehot, rbf, rbf:N, tile or tile:TILINGS:TILES"
     )
+
+
+def _range(space: Any, low: Any, high: Any, observations: Any) -> tuple[Any, Any]:
+    """The given bounds over the space's, the open ones then taken from ``observations``."""
+    if not (hasattr(space, "low") and hasattr(space, "high")):
+        raise ValueError("rbf and tile features need a Box observation space")
+    lower = np.array(space.low, dtype=np.float64).reshape(-1)
+    upper = np.array(space.high, dtype=np.float64).reshape(-1)
+    for given, bound in ((low, lower), (high, upper)):
+        if given is None:
+            continue
+        values = np.asarray(given, dtype=np.float64).reshape(-1)
+        if values.size not in (1, bound.size):
+            raise ValueError(
+                f"the feature range has {values.size} dimensions; the observations have "
+                f"{bound.size}: give one LOW:HIGH for all or one per dimension"
+            )
+        bound[:] = np.where(np.isfinite(values), values, bound)
+    if observations is not None and not (np.isfinite(lower).all() and np.isfinite(upper).all()):
+        lower, upper = range_from_data(lower, upper, observations)
+    return lower, upper
 
 
 @dataclass(frozen=True)
@@ -97,6 +215,7 @@ def learn_gymnasium(
     low: Any = None,
     high: Any = None,
     learner_kwargs: dict[str, Any] | None = None,
+    demos_format: str = "auto",
     normalize: bool = False,
     patience: int | None = None,
     callback: IterationCallback | None = None,
@@ -115,8 +234,8 @@ def learn_gymnasium(
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
-    features = _feature_map(env_id, feature_spec, low, high)
-    demonstrations = load_demonstrations(demonstrations_path)
+    demonstrations = load_demonstrations_file(demonstrations_path, demos_format)
+    features = _feature_map(env_id, feature_spec, low, high, demonstrations.observations)
     mu_expert = empirical_feature_expectations(demonstrations, features, gamma)
     inner_loop = StableBaselinesInnerLoop(
         lambda: gymnasium.make(env_id),
@@ -177,12 +296,19 @@ def learn_gymnasium(
     return summary, result
 
 
-def _feature_map(env_id: str, spec: str, low: Any, high: Any) -> FeatureMap:
-    """The feature map ``spec`` names, checked against the environment's observations."""
+def _feature_map(
+    env_id: str, spec: str, low: Any, high: Any, observations: np.ndarray
+) -> FeatureMap:
+    """The feature map ``spec`` names, checked on the demonstrations' observations and on
+    samples of the observation space."""
     import gymnasium
 
     probe = gymnasium.make(env_id)
-    features = parse_feature_spec(spec, probe.observation_space, low, high)
-    check_feature_map(features, probe.observation_space)
-    probe.close()
+    try:
+        space = probe.observation_space
+        features = parse_feature_spec(spec, space, low, high, observations=observations)
+        check_feature_map(features, observations)
+        check_feature_map(features, space)
+    finally:
+        probe.close()
     return features
