@@ -25,7 +25,8 @@ def demonstrations() -> ap.Demonstrations:
 
 
 def npz_members(data: bytes) -> dict[str, np.ndarray]:
-    with np.load(io.BytesIO(data)) as archive:
+    # Our own freshly written files; the imitation layout's `infos` member is pickled.
+    with np.load(io.BytesIO(data), allow_pickle=True) as archive:
         return {key: archive[key] for key in archive.files}
 
 

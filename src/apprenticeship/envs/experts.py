@@ -1,14 +1,14 @@
 """Experts to record demonstrations from: scripted controllers for classic control, SB3 models.
 
 Scripted experts (:data:`SCRIPTED_EXPERTS`, by name), each a plain function of one observation,
-checked on Gymnasium 1.x's environments (returns over episodes reset with seeds 0-9):
+checked on Gymnasium 1.x's environments (mean returns over episodes reset with seeds 0-9):
 
 * ``cartpole-balance`` (``CartPole-v1``): push the cart towards the pole's lean, leading with its
   angular velocity (and a little cart position and velocity); 500 (the cap) in every episode.
 * ``mountaincar-energy`` (``MountainCar-v0``): push in the direction of the car's velocity, which
   pumps energy until it reaches the flag; about -120.
 * ``acrobot-energy`` (``Acrobot-v1``): torque in the direction of the second joint's angular
-  velocity; about -85.
+  velocity; about -82.
 * ``pendulum-energy`` (``Pendulum-v1``): swing up with full torque along the velocity while the
   energy is below the upright's, damp above it, and a PD controller near the top; about -150.
 
