@@ -93,19 +93,6 @@ CASES: dict[str, str] = {
         seconds = time.perf_counter() - start
         extra = {"margin": float(result.margins[-1])}
     """,
-    "projection_mmd": """
-        from apprenticeship import _linear
-        _linear.COLAMD_MAX_STATES = 0  # new code: MMD_AT_PLUS_A at every size (landed: no-op)
-        mdp = ap.gridworld(SIZE, max(SIZE // 8, 1))
-        weights = ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))
-        expert = ap.policy_iteration(mdp, weights, evaluation_sweeps=20).policy
-        mu_expert = ap.feature_expectations(mdp, expert)
-        start = time.perf_counter()
-        result = ap.apprenticeship_learning(mu_expert, ap.TabularInnerLoop(mdp),
-                                            algorithm="projection", eps=0.0, max_iterations=30)
-        seconds = time.perf_counter() - start
-        extra = {"margin": float(result.margins[-1])}
-    """,
     "maxent": """
         mdp = ap.gridworld(SIZE, max(SIZE // 8, 1))
         weights = ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))
@@ -128,6 +115,11 @@ CASES: dict[str, str] = {
         extra = {"margin": float(result.margin), "min_gap": float((mu - mu_expert).min())}
     """,
 }
+# The projection case with MMD_AT_PLUS_A at every size (a no-op on the landed code).
+CASES["projection_mmd"] = (
+    "\n        from apprenticeship import _linear\n        _linear.COLAMD_MAX_STATES = 0\n"
+    + CASES["projection"]
+)
 
 PRELUDE = """
 import json, resource, sys, time
