@@ -53,17 +53,6 @@ CASES: dict[str, str] = {
         seconds = time.perf_counter() - start
         extra = {"mu0": float(mu[0]), "iterations": plan.iterations}
     """,
-    "plan_mu_no_extra": """
-        from apprenticeship import _linear
-        _linear.pardiso_available = lambda: False  # as without the fast extra (landed: no-op)
-        mdp = ap.gridworld(SIZE, max(SIZE // 8, 1))
-        weights = ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))
-        start = time.perf_counter()
-        plan = ap.policy_iteration(mdp, weights, evaluation_sweeps=20)
-        mu = ap.feature_expectations(mdp, plan.policy)
-        seconds = time.perf_counter() - start
-        extra = {"mu0": float(mu[0]), "iterations": plan.iterations}
-    """,
     "backup": """
         mdp = ap.gridworld(SIZE, max(SIZE // 8, 1))
         weights = ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(0))
@@ -115,11 +104,17 @@ CASES: dict[str, str] = {
         extra = {"margin": float(result.margin), "min_gap": float((mu - mu_expert).min())}
     """,
 }
-# The projection case with MMD_AT_PLUS_A at every size (a no-op on the landed code).
-CASES["projection_mmd"] = (
-    "\n        from apprenticeship import _linear\n        _linear.COLAMD_MAX_STATES = 0\n"
-    + CASES["projection"]
-)
+
+
+def _variant(case: str, setting: str) -> str:
+    """``case`` run after one line of ``setting`` (indented like the cases, for dedent)."""
+    return f"\n        from apprenticeship import _linear\n        {setting}\n" + CASES[case]
+
+
+# plan + mu as without the fast extra, and projection with MMD_AT_PLUS_A at every size (both
+# settings are no-ops on the landed code).
+CASES["plan_mu_no_extra"] = _variant("plan_mu", "_linear.pardiso_available = lambda: False")
+CASES["projection_mmd"] = _variant("projection", "_linear.COLAMD_MAX_STATES = 0")
 
 PRELUDE = """
 import json, resource, sys, time
