@@ -6,6 +6,7 @@ labels at the ``m`` drawn)."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -103,3 +104,18 @@ def test_compare_figure_is_readable() -> None:
     assert len(set(colours)) == len(colours) == 2 and set(colours) <= set(PALETTE)
     assert list(axis.get_xticks()) == [4, 64] and not list(axis.get_xticks(minor=True))
     plt.close(figure)
+
+
+def test_missing_pandas_or_matplotlib_names_the_extra(
+    worked: ap.ApprenticeshipResult, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from apprenticeship._extras import MissingExtraError
+
+    monkeypatch.setitem(sys.modules, "pandas", None)
+    with pytest.raises(MissingExtraError, match=r"apprenticeship\[pandas\]"):
+        worked.to_dataframe()
+    with pytest.raises(MissingExtraError, match=r"apprenticeship\[pandas\]"):
+        CompareSummary({"rows": []}).to_dataframe()
+    monkeypatch.setitem(sys.modules, "matplotlib.pyplot", None)
+    with pytest.raises(MissingExtraError, match=r"apprenticeship\[plots\]"):
+        worked.plot()

@@ -25,6 +25,7 @@ EXTRAS = {
     "ray": "ray",
     "rich": "cli",
     "minari": "minari",
+    "pandas": "pandas",
     "starlette": "playground",
     "uvicorn": "playground",
 }

@@ -209,10 +209,9 @@ class ApprenticeshipResult:
         ``gamma``), ``beta``, ``repeated``, ``mixture_weight`` (``lambda_i``), ``wall_seconds``,
         then the inner loop's statistics (one column per key).
         """
-        try:
-            import pandas as pd
-        except ImportError as error:
-            raise ImportError("to_dataframe() needs pandas: pip install pandas") from error
+        from apprenticeship._extras import require_extra
+
+        pd = require_extra("pandas", "to_dataframe()")
         scale = np.nan if self.gamma is None else 1.0 - self.gamma
         rows = [
             {
@@ -237,12 +236,9 @@ class ApprenticeshipResult:
         Returns:
             The ``matplotlib.figure.Figure`` (drawn with the session's backend).
         """
-        try:
-            import matplotlib.pyplot as plt
-        except ImportError as error:
-            raise ImportError(
-                "plot() needs matplotlib: pip install 'apprenticeship[plots]'"
-            ) from error
+        from apprenticeship._extras import require_extra
+
+        plt = require_extra("matplotlib.pyplot", "plot()")
         scale, prefix = (1.0, "") if self.gamma is None else (1.0 - self.gamma, "(1 - gamma) ")
         figure, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
         left.semilogy(range(len(self.history)), scale * np.asarray(self.margins), marker="o",

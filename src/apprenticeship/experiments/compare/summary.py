@@ -256,8 +256,7 @@ class CompareSummary(dict[str, Any]):
 
     def to_dataframe(self) -> Any:
         """The per-cell rows (``compare.csv``'s) as a ``pandas.DataFrame``; needs pandas."""
-        try:
-            import pandas as pd
-        except ImportError as error:
-            raise ImportError("to_dataframe() needs pandas: pip install pandas") from error
+        from apprenticeship._extras import require_extra
+
+        pd = require_extra("pandas", "to_dataframe()")
         return pd.DataFrame(list(self["rows"]))
