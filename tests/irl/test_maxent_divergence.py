@@ -73,7 +73,7 @@ def test_a_singular_soft_bellman_system_is_a_clear_value_error(
     def singular(*_: object, **__: object) -> None:
         raise RuntimeError("Factor is exactly singular")
 
-    monkeypatch.setattr(objective, "soft_policy_iteration", singular)
+    monkeypatch.setattr(objective.SoftPolicyIterationSolver, "plan", singular)
     with pytest.raises(ValueError, match=r"numerically singular.*causal=True, a smaller gamma"):
         maxent_irl(mdp, mu_expert, causal=False)
 

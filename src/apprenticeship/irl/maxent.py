@@ -99,7 +99,7 @@ from apprenticeship.irl.maxent_objective import (
     start_values,
 )
 from apprenticeship.mdp import FeatureWeights, TabularMDP
-from apprenticeship.planning.soft import SoftPlanningResult, soft_occupancy_measure
+from apprenticeship.planning.soft import SoftPlanningResult
 from apprenticeship.policies import TabularPolicy
 
 #: The former name of :data:`~apprenticeship.irl.maxent_objective.SoftPlannerName`, kept
@@ -270,7 +270,8 @@ def maxent_irl(
             ``1e-8 sum_t gamma^t``, relative to the largest possible ``mu`` component: ``1e-6``
             at ``gamma = 0.99``). Round-off in ``g`` limits how far below that one can go.
         planner: infinite horizon only: ``"policy_iteration"`` (Newton, the ``"auto"`` choice)
-            or ``"value_iteration"``, both warm-started from the previous evaluation's values.
+            or ``"value_iteration"``, both warm-started from the previous evaluation's values
+            (Newton also from its last LU factor).
         planning_tol: the soft planner's ``tol`` (default: ``1e-12`` times the largest soft
             value, so the gradient is exact to far below ``gtol``).
 
@@ -303,9 +304,7 @@ def maxent_irl(
     theta = np.asarray(optimum.x, dtype=np.float64)
     planning, _, gradient = dual.evaluate(theta)
     diverged = _diverged(planning, theta, l2)
-    feature_expectations = soft_feature_expectations(
-        mdp, soft_occupancy_measure(mdp, planning), planning
-    )
+    feature_expectations = soft_feature_expectations(mdp, dual.occupancy(planning), planning)
     log_likelihood = (
         None
         if demonstrations is None

@@ -13,8 +13,8 @@ from apprenticeship.demonstrations import Demonstrations
 from apprenticeship.mdp import FeatureWeights, TabularMDP
 from apprenticeship.planning.soft import (
     SoftPlanningResult,
+    SoftPolicyIterationSolver,
     soft_occupancy_measure,
-    soft_policy_iteration,
     soft_value_iteration,
 )
 from apprenticeship.planning.tolerance import soft_value_scale
@@ -32,9 +32,11 @@ class MaxEntDual:
     """The dual ``g(theta)`` of :mod:`apprenticeship.irl.maxent` and its exact gradient.
 
     Each evaluation plans softly for ``r = Phi theta`` (warm-started from the previous
-    evaluation's values) and takes ``mu(pi_theta)`` from the soft policy's occupancy (under the
-    tilted dynamics for the non-causal model). It records every evaluation's objective and
-    gradient norm, and answers a repeated ``theta`` from a cache.
+    evaluation's values and, with soft policy iteration, its LU factor:
+    :class:`~apprenticeship.planning.soft.SoftPolicyIterationSolver`) and takes ``mu(pi_theta)``
+    from the soft policy's occupancy (under the tilted dynamics for the non-causal model). It
+    records every evaluation's objective and gradient norm, and answers a repeated ``theta``
+    from a cache.
 
     Args:
         mdp: the model.
@@ -64,6 +66,11 @@ class MaxEntDual:
         self.planner = planner
         self.planning_tol = planning_tol
         self.values: np.ndarray | None = None
+        self.solver: SoftPolicyIterationSolver | None = (
+            None
+            if horizon is not None or planner == "value_iteration"
+            else SoftPolicyIterationSolver(mdp, causal=causal)
+        )
         self.objectives: list[float] = []
         self.gradient_norms: list[float] = []
         self._last: tuple[np.ndarray, SoftPlanningResult, float, np.ndarray] | None = None
@@ -78,17 +85,8 @@ class MaxEntDual:
         if self.horizon is not None:
             planning = soft_value_iteration(mdp, reward, causal=self.causal, horizon=self.horizon)
         else:
-            tol = self.planning_tol
-            if tol is None:
-                scale = soft_value_scale(mdp.reward_table(reward), mdp.gamma)
-                tol = PLANNING_RELATIVE_TOLERANCE * scale
-            solve = (
-                soft_value_iteration if self.planner == "value_iteration" else soft_policy_iteration
-            )
             try:
-                planning = solve(
-                    mdp, reward, causal=self.causal, tol=tol, initial_values=self.values
-                )
+                planning = self._plan_infinite(reward)
             except RuntimeError as error:  # SuperLU's "Factor is exactly singular"
                 if "singular" not in str(error).lower():
                     raise
@@ -99,7 +97,7 @@ class MaxEntDual:
                     "gamma, planner='value_iteration', or l2 > 0 to keep theta bounded"
                 ) from error
             self.values = np.array(planning.values)
-        occupancy = soft_occupancy_measure(mdp, planning, optimistic=not self.causal)
+        occupancy = self.occupancy(planning, optimistic=not self.causal)
         mu = soft_feature_expectations(mdp, occupancy, planning)
         value = float(
             theta @ self.mu_expert
@@ -111,6 +109,26 @@ class MaxEntDual:
         self.gradient_norms.append(float(np.linalg.norm(gradient)))
         self._last = (theta.copy(), planning, value, gradient)
         return planning, value, gradient
+
+    def occupancy(self, planning: SoftPlanningResult, *, optimistic: bool = False) -> np.ndarray:
+        """The soft policy's state occupancy (with the held LU factor where there is one)."""
+        if self.solver is None:
+            return soft_occupancy_measure(self.mdp, planning, optimistic=optimistic)
+        return self.solver.occupancy(planning, optimistic=optimistic)
+
+    def _plan_infinite(self, reward: FeatureWeights) -> SoftPlanningResult:
+        """The infinite-horizon soft planning for ``reward``, warm-started."""
+        if self.solver is not None:
+            return self.solver.plan(
+                reward, tol=self.planning_tol, relative_tol=PLANNING_RELATIVE_TOLERANCE
+            )
+        tol = self.planning_tol
+        if tol is None:
+            scale = soft_value_scale(self.mdp.reward_table(reward), self.mdp.gamma)
+            tol = PLANNING_RELATIVE_TOLERANCE * scale
+        return soft_value_iteration(
+            self.mdp, reward, causal=self.causal, tol=tol, initial_values=self.values
+        )
 
     def negative(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
         """``(-g, -grad g)`` for :func:`scipy.optimize.minimize`."""

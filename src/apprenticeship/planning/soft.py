@@ -8,7 +8,7 @@ Two soft Bellman backups act on a reward table ``r(s, a)`` of shape ``(S, A)``:
   ``Q(s, a) = r(s, a) + gamma log sum_s2 P(s2 | s, a) exp V(s2)``, computed per row of the
   sparse transition matrix after subtracting the row's largest ``V(s2)``.
 
-In both, ``V(s) = logsumexp_a Q(s, a)`` (:func:`scipy.special.logsumexp`) and the soft-optimal
+In both, ``V(s) = logsumexp_a Q(s, a)`` (computed column by column) and the soft-optimal
 policy is ``pi(a | s) = exp(Q(s, a) - V(s))``. Nothing large is ever exponentiated, so rewards of
 any size give finite values (no overflow at 10,000 states with rewards in the thousands). Under
 deterministic dynamics the two backups coincide: ``log exp V(s2) = V(s2)``.
@@ -35,15 +35,16 @@ exactly soft policy iteration; for the non-causal one, the policy's transitions 
 tilted dynamics ``P(s2 | s, a) exp V(s2) / sum P exp V``). Because ``T`` is convex and
 monotone, every iterate after the first lies below ``V*`` and is at least as good as a value
 iteration step from it, and convergence is quadratic near ``V*``. One sparse LU solve per step
-makes it far faster than value iteration at ``gamma = 0.99``.
+makes it far faster than value iteration at ``gamma = 0.99``. Near ``V*`` the Jacobian hardly
+changes, so steps may reuse the last factor (chord steps; :class:`SoftPolicyIterationSolver`).
 
 **Finite horizon** ``H``: time-indexed ``Q_t = r + gamma B(V_{t+1})``, ``V_t = logsumexp_a Q_t``
 for ``t = H - 1, ..., 0`` from ``V_H = 0``, and ``pi_t = exp(Q_t - V_t)``: exact in ``H``
 backups. Memory is ``O(H S A)``.
 
-**Reward tables.** Rewards reach the backups as ``(S, A)`` tables
-(:meth:`TabularMDP.reward_table`): state rewards ``(S,)``, feature weights ``(k,)``
-(``r = Phi w``), or state-action rewards ``(S, A)``.
+**Rewards** are state rewards ``(S,)``, feature weights ``(k,)`` (``r = Phi w``) or state-action
+rewards ``(S, A)`` (:meth:`TabularMDP.resolve_reward`); a reward of the state only is added to
+each action's column without building an ``(S, A)`` table.
 
 **Stopping and tolerance** come from :mod:`apprenticeship.planning.tolerance`, shared with the
 exact planners.
@@ -58,9 +59,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
-from scipy.special import logsumexp
-
-from apprenticeship._linear import solve_discounted
+from apprenticeship._linear import DiscountedSystem, solve_discounted
 from apprenticeship._validation import as_float_vector, check_finite, check_positive_int
 from apprenticeship.mdp import RewardLike, TabularMDP
 from apprenticeship.planning.tolerance import (
@@ -77,6 +76,16 @@ from apprenticeship.transitions import average_over_actions
 DEFAULT_RELATIVE_TOLERANCE = SOFT_DEFAULT_RELATIVE_TOLERANCE
 
 SoftMethod = Literal["value_iteration", "policy_iteration", "backward_induction"]
+
+#: A step with a reused LU factor (a chord step) is kept only if it shrinks the span of
+#: ``T V - V`` at least this much; otherwise it is undone and an exact Newton step is taken.
+CHORD_CONTRACTION = 0.25
+
+#: The occupancy solves' l1 tolerance, in units of ``1 / (1 - gamma)`` (the occupancy's mass).
+OCCUPANCY_TOLERANCE = 1e-12
+
+#: Most refinement passes of an occupancy solve with a reused factor before a fresh one is made.
+OCCUPANCY_REFINEMENT_PASSES = 20
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -211,10 +220,12 @@ def soft_value_iteration(
         ((6, 64), 5)
     """
     causal = _check_causal(causal)
-    table = mdp.reward_table(reward)
+    rewards = _compact_rewards(mdp, reward)
     if horizon is not None:
-        return _backward_induction(mdp, table, check_positive_int(horizon, "horizon"), causal)
-    return _infinite_horizon(mdp, table, causal, False, tol, max_iterations, initial_values)
+        return _backward_induction(mdp, rewards, check_positive_int(horizon, "horizon"), causal)
+    tol = default_tolerance(tol, SOFT_DEFAULT_RELATIVE_TOLERANCE, _soft_scale(mdp, rewards))
+    values = _initial_values(mdp, initial_values)
+    return _infinite_horizon(mdp, rewards, causal, tol, max_iterations, values, None)
 
 
 def soft_policy_iteration(
@@ -230,7 +241,9 @@ def soft_policy_iteration(
 
     Each step solves one sparse linear system ``(I - gamma J) delta = T V - V`` (see the module
     docstring); it typically converges in 5 to 15 steps where value iteration needs thousands
-    of backups at ``gamma = 0.99``. Arguments are as for :func:`soft_value_iteration`.
+    of backups at ``gamma = 0.99``. Steps near the solution reuse the last LU factor
+    (:class:`SoftPolicyIterationSolver`, which also carries it from one reward to the next).
+    Arguments are as for :func:`soft_value_iteration`.
 
     Example:
         >>> import numpy as np
@@ -242,9 +255,137 @@ def soft_policy_iteration(
         >>> bool(np.abs(newton.values - slow.values).max() < 2e-9), newton.iterations < 20
         (True, True)
     """
-    causal = _check_causal(causal)
-    table = mdp.reward_table(reward)
-    return _infinite_horizon(mdp, table, causal, True, tol, max_iterations, initial_values)
+    solver = SoftPolicyIterationSolver(mdp, causal=causal)
+    return solver.plan(reward, tol=tol, max_iterations=max_iterations, initial_values=initial_values)
+
+
+class SoftPolicyIterationSolver:
+    """Soft policy iteration that keeps its work for the next, nearby reward.
+
+    MaxEnt IRL solves the soft Bellman equation for a sequence of rewards that L-BFGS moves a
+    little at a time. Between solves this object holds the last soft values (the next warm
+    start) and one SuperLU factor of ``I - gamma J`` for the last factorised policy (one
+    factor solves both ``J`` and ``J^T`` systems). A step with the held factor,
+    ``V <- V + (I - gamma J_old)^-1 (T V - V)`` (a chord step), costs two triangular solves
+    instead of a factorisation; it is kept only if it shrinks the span of ``T V - V`` to
+    :data:`CHORD_CONTRACTION` of what it was, and otherwise (the policy has moved too far)
+    an exact Newton step with a new factor follows. The stopping rule and ``error_bound`` are
+    those of :func:`soft_policy_iteration` (MacQueen's bounds on the last backup), so the
+    accuracy of a result does not depend on which steps led to it.
+
+    :meth:`occupancy` solves ``(I - gamma M_pi^T) d = D`` by iterative refinement with the
+    held factor, ``d <- d + (I - gamma J_old^T)^-1 r`` with the residual
+    ``r = D - (I - gamma M_pi^T) d``, until ``||r||_1 / (1 - gamma)``, a rigorous bound on
+    ``||d - d*||_1``, is at most ``1e-12 / (1 - gamma)``; if it stalls, it factorises
+    ``M_pi`` itself (and holds that factor). Above the SuperLU range (``method="auto"`` of
+    :mod:`apprenticeship._linear`) no factor is held and every step is an exact Newton step.
+
+    Args:
+        mdp: the model.
+        causal: the causal (MCE) backup if True, else the non-causal MaxEnt 2008 backup.
+
+    Attributes:
+        values: the last result's ``V`` (the next warm start), or None before the first solve.
+        factorisations: LU factorisations made so far (Newton steps and occupancy fallbacks).
+
+    Example:
+        >>> import numpy as np
+        >>> import apprenticeship as ap
+        >>> from apprenticeship.planning.soft import SoftPolicyIterationSolver
+        >>> mdp = ap.gridworld(size=16, macrocell_size=4, gamma=0.95)
+        >>> solver = SoftPolicyIterationSolver(mdp)
+        >>> first = solver.plan(ap.FeatureWeights(np.linspace(0.0, 1.0, 16)))
+        >>> used = solver.factorisations
+        >>> second = solver.plan(ap.FeatureWeights(np.linspace(0.0, 1.001, 16)))
+        >>> second.converged, solver.factorisations - used  # the held factor sufficed
+        (True, 0)
+    """
+
+    def __init__(self, mdp: TabularMDP, *, causal: bool = True) -> None:
+        if not isinstance(mdp, TabularMDP):
+            raise TypeError(f"mdp must be an ap.TabularMDP, got {type(mdp).__name__}")
+        self.mdp = mdp
+        self.causal = _check_causal(causal)
+        self.values: np.ndarray | None = None
+        self.factorisations = 0
+        self._system: DiscountedSystem | None = None
+
+    def plan(
+        self,
+        reward: RewardLike,
+        *,
+        tol: float | None = None,
+        max_iterations: int = 200,
+        initial_values: npt.ArrayLike | None = None,
+        relative_tol: float = SOFT_DEFAULT_RELATIVE_TOLERANCE,
+    ) -> SoftPlanningResult:
+        """The soft-optimal values and policy for ``reward`` (as :func:`soft_policy_iteration`).
+
+        Args:
+            reward: state rewards ``(S,)``, feature weights ``(k,)`` or an ``(S, A)`` table.
+            tol: as for :func:`soft_value_iteration`; default ``relative_tol`` times the
+                largest soft value ``(max|r| + log A) / (1 - gamma)``.
+            max_iterations: cap on steps (Newton and chord); ``converged`` is False if hit.
+            initial_values: warm start; default the previous result's values, else 0.
+            relative_tol: the default ``tol`` in units of the largest soft value.
+        """
+        mdp = self.mdp
+        rewards = _compact_rewards(mdp, reward)
+        tol = default_tolerance(tol, relative_tol, _soft_scale(mdp, rewards))
+        if initial_values is None and self.values is not None:
+            values = self.values
+        else:
+            values = _initial_values(mdp, initial_values)
+        result = _infinite_horizon(mdp, rewards, self.causal, tol, max_iterations, values, self)
+        self.values = result.values
+        return result
+
+    def occupancy(self, result: SoftPlanningResult, *, optimistic: bool = False) -> np.ndarray:
+        """:func:`soft_occupancy_measure` of ``result``, solved with the held factor."""
+        _check_result(self.mdp, result)
+        if result.horizon is not None:
+            return soft_occupancy_measure(self.mdp, result, optimistic=optimistic)
+        mdp = self.mdp
+        matrix = _soft_policy_matrix(mdp.transitions, result, optimistic)
+        tol = OCCUPANCY_TOLERANCE / (1.0 - mdp.gamma)
+        if self._system is not None:
+            occupancy = _refined_occupancy(self._system, matrix, mdp.initial, mdp.gamma, tol)
+            if occupancy is not None:
+                return occupancy
+        self._factorise(matrix)
+        assert self._system is not None
+        occupancy = self._system.solve(mdp.initial, transpose=True, tol=tol).x
+        self._keep_if_direct()
+        return occupancy
+
+    # ------------------------------------------------------------------ the held factor
+    @property
+    def holds_factor(self) -> bool:
+        """Whether a factor is held for the next chord step."""
+        return self._system is not None
+
+    def _factorise(self, matrix: sp.csr_matrix) -> None:
+        """Hold ``I - gamma matrix`` (its factor is made on first solve); the old one goes
+        first, so that two large factors never coexist."""
+        self._system = None
+        self._system = DiscountedSystem(matrix, self.mdp.gamma)
+        self.factorisations += 1
+
+    def _solve(self, change: np.ndarray, tol: float) -> np.ndarray:
+        """One step ``(I - gamma J_held)^-1 change``."""
+        assert self._system is not None
+        step = self._system.solve(change, tol=tol).x
+        self._keep_if_direct()
+        return step
+
+    def _keep_if_direct(self) -> None:
+        """Only a direct (SuperLU) factor is worth holding: another method's next solve
+        would cost as much as a new one."""
+        if self._system is not None and self._system.method != "direct":
+            self._system = None
+
+    def _release(self) -> None:
+        self._system = None
 
 
 def soft_occupancy_measure(
@@ -278,10 +419,8 @@ def soft_occupancy_measure(
     n_states = mdp.n_states
     transitions = mdp.transitions
     if result.horizon is None:
-        probabilities = np.exp(result.log_probabilities)
-        stacked = _tilted_transitions(transitions, result.values) if optimistic else transitions
-        matrix = average_over_actions(stacked, probabilities)
-        tol = 1e-12 / (1.0 - mdp.gamma)
+        matrix = _soft_policy_matrix(transitions, result, optimistic)
+        tol = OCCUPANCY_TOLERANCE / (1.0 - mdp.gamma)
         return solve_discounted(matrix, mdp.initial, mdp.gamma, transpose=True, tol=tol).x
     log_probabilities = result.log_probabilities
     distribution = mdp.initial.copy()
@@ -349,79 +488,172 @@ def _expectation(transitions: sp.csr_matrix, values: np.ndarray, causal: bool) -
     return _optimistic_expectation(transitions, values)[0]
 
 
+def _soft_backup(
+    transitions: sp.csr_matrix, rewards: np.ndarray, values: np.ndarray, gamma: float, causal: bool
+) -> np.ndarray:
+    """``Q = r + gamma B(V)``, shape ``(S, A)``, in the expectation's own buffer; ``rewards``
+    is ``(S, 1)`` (state rewards, broadcast over the actions) or ``(S, A)``."""
+    q_values = _expectation(transitions, values, causal).reshape(values.shape[0], -1)
+    q_values *= gamma
+    q_values += rewards
+    return q_values
+
+
+def _logsumexp_rows(q_values: np.ndarray) -> np.ndarray:
+    """``log sum_a exp Q(s, a)`` per row, shape ``(S,)``: the row maximum is subtracted before
+    exponentiating. Column by column: rows are a few actions wide, where numpy's ``axis=1``
+    reductions (and :func:`scipy.special.logsumexp`) are slow."""
+    columns = q_values.shape[1]
+    largest = q_values[:, 0].copy()
+    for action in range(1, columns):
+        np.maximum(largest, q_values[:, action], out=largest)
+    total = np.zeros_like(largest)
+    work = np.empty_like(largest)
+    for action in range(columns):
+        np.subtract(q_values[:, action], largest, out=work)
+        np.exp(work, out=work)
+        total += work
+    np.log(total, out=total)
+    total += largest
+    return total
+
+
+def _compact_rewards(mdp: TabularMDP, reward: RewardLike) -> np.ndarray:
+    """The reward as ``(S, 1)`` (state rewards, a view broadcast over actions) or ``(S, A)``."""
+    rewards = mdp.resolve_reward(reward)
+    return rewards[:, None] if rewards.ndim == 1 else rewards
+
+
+def _soft_scale(mdp: TabularMDP, rewards: np.ndarray) -> float:
+    """:func:`soft_value_scale` of the compact reward (the ``(S, A)`` table it stands for)."""
+    return soft_value_scale(np.broadcast_to(rewards, (mdp.n_states, mdp.n_actions)), mdp.gamma)
+
+
+def _initial_values(mdp: TabularMDP, initial_values: npt.ArrayLike | None) -> np.ndarray:
+    if initial_values is None:
+        return np.zeros(mdp.n_states)
+    return as_float_vector(initial_values, "initial_values", mdp.n_states)
+
+
+def _policy_matrix_of(
+    transitions: sp.csr_matrix, log_probabilities: np.ndarray, tilt: np.ndarray | None
+) -> sp.csr_matrix:
+    """``M_pi`` for ``pi = exp(log_probabilities)``: over ``P``, or over the tilted dynamics
+    of the non-causal model at values ``tilt``."""
+    stacked = transitions if tilt is None else _tilted_transitions(transitions, tilt)
+    return average_over_actions(stacked, np.exp(log_probabilities))
+
+
+def _soft_policy_matrix(
+    transitions: sp.csr_matrix, result: SoftPlanningResult, optimistic: bool
+) -> sp.csr_matrix:
+    """The transition matrix a soft result's occupancy follows (tilted if ``optimistic``)."""
+    tilt = result.values if optimistic else None
+    return _policy_matrix_of(transitions, result.log_probabilities, tilt)
+
+
+def _refined_occupancy(
+    system: DiscountedSystem, matrix: sp.csr_matrix, initial: np.ndarray, gamma: float, tol: float
+) -> np.ndarray | None:
+    """``(I - gamma M^T)^-1 D`` by iterative refinement with another matrix's factor, to an
+    l1 error of at most ``tol``; None if the refinement stalls (the factor is too far off)."""
+    transposed = matrix.T
+    occupancy = system.solve(initial, transpose=True).x
+    previous = np.inf
+    for _ in range(OCCUPANCY_REFINEMENT_PASSES):
+        residual = np.asarray(transposed @ occupancy)
+        residual *= gamma
+        residual += initial
+        residual -= occupancy
+        size = float(np.abs(residual).sum())
+        if size / (1.0 - gamma) <= tol:
+            return occupancy
+        if size > CHORD_CONTRACTION * previous:
+            return None
+        previous = size
+        occupancy = occupancy + system.solve(residual, transpose=True).x
+    return None
+
+
 def _infinite_horizon(
     mdp: TabularMDP,
-    table: np.ndarray,
+    rewards: np.ndarray,
     causal: bool,
-    newton: bool,
-    tol: float | None,
+    tol: float,
     max_iterations: int,
-    initial_values: npt.ArrayLike | None,
+    values: np.ndarray,
+    newton: SoftPolicyIterationSolver | None,
 ) -> SoftPlanningResult:
-    """Soft value iteration or Newton's method with the MacQueen stopping rule."""
+    """Soft value iteration (``newton`` None) or Newton's method with chord steps, with the
+    MacQueen stopping rule."""
     max_iterations = check_positive_int(max_iterations, "max_iterations")
-    n_states, n_actions = table.shape
     gamma = mdp.gamma
     transitions = mdp.transitions
-    tol = default_tolerance(tol, SOFT_DEFAULT_RELATIVE_TOLERANCE, soft_value_scale(table, gamma))
-    if initial_values is None:
-        values = np.zeros(n_states)
-    else:
-        values = as_float_vector(initial_values, "initial_values", n_states)
-    bound = np.inf
     converged = False
     iterations = 0
-    backed_up = values
-    bounds = MacQueenBounds(0.0, 0.0, gamma)
-    while iterations < max_iterations:
+    # The point a chord step started from, to fall back on: (V, Q, T V, T V - V, bounds).
+    before_chord: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, MacQueenBounds] | None
+    before_chord = None
+    while True:
         iterations += 1
-        q_values = table + gamma * _expectation(transitions, values, causal).reshape(
-            n_states, n_actions
-        )
-        backed_up = logsumexp(q_values, axis=1)
+        q_values = _soft_backup(transitions, rewards, values, gamma, causal)
+        backed_up = _logsumexp_rows(q_values)
         change = backed_up - values
         bounds = MacQueenBounds.of(change, gamma)
-        bound = bounds.value_error_bound
         if bounds.values_within(tol):
             converged = True
             break
-        if not newton:
+        if iterations >= max_iterations:
+            break
+        if newton is None:
             values = backed_up
             continue
-        probabilities = np.exp(q_values - backed_up[:, None])
-        stacked = transitions if causal else _tilted_transitions(transitions, values)
-        jacobian = average_over_actions(stacked, probabilities)
-        step = solve_discounted(jacobian, change, gamma, tol=tol * (1.0 - gamma)).x
-        values = values + step
+        if before_chord is not None:
+            span, previous_span = _span(bounds), _span(before_chord[4])
+            if span > CHORD_CONTRACTION * previous_span:
+                # The held factor's policy is too far from this one: an exact Newton step
+                # instead, from the better of the two points.
+                newton._release()
+                if span > previous_span:
+                    values, q_values, backed_up, change, bounds = before_chord
+        before_chord = None
+        if newton.holds_factor:
+            before_chord = (values, q_values, backed_up, change, bounds)
+        else:
+            log_probabilities = q_values - backed_up[:, None]
+            tilt = None if causal else values
+            newton._factorise(_policy_matrix_of(transitions, log_probabilities, tilt))
+        values = values + newton._solve(change, tol * (1.0 - gamma))
     # T V moved to the middle of the MacQueen bounds: within ``bound`` of V* (also when the
     # iteration cap was hit, for the last V whose backup was examined).
     centre = backed_up + bounds.centre_shift
-    q_values = table + gamma * _expectation(transitions, centre, causal).reshape(
-        n_states, n_actions
-    )
+    q_values = _soft_backup(transitions, rewards, centre, gamma, causal)
     return SoftPlanningResult(
-        values=logsumexp(q_values, axis=1),
+        values=_logsumexp_rows(q_values),
         q_values=q_values,
         causal=causal,
         horizon=None,
         iterations=iterations,
         converged=converged,
-        error_bound=gamma * bound,
-        method="policy_iteration" if newton else "value_iteration",
+        error_bound=gamma * bounds.value_error_bound,
+        method="value_iteration" if newton is None else "policy_iteration",
     )
 
 
+def _span(bounds: MacQueenBounds) -> float:
+    return bounds.high - bounds.low
+
+
 def _backward_induction(
-    mdp: TabularMDP, table: np.ndarray, horizon: int, causal: bool
+    mdp: TabularMDP, rewards: np.ndarray, horizon: int, causal: bool
 ) -> SoftPlanningResult:
     """Exact finite-horizon soft backups from ``V_H = 0``."""
-    n_states, n_actions = table.shape
+    n_states, n_actions = mdp.n_states, mdp.n_actions
     values = np.zeros((horizon + 1, n_states))
     q_values = np.empty((horizon, n_states, n_actions))
     for t in range(horizon - 1, -1, -1):
-        expectation = _expectation(mdp.transitions, values[t + 1], causal)
-        q_values[t] = table + mdp.gamma * expectation.reshape(n_states, n_actions)
-        values[t] = logsumexp(q_values[t], axis=1)
+        q_values[t] = _soft_backup(mdp.transitions, rewards, values[t + 1], mdp.gamma, causal)
+        values[t] = _logsumexp_rows(q_values[t])
     return SoftPlanningResult(
         values=values,
         q_values=q_values,
