@@ -79,7 +79,7 @@ SoftMethod = Literal["value_iteration", "policy_iteration", "backward_induction"
 
 #: A step with a reused LU factor (a chord step) is kept only if it shrinks the span of
 #: ``T V - V`` at least this much; otherwise it is undone and an exact Newton step is taken.
-CHORD_CONTRACTION = 0.25
+CHORD_CONTRACTION = 0.5
 
 #: The occupancy solves' l1 tolerance, in units of ``1 / (1 - gamma)`` (the occupancy's mass).
 OCCUPANCY_TOLERANCE = 1e-12
