@@ -258,3 +258,57 @@ def test_macqueen_bounds_bracket_the_optimal_values() -> None:
     assert MacQueenBounds(0.0, 5.0, 0.0).greedy_within(1e-9)  # gamma = 0: T V is exact
     with pytest.raises(ValueError, match="low must be at most high"):
         MacQueenBounds(1.0, 0.0, 0.5)
+
+
+# ---------------------------------------------------------------------- the held factor
+def test_the_column_wise_logsumexp_matches_scipys() -> None:
+    from scipy.special import logsumexp
+
+    from apprenticeship.planning.soft import _logsumexp_rows
+
+    rng = np.random.default_rng(3)
+    for n_actions in (1, 4, 7):
+        q_values = rng.normal(scale=50.0, size=(200, n_actions))
+        q_values[0] = 1e300  # no overflow: the row maximum is subtracted first
+        q_values[1, 0] = -1e300  # nor any trouble from one hopeless action
+        expected = logsumexp(q_values, axis=1)
+        np.testing.assert_allclose(_logsumexp_rows(q_values), expected, rtol=1e-15, atol=0)
+
+
+@pytest.mark.parametrize("causal", [True, False])
+def test_a_held_factor_gives_the_same_answers_for_nearby_and_distant_rewards(
+    causal: bool,
+) -> None:
+    """A sequence of rewards (as MaxEnt's L-BFGS makes) solved with one solver that keeps its
+    factor: every result within its error bound of a cold solve, every occupancy within the
+    l1 tolerance of a fresh direct one; close rewards need no new factorisation."""
+    from apprenticeship.planning.soft import OCCUPANCY_TOLERANCE, SoftPolicyIterationSolver
+
+    mdp = ap.random_mdp(60, 3, 5, branching=4, gamma=0.95, seed=2)
+    base = np.array([1.0, -0.5, 0.25, 2.0, 0.0])
+    solver = SoftPolicyIterationSolver(mdp, causal=causal)
+    for step, weights in enumerate([base, base + 1e-4, base + 2e-4, 8.0 * base[::-1], base]):
+        before = solver.factorisations
+        held = solver.plan(ap.FeatureWeights(weights), tol=1e-11)
+        cold = soft_value_iteration(mdp, weights, causal=causal, tol=1e-11)
+        assert held.converged and held.error_bound <= 1e-11
+        np.testing.assert_allclose(held.values, cold.values, rtol=0, atol=3e-11)
+        occupancy = solver.occupancy(held, optimistic=not causal)
+        fresh = soft_occupancy_measure(mdp, held, optimistic=not causal)
+        assert np.abs(occupancy - fresh).sum() <= 2 * OCCUPANCY_TOLERANCE / (1 - mdp.gamma)
+        if step in (1, 2):  # a small move: chord steps and refinement with the held factor
+            assert solver.factorisations == before
+    assert solver.factorisations >= 2  # the distant reward needed a new factor
+
+
+def test_a_held_factor_with_a_stalling_refinement_falls_back_to_a_fresh_factor() -> None:
+    from apprenticeship.planning.soft import SoftPolicyIterationSolver
+
+    mdp = ap.gridworld(size=8, macrocell_size=4, gamma=0.99)
+    solver = SoftPolicyIterationSolver(mdp)
+    solver.plan(ap.FeatureWeights([40.0, 0.0, 0.0, -40.0]))  # a near-deterministic policy
+    far = soft_policy_iteration(mdp, [-40.0, 0.0, 0.0, 40.0])  # its opposite, solved apart
+    before = solver.factorisations
+    occupancy = solver.occupancy(far)
+    assert solver.factorisations == before + 1  # the held factor could not refine it
+    np.testing.assert_allclose(occupancy, soft_occupancy_measure(mdp, far), rtol=1e-12)

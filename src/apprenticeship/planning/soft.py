@@ -59,6 +59,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
+
 from apprenticeship._linear import DiscountedSystem, solve_discounted
 from apprenticeship._validation import as_float_vector, check_finite, check_positive_int
 from apprenticeship.mdp import RewardLike, TabularMDP
@@ -256,7 +257,9 @@ def soft_policy_iteration(
         (True, True)
     """
     solver = SoftPolicyIterationSolver(mdp, causal=causal)
-    return solver.plan(reward, tol=tol, max_iterations=max_iterations, initial_values=initial_values)
+    return solver.plan(
+        reward, tol=tol, max_iterations=max_iterations, initial_values=initial_values
+    )
 
 
 class SoftPolicyIterationSolver:
@@ -267,16 +270,19 @@ class SoftPolicyIterationSolver:
     start) and one SuperLU factor of ``I - gamma J`` for the last factorised policy (one
     factor solves both ``J`` and ``J^T`` systems). A step with the held factor,
     ``V <- V + (I - gamma J_old)^-1 (T V - V)`` (a chord step), costs two triangular solves
-    instead of a factorisation; it is kept only if it shrinks the span of ``T V - V`` to
-    :data:`CHORD_CONTRACTION` of what it was, and otherwise (the policy has moved too far)
-    an exact Newton step with a new factor follows. The stopping rule and ``error_bound`` are
+    instead of a factorisation. While each chord step shrinks the span of ``T V - V`` to at
+    most :data:`CHORD_CONTRACTION` of what it was, the factor is kept; otherwise (the policy
+    has moved too far) an exact Newton step with a new factor follows, from the point before
+    the chord step if that step made the span grow. The stopping rule and ``error_bound`` are
     those of :func:`soft_policy_iteration` (MacQueen's bounds on the last backup), so the
     accuracy of a result does not depend on which steps led to it.
 
     :meth:`occupancy` solves ``(I - gamma M_pi^T) d = D`` by iterative refinement with the
     held factor, ``d <- d + (I - gamma J_old^T)^-1 r`` with the residual
     ``r = D - (I - gamma M_pi^T) d``, until ``||r||_1 / (1 - gamma)``, a rigorous bound on
-    ``||d - d*||_1``, is at most ``1e-12 / (1 - gamma)``; if it stalls, it factorises
+    ``||d - d*||_1``, is at most ``1e-12 / (1 - gamma)``; if it stalls (a pass shrinks
+    ``||r||_1`` less than :data:`CHORD_CONTRACTION`) or takes more than
+    :data:`OCCUPANCY_REFINEMENT_PASSES` passes, it factorises
     ``M_pi`` itself (and holds that factor). Above the SuperLU range (``method="auto"`` of
     :mod:`apprenticeship._linear`) no factor is held and every step is an exact Newton step.
 
