@@ -23,6 +23,8 @@ Cases (``--size`` is the grid side):
 * ``projection_mmd``: the same with ``COLAMD_MAX_STATES = 0`` in the new checkout (the
   fill-reducing ordering at every size; a no-op in the landed one);
 * ``maxent``: maximum-causal-entropy IRL from 100 expert trajectories (``--iterations``);
+* ``maxent_full``: the same fit run to ``maxent_irl``'s own stopping rule (up to 500
+  iterations), with its evaluations, outcome and final gradient norm;
 * ``lpal``: LPAL (``ap.lpal``) against the exact ``mu_E`` of a sparse random reward.
 
 The machine may be shared: compare only numbers from one run, and read the medians.
@@ -113,6 +115,16 @@ def _variant(case: str, setting: str) -> str:
 
 # plan + mu as without the fast extra, and projection with MMD_AT_PLUS_A at every size (both
 # settings are no-ops on the landed code).
+CASES["maxent_full"] = (
+    CASES["maxent"]
+    .replace("max_iterations=ITERATIONS", "max_iterations=500")
+    .replace(
+        'extra = {"evaluations": int(getattr(result, "evaluations", -1))}',
+        'extra = {"evaluations": result.evaluations, "converged": result.converged,\n'
+        '                 "diverged": bool(getattr(result, "diverged", False)),\n'
+        '                 "gradient_norm": float(result.gradient_norm_history[-1])}',
+    )
+)
 CASES["plan_mu_no_extra"] = _variant("plan_mu", "_linear.pardiso_available = lambda: False")
 CASES["projection_mmd"] = _variant("projection", "_linear.COLAMD_MAX_STATES = 0")
 
