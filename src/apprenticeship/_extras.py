@@ -28,6 +28,7 @@ EXTRAS = {
     "pandas": "pandas",
     "starlette": "playground",
     "uvicorn": "playground",
+    "highway_env": "highway",
 }
 
 

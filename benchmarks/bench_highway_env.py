@@ -1,0 +1,57 @@
+"""The driving-style experiment on highway-env's highway-fast-v0, learned with projection + DQN.
+
+``python benchmarks/bench_highway_env.py [--iterations 3] [--timesteps 1500] [--styles nice ...]``
+
+Runs :func:`~apprenticeship.experiments.reproductions.driving_styles.reproduce_driving_styles`
+(one style at a time, resumable from ``--out/cells.jsonl``), writes ``--out/summary.json`` and
+``--out/table.md`` (the Table-1-style comparison) and a GIF per learned style in ``--gifs``.
+Needs the ``highway``, ``deep`` and ``plots`` extras. Run it niced on a shared machine; the
+learner uses one torch thread.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from apprenticeship.experiments.reproductions.driving_styles import (
+    format_table,
+    reproduce_driving_styles,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/highway_env")
+    parser.add_argument("--gifs", type=Path, default=ROOT / "docs/figures/highway_env")
+    parser.add_argument("--iterations", type=int, default=3)
+    parser.add_argument("--timesteps", type=int, default=1_500)
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--evaluation-episodes", type=int, default=6)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--styles", nargs="+")
+    args = parser.parse_args()
+    summary = reproduce_driving_styles(
+        args.out,
+        gif_dir=args.gifs,
+        iterations=args.iterations,
+        timesteps=args.timesteps,
+        episodes=args.episodes,
+        evaluation_episodes=args.evaluation_episodes,
+        seed=args.seed,
+        styles=None if args.styles is None else tuple(args.styles),
+        progress=False,
+    )
+    summary["load_average"] = list(os.getloadavg())
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    table = format_table(summary)
+    (args.out / "table.md").write_text(table + "\n")
+    print(table)
+
+
+if __name__ == "__main__":
+    main()
