@@ -39,7 +39,10 @@ def test_table_shows_discounted_time_fractions_side_by_side() -> None:
         "0.200 | 0.800 | 0.000 |" in lines  # fmt: skip
     assert "| right-lane | nearest (pi_2) | 0.500 | 0.500 | 0.000 | 1.000 | 0.000 | 0.000 | " \
         "0.100 | 0.000 | 0.900 | 0.050 |" in lines  # fmt: skip
-    assert "| right-lane | 6.000 -> 3.250 | 1.500 / 0.250 / 0.250 / -1.000 | 3000 | 12 |" in lines
+    assert (
+        "| right-lane | 6.000 -> 3.250 | 1.500 / 0.250 / 0.250 / -1.000 | 0.50 / 0.50 | 3000 | 12 |"
+        in lines
+    )
 
 
 def test_unknown_styles_are_refused(tmp_path: Path) -> None:
@@ -68,6 +71,6 @@ def test_a_tiny_run_records_learns_and_draws(tmp_path: Path) -> None:
     assert row["return_expert"] == pytest.approx(float(np.dot(STYLE_WEIGHTS["right-lane"], expert)))
     assert len(row["margins"]) == 2 and row["margins"][1] <= row["margins"][0] + 1e-12
     assert row["training_steps"] == 40
-    gif = Path(row["gif"])
-    assert gif.is_file() and 0 < gif.stat().st_size < 1_000_000
+    for gif in (Path(row["gif"]), tmp_path / "right-lane_expert.gif"):
+        assert gif.is_file() and 0 < gif.stat().st_size < 1_000_000
     assert "| right-lane | expert |" in format_table(summary)

@@ -13,7 +13,8 @@ from the store):
 2. projection (``eps = 0``, ``iterations`` best responses) with
    :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop` (DQN, warm-started, reward
    ``w . phi``, ``mu`` by Monte Carlo);
-3. the response nearest to ``mu_E`` drives one episode into a GIF (needs pillow).
+3. the response nearest to ``mu_E``, and the expert, each drive one episode into a GIF
+   (``STYLE_learned.gif``, ``STYLE_expert.gif``; needs pillow).
 
 Needs the ``highway`` and ``deep`` extras (and ``plots`` for the GIFs). On two shared cores
 highway-fast-v0 runs at about 8 steps per second, so the default budget (3 x 1,500 DQN steps
@@ -61,6 +62,7 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
         HIGHWAY_FAST_EXPERTS,
         STYLE_WEIGHTS,
         HighwayFastFeatures,
+        batch_expert,
         make_highway_fast_env,
     )
     from apprenticeship.envs.rollouts import record_demonstrations
@@ -103,7 +105,9 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     nearest = int(np.argmin(np.linalg.norm(mus - mu_expert, axis=1)))
     weights = np.asarray(STYLE_WEIGHTS[name])
     steps = sum(record.statistics.get("environment_steps", 0.0) for record in result.history)
-    gif = _write_gif(Path(parameters["gif_dir"]), name, result.policies[nearest], seed)
+    gifs = Path(parameters["gif_dir"])
+    gif = write_drive_gif(gifs / f"{name}_learned.gif", result.policies[nearest], seed)
+    write_drive_gif(gifs / f"{name}_expert.gif", batch_expert(HIGHWAY_FAST_EXPERTS[name]), seed)
     return {
         "expert": mu_expert.tolist(),
         "mixture": result.mixture_feature_expectations.tolist(),
@@ -123,12 +127,12 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def _write_gif(directory: Path, name: str, policy: Any, seed: int) -> str | None:
-    """One episode of ``policy`` as an animated GIF (64 colours, 4 frames a second), or None
-    without pillow."""
+def write_drive_gif(path: Path, policy: Any, seed: int) -> str | None:
+    """One episode (reset seed ``seed + 10_000``) of the batch ``policy`` as an animated GIF
+    at ``path`` (64 colours, 4 frames a second); None without pillow (the plots extra)."""
     try:
         from PIL import Image
-    except ImportError:  # pillow comes with the plots extra
+    except ImportError:
         return None
     from apprenticeship.envs.highway_fast import make_highway_fast_env
 
@@ -143,8 +147,7 @@ def _write_gif(directory: Path, name: str, policy: Any, seed: int) -> str | None
         done = terminated or truncated
     env.close()
     images = [Image.fromarray(frame).quantize(64) for frame in frames]
-    directory.mkdir(parents=True, exist_ok=True)
-    path = directory / f"{name}_learned.gif"
+    path.parent.mkdir(parents=True, exist_ok=True)
     images[0].save(path, save_all=True, append_images=images[1:], duration=250, loop=0)
     return str(path)
 
@@ -204,7 +207,10 @@ def reproduce_driving_styles(
 
 def format_table(summary: Mapping[str, Any]) -> str:
     """The Table-1-style comparison as Markdown: ``(1 - gamma) mu`` per feature (discounted
-    time fractions), expert against learned, then margins, returns, steps and seconds."""
+    time fractions), expert against learned, then margins, returns under the style's
+    :data:`~apprenticeship.envs.highway_fast.STYLE_WEIGHTS` (also normalised,
+    ``(J - J_random) / (J_expert - J_random)``: 1 is the expert, 0 the random ``pi_0``),
+    steps and seconds."""
     scale = 1.0 - float(summary["gamma"])
     names = summary["features"]
     lines = [
@@ -224,16 +230,21 @@ def format_table(summary: Mapping[str, Any]) -> str:
     lines += [
         "",
         "| style | margin t_0 -> t_n | return expert / mixture / nearest / random | "
-        "DQN steps | seconds |",
-        markdown_separator(5),
+        "normalised mixture / nearest | DQN steps | seconds |",
+        markdown_separator(6),
     ]
     for style, row in summary["styles"].items():
         margins = " -> ".join(f"{margin:.3f}" for margin in row["margins"])
         returns = " / ".join(
             f"{row[f'return_{kind}']:.3f}" for kind in ("expert", "mixture", "nearest", "random")
         )
+        span = row["return_expert"] - row["return_random"]
+        normalised = " / ".join(
+            f"{(row[f'return_{kind}'] - row['return_random']) / span:.2f}" if span else "n/a"
+            for kind in ("mixture", "nearest")
+        )
         lines.append(
-            markdown_row([style, margins, returns, f"{row['training_steps']:.0f}",
+            markdown_row([style, margins, returns, normalised, f"{row['training_steps']:.0f}",
                           f"{row['seconds']:.0f}"])
         )  # fmt: skip
     lines += ["", total_time_line(summary["seconds"])]
