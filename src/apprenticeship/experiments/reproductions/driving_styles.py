@@ -54,9 +54,8 @@ EPISODE_STEPS = 30
 
 
 def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
-    """Demonstrate one style, learn it with projection over DQN, write its GIF (a sweep cell)."""
-    import torch
-
+    """Demonstrate one style, learn it with projection over DQN, write its GIFs (a sweep cell)."""
+    from apprenticeship._extras import require_extra
     from apprenticeship.algorithms.learner import apprenticeship_learning
     from apprenticeship.envs.highway_fast import (
         HIGHWAY_FAST_EXPERTS,
@@ -69,7 +68,7 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     from apprenticeship.feature_expectations import empirical_feature_expectations
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
-    torch.set_num_threads(1)
+    require_extra("torch", "the driving-style experiment", "deep").set_num_threads(1)
     start = time.perf_counter()
     name, seed = parameters["style"], int(parameters["seed"])
     features = HighwayFastFeatures()
