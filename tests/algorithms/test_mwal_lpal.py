@@ -269,6 +269,131 @@ def test_lpal_errors(tiny, grid16) -> None:  # type: ignore[no-untyped-def]
         lpal(grid16[0], grid16[3], time_limit=1e-9)
 
 
+# ---------------------------------------------------------------------------- LPAL: columns
+
+
+def state_action_world(seed: int) -> ap.TabularMDP:
+    """A random MDP with features phi(s, a) in [0, 1] (shape (S, A, k))."""
+    base = ap.random_mdp(6, 3, 1, branching=2, gamma=0.85, seed=seed)
+    features = np.random.default_rng(seed).random((6, 3, 4)) / 2.0  # norms <= 1
+    return ap.TabularMDP(base.transitions, features=features, initial=base.initial, gamma=0.85)
+
+
+def expert_mu(mdp: ap.TabularMDP, seed: int, noise: float) -> np.ndarray:
+    """mu of a random stochastic policy, shifted by Gaussian noise (``v*`` of either sign)."""
+    rng = np.random.default_rng(seed)
+    probabilities = rng.dirichlet(np.ones(mdp.n_actions), size=mdp.n_states)
+    mu = ap.feature_expectations(mdp, ap.TabularPolicy(probabilities))
+    return mu + rng.normal(0.0, noise, size=mu.shape)
+
+
+def check_column_generation(mdp: ap.TabularMDP, mu_expert: np.ndarray, gap_tol: float) -> None:
+    """Column generation against the full LP: same B, a certified bound, a stationary policy
+    whose exact mu is the mixture's."""
+    full = lpal(mdp, mu_expert, method="highs-ds")
+    columns = lpal(mdp, mu_expert, method="column_generation", gap_tol=gap_tol)
+    assert columns.method == "column_generation" and columns.status == 0
+    assert columns.upper_bound is not None
+    # margin <= v* <= upper_bound, and the two bounds are within gap_tol.
+    assert columns.margin <= full.margin + 1e-9
+    assert full.margin <= columns.upper_bound + 1e-9
+    assert columns.optimality_gap <= gap_tol
+    # The returned policy is stationary and its exact mu (dense solve) is the mixture's.
+    assert isinstance(columns.policy, ap.TabularPolicy)
+    exact = (
+        dense_state_action_mu(mdp, columns.policy.probabilities)
+        if mdp.state_action_features
+        else brute_force_feature_expectations(mdp, columns.policy.probabilities)
+    )
+    np.testing.assert_allclose(exact, columns.feature_expectations, atol=1e-10)
+    assert float((exact - mu_expert).min()) == pytest.approx(columns.margin, abs=1e-10)
+    assert columns.flow_residual <= 1e-10
+    assert columns.occupancy.sum() == pytest.approx(1.0 / (1.0 - mdp.gamma), abs=1e-9)
+
+
+def dense_state_action_mu(mdp: ap.TabularMDP, probabilities: np.ndarray) -> np.ndarray:
+    """mu = sum_{s,a} d(s) pi(a|s) phi(s, a) with d from a dense solve."""
+    P_pi = np.einsum("sa,ast->st", probabilities, dense_transitions(mdp))
+    occupancy = np.linalg.solve(np.eye(mdp.n_states) - mdp.gamma * P_pi.T, mdp.initial)
+    phi = dense_features(mdp).reshape(mdp.n_states, mdp.n_actions, -1)
+    return np.einsum("s,sa,sak->k", occupancy, probabilities, phi)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_column_generation_equals_the_full_lp_on_random_mdps(seed: int) -> None:
+    mdp = ap.random_mdp(30, 3, 5, branching=3, gamma=0.9, seed=seed)
+    check_column_generation(mdp, expert_mu(mdp, seed, noise=0.3), gap_tol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_column_generation_with_state_action_features(seed: int) -> None:
+    mdp = state_action_world(seed)
+    assert mdp.state_action_features
+    check_column_generation(mdp, expert_mu(mdp, seed, noise=0.2), gap_tol=1e-9)
+
+
+def test_column_generation_on_a_gridworld_matches_an_optimal_expert(grid16) -> None:  # type: ignore[no-untyped-def]
+    mdp, _, _, mu_expert = grid16
+    check_column_generation(mdp, mu_expert, gap_tol=1e-8)
+    result = lpal(mdp, mu_expert, method="column_generation", gap_tol=1e-8)
+    assert result.margin == pytest.approx(0.0, abs=1e-8)  # v* = 0: the expert is matched
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_column_generation_bounds_bracket_the_game_value(seed: int) -> None:
+    """With a loose gap_tol: margin <= v* <= upper_bound, v* from all deterministic policies."""
+    mdp = ap.random_mdp(4, 3, 3, branching=2, gamma=0.85, seed=seed)
+    mu_expert = expert_mu(mdp, seed, noise=0.05)
+    v_star = game_value_over_mixtures(deterministic_mus(mdp), mu_expert)
+    result = lpal(mdp, mu_expert, method="column_generation", gap_tol=0.05)
+    assert result.upper_bound is not None
+    assert result.margin - 1e-12 <= v_star <= result.upper_bound + 1e-12
+    assert result.optimality_gap <= 0.05
+    exact = brute_force_feature_expectations(mdp, result.policy.probabilities)
+    assert float((exact - mu_expert).min()) == pytest.approx(result.margin, abs=1e-10)
+
+
+def test_column_generation_finds_a_stochastic_optimum() -> None:
+    """The two-absorbing-states example: no deterministic policy reaches B = 0.5; the mixture of
+    two does, and its stationary policy is 50/50 in the start state."""
+    stay = np.eye(3)
+    transitions = np.array([stay, stay])
+    transitions[0, 0] = [0.0, 1.0, 0.0]
+    transitions[1, 0] = [0.0, 0.0, 1.0]
+    features = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    mdp = ap.TabularMDP(transitions, features=features, initial=[1.0, 0.0, 0.0], gamma=0.5)
+    result = lpal(mdp, np.zeros(2), method="column_generation", gap_tol=1e-10)
+    assert result.margin == pytest.approx(0.5, abs=1e-12)
+    np.testing.assert_allclose(result.policy.probabilities[0], [0.5, 0.5], atol=1e-12)
+
+
+def test_auto_method_picks_by_size(grid16, monkeypatch: pytest.MonkeyPatch) -> None:  # type: ignore[no-untyped-def]
+    from apprenticeship.algorithms import linear_program
+
+    mdp, mu_expert = grid16[0], grid16[3]
+    assert mdp.n_states * mdp.n_actions <= linear_program.FULL_LP_MAX_PAIRS
+    assert lpal(mdp, mu_expert).method == "highs-ipm"
+    monkeypatch.setattr(linear_program, "FULL_LP_MAX_PAIRS", 100)
+    result = lpal(mdp, mu_expert)
+    assert result.method == "column_generation" and result.status == 0
+    assert result.optimality_gap <= linear_program.DEFAULT_RELATIVE_GAP / (1.0 - mdp.gamma)
+
+
+def test_column_generation_limits_and_errors(tiny) -> None:  # type: ignore[no-untyped-def]
+    mdp, mu_expert = tiny
+    first = lpal(mdp, mu_expert + 0.3, method="column_generation", max_columns=1, gap_tol=1e-12)
+    assert first.status == 1 and "max_columns=1" in first.message
+    assert first.solver_iterations == 1 and first.optimality_gap > 0.0
+    # One column: the margin is that deterministic policy's min gap, and still a lower bound.
+    assert first.margin <= lpal(mdp, mu_expert + 0.3).margin + 1e-9
+    with pytest.raises(ValueError, match="gap_tol must be a positive"):
+        lpal(mdp, mu_expert, method="column_generation", gap_tol=0.0)
+    with pytest.raises(ValueError, match="max_columns must be an integer"):
+        lpal(mdp, mu_expert, method="column_generation", max_columns=0)
+    with pytest.raises(ValueError, match="column_generation"):
+        lpal(mdp, mu_expert, method="pdlp")  # type: ignore[arg-type]
+
+
 # ---------------------------------------------------------------------------- MWAL: bound
 
 

@@ -20,9 +20,30 @@ occupancy, which it never reaches; uniform here), so the optimum ``B`` is the ga
 The optimum may need a stochastic policy. No inner RL loop runs: one solve replaces MWAL's
 ``T`` best responses.
 
-Solved with HiGHS through :func:`scipy.optimize.linprog`, by default its interior-point method
-(``"highs-ipm"``, which ends with a crossover to a vertex); ``"highs-ds"`` (dual simplex) and
-``"highs"`` (HiGHS chooses) are also accepted.
+Two ways to solve it (``method=``):
+
+* **The full LP** with HiGHS through :func:`scipy.optimize.linprog`: its interior-point method
+  (``"highs-ipm"``, which ends with a crossover to a vertex), ``"highs-ds"`` (dual simplex) or
+  ``"highs"`` (HiGHS chooses). Exact to the LP tolerance; its time grows about as ``S^2.3``
+  (``docs/performance.md``).
+* **Column generation** (``"column_generation"``, Dantzig-Wolfe decomposition of the same LP).
+  The flow polytope's vertices are the occupancies ``x_j`` of deterministic stationary policies,
+  so ``v* = max_lambda min_i (sum_j lambda_j mu_j - mu_E)_i`` over mixture weights ``lambda`` on
+  the simplex. A master LP with ``k + 1`` rows over the policies found so far gives ``lambda``,
+  the lower bound ``min_i (sum_j lambda_j mu_j - mu_E)_i`` (attained) and dual prices ``w`` on
+  the simplex; the pricing step plans exactly for the reward ``R = Phi w``
+  (:func:`~apprenticeship.policy_iteration`) and adds the optimal policy. For every ``w`` on the
+  simplex, ``v* <= max_pi w . (mu(pi) - mu_E) <= w . (mu_new - mu_E) + epsilon`` (``epsilon``
+  the planner's suboptimality bound), so the smallest such value is a certified upper bound;
+  the loop stops when it is within ``gap_tol`` of the lower bound. The returned policy is
+  stationary: the mixture's occupancy ``x = sum_j lambda_j x_j`` is in the flow polytope, and
+  ``pi(a | s) = x(s, a) / sum_a x(s, a)`` has occupancy ``x`` and so exactly the mixture's
+  ``mu`` (state or state-action features alike). Each step costs one plan and one occupancy
+  solve, so its time grows like planning's, not like the LP's; the bound converges quickly to
+  a few parts in 10^4 of ``1 / (1 - gamma)`` and then slowly (the tail of Dantzig-Wolfe).
+
+``"auto"`` (the default) takes ``"highs-ipm"`` up to :data:`FULL_LP_MAX_PAIRS` state-action
+pairs and column generation above.
 """
 
 from __future__ import annotations
@@ -38,16 +59,34 @@ import numpy.typing as npt
 import scipy.sparse as sp
 from scipy.optimize import OptimizeWarning, linprog
 
-from apprenticeship._validation import as_float_vector, check_gamma
-from apprenticeship.feature_expectations import DEFAULT_TOLERANCE, feature_expectations
-from apprenticeship.mdp import TabularMDP
+from apprenticeship._validation import as_float_vector, check_gamma, check_positive_int
+from apprenticeship.feature_expectations import (
+    DEFAULT_TOLERANCE,
+    feature_expectations,
+    occupancy_measure,
+)
+from apprenticeship.mdp import FeatureWeights, TabularMDP
+from apprenticeship.planning import policy_iteration
 from apprenticeship.policies import TabularPolicy
 
-#: The HiGHS methods :func:`lpal` accepts.
-LPMethod = Literal["highs-ipm", "highs-ds", "highs"]
+#: The methods :func:`lpal` accepts: ``"auto"``, the full LP with HiGHS, or column generation.
+LPMethod = Literal["auto", "highs-ipm", "highs-ds", "highs", "column_generation"]
+
+#: The full-LP methods (HiGHS through :func:`scipy.optimize.linprog`).
+FULL_LP_METHODS = ("highs-ipm", "highs-ds", "highs")
+
+#: ``"auto"`` solves the full LP up to this many state-action pairs ``S A`` and uses column
+#: generation above (measured: ``docs/performance.md``).
+FULL_LP_MAX_PAIRS = 10_000
 
 #: Default HiGHS primal and dual feasibility tolerance (HiGHS's own default is ``1e-7``).
 DEFAULT_LP_TOLERANCE = 1e-9
+
+#: Column generation's default certified gap, relative to the value scale ``1 / (1 - gamma)``.
+DEFAULT_RELATIVE_GAP = 1e-4
+
+#: Column generation's default cap on pricing steps.
+DEFAULT_MAX_COLUMNS = 2_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,13 +102,18 @@ class LPALResult:
         feature_expectations: the LP's ``mu = Phi^T x``, shape ``(k,)``.
         mu_expert: the ``mu_E`` matched.
         gamma: the MDP's discount.
-        method: the HiGHS method used.
-        status: ``scipy.optimize.linprog``'s status (0: optimal).
+        method: the method used (``"auto"`` resolved).
+        status: ``scipy.optimize.linprog``'s status for the full LP (0: optimal); for column
+            generation 0 when the certified gap reached ``gap_tol``, 1 when ``max_columns`` or
+            ``time_limit`` stopped it first (the result is then the best mixture found).
         message: the solver's message.
-        solver_iterations: interior-point or simplex iterations.
-        solve_seconds: time inside ``linprog``.
+        solver_iterations: interior-point or simplex iterations; pricing steps (columns
+            generated) for column generation.
+        solve_seconds: time inside ``linprog``; the whole loop for column generation.
         build_seconds: time building the sparse constraint matrices.
         flow_residual: ``max_s |sum_a x(s, a) - gamma (P^T x)(s) - D(s)|`` of the returned ``x``.
+        upper_bound: column generation's certified upper bound on ``v*`` (``margin <= v* <=
+            upper_bound``); ``None`` for the full LP (exact to its tolerance).
     """
 
     policy: TabularPolicy
@@ -85,6 +129,7 @@ class LPALResult:
     solve_seconds: float
     build_seconds: float
     flow_residual: float
+    upper_bound: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.policy, TabularPolicy):
@@ -102,6 +147,8 @@ class LPALResult:
         check_gamma(self.gamma)
         if not math.isfinite(self.margin):
             raise ValueError(f"margin must be finite, got {self.margin}")
+        if self.upper_bound is not None and not math.isfinite(self.upper_bound):
+            raise ValueError(f"upper_bound must be finite or None, got {self.upper_bound}")
         for array in (occupancy, mu, expert):
             array.setflags(write=False)
         object.__setattr__(self, "occupancy", occupancy)
@@ -112,6 +159,12 @@ class LPALResult:
     def gaps(self) -> np.ndarray:
         """``mu - mu_E`` per feature, from the LP's ``mu``."""
         return np.asarray(self.feature_expectations - self.mu_expert)
+
+    @property
+    def optimality_gap(self) -> float:
+        """``upper_bound - margin``: how far ``margin`` may be below ``v*`` (column generation);
+        0.0 for the full LP, exact to its tolerance."""
+        return 0.0 if self.upper_bound is None else self.upper_bound - self.margin
 
     @property
     def worst_case_gap(self) -> float:
@@ -134,7 +187,8 @@ class LPALResult:
     def __repr__(self) -> str:
         return (
             f"LPALResult(margin={self.margin:.6g}, method={self.method!r}, status={self.status}, "
-            f"solve_seconds={self.solve_seconds:.3g}, flow_residual={self.flow_residual:.2g})"
+            f"solve_seconds={self.solve_seconds:.3g}, flow_residual={self.flow_residual:.2g}, "
+            f"optimality_gap={self.optimality_gap:.2g})"
         )
 
 
@@ -173,37 +227,47 @@ def lpal_constraints(mdp: TabularMDP) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     return flow, feature_block
 
 
-# Over 80 lines: a thirty-line docstring and eleven spelled-out options; the body is about fifty.
+# Over 80 lines: a forty-line docstring and spelled-out options; the body is a dispatch.
 def lpal(
     mdp: TabularMDP,
     mu_expert: npt.ArrayLike,
     *,
-    method: LPMethod = "highs-ipm",
+    method: LPMethod = "auto",
     tol: float = DEFAULT_LP_TOLERANCE,
     crossover: bool = True,
     time_limit: float | None = None,
+    gap_tol: float | None = None,
+    max_columns: int = DEFAULT_MAX_COLUMNS,
 ) -> LPALResult:
     """Solve LPAL's linear program on ``mdp`` for ``mu_E`` (see the module docstring).
 
     Args:
         mdp: a :class:`~apprenticeship.TabularMDP` (features in ``[0, 1]``).
         mu_expert: ``mu_E``, length ``k``, in the units of ``mu`` (same ``gamma``).
-        method: ``"highs-ipm"`` (interior point, default), ``"highs-ds"`` (dual simplex) or
-            ``"highs"`` (HiGHS chooses).
+        method: ``"auto"`` (default: ``"highs-ipm"`` up to :data:`FULL_LP_MAX_PAIRS`
+            state-action pairs, else ``"column_generation"``), ``"highs-ipm"`` (interior
+            point), ``"highs-ds"`` (dual simplex), ``"highs"`` (HiGHS chooses) or
+            ``"column_generation"`` (Dantzig-Wolfe, see the module docstring).
         tol: HiGHS's primal and dual feasibility tolerance (and the interior-point optimality
-            tolerance), in ``(0, 1e-3]``.
+            tolerance), in ``(0, 1e-3]``; for column generation, that of its master LP.
         crossover: for ``"highs-ipm"``, push the interior solution to a vertex (HiGHS's
             default: at most ``S + k`` non-zero ``x(s, a)``, so the policy randomises in at
             most about ``k`` states). ``False`` returns a point inside the optimal face (a
             stochastic policy, equally optimal), sometimes faster (``benchmarks/bench_lpal.py``).
-        time_limit: seconds HiGHS may spend; ``None`` for no limit.
+        time_limit: seconds HiGHS (or the column-generation loop) may spend; ``None`` for no
+            limit.
+        gap_tol: column generation stops once ``upper_bound - margin <= gap_tol`` (default
+            :data:`DEFAULT_RELATIVE_GAP` ``/ (1 - gamma)``); ignored by the full LP.
+        max_columns: column generation's cap on pricing steps.
 
     Returns:
         An :class:`LPALResult`.
 
     Raises:
-        RuntimeError: when HiGHS stops without an optimal solution (time or iteration limit,
-            numerical trouble), naming its status and message.
+        RuntimeError: when HiGHS stops without an optimal solution of the full LP (time or
+            iteration limit, numerical trouble), naming its status and message. Column
+            generation stopped by ``max_columns`` or ``time_limit`` returns its best mixture
+            with ``status`` 1 and the certified gap instead.
 
     Example:
         >>> import apprenticeship as ap
@@ -213,8 +277,34 @@ def lpal(
         >>> result = lpal(mdp, ap.feature_expectations(mdp, expert))
         >>> abs(result.margin) < 1e-6, round(float(result.occupancy.sum()), 6)
         (True, 10.0)
+        >>> columns = lpal(mdp, ap.feature_expectations(mdp, expert), method="column_generation")
+        >>> columns.upper_bound - columns.margin <= 1e-4 / (1 - mdp.gamma)
+        True
     """
     expert = _check_arguments(mdp, mu_expert, method, tol, time_limit)
+    if method == "auto":
+        full = mdp.n_states * mdp.n_actions <= FULL_LP_MAX_PAIRS
+        method = "highs-ipm" if full else "column_generation"
+    if method == "column_generation":
+        if gap_tol is None:
+            gap_tol = DEFAULT_RELATIVE_GAP / (1.0 - mdp.gamma)
+        if not (math.isfinite(gap_tol) and gap_tol > 0):
+            raise ValueError(f"gap_tol must be a positive number or None, got {gap_tol}")
+        return _column_generation(
+            mdp, expert, gap_tol, check_positive_int(max_columns, "max_columns"), tol, time_limit
+        )
+    return _full_lp(mdp, expert, method, tol, crossover, time_limit)
+
+
+def _full_lp(
+    mdp: TabularMDP,
+    expert: np.ndarray,
+    method: str,
+    tol: float,
+    crossover: bool,
+    time_limit: float | None,
+) -> LPALResult:
+    """The whole LP in one HiGHS call."""
     start = time.perf_counter()
     flow, feature_block = lpal_constraints(mdp)
     n_states, n_actions = mdp.n_states, mdp.n_actions
@@ -271,6 +361,152 @@ def lpal(
     )
 
 
+@dataclass
+class _Columns:
+    """The deterministic policies found so far: actions, state occupancies ``d_j`` and ``mu_j``."""
+
+    actions: list[np.ndarray]
+    occupancies: list[np.ndarray]
+    mus: list[np.ndarray]
+    seen: set[bytes]
+
+    def add(self, mdp: TabularMDP, policy: TabularPolicy) -> bool:
+        """Add ``policy``'s column; ``False`` (nothing added) if it is one of the columns."""
+        actions = np.argmax(policy.probabilities, axis=1)
+        key = actions.tobytes()
+        if key in self.seen:
+            return False
+        self.seen.add(key)
+        occupancy = occupancy_measure(mdp, policy)
+        self.actions.append(actions)
+        self.occupancies.append(occupancy)
+        self.mus.append(mdp.expected_features(occupancy[:, None] * policy.probabilities))
+        return True
+
+    def policy(self, index: int, n_actions: int) -> TabularPolicy:
+        """The deterministic policy of column ``index``."""
+        return TabularPolicy.deterministic(self.actions[index], n_actions=n_actions)
+
+    def mixture(self, weights: np.ndarray, n_actions: int) -> np.ndarray:
+        """``x = sum_j lambda_j x_j``, shape ``(S, A)``, over the columns with weight > 0."""
+        n_states = self.occupancies[0].shape[0]
+        table = np.zeros((n_states, n_actions))
+        rows = np.arange(n_states)
+        for j in np.flatnonzero(weights > 0.0):
+            np.add.at(table, (rows, self.actions[j]), weights[j] * self.occupancies[j])
+        return table
+
+
+def _column_index(columns: _Columns, policy: TabularPolicy) -> int:
+    """The index of the column of deterministic ``policy`` (already among ``columns``)."""
+    actions = np.argmax(policy.probabilities, axis=1)
+    return next(j for j, known in enumerate(columns.actions) if np.array_equal(known, actions))
+
+
+def _master(mus: np.ndarray, expert: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """The restricted master LP ``max_{lambda in simplex} min_i (lambda @ mus - mu_E)_i``.
+
+    Returns the mixture weights ``lambda`` and the dual prices ``w`` (on the simplex) of the
+    ``k`` feature rows.
+    """
+    n_columns, n_features = mus.shape
+    # Variables [lambda, t]: maximise t s.t. t - (lambda @ mus)_i <= -mu_E,i, sum(lambda) = 1.
+    solution = linprog(
+        np.r_[np.zeros(n_columns), -1.0],
+        A_ub=np.hstack([-mus.T, np.ones((n_features, 1))]),
+        b_ub=-expert,
+        A_eq=np.r_[np.ones(n_columns), 0.0][None, :],
+        b_eq=[1.0],
+        bounds=[(0.0, None)] * n_columns + [(None, None)],
+        method="highs-ds",
+        options={"primal_feasibility_tolerance": tol, "dual_feasibility_tolerance": tol},
+    )
+    if solution.status != 0 or solution.x is None:
+        raise RuntimeError(
+            f"HiGHS did not solve LPAL's master LP: status {solution.status}, {solution.message!r}"
+        )
+    weights = np.maximum(np.asarray(solution.x[:n_columns], dtype=np.float64), 0.0)
+    prices = np.maximum(-np.asarray(solution.ineqlin.marginals, dtype=np.float64), 0.0)
+    return weights / weights.sum(), prices / prices.sum()
+
+
+def _column_generation(
+    mdp: TabularMDP,
+    expert: np.ndarray,
+    gap_tol: float,
+    max_columns: int,
+    tol: float,
+    time_limit: float | None,
+) -> LPALResult:
+    """Dantzig-Wolfe column generation (see the module docstring)."""
+    start = time.perf_counter()
+    flow, feature_block = lpal_constraints(mdp)
+    build_seconds = time.perf_counter() - start
+    start = time.perf_counter()
+    # Plan to a quarter of the gap: the planner's bound enters the certified upper bound.
+    planning_tol = 0.25 * gap_tol
+    columns = _Columns([], [], [], set())
+    prices = np.full(mdp.n_features, 1.0 / mdp.n_features)
+    warm_start: TabularPolicy | None = None
+    upper = math.inf
+    margin = -math.inf
+    weights = np.ones(1)
+    status, message = 1, f"stopped after max_columns={max_columns} pricing steps"
+    for _ in range(max_columns):
+        plan = policy_iteration(
+            mdp,
+            FeatureWeights(prices),
+            evaluation_sweeps=20,
+            tol=planning_tol,
+            initial_policy=warm_start,
+        )
+        policy = plan.policy
+        added = columns.add(mdp, policy)
+        index = len(columns.mus) - 1 if added else _column_index(columns, policy)
+        # v* <= max_pi w . (mu(pi) - mu_E) <= w . (mu_new - mu_E) + planning and mu errors.
+        bound = float(prices @ (columns.mus[index] - expert)) + plan.suboptimality_bound
+        upper = min(upper, bound + DEFAULT_TOLERANCE)
+        if not added:  # the master cannot change: the planner's tolerance limits the gap
+            gap = upper - margin
+            if gap <= gap_tol:
+                status, message = 0, f"certified gap {gap:.3g} <= gap_tol {gap_tol:.3g}"
+            else:
+                message = f"pricing repeated a column at certified gap {gap:.3g}"
+            break
+        mus = np.array(columns.mus)
+        weights, prices = _master(mus, expert, tol)
+        mixture_mu = weights @ mus
+        # Start the next plan from the known column worth most under the new prices.
+        warm_start = columns.policy(int(np.argmax(mus @ prices)), mdp.n_actions)
+        margin = float((mixture_mu - expert).min())
+        if upper - margin <= gap_tol:
+            status, message = 0, f"certified gap {upper - margin:.3g} <= gap_tol {gap_tol:.3g}"
+            break
+        if time_limit is not None and time.perf_counter() - start > time_limit:
+            message = f"stopped by time_limit={time_limit:g} s"
+            break
+    table = columns.mixture(weights, mdp.n_actions)
+    occupancy = table.ravel()
+    mu = np.asarray(feature_block @ occupancy, dtype=np.float64).ravel()
+    margin = float((mu - expert).min())
+    return LPALResult(
+        policy=_policy_of(table),
+        occupancy=table,
+        margin=margin,
+        feature_expectations=mu,
+        mu_expert=expert,
+        gamma=mdp.gamma,
+        method="column_generation",
+        status=status,
+        message=f"{message}; {len(columns.mus)} columns, {int((weights > 0).sum())} in the mixture",
+        solver_iterations=len(columns.mus),
+        solve_seconds=time.perf_counter() - start,
+        build_seconds=build_seconds,
+        flow_residual=float(np.abs(flow @ occupancy - mdp.initial).max()),
+        upper_bound=max(upper, margin),
+    )
+
+
 def _check_arguments(
     mdp: TabularMDP,
     mu_expert: npt.ArrayLike,
@@ -286,8 +522,11 @@ def _check_arguments(
         raise ValueError(
             f"mu_expert has {expert.shape[0]} features but the MDP has {mdp.n_features}"
         )
-    if method not in ("highs-ipm", "highs-ds", "highs"):
-        raise ValueError(f"method must be 'highs-ipm', 'highs-ds' or 'highs', got {method!r}")
+    if method not in ("auto", *FULL_LP_METHODS, "column_generation"):
+        raise ValueError(
+            f"method must be 'auto', 'highs-ipm', 'highs-ds', 'highs' or 'column_generation', "
+            f"got {method!r}"
+        )
     if not math.isfinite(tol) or not 0.0 < tol <= 1e-3:
         raise ValueError(f"tol must lie in (0, 1e-3], got {tol}")
     if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
