@@ -9,6 +9,8 @@ random reward and ``mu_E`` its exact feature expectations. Then:
 * **LPAL**: :func:`apprenticeship.lpal` with HiGHS's interior point method, with
   crossover to a vertex (the default) and without. It solves the game exactly (to the LP
   tolerance 1e-9): ``B = v* = 0`` here and ``mu(pi) = mu_E``.
+* **LPAL by column generation** (``method="column_generation"``, the default gap
+  ``1e-4 / (1 - gamma)``): its time and its certified gap ``(1 - gamma) (upper_bound - B)``.
 * **projection**: Abbeel & Ng's projection algorithm with :class:`~apprenticeship.TabularInnerLoop`
   (modified policy iteration, warm starts, exact ``mu``) until the scaled margin
   ``(1 - gamma) t <= 1e-3`` (``--eps``), at most 300 iterations; the table also gives the time at
@@ -63,8 +65,9 @@ def run_size(
     for crossover, label in ((True, "lpal"), (False, "lpal_nox")):
         try:
             result, wall, cpu = timed(
-                lpal, mdp, mu_expert, crossover=crossover, time_limit=time_limit
-            )
+                lpal, mdp, mu_expert, method="highs-ipm", crossover=crossover,
+                time_limit=time_limit,
+            )  # fmt: skip
         except RuntimeError:
             row[label] = f"> {time_limit:.0f}"
             lp_times.append(float("inf"))
@@ -75,6 +78,11 @@ def run_size(
             exact = result.exact_feature_expectations(mdp)
             row["lpal_accuracy"] = f"{scale * np.linalg.norm(exact - mu_expert):.1e}"
             row["lpal_mu_check"] = f"{np.abs(exact - result.feature_expectations).max():.0e}"
+    columns, wall, cpu = timed(
+        lpal, mdp, mu_expert, method="column_generation", time_limit=time_limit
+    )
+    row["lpal_cg"] = f"{wall:.2f} ({cpu:.2f}), {columns.solver_iterations} columns"
+    row["lpal_cg_gap"] = f"{scale * columns.optimality_gap:.1e}"
     inner = ap.TabularInnerLoop(mdp)
     run, wall, cpu = timed(
         ap.projection, mu_expert, inner, eps=eps / scale, max_iterations=max_iterations, seed=seed
@@ -127,6 +135,8 @@ def main() -> None:
         "lpal_nox": "LPAL ipm, no crossover s",
         "lpal_accuracy": "LPAL (1-g)||mu-mu_E||",
         "lpal_mu_check": "LPAL mu vs engine",
+        "lpal_cg": "LPAL column generation s",
+        "lpal_cg_gap": "its (1-g) certified gap",
         "proj_coarse": "projection to 1e-2 s",
         "proj": f"projection to {args.eps:g} s",
         "proj_accuracy": "projection (1-g)||mu-mu_E||",
