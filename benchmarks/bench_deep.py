@@ -1,43 +1,81 @@
-"""Deep inner loops: warm vs cold starts, and projection / max-margin / GAIL / BC compared.
+"""Deep apprenticeship learning on environments people know: one table, one figure, several seeds.
 
-``python benchmarks/bench_deep.py [--tasks highway highway-long cartpole] [--iterations 8]
-[--timesteps 12000]``
+``python benchmarks/bench_deep.py [--tasks cartpole highway ...] [--seeds 0 1 2] [--quick]``
 
-Three tasks, each with a scripted expert demonstrated ``--demonstrations`` times:
+Every finished (task, method, demonstrations, seed) is stored in ``--out/TASK.json`` and skipped
+when the command is run again, so a killed benchmark resumes where it stopped; different tasks
+(or seeds) can run as separate processes (each write re-reads the file and adds its own entry).
+``--report-only`` rebuilds ``table.md`` and ``figure.png`` from the stored runs. ``--quick`` is a
+smoke run (one seed, 2 iterations of a 16th of the steps, 2 demonstrations) into ``--out/quick``.
 
-* ``highway``: ``apprenticeship/HighwayVector-v0`` (Box observations), the "nice" style's
-  expert, the paper's 15 features (:class:`~apprenticeship.envs.highway.HighwayFeatures`),
-  episodes of 200 steps, gamma 0.95; the true return is the style's reward.
-* ``highway-long``: the same with the paper's setting, 1,200-step episodes (2 minutes at 10 Hz)
-  and gamma 0.99.
-* ``cartpole``: ``CartPole-v1``, a linear-feedback expert that balances for all 500 steps,
-  Gaussian RBF features (3 per dimension, 81) on clipped observations, gamma 0.99; the true
-  return is the environment's (steps balanced).
+Tasks (experts: the library's scripted ones, :data:`apprenticeship.envs.experts.SCRIPTED_EXPERTS`,
+demonstrated with :func:`~apprenticeship.envs.rollouts.record_demonstrations`; demonstrations
+of seed ``s`` are reset with seeds ``1000 s + i``, evaluations with ``10_000 + 100 s + i``):
 
-Methods, all on the same demonstrations and with the same PPO settings:
+* ``cartpole``: ``CartPole-v1``, expert ``cartpole-balance``, gamma 0.99, horizon 500, PPO.
+  Features: 81 Gaussian RBFs (3 centres per dimension, normalised to unit length, each in
+  (0, 1]) on the observation clipped to cart position [-2.4, 2.4], cart velocity [-2, 2], pole
+  angle [-0.21, 0.21] rad, pole angular velocity [-2.5, 2.5].
+* ``acrobot``: ``Acrobot-v1``, expert ``acrobot-energy``, gamma 0.99, horizon 500, PPO with
+  observation/reward normalisation. Features (4, each in [0, 1]): 1 while the episode runs
+  (so the discounted episode length is matched, and the true return -1 per step is linear in
+  it); the tip height ``(-cos t1 - cos(t1 + t2) + 2) / 4`` from the cosines and sines of the
+  two joint angles; ``|dt1| / 4 pi`` and ``|dt2| / 9 pi`` (the observation space's velocity
+  bounds).
+* ``mountaincar``: ``MountainCar-v0``, expert ``mountaincar-energy``, gamma 0.99, horizon 200,
+  PPO with observation/reward normalisation. Features (3, in [0, 1]): 1 while the episode runs
+  (the true return is -1 per step); the track height ``(sin(3 x) + 1) / 2`` of the position
+  ``x`` in [-1.2, 0.6]; the speed ``|v| / 0.07``.
+* ``pendulum``: ``Pendulum-v1``, expert ``pendulum-energy``, gamma 0.99, horizon 200, SAC
+  (continuous torque). Features (2, in [0, 1]): ``theta^2 / pi^2`` with ``theta`` =
+  ``atan2(sin, cos)`` in [-pi, pi] (0 upright) and ``dtheta^2 / 64`` (speed bound 8). The true
+  reward ``-(theta^2 + 0.1 dtheta^2 + 0.001 u^2)`` is linear in them but for the torque term.
+* ``highway``: ``apprenticeship/HighwayVector-v0`` (Box(0, 1, (7,))), the "nice" style's exact
+  expert (:func:`apprenticeship.envs.highway.expert_policy`), the paper's 15 features
+  (:class:`~apprenticeship.envs.highway.HighwayFeatures`: lane, speed and collision
+  indicators, each 0 or 1), 200-step episodes, gamma 0.95, PPO (SB3 defaults); the true
+  return is the style's reward. ``highway-long`` is the paper's setting: 1,200-step episodes
+  (2 minutes at 10 Hz), gamma 0.99.
 
-* projection with a warm-started and with a cold-started inner loop, max-margin (warm), and
-  projection warm-started with the critic re-initialised for each new ``w``
-  (``reset_critic=True``): ``--iterations`` outer iterations of ``--timesteps`` PPO steps each;
-* GAIL with the same total number of environment steps (4 rounds per outer iteration);
-* behavioural cloning (a policy network fitted to the demonstrations; no environment steps).
+Learner settings are our own dicts (:data:`LEARNER_SETTINGS`) written from the rl-zoo3's
+published tuned SB3 hyperparameters (``hyperparams/{ppo,dqn,sac}.yml`` of DLR-RM/rl-baselines3-zoo)
+where it has them: CartPole PPO (8 envs, n_steps 32, batch 256, GAE 0.8, 20 epochs, lr 1e-3,
+clip 0.2, no entropy bonus; the zoo's linear schedules are constants here because warm starts
+continue one model across iterations), Acrobot PPO (normalised, n_steps 256, GAE 0.94, 4
+epochs; 8 envs instead of 16), MountainCar PPO (normalised, 16 envs, n_steps 16, GAE 0.98, 4
+epochs), Pendulum SAC (lr 1e-3, otherwise SB3's defaults, 1 env; a 20,000-transition buffer,
+since it is emptied for every new ``w``). The zoo's own gammas (0.98 for
+CartPole PPO) are replaced by the task's gamma, which is also the discount of ``mu``. Budgets
+(:data:`BUDGETS`): steps per outer iteration x iterations, sized for a 2-core machine.
 
-Reported: the margin ``t`` after every iteration, the environment steps and wall time for the
-warm run to reach the cold run's final margin, and the true return relative to the expert,
-``(J - J_random) / (J_expert - J_random)`` (1 = expert, 0 = uniformly random), of the
-apprenticeship mixture (``sum_i lambda_i J(pi_i)``, exact given each ``J(pi_i)``) and of the best
-policy in the set. Each finished (task, method) is stored in ``--out/TASK.json`` and skipped
-when the script is run again, so an interrupted benchmark resumes (tasks can run as separate
-processes). ``--plot FILE`` draws the
-return-vs-steps figure.
+Methods (the apprenticeship ones run ``--iterations`` projection steps of the budget; ``mu``
+of each response from ``--evaluation-episodes`` Monte Carlo episodes):
+
+* ``projection warm`` / ``projection cold``: the inner loop continues one model across
+  iterations, or trains a fresh one for each ``w``. Reported for the mixture (the guarantee's
+  policy: ``sum_i lambda_i J(pi_i)`` with the hull weights of ``mu_E``) and the best policy.
+* ``GAIL``: PPO with a discriminator reward at the same total number of environment steps
+  (4 rounds per outer iteration).
+* ``BC``: a policy network fitted to the demonstrations (no environment steps), for each of
+  ``--bc-demonstrations`` (few, where cloning's compounding error shows, and many).
+
+Reported, as mean +- the 95% Student-t half-width over seeds: the normalised return
+``(J - J_random) / (J_expert - J_random)`` (1 = the expert, 0 = uniformly random actions; both
+references measured on the same evaluation episodes), the final margin ``t``, the environment
+steps and wall seconds at the first iteration whose mixture reaches 0.95 (over the seeds that
+reached it; GAIL's wall time is its total scaled by the step fraction), and per seed the
+fraction of cold's steps after which the warm run's margin was at or below cold's final margin
+(the target: <= 1/2).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -46,16 +84,45 @@ import numpy as np
 
 import apprenticeship as ap
 
+#: The normalised return a method must reach to count as expert-level.
+EXPERT_LEVEL = 0.95
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Environment steps per outer iteration and the number of iterations (and its total)."""
+
+    timesteps: int
+    iterations: int
+
+    def __post_init__(self) -> None:
+        if self.timesteps < 1 or self.iterations < 1:
+            raise ValueError(f"a budget needs positive steps and iterations, got {self}")
+
+    @property
+    def total(self) -> int:
+        return self.timesteps * self.iterations
+
+    def quick(self) -> Budget:
+        return Budget(max(self.timesteps // 16, 256), 2)
+
 
 @dataclass(frozen=True)
 class Task:
+    """One benchmark task: the environment, its expert, features, discount and learner."""
+
+    name: str
     env_id: str
-    env_kwargs: dict[str, Any]
     features: ap.FeatureMap
-    expert: Callable[[np.ndarray], Any]
+    expert: Callable[[Any], Any]
     gamma: float
     horizon: int
+    budget: Budget
+    learner: str = "ppo"
+    n_envs: int = 4
+    normalize: bool = False
     learner_kwargs: dict[str, Any] = field(default_factory=dict)
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def make(self) -> Any:
         import gymnasium as gym
@@ -65,91 +132,254 @@ class Task:
         return gym.make(self.env_id, max_episode_steps=self.horizon, **self.env_kwargs)
 
 
-def cartpole_expert(observation: np.ndarray) -> int:
-    """Push toward the side the pole falls to, damped, keeping the cart near the centre."""
-    x, x_dot, theta, theta_dot = observation
-    return int(3.0 * theta + theta_dot + 0.1 * x + 0.3 * x_dot > 0)
+def acrobot_features(observations: np.ndarray) -> np.ndarray:
+    """Alive, tip height, |joint 1 speed|, |joint 2 speed|: each in [0, 1] (module docstring)."""
+    cos1, sin1, cos2, sin2, speed1, speed2 = np.asarray(observations, dtype=np.float64).T
+    tip = -cos1 - (cos1 * cos2 - sin1 * sin2)
+    return np.stack(
+        [
+            np.ones_like(cos1),
+            (tip + 2.0) / 4.0,
+            np.abs(speed1) / (4 * math.pi),
+            np.abs(speed2) / (9 * math.pi),
+        ],
+        axis=1,
+    )
+
+
+def mountaincar_features(observations: np.ndarray) -> np.ndarray:
+    """Alive, track height, speed: each in [0, 1] (module docstring)."""
+    position, velocity = np.asarray(observations, dtype=np.float64).T
+    return np.stack(
+        [np.ones_like(position), (np.sin(3 * position) + 1) / 2, np.abs(velocity) / 0.07], axis=1
+    )
+
+
+def pendulum_features(observations: np.ndarray) -> np.ndarray:
+    """Squared angle from upright and squared angular speed, scaled into [0, 1]."""
+    cosine, sine, speed = np.asarray(observations, dtype=np.float64).T
+    return np.stack([np.arctan2(sine, cosine) ** 2 / math.pi**2, speed**2 / 64.0], axis=1)
+
+
+#: Our learner settings per task (from rl-zoo3's tuned values where it has them; see above).
+LEARNER_SETTINGS: dict[str, dict[str, Any]] = {
+    "cartpole": {
+        "learner": "ppo",
+        "n_envs": 8,
+        "learner_kwargs": {
+            "n_steps": 32,
+            "batch_size": 256,
+            "gae_lambda": 0.8,
+            "n_epochs": 20,
+            "ent_coef": 0.0,
+            "learning_rate": 1e-3,
+            "clip_range": 0.2,
+        },
+    },
+    "acrobot": {
+        "learner": "ppo",
+        "n_envs": 8,
+        "normalize": True,
+        "learner_kwargs": {"n_steps": 256, "gae_lambda": 0.94, "n_epochs": 4, "ent_coef": 0.0},
+    },
+    "mountaincar": {
+        "learner": "ppo",
+        "n_envs": 16,
+        "normalize": True,
+        "learner_kwargs": {"n_steps": 16, "gae_lambda": 0.98, "n_epochs": 4, "ent_coef": 0.0},
+    },
+    "pendulum": {
+        "learner": "sac",
+        "n_envs": 1,
+        # the buffer holds one iteration's transitions (it is emptied for every new w)
+        "learner_kwargs": {"learning_rate": 1e-3, "buffer_size": 20_000},
+    },
+    "highway": {"learner": "ppo", "n_envs": 4, "learner_kwargs": {}},
+}
+
+#: Steps per outer iteration x iterations, per task.
+BUDGETS: dict[str, Budget] = {
+    "cartpole": Budget(12_288, 4),
+    "acrobot": Budget(16_384, 3),
+    "mountaincar": Budget(16_384, 3),
+    "pendulum": Budget(5_000, 3),
+    "highway": Budget(12_000, 4),
+    "highway-long": Budget(12_000, 4),
+}
+
+TASK_NAMES = ("cartpole", "highway", "acrobot", "mountaincar", "pendulum", "highway-long")
 
 
 def make_tasks() -> dict[str, Task]:
+    """Every benchmark task by name (the module docstring documents each)."""
+    from apprenticeship.envs.experts import scripted_expert
     from apprenticeship.envs.highway import HighwayFeatures, expert_policy
     from apprenticeship.experiments.reproductions.highway import STYLES
 
+    def settings(name: str) -> dict[str, Any]:
+        return {**LEARNER_SETTINGS[name], "budget": BUDGETS[name]}
+
     highway = Task(
+        name="highway",
         env_id="apprenticeship/HighwayVector-v0",
         env_kwargs={"reward_weights": STYLES["nice"]},
         features=HighwayFeatures(),
         expert=expert_policy(STYLES["nice"]),
         gamma=0.95,
         horizon=200,
+        **settings("highway"),
     )
-    return {
-        "highway": highway,
-        "highway-long": replace(highway, gamma=0.99, horizon=1200),
-        "cartpole": Task(
+    tasks = [
+        Task(
+            name="cartpole",
             env_id="CartPole-v1",
-            env_kwargs={},
             features=ap.RadialBasisFeatures(
                 low=[-2.4, -2.0, -0.21, -2.5], high=[2.4, 2.0, 0.21, 2.5], centers_per_dimension=3
             ),
-            expert=cartpole_expert,
+            expert=scripted_expert("cartpole-balance"),
             gamma=0.99,
             horizon=500,
+            **settings("cartpole"),
         ),
-    }
+        highway,
+        Task(
+            name="acrobot",
+            env_id="Acrobot-v1",
+            features=ap.CallableFeatures(acrobot_features, 4),
+            expert=scripted_expert("acrobot-energy"),
+            gamma=0.99,
+            horizon=500,
+            **settings("acrobot"),
+        ),
+        Task(
+            name="mountaincar",
+            env_id="MountainCar-v0",
+            features=ap.CallableFeatures(mountaincar_features, 3),
+            expert=scripted_expert("mountaincar-energy"),
+            gamma=0.99,
+            horizon=200,
+            **settings("mountaincar"),
+        ),
+        Task(
+            name="pendulum",
+            env_id="Pendulum-v1",
+            features=ap.CallableFeatures(pendulum_features, 2),
+            expert=scripted_expert("pendulum-energy"),
+            gamma=0.99,
+            horizon=200,
+            **settings("pendulum"),
+        ),
+        replace(
+            highway, name="highway-long", gamma=0.99, horizon=1200, budget=BUDGETS["highway-long"]
+        ),
+    ]
+    return {task.name: task for task in tasks}
 
 
-def true_returns(
-    task: Task, policy: Callable[[np.ndarray], Any], episodes: int, seed: int
-) -> float:
-    """Mean undiscounted environment return of the batch policy ``policy`` over ``episodes``."""
+def normalised_return(value: float, expert: float, random: float) -> float:
+    """``(J - J_random) / (J_expert - J_random)``: 1 for the expert, 0 for random actions."""
+    if not expert > random:
+        raise ValueError(f"the expert's return {expert} must exceed the random one {random}")
+    return (value - random) / (expert - random)
+
+
+def episode_returns(task: Task, policy: Callable[[Any], Any], episodes: int, seed: int) -> float:
+    """Mean undiscounted environment return of ``policy(observation)`` over ``episodes``
+    episodes reset with seeds ``seed, seed + 1, ...``."""
     from apprenticeship.envs.rollouts import record_demonstrations
 
     env = task.make()
     try:
-        demos = record_demonstrations(env, lambda o: policy(o[None])[0], episodes, seed=seed)
+        demos = record_demonstrations(env, policy, episodes, seed=seed)
     finally:
         env.close()
     assert demos.rewards is not None
     return float(demos.rewards.sum() / len(demos))
 
 
-def run_apprenticeship(
-    task: Task,
-    mu_expert: np.ndarray,
-    algorithm: str,
-    warm: bool,
-    args: argparse.Namespace,
-    reset_critic: bool = False,
+def batch_returns(
+    task: Task, policy: Callable[[np.ndarray], Any], episodes: int, seed: int
+) -> float:
+    """:func:`episode_returns` of a batch policy (``observations -> actions``)."""
+    return episode_returns(task, lambda o: policy(np.asarray(o)[None])[0], episodes, seed)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What a run depends on besides its task, method and seed."""
+
+    budget: Budget
+    evaluation_episodes: int
+    return_episodes: int
+    bc_epochs: int
+
+    @staticmethod
+    def evaluation_seed(seed: int) -> int:
+        return 10_000 + 100 * seed
+
+
+def demonstrations(task: Task, count: int, seed: int) -> ap.Demonstrations:
+    """``count`` expert episodes for ``seed`` (episode ``i`` reset with ``1000 seed + i``)."""
+    from apprenticeship.envs.rollouts import record_demonstrations
+
+    env = task.make()
+    try:
+        return record_demonstrations(env, task.expert, count, seed=1000 * seed)
+    finally:
+        env.close()
+
+
+def reference_returns(task: Task, settings: Settings, seed: int) -> dict[str, float]:
+    """The expert's and uniformly random actions' returns on the evaluation episodes."""
+    from apprenticeship.network_policies import RandomPolicy
+
+    env = task.make()
+    random_policy = RandomPolicy(env.action_space, seed)
+    env.close()
+    episodes, start = settings.return_episodes, settings.evaluation_seed(seed)
+    return {
+        "expert_return": episode_returns(task, task.expert, episodes, start),
+        "random_return": batch_returns(task, random_policy, episodes, start),
+    }
+
+
+def run_projection(
+    task: Task, demos: ap.Demonstrations, settings: Settings, seed: int, **options: Any
 ) -> dict[str, Any]:
+    """Projection over the SB3 inner loop; ``options`` go to the inner loop (``warm_start``,
+    ``reset_critic``, ...)."""
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
+    mu_expert = ap.empirical_feature_expectations(demos, task.features, task.gamma)
     inner = StableBaselinesInnerLoop(
         task.make,
         task.features,
-        learner="ppo",
+        learner=task.learner,  # type: ignore[arg-type]
         gamma=task.gamma,
-        n_envs=4,
-        timesteps=args.timesteps,
-        warm_start=warm,
-        reset_critic=reset_critic,
-        evaluation_episodes=args.evaluation_episodes,
+        n_envs=task.n_envs,
+        timesteps=settings.budget.timesteps,
+        normalize=task.normalize,
+        evaluation_episodes=settings.evaluation_episodes,
         horizon=task.horizon,
-        seed=args.seed,
+        seed=seed,
         learner_kwargs=task.learner_kwargs,
+        **options,
     )
     start = time.perf_counter()
     result = ap.apprenticeship_learning(
         mu_expert,
         inner,
-        algorithm=algorithm,  # type: ignore[arg-type]
+        algorithm="projection",
         eps=0.0,
-        max_iterations=args.iterations,
-        seed=args.seed,
+        max_iterations=settings.budget.iterations,
+        seed=seed,
     )
     seconds = time.perf_counter() - start
-    seed = args.seed + 7
-    returns = [true_returns(task, policy, args.return_episodes, seed) for policy in result.policies]
+    evaluation = settings.evaluation_seed(seed)
+    returns = [
+        batch_returns(task, policy, settings.return_episodes, evaluation)
+        for policy in result.policies
+    ]
     steps = np.cumsum([0.0] + [r.statistics["environment_steps"] for r in result.history[1:]])
     mixture_returns = []
     for i in range(len(result.history)):
@@ -161,221 +391,391 @@ def run_apprenticeship(
         "wall_seconds": [float(r.wall_seconds) for r in result.history],
         "returns": returns,
         "mixture_returns": mixture_returns,
-        "guarantee": result.guarantee,
-        "scaled_guarantee": result.scaled_guarantee,
         "seconds": seconds,
     }
 
 
-def run_gail(task: Task, demos: ap.Demonstrations, args: argparse.Namespace) -> dict[str, Any]:
+def run_gail(task: Task, demos: ap.Demonstrations, settings: Settings, seed: int) -> dict[str, Any]:
     from apprenticeship.baselines.gail import gail
+    from apprenticeship.network_policies import FrozenPolicy, frozen_network_copy
 
-    rounds = 4 * args.iterations
+    rounds = 4 * settings.budget.iterations
     start = time.perf_counter()
-    log = gail(
+    trained = gail(
         task.make,
         demos,
         rounds=rounds,
-        steps=args.timesteps // 4,
-        n_envs=4,
+        steps=max(settings.budget.timesteps // 4, task.n_envs * 8),
+        n_envs=task.n_envs,
         gamma=task.gamma,
-        seed=args.seed,
-        ppo_kwargs=task.learner_kwargs,
-    ).log
+        seed=seed,
+        ppo_kwargs=task.learner_kwargs if task.learner == "ppo" else None,
+    )
+    seconds = time.perf_counter() - start
+    final = FrozenPolicy(frozen_network_copy(trained.model.policy))
+    log = trained.log
     return {
         "environment_steps": [float(s) for s in log.environment_steps],
+        # per round: GAIL's own 5-episode estimate; the final return is re-measured below
         "returns": [float(r) for r in log.learner_return],
+        "final_return": batch_returns(
+            task, final, settings.return_episodes, settings.evaluation_seed(seed)
+        ),
         "discriminator_accuracy": [float(a) for a in log.discriminator_accuracy],
-        "seconds": time.perf_counter() - start,
+        "seconds": seconds,
     }
 
 
-def run_bc(task: Task, demos: ap.Demonstrations, args: argparse.Namespace) -> dict[str, Any]:
+def run_bc(task: Task, demos: ap.Demonstrations, settings: Settings, seed: int) -> dict[str, Any]:
     from apprenticeship.baselines.cloning import behavioral_cloning_network
 
     env = task.make()
     start = time.perf_counter()
     policy = behavioral_cloning_network(
-        demos, env.observation_space, env.action_space, epochs=args.bc_epochs, seed=args.seed
+        demos, env.observation_space, env.action_space, epochs=settings.bc_epochs, seed=seed
     ).policy
     env.close()
     seconds = time.perf_counter() - start
-    return {
-        "returns": [true_returns(task, policy, args.return_episodes, args.seed + 7)],
-        "seconds": seconds,
-    }
+    returns = batch_returns(task, policy, settings.return_episodes, settings.evaluation_seed(seed))
+    return {"final_return": returns, "seconds": seconds}
 
 
-METHODS = (
-    "projection warm",
-    "projection cold",
-    "max-margin warm",
-    "projection warm, critic reset",
-    "GAIL",
-    "behavioural cloning",
-)
+#: Method name -> how it runs on (task, demonstrations, settings, seed).
+METHODS: dict[str, Callable[[Task, ap.Demonstrations, Settings, int], dict[str, Any]]] = {
+    "projection warm": lambda t, d, s, seed: run_projection(t, d, s, seed, warm_start=True),
+    "projection cold": lambda t, d, s, seed: run_projection(t, d, s, seed, warm_start=False),
+    "BC": run_bc,
+    "GAIL": run_gail,
+    "projection warm, critic reset": lambda t, d, s, seed: run_projection(
+        t, d, s, seed, warm_start=True, reset_critic=True
+    ),
+}
+#: What runs by default (the critic reset was measured by the previous version of this table:
+#: it slowed CartPole down and did not help the highway; ``--methods`` can still ask for it).
+DEFAULT_METHODS = ("projection warm", "projection cold", "BC", "GAIL")
 
 
-def run_method(
-    method: str,
-    task: Task,
-    demos: ap.Demonstrations,
-    mu_expert: np.ndarray,
-    args: argparse.Namespace,
-) -> dict[str, Any]:
-    if method == "GAIL":
-        return run_gail(task, demos, args)
-    if method == "behavioural cloning":
-        return run_bc(task, demos, args)
-    algorithm = "projection" if method.startswith("projection") else "max_margin"
-    warm = "warm" in method
-    return run_apprenticeship(task, mu_expert, algorithm, warm, args, "critic reset" in method)
+def run_key(method: str, n_demonstrations: int, seed: int) -> str:
+    return f"{method} | {n_demonstrations} demos | seed {seed}"
 
 
-def steps_to_reach(run: dict[str, Any], margin: float) -> tuple[float, float] | None:
-    """Environment steps and wall seconds at the first iteration with margin <= ``margin``."""
-    for t, steps, seconds in zip(
-        run["margins"], run["environment_steps"], run["wall_seconds"], strict=True
-    ):
-        if t <= margin:
-            return steps, seconds
+def parse_key(key: str) -> tuple[str, int, int]:
+    method, demos, seed = key.split(" | ")
+    return method, int(demos.split()[0]), int(seed.split()[1])
+
+
+# --- summaries -----------------------------------------------------------------------------
+
+
+def first_reaching(values: Sequence[float], threshold: float, at_most: bool = False) -> int | None:
+    """The first index whose value is >= ``threshold`` (<= with ``at_most``), else None."""
+    for index, value in enumerate(values):
+        if (value <= threshold) if at_most else (value >= threshold):
+            return index
     return None
 
 
-def report(results: dict[str, dict[str, Any]]) -> None:
-    for name, task_results in results.items():
-        reference = task_results["reference"]
-        expert, random = reference["expert_return"], reference["random_return"]
+def warm_fraction_of_cold(warm: dict[str, Any], cold: dict[str, Any]) -> float | None:
+    """Steps after which warm's margin first was <= cold's final margin, over cold's steps."""
+    index = first_reaching(warm["margins"], cold["margins"][-1], at_most=True)
+    if index is None:
+        return None
+    return warm["environment_steps"][index] / cold["environment_steps"][-1]
 
-        def relative(value: float, expert: float = expert, random: float = random) -> float:
-            return (value - random) / (expert - random)
 
-        print(f"\n## {name}: expert return {expert:.2f}, random {random:.2f}")
-        warm, cold = task_results.get("projection warm"), task_results.get("projection cold")
-        if warm and cold:
-            target = cold["margins"][-1]
-            reached = steps_to_reach(warm, target)
-            cold_steps, cold_seconds = cold["environment_steps"][-1], cold["wall_seconds"][-1]
-            if reached is None:
-                print(f"warm never reached the cold final margin {target:.3f}")
-            else:
-                print(
-                    f"cold final margin {target:.3f} after {cold_steps:,.0f} steps "
-                    f"({cold_seconds:.0f} s); warm reached it after {reached[0]:,.0f} steps "
-                    f"({reached[1]:.0f} s): {reached[0] / cold_steps:.2f} of the steps"
+def curve(run: dict[str, Any]) -> list[float]:
+    """The run's return curve: the mixture's for apprenticeship runs, else per round."""
+    return list(run.get("mixture_returns", run.get("returns", [run.get("final_return")])))
+
+
+def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per (method, demonstrations) over seeds: normalised returns, margins, steps to 0.95."""
+    from apprenticeship.experiments.report import confidence_interval
+
+    references = task_store.get("reference", {})
+    groups: dict[tuple[str, int], list[tuple[int, dict[str, Any]]]] = {}
+    for key, run in task_store.get("runs", {}).items():
+        method, demos, seed = parse_key(key)
+        if str(seed) in references:
+            groups.setdefault((method, demos), []).append((seed, run))
+    rows = []
+    for (method, demos), runs in sorted(groups.items(), key=lambda item: _order(item[0])):
+        final, best, margins, steps, seconds, reached = [], [], [], [], [], 0
+        for seed, run in runs:
+            reference = references[str(seed)]
+
+            def norm(value: float, reference: dict[str, float] = reference) -> float:
+                return normalised_return(
+                    value, reference["expert_return"], reference["random_return"]
                 )
-        print(
-            "| method | env steps | wall s | margin t | guarantee | mixture / expert "
-            "| best / expert |"
+
+            values = curve(run)
+            final.append(norm(run["final_return"] if "final_return" in run else values[-1]))
+            if "mixture_returns" in run:
+                best.append(norm(max(run["returns"])))
+                margins.append(run["margins"][-1])
+            if "environment_steps" in run:
+                normalised = [norm(v) if math.isfinite(v) else -math.inf for v in values]
+                index = first_reaching(normalised, EXPERT_LEVEL)
+                if index is not None:
+                    reached += 1
+                    steps.append(run["environment_steps"][index])
+                    if "wall_seconds" in run:
+                        seconds.append(run["wall_seconds"][index])
+                    else:
+                        fraction = run["environment_steps"][index] / run["environment_steps"][-1]
+                        seconds.append(fraction * run["seconds"])
+        rows.append(
+            {
+                "method": method,
+                "demonstrations": demos,
+                "seeds": len(runs),
+                "final": confidence_interval(final),
+                "best": confidence_interval(best) if best else None,
+                "margin": confidence_interval(margins) if margins else None,
+                "total_steps": max(r.get("environment_steps", [0.0])[-1] for _, r in runs),
+                "seconds": confidence_interval([r["seconds"] for _, r in runs]),
+                "reached": reached,
+                "steps_to_level": confidence_interval(steps) if steps else None,
+                "seconds_to_level": confidence_interval(seconds) if seconds else None,
+            }
         )
-        print("|---|---|---|---|---|---|---|")
-        for method, run in task_results.items():
-            if method == "reference":
-                continue
-            steps = run.get("environment_steps", [0.0])[-1]
-            if "margins" in run:
-                print(
-                    f"| {method} | {steps:,.0f} | {run['seconds']:.0f} | "
-                    f"{run['margins'][-1]:.3f} | "
-                    f"{run['guarantee']:.3f} | {relative(run['mixture_returns'][-1]):.2f} | "
-                    f"{relative(max(run['returns'])):.2f} |"
-                )
-            else:
-                final = relative(run["returns"][-1])
-                print(
-                    f"| {method} | {steps:,.0f} | {run['seconds']:.0f} | - | - | "
-                    f"{final:.2f} (final) | - |"
-                )
+    return rows
 
 
-def plot(results: dict[str, dict[str, Any]], path: Path) -> None:
+def _order(group: tuple[str, int]) -> tuple[int, int]:
+    names = list(METHODS)
+    method, demos = group
+    return (names.index(method) if method in names else len(names), demos)
+
+
+def warm_vs_cold(task_store: dict[str, Any]) -> list[tuple[int, int, float | None]]:
+    """(seed, demonstrations, warm's fraction of cold's steps) for each seed that has both."""
+    runs = task_store.get("runs", {})
+    pairs = []
+    for key, warm in runs.items():
+        method, demos, seed = parse_key(key)
+        cold = runs.get(run_key("projection cold", demos, seed))
+        if method == "projection warm" and cold is not None:
+            pairs.append((seed, demos, warm_fraction_of_cold(warm, cold)))
+    return sorted(pairs)
+
+
+def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool) -> str:
+    """The Markdown report: one table of every task and method, then warm vs cold per task."""
+    from apprenticeship.experiments.report import confidence_interval, format_interval
+
+    lines = [
+        "| task (budget) | method | demos | seeds | env steps | wall s | margin t "
+        "| mixture or final / expert | best / expert | reached 0.95 | steps to 0.95 "
+        "| wall s to 0.95 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    notes = []
+    for name in TASK_NAMES:
+        task = tasks[name]
+        budget = task.budget.quick() if quick else task.budget
+        label = (
+            f"{name} ({task.learner.upper()}, {budget.timesteps:,} x {budget.iterations} "
+            f"= {budget.total:,} steps)"
+        )
+        rows = summarise(store.get(name, {}))
+        if not rows:
+            lines.append(f"| {label} | not run | | | | | | | | | | |")
+            continue
+        for row in rows:
+
+            def cell(value: Any, digits: int) -> str:
+                return "-" if value is None else format_interval(value, digits)
+
+            lines.append(
+                f"| {label} | {row['method']} | {row['demonstrations']} | {row['seeds']} "
+                f"| {row['total_steps']:,.0f} | {cell(row['seconds'], 0)} "
+                f"| {cell(row['margin'], 3)} | {cell(row['final'], 2)} | {cell(row['best'], 2)} "
+                f"| {row['reached']}/{row['seeds'] if row['method'] != 'BC' else '-'} "
+                f"| {cell(row['steps_to_level'], 0)} | {cell(row['seconds_to_level'], 0)} |"
+            )
+        pairs = warm_vs_cold(store.get(name, {}))
+        if pairs:
+            fractions = [f for _, _, f in pairs]
+            within = sum(1 for f in fractions if f is not None and f <= 0.5)
+            shown = ", ".join("never" if f is None else f"{f:.2f}" for f in fractions)
+            mean = confidence_interval(fractions)
+            notes.append(
+                f"* {name}: warm reached cold's final margin after {shown} of cold's steps "
+                f"(seeds {', '.join(str(s) for s, _, _ in pairs)}; mean "
+                f"{format_interval(mean, 2)} over the seeds that reached it); "
+                f"<= 1/2 in {within}/{len(pairs)} seeds"
+            )
+    reference_lines = []
+    for name in TASK_NAMES:
+        references = store.get(name, {}).get("reference", {})
+        if references:
+            expert = confidence_interval([r["expert_return"] for r in references.values()])
+            random = confidence_interval([r["random_return"] for r in references.values()])
+            reference_lines.append(
+                f"* {name}: expert {format_interval(expert, 1)}, random "
+                f"{format_interval(random, 1)} (environment return)"
+            )
+    return (
+        "\n".join(
+            [
+                *lines,
+                "",
+                "Warm vs cold (target: <= 1/2 of cold's steps):",
+                "",
+                *notes,
+                "",
+                "References (mean over seeds of the evaluation episodes):",
+                "",
+                *reference_lines,
+            ]
+        )
+        + "\n"
+    )
+
+
+def plot(store: dict[str, dict[str, Any]], path: Path) -> None:
+    """Normalised return vs environment steps per task (mean over seeds, 95% band)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(1, len(results), figsize=(5.5 * len(results), 4), squeeze=False)
-    for axis, (name, task_results) in zip(axes[0], results.items(), strict=True):
-        reference = task_results["reference"]
-        expert, random = reference["expert_return"], reference["random_return"]
-        for method, run in task_results.items():
-            if method == "reference":
+    from apprenticeship.experiments.report import confidence_interval
+
+    names = [name for name in TASK_NAMES if store.get(name, {}).get("runs")]
+    if not names:
+        return
+    columns = min(3, len(names))
+    rows = -(-len(names) // columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.2 * rows), squeeze=False)
+    for axis in axes.flat[len(names) :]:
+        axis.set_visible(False)
+    for axis, name in zip(axes.flat, names, strict=False):
+        task_store = store[name]
+        references = task_store["reference"]
+        groups: dict[tuple[str, int], list[tuple[list[float], list[float]]]] = {}
+        for key, run in task_store["runs"].items():
+            method, demos, seed = parse_key(key)
+            reference = references.get(str(seed))
+            if reference is None:
                 continue
-            values = np.asarray(run.get("mixture_returns", run["returns"]))
-            relative = (values - random) / (expert - random)
-            if method == "behavioural cloning":
-                axis.axhline(relative[-1], color="grey", linestyle="--", label=method)
-            else:
-                axis.plot(run["environment_steps"], relative, marker=".", label=method)
-        axis.axhline(1.0, color="black", linewidth=0.8, label="expert")
-        axis.set_title(name)
-        axis.set_xlabel("environment steps")
-        axis.set_ylabel("return relative to the expert")
-        axis.legend(fontsize=8)
+            values = [
+                normalised_return(v, reference["expert_return"], reference["random_return"])
+                for v in curve(run)
+            ]
+            if "final_return" in run and "environment_steps" in run:
+                values[-1] = normalised_return(
+                    run["final_return"], reference["expert_return"], reference["random_return"]
+                )
+            groups.setdefault((method, demos), []).append(
+                (run.get("environment_steps", [0.0]), values)
+            )
+        for (method, demos), runs in sorted(groups.items(), key=lambda item: _order(item[0])):
+            label = f"{method} ({demos})"
+            if method == "BC":
+                mean, _ = confidence_interval([values[-1] for _, values in runs])
+                axis.axhline(mean, linestyle="--", linewidth=1, label=label, color="grey")
+                continue
+            length = min(len(values) for _, values in runs)
+            steps = np.asarray(runs[0][0][:length])
+            stacked = np.array([values[:length] for _, values in runs], dtype=float)
+            finite = np.where(np.isfinite(stacked), stacked, np.nan)
+            mean_curve = np.nanmean(finite, axis=0)
+            keep = np.isfinite(mean_curve)
+            axis.plot(steps[keep], mean_curve[keep], marker=".", label=label)
+            if len(runs) > 1:
+                bands = [confidence_interval(list(column)) for column in finite.T]
+                half = np.array([h if h is not None else 0.0 for _, h in bands])
+                axis.fill_between(
+                    steps[keep], (mean_curve - half)[keep], (mean_curve + half)[keep], alpha=0.15
+                )
+        axis.axhline(1.0, color="black", linewidth=0.8)
+        axis.axhline(EXPERT_LEVEL, color="black", linewidth=0.5, linestyle=":")
+        axis.set_title(name, fontsize=9)
+        axis.set_xlabel("environment steps", fontsize=8)
+        axis.set_ylabel("normalised return", fontsize=8)
+        axis.set_ylim(-0.2, 1.15)
+        axis.tick_params(labelsize=7)
+        axis.legend(fontsize=6)
     figure.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=110)
+    figure.savefig(path, dpi=72)
+    plt.close(figure)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tasks", nargs="+", default=["highway", "highway-long", "cartpole"])
-    parser.add_argument("--iterations", type=int, default=8)
-    parser.add_argument("--timesteps", type=int, default=12_000)
-    parser.add_argument("--demonstrations", type=int, default=20)
+# --- the store and the command -------------------------------------------------------------
+
+
+def load_store(directory: Path, name: str) -> dict[str, Any]:
+    path = directory / f"{name}.json"
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def save_entry(directory: Path, name: str, section: str, key: str, value: Any) -> None:
+    """Add one entry to ``directory/NAME.json``, re-reading the file first (other processes may
+    have added theirs) and replacing it atomically."""
+    directory.mkdir(parents=True, exist_ok=True)
+    stored = load_store(directory, name)
+    stored.setdefault(section, {})[key] = value
+    temporary = directory / f".{name}.{os.getpid()}.json"
+    temporary.write_text(json.dumps(stored, indent=1))
+    temporary.replace(directory / f"{name}.json")
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--tasks", nargs="+", default=list(TASK_NAMES), choices=TASK_NAMES)
+    parser.add_argument(
+        "--methods", nargs="+", default=list(DEFAULT_METHODS), choices=list(METHODS)
+    )
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--demonstrations", type=int, default=5, help="episodes (5)")
+    parser.add_argument("--bc-demonstrations", nargs="+", type=int, default=[1, 5, 20])
     parser.add_argument("--evaluation-episodes", type=int, default=10)
     parser.add_argument("--return-episodes", type=int, default=10)
     parser.add_argument("--bc-epochs", type=int, default=30)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--quick", action="store_true", help="a smoke run (see the docstring)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (1)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/deep"))
-    parser.add_argument("--plot", type=Path, default=None)
     parser.add_argument("--report-only", action="store_true")
-    parser.add_argument("--methods", nargs="+", default=None, help="run only these methods")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
 
     import torch
 
-    from apprenticeship.envs.rollouts import record_demonstrations
-    from apprenticeship.network_policies import RandomPolicy
-
     torch.set_num_threads(args.threads)
-    stored: dict[str, dict[str, Any]] = {
-        name: json.loads((args.out / f"{name}.json").read_text())
-        for name in args.tasks
-        if (args.out / f"{name}.json").exists()
-    }
-
-    def save(name: str) -> None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / f"{name}.json").write_text(json.dumps(stored[name], indent=1))
-
+    out = args.out / "quick" if args.quick else args.out
+    if args.quick:
+        args.seeds, args.demonstrations = args.seeds[:1], 2
+        args.bc_demonstrations = [2]
+        args.evaluation_episodes = args.return_episodes = 3
+        args.bc_epochs = 5
     tasks = make_tasks()
     for name in [] if args.report_only else args.tasks:
         task = tasks[name]
-        done = stored.setdefault(name, {})
-        env = task.make()
-        demos = record_demonstrations(env, task.expert, args.demonstrations, seed=args.seed)
-        random_policy = RandomPolicy(env.action_space, args.seed)
-        env.close()
-        mu_expert = ap.empirical_feature_expectations(demos, task.features, task.gamma)
-        if "reference" not in done:
-            assert demos.rewards is not None
-            done["reference"] = {
-                "expert_return": float(demos.rewards.sum() / len(demos)),
-                "random_return": true_returns(task, random_policy, args.return_episodes, args.seed),
-            }
-            save(name)
-        for method in METHODS:
-            if method in done or (args.methods is not None and method not in args.methods):
-                continue
-            print(f"{name}: {method} ...", flush=True)
-            done[method] = run_method(method, task, demos, mu_expert, args)
-            save(name)
-    selected = {name: stored[name] for name in args.tasks if name in stored}
-    report(selected)
-    if args.plot is not None:
-        plot(selected, args.plot)
+        budget = task.budget.quick() if args.quick else task.budget
+        settings = Settings(budget, args.evaluation_episodes, args.return_episodes, args.bc_epochs)
+        for seed in args.seeds:
+            if str(seed) not in load_store(out, name).get("reference", {}):
+                save_entry(
+                    out, name, "reference", str(seed), reference_returns(task, settings, seed)
+                )
+            for method in args.methods:
+                counts = args.bc_demonstrations if method == "BC" else [args.demonstrations]
+                for count in counts:
+                    key = run_key(method, count, seed)
+                    if key in load_store(out, name).get("runs", {}):
+                        continue
+                    print(f"{name}: {key} ...", flush=True)
+                    run = METHODS[method](task, demonstrations(task, count, seed), settings, seed)
+                    run["budget"] = [budget.timesteps, budget.iterations]
+                    save_entry(out, name, "runs", key, run)
+    store = {name: load_store(out, name) for name in TASK_NAMES}
+    text = table(store, tasks, args.quick)
+    print(text)
+    (out / "table.md").write_text(text)
+    plot(store, out / "figure.png")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,153 @@
+"""The deep benchmark's task construction, normalisation and summaries (tiny budgets, seconds)."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+BENCHMARK = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_deep.py"
+
+
+def load_benchmark() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("bench_deep", BENCHMARK)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["bench_deep"] = module  # dataclasses look their module up by name
+    spec.loader.exec_module(module)
+    return module
+
+
+bench = load_benchmark()
+TASKS = bench.make_tasks()
+
+
+def test_normalised_return_is_one_for_the_expert_and_zero_for_random() -> None:
+    assert bench.normalised_return(-100.0, -100.0, -500.0) == 1.0
+    assert bench.normalised_return(-500.0, -100.0, -500.0) == 0.0
+    assert bench.normalised_return(-300.0, -100.0, -500.0) == 0.5
+    assert bench.normalised_return(600.0, 500.0, 0.0) == pytest.approx(1.2)
+    with pytest.raises(ValueError, match="must exceed"):
+        bench.normalised_return(1.0, 0.0, 0.0)
+
+
+def test_every_task_of_the_table_is_built_with_its_budget() -> None:
+    assert set(TASKS) == set(bench.TASK_NAMES)
+    for name, task in TASKS.items():
+        assert task.budget == bench.BUDGETS[name]
+        # the whole benchmark fits a 2-core machine: at most 100,000 steps per run
+        assert task.budget.total <= 100_000
+        assert task.budget.quick().total < task.budget.total
+    assert TASKS["pendulum"].learner == "sac"
+
+
+@pytest.mark.parametrize("name", [n for n in bench.TASK_NAMES if n != "highway-long"])
+def test_features_lie_in_range_on_expert_data_and_the_expert_beats_random(name: str) -> None:
+    task = TASKS[name]
+    demos = bench.demonstrations(task, 2, seed=0)
+    features = task.features(np.asarray(demos.acting_observations))
+    assert features.shape == (len(demos.actions), task.features.n_features)
+    assert np.isfinite(features).all()
+    assert features.min() >= 0.0 and features.max() <= 1.0
+    assert features.std(axis=0).max() > 0.01  # the expert's data moves some feature
+    settings = bench.Settings(bench.Budget(256, 1), 2, 3, 1)
+    reference = bench.reference_returns(task, settings, seed=0)
+    expert, random = reference["expert_return"], reference["random_return"]
+    assert expert - random > 0.2 * max(abs(expert), abs(random))
+    assert bench.normalised_return(expert, expert, random) == 1.0
+
+
+def test_readable_features_by_hand() -> None:
+    # acrobot hanging down at rest: tip height -2 -> 0; upright: +2 -> 1
+    down = bench.acrobot_features(np.array([[1.0, 0.0, 1.0, 0.0, 0.0, 0.0]]))
+    up = bench.acrobot_features(np.array([[-1.0, 0.0, 1.0, 0.0, 4 * math.pi, -9 * math.pi]]))
+    np.testing.assert_allclose(down, [[1.0, 0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(up, [[1.0, 1.0, 1.0, 1.0]])
+    # mountaincar at the flag (x = 0.5) at full speed; pendulum hanging (theta = pi) at speed 8
+    np.testing.assert_allclose(
+        bench.mountaincar_features(np.array([[0.5, -0.07]])), [[1.0, (np.sin(1.5) + 1) / 2, 1.0]]
+    )
+    np.testing.assert_allclose(bench.pendulum_features(np.array([[-1.0, 0.0, 8.0]])), [[1, 1]])
+
+
+@pytest.mark.slow  # four SB3 models: ~5 s alone, 30 s on a loaded machine
+def test_learner_settings_build_sb3_models() -> None:
+    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+
+    for name in ("cartpole", "acrobot", "mountaincar", "pendulum"):
+        task = TASKS[name]
+        inner = StableBaselinesInnerLoop(
+            task.make,
+            task.features,
+            learner=task.learner,
+            gamma=task.gamma,
+            n_envs=task.n_envs,
+            timesteps=task.budget.timesteps,
+            normalize=task.normalize,
+            horizon=task.horizon,
+            learner_kwargs=task.learner_kwargs,
+        )
+        model = inner.new_model(0)
+        assert model.gamma == task.gamma
+        for option, value in task.learner_kwargs.items():
+            actual = getattr(model, option)  # PPO turns clip_range into a schedule
+            assert (actual(1.0) if callable(actual) else actual) == value
+
+
+def run(margins: list[float], steps: list[float], returns: list[float]) -> dict[str, Any]:
+    return {
+        "margins": margins,
+        "environment_steps": steps,
+        "wall_seconds": [s / 100 for s in steps],
+        "returns": returns,
+        "mixture_returns": returns,
+        "seconds": steps[-1] / 100,
+    }
+
+
+def test_summaries_steps_to_expert_level_and_warm_vs_cold() -> None:
+    steps = [0.0, 100.0, 200.0, 300.0]
+    store = {
+        "reference": {
+            "0": {"expert_return": 10.0, "random_return": 0.0},
+            "1": {"expert_return": 20.0, "random_return": 10.0},
+        },
+        "runs": {
+            bench.run_key("projection warm", 5, 0): run([5, 2, 1, 0.5], steps, [0, 9.6, 9.0, 9.9]),
+            bench.run_key("projection cold", 5, 0): run([5, 4, 3, 2], steps, [0, 5, 6, 7]),
+            bench.run_key("projection warm", 5, 1): run([5, 4, 4, 4], steps, [10, 11, 19, 20]),
+            bench.run_key("projection cold", 5, 1): run([5, 3, 3, 3], steps, [10, 12, 12, 12]),
+            bench.run_key("BC", 1, 0): {"final_return": 5.0, "seconds": 1.0},
+            bench.run_key("BC", 1, 1): {"final_return": 16.0, "seconds": 1.0},
+        },
+    }
+    rows = {(r["method"], r["demonstrations"]): r for r in bench.summarise(store)}
+    warm = rows[("projection warm", 5)]
+    assert warm["final"][0] == pytest.approx((0.99 + 1.0) / 2)
+    assert warm["reached"] == 2  # seed 0 at 100 steps (0.96), seed 1 at 300 steps (1.0)
+    assert warm["steps_to_level"][0] == pytest.approx(200.0)
+    assert warm["seconds_to_level"][0] == pytest.approx(2.0)
+    assert rows[("projection cold", 5)]["reached"] == 0
+    assert rows[("BC", 1)]["final"][0] == pytest.approx((0.5 + 0.6) / 2)
+    # warm reaches cold's final margin 2 after 100 of cold's 300 steps (seed 0), never (seed 1)
+    fractions = bench.warm_vs_cold(store)
+    assert fractions[0] == (0, 5, pytest.approx(1 / 3))
+    assert fractions[1] == (1, 5, None)
+    text = bench.table({"cartpole": store}, TASKS, quick=False)
+    assert "<= 1/2 in 1/2 seeds" in text
+    assert "| acrobot (PPO, 16,384 x 3 = 49,152 steps) | not run |" in text
+
+
+def test_store_resumes_by_key(tmp_path: Path) -> None:
+    bench.save_entry(tmp_path, "cartpole", "runs", "a", {"x": 1})
+    bench.save_entry(tmp_path, "cartpole", "runs", "b", {"x": 2})
+    assert bench.load_store(tmp_path, "cartpole")["runs"] == {"a": {"x": 1}, "b": {"x": 2}}
+    assert bench.parse_key(bench.run_key("projection warm", 5, 2)) == ("projection warm", 5, 2)
