@@ -32,7 +32,7 @@ features; a terminated one misses nothing, as before.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -187,6 +187,9 @@ class MonteCarloEstimate:
     """A sampled estimate of ``mu``: mean, standard error per feature, and its truncation bias.
 
     ``truncation_bound`` bounds the bias from cutting episodes at ``horizon`` steps, per feature.
+    ``episode_sums``, where kept, holds the per-episode discounted sums the estimate averages
+    (shape ``(n_episodes, k)``), so that batches can be pooled and the standard error of any
+    linear function of ``mu`` (such as the return ``w . mu``) computed exactly.
     """
 
     mean: np.ndarray
@@ -194,6 +197,46 @@ class MonteCarloEstimate:
     n_episodes: int
     horizon: int
     truncation_bound: float
+    episode_sums: np.ndarray | None = field(default=None, repr=False)
+
+    @classmethod
+    def from_episode_sums(
+        cls, sums: npt.ArrayLike, horizon: int, truncation_bound: float
+    ) -> MonteCarloEstimate:
+        """The mean of per-episode discounted sums ``(n, k)`` and its standard error, the
+        sample standard deviation (``ddof=1``) over ``sqrt(n)`` (0 for a single episode).
+
+        Example:
+            >>> est = MonteCarloEstimate.from_episode_sums([[0.0], [2.0]], 10, 0.0)
+            >>> float(est.mean[0]), float(est.standard_error[0])
+            (1.0, 1.0)
+        """
+        episodes = np.array(sums, dtype=np.float64)
+        if episodes.ndim != 2 or episodes.shape[0] < 1:
+            raise ValueError(f"episode sums must have shape (n >= 1, k), got {episodes.shape}")
+        n = episodes.shape[0]
+        spread = episodes.std(axis=0, ddof=1) if n > 1 else np.zeros(episodes.shape[1])
+        return cls(
+            mean=episodes.mean(axis=0),
+            standard_error=spread / math.sqrt(n),
+            n_episodes=n,
+            horizon=horizon,
+            truncation_bound=truncation_bound,
+            episode_sums=episodes,
+        )
+
+    def return_standard_error(self, weights: npt.ArrayLike) -> float:
+        """The standard error of the return ``weights . mu``: the sample standard deviation of
+        the per-episode returns ``weights . sums_e`` over ``sqrt(n)`` (exact under any
+        correlation between features). Without ``episode_sums``, the bound
+        ``sum_j |w_j| se_j``, which holds whatever the correlations."""
+        w = np.asarray(weights, dtype=np.float64)
+        if self.episode_sums is None:
+            return float(np.abs(w) @ self.standard_error)
+        if self.n_episodes < 2:
+            return 0.0
+        returns = self.episode_sums @ w
+        return float(returns.std(ddof=1) / math.sqrt(self.n_episodes))
 
 
 def monte_carlo_feature_expectations(

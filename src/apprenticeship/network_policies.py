@@ -86,3 +86,79 @@ class RandomPolicy:
 
     def __repr__(self) -> str:
         return "RandomPolicy()"
+
+
+def action_log_likelihood(network: Any, observations: Any, actions: Any) -> Any:
+    """The log-likelihood of each ``action`` given its ``observation`` under an SB3 policy.
+
+    ``network`` is an ``ActorCriticPolicy`` (PPO's: categorical or Gaussian head, through its
+    ``evaluate_actions``) or a ``SACPolicy`` (its actor's squashed Gaussian: the actions are
+    scaled to ``[-1, 1]`` by the policy and kept ``1e-3`` inside the bounds, where ``atanh`` is
+    finite). ``observations`` and ``actions`` are tensors (actions as the environment takes them:
+    integer indices or float vectors). Returns a tensor of one log-likelihood per pair.
+    """
+    import torch
+
+    if hasattr(network, "evaluate_actions"):
+        _, log_probability, _ = network.evaluate_actions(observations, actions)
+        return log_probability
+    actor = getattr(network, "actor", None)
+    if actor is None or not hasattr(actor, "get_action_dist_params"):
+        raise TypeError(
+            f"{type(network).__name__} has no actor whose likelihood can be fitted: use an "
+            "ActorCriticPolicy (PPO) or a SACPolicy (SAC)"
+        )
+    low = torch.as_tensor(network.action_space.low, dtype=actions.dtype)
+    high = torch.as_tensor(network.action_space.high, dtype=actions.dtype)
+    scaled = (2.0 * (actions - low) / (high - low) - 1.0).clamp(-1.0 + 1e-3, 1.0 - 1e-3)
+    mean, log_std, extra = actor.get_action_dist_params(observations)
+    distribution = actor.action_dist.proba_distribution(mean, log_std, **extra)
+    return distribution.log_prob(scaled)
+
+
+def fit_action_likelihood(
+    network: Any,
+    observations: np.ndarray,
+    actions: np.ndarray,
+    *,
+    optimizer: Any,
+    epochs: int,
+    batch_size: int,
+    rng: np.random.Generator,
+) -> list[float]:
+    """Fit an SB3 policy's actor to (observation, action) pairs by maximum likelihood.
+
+    The one fitting loop of network behavioural cloning
+    (:func:`~apprenticeship.baselines.cloning.behavioral_cloning_network`) and of the deep inner
+    loop's pretraining (``StableBaselinesInnerLoop(pretrain=...)``): ``epochs`` passes over the
+    pairs in shuffled minibatches of ``batch_size``, each a step of ``optimizer`` on the mean
+    negative :func:`action_log_likelihood`. ``observations`` are the network's inputs (already
+    normalised where the network expects that); ``actions`` integer indices (discrete) or
+    vectors (continuous). Leaves the network in evaluation mode.
+
+    Returns:
+        The mean negative log-likelihood of the pairs during each epoch.
+    """
+    import torch
+
+    inputs = torch.as_tensor(np.asarray(observations, dtype=np.float32))
+    targets = torch.as_tensor(np.array(actions))
+    if isinstance(network.action_space, gym.spaces.Discrete):
+        targets = targets.reshape(-1).long()
+    else:
+        targets = targets.reshape(len(targets), -1).float()
+    losses = []
+    network.set_training_mode(True)
+    for _ in range(epochs):
+        order = rng.permutation(len(targets))
+        total = 0.0
+        for start in range(0, len(order), batch_size):
+            batch = torch.as_tensor(order[start : start + batch_size])
+            loss = -action_log_likelihood(network, inputs[batch], targets[batch]).mean()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            total += loss.item() * len(batch)
+        losses.append(total / len(order))
+    network.set_training_mode(False)
+    return losses

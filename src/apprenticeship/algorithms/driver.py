@@ -15,6 +15,8 @@ that validates its arguments, builds the rule and returns ``run_outer_loop(rule,
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -120,6 +122,7 @@ def run_outer_loop(
     callback: IterationCallback | None = None,
     resume: ApprenticeshipResult | None = None,
     checkpoint: Checkpoint | None = None,
+    expert_standard_error: npt.ArrayLike | None = None,
 ) -> ApprenticeshipResult:
     """Drive ``rule`` against ``inner_loop`` until it stops or reaches its last iteration.
 
@@ -133,14 +136,39 @@ def run_outer_loop(
         resume: an earlier result to continue (``rule.restore`` checks it); its iterations are
             kept and its wall time carries on.
         checkpoint: called after every iteration with the result so far.
+        expert_standard_error: the standard error of each feature of ``mu_E`` where it was
+            estimated from demonstrations (``None``: exact). With it, or with responses that
+            carry a ``standard_error``, every record gets its ``margin_standard_error``.
     """
     start = time.perf_counter()
+    expert_error = None
+    if expert_standard_error is not None:
+        expert_error = as_float_vector(expert_standard_error, "expert_standard_error")
+        if expert_error.shape != rule.mu_expert.shape or (expert_error < 0).any():
+            raise ValueError(
+                f"expert_standard_error must hold {rule.mu_expert.shape[0]} values >= 0 (one per "
+                f"feature of mu_expert), got {expert_error.shape[0]}"
+            )
+
+    def with_error(record: IterationRecord) -> IterationRecord:
+        errors = [r.feature_standard_error for r in history] + [record.feature_standard_error]
+        if expert_error is None and all(error is None for error in errors):
+            return record
+        mus = np.array([r.feature_expectations for r in history] + [record.feature_expectations])
+        mixture_weights, projection_weights = rule.mixture()
+        combination = mixture_weights if projection_weights is None else projection_weights
+        se = margin_standard_error(
+            rule.mu_expert, mus, combination, record.margin, expert_error, errors
+        )
+        return dataclasses.replace(record, margin_standard_error=se)
+
     if resume is None:
         policy = inner_loop.initial_policy() if initial_policy is None else initial_policy
         first = check_response(inner_loop.evaluate(policy, rng), inner_loop.n_features)
         step_start = time.perf_counter()
         update = rule.start(first)
-        history = [_record(0, None, update, first, step_start, start)]
+        history = []
+        history.append(with_error(_record(0, None, update, first, step_start, start)))
         policies: list[Any] = [update.policy]
         if callback is not None:
             callback(history[0])
@@ -174,7 +202,8 @@ def run_outer_loop(
         step_start = time.perf_counter()
         update = rule.update(iteration, response)
         policies.append(update.policy)
-        history.append(_record(iteration, recorded, update, response, step_start, start))
+        record = _record(iteration, recorded, update, response, step_start, start)
+        history.append(with_error(record))
         if callback is not None:
             callback(history[-1])
         reason = rule.stop_reason()
@@ -218,4 +247,48 @@ def _record(
         repeated=update.repeated,
         statistics=statistics,
         wall_seconds=time.perf_counter() - run_start,
+        feature_standard_error=response.standard_error,
     )
+
+
+def margin_standard_error(
+    mu_expert: np.ndarray,
+    mus: np.ndarray,
+    combination: np.ndarray,
+    margin: float,
+    expert_error: np.ndarray | None,
+    errors: list[np.ndarray | None],
+) -> float | None:
+    """The standard error of a margin ``t = ||mu_E - sum_j c_j mu_j||_2`` (delta method).
+
+    With ``u = (mu_E - mu_c) / t`` the gradient of ``t``, independent estimates (the
+    demonstrations and each iteration's Monte Carlo episodes) and the combination ``c`` held
+    fixed, ``Var(t) ~ Var(u . mu_E) + sum_j c_j^2 Var(u . mu_j)``. Only per-feature standard
+    errors are known, so each ``sd(u . X)`` is bounded by ``sum_f |u_f| se_f`` (Cauchy-Schwarz,
+    true under any correlation between features): the result is an upper bound of the
+    delta-method standard error, equal to it when one feature carries all the noise.
+
+    For projection ``c`` is its tracked ``lambda`` (``mu_bar = lambda @ mu``), for max-margin the
+    mixture (``t`` is the distance to the hull, whose derivative in each ``mu_j`` is ``c_j u`` by
+    the envelope theorem). Returns ``None`` when ``t`` is not that distance (MWAL's margin, or
+    folded features), or when ``t = 0``. ``errors[j] = None`` counts as exact.
+
+    Example:
+        >>> import numpy as np
+        >>> mus = np.array([[0.0, 0.0], [2.0, 0.0]])
+        >>> margin_standard_error(np.array([3.0, 0.0]), mus, np.array([0.0, 1.0]), 1.0,
+        ...                       np.array([0.3, 9.0]), [None, np.array([0.4, 9.0])])
+        0.5
+    """
+    if mus.shape[1] != mu_expert.shape[0] or combination.shape[0] != mus.shape[0]:
+        return None
+    gap = mu_expert - combination @ mus
+    distance = float(np.linalg.norm(gap))
+    if distance <= 0.0 or abs(distance - margin) > 1e-6 * max(1.0, distance):
+        return None
+    direction = np.abs(gap / distance)
+    variance = 0.0 if expert_error is None else float(direction @ expert_error) ** 2
+    for weight, error in zip(combination, errors, strict=True):
+        if error is not None:
+            variance += float(weight) ** 2 * float(direction @ error) ** 2
+    return math.sqrt(variance)

@@ -66,6 +66,7 @@ def apprenticeship_learning(
     callback: IterationCallback | None = None,
     resume: ApprenticeshipResult | None = None,
     checkpoint: Checkpoint | None = None,
+    expert_standard_error: npt.ArrayLike | None = None,
 ) -> ApprenticeshipResult:
     """Run the projection or max-margin algorithm against any inner loop.
 
@@ -87,6 +88,10 @@ def apprenticeship_learning(
             loop's tolerance.
         checkpoint: called after every iteration with the result so far (e.g. to save it, so
             that an interrupted run loses no finished iteration).
+        expert_standard_error: the standard error of each feature of ``mu_E`` when it is an
+            estimate from ``m`` demonstrations (the per-trajectory sums' standard deviation over
+            ``sqrt(m)``); with it, or with an inner loop that reports standard errors (Monte
+            Carlo ``mu``), each record carries the margin's standard error.
 
     The run also stops when the inner loop returns a ``mu`` it returned before and the margin
     did not shrink (``stop_reason="stalled"``).
@@ -106,6 +111,7 @@ def apprenticeship_learning(
         callback=callback,
         resume=resume,
         checkpoint=checkpoint,
+        expert_standard_error=expert_standard_error,
     )
 
 

@@ -56,6 +56,12 @@ class IterationRecord:
         statistics: the inner loop's numbers (iterations, seconds, ...) and the outer step's
             seconds (``step_seconds``).
         wall_seconds: time since the run started, at the end of this iteration.
+        feature_standard_error: the standard error of each feature of ``mu_i`` where the inner
+            loop estimated it (Monte Carlo); ``None`` where ``mu_i`` is exact.
+        margin_standard_error: the standard error of ``t_i`` propagated from those of ``mu_E``
+            and the ``mu_j`` (see :func:`~apprenticeship.algorithms.driver.margin_standard_error`);
+            ``None`` where everything is exact or ``t_i`` is not a distance to a combination of
+            the ``mu_j`` (MWAL).
     """
 
     iteration: int
@@ -67,6 +73,16 @@ class IterationRecord:
     repeated: bool = False
     statistics: Mapping[str, float] = field(default_factory=dict)
     wall_seconds: float = 0.0
+    feature_standard_error: np.ndarray | None = None
+    margin_standard_error: float | None = None
+
+    def margin_interval(self, z: float = 1.96) -> tuple[float, float] | None:
+        """``t_i -/+ z * se(t_i)`` (a 95% interval for the default ``z``; the lower end is
+        clipped at 0), or ``None`` without a standard error."""
+        if self.margin_standard_error is None:
+            return None
+        half = z * self.margin_standard_error
+        return max(self.margin - half, 0.0), self.margin + half
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,6 +126,11 @@ class ApprenticeshipResult:
     def margins(self) -> list[float]:
         """``t_0, t_1, ...``: the margin after each iteration."""
         return [record.margin for record in self.history]
+
+    @property
+    def margin_standard_errors(self) -> list[float | None]:
+        """The standard error of each ``t_i`` (``None`` where not known)."""
+        return [record.margin_standard_error for record in self.history]
 
     @property
     def weights(self) -> list[np.ndarray]:
@@ -273,6 +294,10 @@ def _to_storable(result: ApprenticeshipResult) -> tuple[dict[str, Any], dict[str
     if result.projection_weights is not None:
         arrays["projection_weights"] = result.projection_weights
         arrays["mu_bar"] = np.array([r.mu_bar for r in history])
+    if all(record.feature_standard_error is not None for record in history):
+        arrays["feature_standard_errors"] = np.array(
+            [record.feature_standard_error for record in history]
+        )
     if all(isinstance(policy, TabularPolicy) for policy in result.policies):
         policy_kind = "tabular"
         arrays["policy_probabilities"] = np.array([p.probabilities for p in result.policies])
@@ -297,6 +322,8 @@ def _to_storable(result: ApprenticeshipResult) -> tuple[dict[str, Any], dict[str
         "wall_seconds": [r.wall_seconds for r in history],
         "guarantee": result.guarantee,
     }
+    if any(record.margin_standard_error is not None for record in history):
+        meta["margin_standard_errors"] = [record.margin_standard_error for record in history]
     return meta, arrays
 
 
@@ -339,7 +366,12 @@ ALGORITHMS = ("projection", "max_margin", "mwal")
 STOP_REASONS = ("margin <= eps", "max_iterations", "stalled", "completed", "in progress")
 _META_LISTS = ("margins", "betas", "repeated", "statistics", "wall_seconds")
 _ARRAY_KEYS = {"mu_expert", "feature_expectations", "weights", "mixture_weights"}
-_OPTIONAL_ARRAYS = {"projection_weights", "mu_bar", "policy_probabilities"}
+_OPTIONAL_ARRAYS = {
+    "projection_weights",
+    "mu_bar",
+    "policy_probabilities",
+    "feature_standard_errors",
+}
 
 
 def _fail(label: str, message: str) -> ResultFormatError:
@@ -404,6 +436,15 @@ def _check_meta(meta: Any, label: str, n_records: int) -> None:
             for value in statistics.values()
         ):
             raise _fail(label, f"statistics[{index}] must map names to numbers")
+    # Optional (results saved before standard errors were recorded have none).
+    errors = meta.get("margin_standard_errors")
+    if errors is not None:
+        if not isinstance(errors, list) or len(errors) != n_records:
+            raise _fail(label, f"margin_standard_errors must be a list of {n_records} entries")
+        for index, value in enumerate(errors):
+            number = _number(value, f"margin_standard_errors[{index}]", label, optional=True)
+            if number is not None and number < 0:
+                raise _fail(label, "margin_standard_errors must be >= 0")
     if meta.get("policy_kind") not in ("tabular", "label"):
         raise _fail(label, "policy_kind must be 'tabular' or 'label'")
 
@@ -461,6 +502,12 @@ def result_from_storable(
         projection = _float_array(arrays, "projection_weights", (n_records,), label)
         _distribution(projection, "projection_weights", label)
         mu_bars = _float_array(arrays, "mu_bar", (n_records, k), label)
+    feature_errors = None
+    if "feature_standard_errors" in arrays:
+        feature_errors = _float_array(arrays, "feature_standard_errors", (n_records, k), label)
+        if (feature_errors < 0).any():
+            raise _fail(label, "feature_standard_errors must be >= 0")
+    margin_errors = meta.get("margin_standard_errors") or [None] * n_records
     policies = _policies(meta, arrays, label, n_records)
     history = tuple(
         IterationRecord(
@@ -473,6 +520,10 @@ def result_from_storable(
             repeated=meta["repeated"][index],
             statistics={str(key): value for key, value in meta["statistics"][index].items()},
             wall_seconds=float(meta["wall_seconds"][index]),
+            feature_standard_error=None if feature_errors is None else feature_errors[index],
+            margin_standard_error=(
+                None if margin_errors[index] is None else float(margin_errors[index])
+            ),
         )
         for index in range(n_records)
     )

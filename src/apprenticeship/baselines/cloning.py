@@ -19,7 +19,7 @@ import numpy as np
 
 from apprenticeship._validation import check_positive_int
 from apprenticeship.demonstrations import Demonstrations
-from apprenticeship.network_policies import FrozenPolicy
+from apprenticeship.network_policies import FrozenPolicy, fit_action_likelihood
 
 
 @dataclass(frozen=True)
@@ -89,26 +89,13 @@ def behavioral_cloning_network(
     network = ActorCriticPolicy(
         observation_space, action_space, lr_schedule=lambda _: learning_rate
     )
-    observations = torch.as_tensor(np.asarray(demonstrations.acting_observations, dtype=np.float32))
-    actions = torch.as_tensor(np.array(demonstrations.actions))
-    if isinstance(action_space, gym.spaces.Discrete):
-        actions = actions.reshape(-1).long()
-    else:
-        actions = actions.reshape(len(actions), -1).float()
-    rng = np.random.default_rng(seed)
-    log = CloningLog()
-    network.set_training_mode(True)
-    for _ in range(epochs):
-        order = rng.permutation(len(actions))
-        total = 0.0
-        for start in range(0, len(order), batch_size):
-            batch = torch.as_tensor(order[start : start + batch_size])
-            _, log_probability, _ = network.evaluate_actions(observations[batch], actions[batch])
-            loss = -log_probability.mean()
-            network.optimizer.zero_grad()
-            loss.backward()  # type: ignore[no-untyped-call]
-            network.optimizer.step()
-            total += loss.item() * len(batch)
-        log.losses.append(total / len(order))
-    network.set_training_mode(False)
-    return CloningResult(FrozenPolicy(network), log)
+    losses = fit_action_likelihood(
+        network,
+        demonstrations.acting_observations,
+        demonstrations.actions,
+        optimizer=network.optimizer,
+        epochs=epochs,
+        batch_size=batch_size,
+        rng=np.random.default_rng(seed),
+    )
+    return CloningResult(FrozenPolicy(network), CloningLog(losses))

@@ -142,8 +142,12 @@ def _iteration_status(display: ProgressDisplay) -> IterationCallback | None:
     if not display.shown:
         return None
 
+    from apprenticeship.experiments.progress import iteration_status
+
+    steps = [0.0]
+
     def show(record: IterationRecord) -> None:
-        display.status(f"iteration {record.iteration}, margin {record.margin:.4g}")
+        display.status(iteration_status(record, steps))
 
     return show
 

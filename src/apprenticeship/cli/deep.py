@@ -78,8 +78,42 @@ def add_gymnasium_options(learn: argparse.ArgumentParser) -> None:
         default=None,
         help="stop an iteration's training after N windows without improvement",
     )
-    deep.add_argument("--evaluation-episodes", type=int, default=20,
-                      help="Monte Carlo episodes for each mu (20)")  # fmt: skip
+    deep.add_argument(
+        "--max-timesteps",
+        type=int,
+        default=None,
+        help="let an iteration still climbing (its last window of training reward improved) "
+        "go on past --timesteps, in chunks, up to this many steps (default: --timesteps)",
+    )
+    deep.add_argument(
+        "--pretrain-epochs",
+        type=int,
+        default=0,
+        help="fit the actor to the demonstrations (behavioural cloning) for N epochs before "
+        "the first w; pi_0 is then the fitted policy (ppo, sac; default 0: off)",
+    )
+    deep.add_argument(
+        "--mu-episodes",
+        "--evaluation-episodes",
+        dest="evaluation_episodes",
+        type=int,
+        default=20,
+        help="Monte Carlo episodes for each mu (20)",
+    )
+    deep.add_argument(
+        "--mu-max-episodes",
+        type=int,
+        default=None,
+        help="run more episodes until the standard error of w . mu reaches --mu-target, up to "
+        "this many (default: exactly --mu-episodes)",
+    )
+    deep.add_argument(
+        "--mu-target",
+        type=float,
+        default=None,
+        help="that standard error on the (1 - gamma)-scaled axis, like --scaled-eps (default: "
+        "half of --scaled-eps)",
+    )
 
 
 def run_learn_gymnasium(args: argparse.Namespace) -> int:
@@ -112,6 +146,10 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
             seed=args.seed,
             normalize=args.normalize,
             patience=args.patience,
+            max_timesteps=args.max_timesteps,
+            pretrain_epochs=args.pretrain_epochs,
+            max_evaluation_episodes=args.mu_max_episodes,
+            mu_target=args.mu_target,
             **options,
         )
     return report_learn_run(
@@ -153,10 +191,19 @@ def _learn_lines(summary: GymLearnSummary) -> list[str]:
         f"({'warm' if summary.warm_start else 'cold'} starts)",
         f"{summary.iterations} iterations ({summary.stop_reason}), {summary.environment_steps:,} "
         f"environment steps, {summary.seconds:.1f} s",
-        f"final margin (1 - gamma) t = {summary.scaled_margins[-1]:.4f}; guarantee "
-        f"|J(mixture) - J(expert)| <= {summary.guarantee:.4f} for every ||w||_2 <= 1 "
-        "(Monte Carlo mu: add its standard errors)",
+        f"final margin (1 - gamma) t = {summary.scaled_margins[-1]:.4f}"
+        + _interval(summary)
+        + f"; guarantee |J(mixture) - J(expert)| <= {summary.guarantee:.4f} for every "
+        "||w||_2 <= 1 (Monte Carlo mu: add its standard errors)",
     ]
+
+
+def _interval(summary: GymLearnSummary) -> str:
+    """`` +/- 1.96 (1 - gamma) se(t)`` where the margin's standard error is known."""
+    if summary.margin_standard_error is None or not summary.margins[-1]:
+        return ""
+    scale = summary.scaled_margins[-1] / summary.margins[-1]
+    return f" +/- {1.96 * scale * summary.margin_standard_error:.4f} (95%)"
 
 
 def run_gail(args: argparse.Namespace) -> int:

@@ -140,13 +140,8 @@ def monte_carlo_feature_expectations_env(
     finally:
         envs.close()
     episodes = np.array([episode for done in finished for episode in done[:quota]])
-    spread = episodes.std(axis=0, ddof=1) if len(episodes) > 1 else np.zeros(episodes.shape[1])
-    return MonteCarloEstimate(
-        mean=episodes.mean(axis=0),
-        standard_error=spread / math.sqrt(len(episodes)),
-        n_episodes=len(episodes),
-        horizon=horizon,
-        truncation_bound=truncation_error_bound(gamma, horizon),
+    return MonteCarloEstimate.from_episode_sums(
+        episodes, horizon, truncation_error_bound(gamma, horizon)
     )
 
 

@@ -27,6 +27,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from apprenticeship._validation import check_positive_int
 from apprenticeship.algorithms.driver import IterationCallback
 from apprenticeship.algorithms.result import ApprenticeshipResult, stage_result
 from apprenticeship.demonstrations import (
@@ -35,7 +36,11 @@ from apprenticeship.demonstrations import (
     load_demonstrations,
 )
 from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
-from apprenticeship.feature_expectations import empirical_feature_expectations
+from apprenticeship.feature_expectations import (
+    MonteCarloEstimate,
+    discounted_feature_sums,
+    empirical_feature_expectations,
+)
 from apprenticeship.features import (
     FeatureMap,
     OneHotFeatures,
@@ -193,9 +198,11 @@ class GymLearnSummary(RunOutcome):
     demonstrations: int
     environment_steps: int
     seconds: float
+    margin_standard_error: float | None = None
+    pretrain_epochs: int = 0
 
 
-# Over 80 lines: its twenty keyword options, spelled out; the body is some sixty lines.
+# Over 80 lines: its twenty-five keyword options, spelled out; the body is some seventy lines.
 def learn_gymnasium(
     env_id: str,
     demonstrations_path: str | Path,
@@ -218,11 +225,23 @@ def learn_gymnasium(
     demos_format: str = "auto",
     normalize: bool = False,
     patience: int | None = None,
+    max_timesteps: int | None = None,
+    pretrain_epochs: int = 0,
+    max_evaluation_episodes: int | None = None,
+    mu_target: float | None = None,
     callback: IterationCallback | None = None,
     out: Path | None = None,
     resume: bool = False,
 ) -> tuple[GymLearnSummary, ApprenticeshipResult]:
     """Run one deep apprenticeship experiment; ``eps`` is on the ``(1 - gamma)``-scaled axis.
+
+    The levers of the inner loop (:class:`~apprenticeship.inner_loops.sb3.
+    StableBaselinesInnerLoop`): ``pretrain_epochs > 0`` fits the actor to the demonstrations
+    before the first ``w``; ``max_timesteps`` lets an iteration still climbing go on past
+    ``timesteps``; ``max_evaluation_episodes`` runs more Monte Carlo episodes until the standard
+    error of ``w . mu`` is at most ``mu_target`` (on the ``(1 - gamma)``-scaled axis like
+    ``eps``; default ``eps / 2``). ``mu_E``'s standard error (from the per-demonstration sums)
+    and the inner loop's go into each record's ``margin_standard_error``.
 
     With ``out`` the result and the inner loop's checkpoint (``out/inner``: the model's arrays
     and counters, the call count; no pickle) are saved after every iteration as one commit;
@@ -234,9 +253,15 @@ def learn_gymnasium(
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
+    pretrain_epochs = check_positive_int(pretrain_epochs, "pretrain_epochs", minimum=0)
     demonstrations = load_demonstrations_file(demonstrations_path, demos_format)
     features = _feature_map(env_id, feature_spec, low, high, demonstrations.observations)
+    expert = MonteCarloEstimate.from_episode_sums(
+        discounted_feature_sums(demonstrations, features, gamma), 0, 0.0
+    )
     mu_expert = empirical_feature_expectations(demonstrations, features, gamma)
+    if max_evaluation_episodes is not None and mu_target is None:
+        mu_target = eps / 2
     inner_loop = StableBaselinesInnerLoop(
         lambda: gymnasium.make(env_id),
         features,
@@ -251,6 +276,11 @@ def learn_gymnasium(
         learner_kwargs=learner_kwargs,
         normalize=normalize,
         patience=patience,
+        max_timesteps=max_timesteps,
+        pretrain=demonstrations if pretrain_epochs > 0 else None,
+        pretrain_epochs=max(pretrain_epochs, 1),
+        max_evaluation_episodes=max_evaluation_episodes,
+        mu_standard_error_target=None if mu_target is None else mu_target / (1.0 - gamma),
     )
 
     def save(writer: DirectoryWriter, partial: ApprenticeshipResult) -> None:
@@ -271,6 +301,7 @@ def learn_gymnasium(
         callback=callback,
         directory=RunDirectory(out, holding=RUN_KIND, save=save, restore=restore),
         resume=resume,
+        expert_standard_error=expert.standard_error if len(demonstrations) > 1 else None,
     )
     summary = GymLearnSummary(
         environment=env_id,
@@ -284,6 +315,8 @@ def learn_gymnasium(
             sum(record.statistics.get("environment_steps", 0.0) for record in result.history)
         ),
         seconds=result.history[-1].wall_seconds,
+        margin_standard_error=result.history[-1].margin_standard_error,
+        pretrain_epochs=pretrain_epochs,
     )
     if out is not None:
         writer = DirectoryWriter(out, RUN_KIND)

@@ -20,7 +20,10 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from apprenticeship.algorithms.result import IterationRecord
 
 
 class ProgressDisplay:
@@ -93,3 +96,28 @@ def _rich_progress(total: int | None) -> Any:
     else:
         columns = Progress.get_default_columns()
     return Progress(*columns, console=Console(stderr=True), transient=True)
+
+
+def iteration_status(record: IterationRecord, steps: list[float]) -> str:
+    """One iteration's progress text: the margin with its 95% interval where known
+    (``t +/- 1.96 se``), the environment steps so far (``steps[0]`` keeps the running total)
+    and the return of the new policy on its ``w``, where the inner loop reports them.
+
+    Example:
+        >>> import numpy as np
+        >>> from apprenticeship.algorithms.result import IterationRecord
+        >>> record = IterationRecord(1, np.ones(1), np.ones(1), 0.5, margin_standard_error=0.1,
+        ...                          statistics={"environment_steps": 4000, "return_on_w": 2.0})
+        >>> iteration_status(record, [1000.0])
+        'iteration 1, margin 0.5 ± 0.196, 5,000 steps, return on w 2'
+    """
+    text = f"iteration {record.iteration}, margin {record.margin:.4g}"
+    if record.margin_standard_error is not None:
+        text += f" ± {1.96 * record.margin_standard_error:.3g}"
+    statistics = record.statistics
+    if "environment_steps" in statistics:
+        steps[0] += statistics["environment_steps"]
+        text += f", {steps[0]:,.0f} steps"
+    if "return_on_w" in statistics:
+        text += f", return on w {statistics['return_on_w']:.4g}"
+    return text

@@ -116,6 +116,7 @@ def learn_with_checkpoints(
     callback: IterationCallback | None,
     directory: RunDirectory,
     resume: bool,
+    expert_standard_error: npt.ArrayLike | None = None,
 ) -> ApprenticeshipResult:
     """Projection or max-margin from ``mu_expert``, checkpointed into ``directory`` after every
     iteration and, with ``resume=True``, continuing the run saved there.
@@ -131,6 +132,8 @@ def learn_with_checkpoints(
         callback: called after every iteration.
         directory: where the run is saved and resumed from.
         resume: continue the run saved in ``directory``.
+        expert_standard_error: the standard error of each feature of ``mu_expert`` where it is
+            an estimate (the records then carry the margin's standard error).
     """
     previous = directory.resume() if resume else None
     return apprenticeship_learning(
@@ -143,4 +146,5 @@ def learn_with_checkpoints(
         callback=callback,
         resume=previous,
         checkpoint=directory.checkpoint,
+        expert_standard_error=expert_standard_error,
     )

@@ -22,12 +22,16 @@ class InnerLoopResponse(Generic[PolicyT]):
     """A policy, its (exact or estimated) feature expectations, and the inner loop's statistics.
 
     ``statistics`` holds numbers such as planning iterations and seconds spent, recorded in the
-    outer loop's history as they are.
+    outer loop's history as they are. ``standard_error``, for estimated ``mu`` (Monte Carlo),
+    is the standard error of each feature's estimate; ``None`` (the default) means exact, as
+    the tabular and replayed inner loops are. The outer loop propagates it to the margin ``t``
+    (:attr:`~apprenticeship.IterationRecord.margin_standard_error`).
     """
 
     policy: PolicyT
     feature_expectations: np.ndarray
     statistics: Mapping[str, float] = field(default_factory=dict)
+    standard_error: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         mu = np.array(self.feature_expectations, dtype=np.float64)
@@ -38,6 +42,15 @@ class InnerLoopResponse(Generic[PolicyT]):
         mu.setflags(write=False)
         object.__setattr__(self, "feature_expectations", mu)
         object.__setattr__(self, "statistics", dict(self.statistics))
+        if self.standard_error is not None:
+            error = np.array(self.standard_error, dtype=np.float64)
+            if error.shape != mu.shape or not np.isfinite(error).all() or (error < 0).any():
+                raise ValueError(
+                    "an inner loop's standard_error must be finite, >= 0 and of the shape of "
+                    f"mu {mu.shape}, got shape {error.shape}"
+                )
+            error.setflags(write=False)
+            object.__setattr__(self, "standard_error", error)
 
 
 @runtime_checkable

@@ -40,6 +40,7 @@ iteration, so later training does not change earlier responses.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -48,9 +49,11 @@ from typing import Any, Literal
 import gymnasium as gym
 import numpy as np
 
-from apprenticeship._validation import check_gamma, check_positive_int
+from apprenticeship._validation import check_gamma, check_positive_int, check_real
+from apprenticeship.demonstrations import Demonstrations
 from apprenticeship.envs.rollouts import monte_carlo_feature_expectations_env
 from apprenticeship.envs.wrappers import FeatureRewardWrapper
+from apprenticeship.feature_expectations import MonteCarloEstimate
 from apprenticeship.features import FeatureMap
 from apprenticeship.inner_loops.base import InnerLoopResponse
 from apprenticeship.inner_loops.sb3_checkpoint import (
@@ -63,6 +66,7 @@ from apprenticeship.network_policies import (
     FrozenPolicy,
     ObservationNormalizer,
     RandomPolicy,
+    fit_action_likelihood,
     frozen_network_copy,
 )
 from apprenticeship.storage import CommittedDirectory, DirectoryWriter
@@ -83,13 +87,14 @@ Learner = Literal["ppo", "sac", "dqn"]
 class RewardPlateau:
     """An SB3 callback (the callable form ``callback(locals, globals) -> bool``) that ends
     training once the mean reward per step has not improved by ``min_improvement`` (relative
-    to its scale) over ``patience`` consecutive windows of ``check_every`` steps.
+    to its scale) over ``patience`` consecutive windows of ``check_every`` steps (never, with
+    ``patience=None``), and tells :func:`train_adaptively` whether the reward is still climbing.
 
     ``normalized``, a ``VecNormalize`` or ``None``, gives the rewards before normalisation.
     """
 
     def __init__(
-        self, patience: int, check_every: int, min_improvement: float, normalized: Any
+        self, patience: int | None, check_every: int, min_improvement: float, normalized: Any
     ) -> None:
         self.patience = patience
         self.check_every = check_every
@@ -100,6 +105,10 @@ class RewardPlateau:
         self.best = -np.inf
         self.stale = 0
         self.stopped_early = False
+        #: The mean reward per step of every finished window, in order.
+        self.window_means: list[float] = []
+        #: Whether the latest finished window improved on every earlier one.
+        self.improved = False
 
     def __call__(self, local_variables: dict[str, Any], global_variables: dict[str, Any]) -> bool:
         rewards = (
@@ -113,12 +122,47 @@ class RewardPlateau:
             return True
         mean = self.window_total / self.window_steps
         self.window_total, self.window_steps = 0.0, 0
-        if mean > self.best + self.min_improvement * max(abs(self.best), 1e-12):
+        self.window_means.append(mean)
+        # The first window always counts as an improvement (before it, the best is -inf).
+        self.improved = not self.window_means[:-1] or mean > self.best + (
+            self.min_improvement * max(abs(self.best), 1e-12)
+        )
+        if self.improved:
             self.best, self.stale = mean, 0
             return True
         self.stale += 1
-        self.stopped_early = self.stale >= self.patience
+        self.stopped_early = self.patience is not None and self.stale >= self.patience
         return not self.stopped_early
+
+    @property
+    def climbing(self) -> bool:
+        """Whether training should go on: the latest window improved on all earlier ones by
+        ``min_improvement`` (and at least two windows have finished)."""
+        return len(self.window_means) >= 2 and self.improved and not self.stopped_early
+
+
+def train_adaptively(
+    learn: Callable[[int], None],
+    trend: RewardPlateau,
+    steps_used: Callable[[], int],
+    *,
+    timesteps: int,
+    max_timesteps: int,
+    chunk: int,
+) -> int:
+    """Train ``timesteps`` steps, then ``chunk`` more at a time while ``trend`` is still
+    climbing, up to ``max_timesteps`` in all; return the number of extensions.
+
+    ``learn(n)`` trains ``n`` more steps (feeding ``trend``, an SB3 callback);
+    ``steps_used()`` counts the steps trained so far in this iteration (a learner may overshoot
+    ``n``: PPO trains in whole rollouts). Stops as soon as ``trend`` stops early on a plateau.
+    """
+    learn(timesteps)
+    extensions = 0
+    while trend.climbing and steps_used() + chunk <= max_timesteps:
+        learn(chunk)
+        extensions += 1
+    return extensions
 
 
 class StableBaselinesInnerLoop:
@@ -142,6 +186,26 @@ class StableBaselinesInnerLoop:
             docstring: reward statistics are reset for every new ``w``).
         patience, check_every, min_improvement: early stopping within an iteration (off when
             ``patience`` is None; see the module docstring).
+        max_timesteps: with a value above ``timesteps``, an iteration that is still climbing
+            after ``timesteps`` steps (its last window of ``check_every`` steps improved the
+            mean training reward under ``w`` by ``min_improvement``) goes on in chunks of
+            ``check_every`` steps while it climbs, up to ``max_timesteps`` (see
+            :func:`train_adaptively`); ``None`` (default): exactly ``timesteps``.
+        pretrain: demonstrations to fit the actor to before the first ``w`` (behavioural
+            cloning by maximum likelihood, :func:`~apprenticeship.network_policies.
+            fit_action_likelihood`): every new model starts from them, :meth:`initial_policy`
+            is the pretrained policy, and warm starts continue from it. PPO and SAC (DQN has no
+            actor to fit).
+        pretrain_epochs, pretrain_learning_rate, pretrain_batch_size: that fit's passes over
+            the pairs, Adam's step size (a fresh optimiser over the actor, so the learner's
+            own optimiser state is untouched) and minibatch size.
+        max_evaluation_episodes, mu_standard_error_target: as many Monte Carlo episodes as the
+            margin needs: after ``evaluation_episodes``, more are run until the standard error
+            of the return ``w . mu`` (exact, from the per-episode returns; for ``pi_0``, which
+            answers no ``w``, the Euclidean norm of the per-feature standard errors, a bound
+            for every unit ``w``) is at most ``mu_standard_error_target`` (in the units of
+            ``mu``), or ``max_evaluation_episodes`` episodes have run. ``None`` (default):
+            exactly ``evaluation_episodes``.
     """
 
     def __init__(
@@ -163,9 +227,31 @@ class StableBaselinesInnerLoop:
         patience: int | None = None,
         check_every: int = 2_048,
         min_improvement: float = 0.01,
+        max_timesteps: int | None = None,
+        pretrain: Demonstrations | None = None,
+        pretrain_epochs: int = 30,
+        pretrain_learning_rate: float = 3e-3,
+        pretrain_batch_size: int = 256,
+        max_evaluation_episodes: int | None = None,
+        mu_standard_error_target: float | None = None,
     ) -> None:
         if learner not in ("ppo", "sac", "dqn"):
             raise ValueError(f"learner must be 'ppo', 'sac' or 'dqn', got {learner!r}")
+        if pretrain is not None and learner == "dqn":
+            raise ValueError(
+                "pretraining fits an actor's likelihood and DQN has none: use learner='ppo' or "
+                "'sac' with pretrain=, or drop pretrain"
+            )
+        if pretrain is not None and pretrain.actions.shape[0] == 0:
+            raise ValueError("pretrain needs demonstrations with at least one action")
+        self.pretrain = pretrain
+        self.pretrain_epochs = check_positive_int(pretrain_epochs, "pretrain_epochs")
+        self.pretrain_learning_rate = check_real(
+            pretrain_learning_rate, "pretrain_learning_rate", minimum=0, strict=True
+        )
+        self.pretrain_batch_size = check_positive_int(pretrain_batch_size, "pretrain_batch_size")
+        #: The mean negative log-likelihood per epoch of the latest pretraining.
+        self.pretrain_losses: list[float] = []
         self.env_fn = env_fn
         self.features = features
         self.learner = learner
@@ -184,6 +270,34 @@ class StableBaselinesInnerLoop:
         if not np.isfinite(min_improvement) or min_improvement < 0:
             raise ValueError(f"min_improvement must be >= 0, got {min_improvement}")
         self.min_improvement = float(min_improvement)
+        self.max_timesteps = self.timesteps
+        if max_timesteps is not None:
+            self.max_timesteps = check_positive_int(max_timesteps, "max_timesteps")
+            if self.max_timesteps < self.timesteps:
+                raise ValueError(
+                    f"max_timesteps ({max_timesteps}) must be >= timesteps ({timesteps}): it caps "
+                    "the extended budget"
+                )
+        self.max_evaluation_episodes = self.evaluation_episodes
+        self.mu_standard_error_target = None
+        if max_evaluation_episodes is not None:
+            self.max_evaluation_episodes = check_positive_int(
+                max_evaluation_episodes, "max_evaluation_episodes"
+            )
+            if self.max_evaluation_episodes < self.evaluation_episodes:
+                raise ValueError(
+                    f"max_evaluation_episodes ({max_evaluation_episodes}) must be >= "
+                    f"evaluation_episodes ({evaluation_episodes})"
+                )
+            if mu_standard_error_target is None:
+                raise ValueError(
+                    "max_evaluation_episodes needs mu_standard_error_target (the standard error "
+                    "of w . mu to reach, in the units of mu; e.g. eps / 2)"
+                )
+        if mu_standard_error_target is not None:
+            self.mu_standard_error_target = check_real(
+                mu_standard_error_target, "mu_standard_error_target", minimum=0
+            )
         self.model: Any = None
         #: The call count at which the current model was built (it seeds the model).
         self.model_built_at = 0
@@ -213,30 +327,106 @@ class StableBaselinesInnerLoop:
     def gamma(self) -> float:
         return self._gamma
 
-    def initial_policy(self) -> RandomPolicy:
-        return RandomPolicy(self.training_envs.action_space, self.seed)
+    def initial_policy(self) -> Callable[[np.ndarray], np.ndarray]:
+        """Uniformly random actions; with ``pretrain``, the policy fitted to the
+        demonstrations (the model warm starts then continue)."""
+        if self.pretrain is None:
+            return RandomPolicy(self.training_envs.action_space, self.seed)
+        if self.model is None:
+            if self.normalize:
+                self._reset_reward_statistics(observations_too=True)
+            self.model = self._start_model(self._calls)
+        return self._frozen_policy()
 
     def evaluate(
         self, policy: Callable[[np.ndarray], np.ndarray], rng: np.random.Generator
     ) -> InnerLoopResponse[Callable[[np.ndarray], np.ndarray]]:
+        return self._evaluate(policy, None)
+
+    def _evaluate(
+        self, policy: Callable[[np.ndarray], np.ndarray], weights: np.ndarray | None
+    ) -> InnerLoopResponse[Callable[[np.ndarray], np.ndarray]]:
+        """``mu(policy)`` by Monte Carlo, in batches until the standard error the margin needs
+        is reached (see ``max_evaluation_episodes``)."""
         start = time.perf_counter()
-        estimate = monte_carlo_feature_expectations_env(
-            [self.env_fn] * min(self.n_envs, self.evaluation_episodes),
-            policy,
-            self.features,
-            gamma=self._gamma,
-            n_episodes=self.evaluation_episodes,
-            horizon=self.horizon,
-            seed=self.seed + 1_000_003 * (self._calls + 1),
+        sums: list[np.ndarray] = []
+        wanted, batch = self.evaluation_episodes, 0
+        while True:
+            batch_estimate = monte_carlo_feature_expectations_env(
+                [self.env_fn] * min(self.n_envs, wanted),
+                policy,
+                self.features,
+                gamma=self._gamma,
+                n_episodes=wanted,
+                horizon=self.horizon,
+                seed=self.seed + 1_000_003 * (self._calls + 1) + 7_919 * batch,
+            )
+            assert batch_estimate.episode_sums is not None
+            sums.append(batch_estimate.episode_sums)
+            estimate = MonteCarloEstimate.from_episode_sums(
+                np.concatenate(sums), self.horizon, batch_estimate.truncation_bound
+            )
+            error = (
+                float(np.linalg.norm(estimate.standard_error))
+                if weights is None
+                else estimate.return_standard_error(weights)
+            )
+            target, used = self.mu_standard_error_target, estimate.n_episodes
+            if target is None or error <= target or used >= self.max_evaluation_episodes:
+                break
+            # Enough for the target if the spread holds (n grows as (error / target)^2).
+            needed = math.ceil(used * (error / max(target, 1e-12)) ** 2 * 1.1)
+            wanted = min(max(needed, used + self.evaluation_episodes), self.max_evaluation_episodes)
+            wanted -= used
+            batch += 1
+        statistics = {
+            "mu_seconds": time.perf_counter() - start,
+            "mu_max_standard_error": float(estimate.standard_error.max()),
+            "mu_episodes": float(estimate.n_episodes),
+        }
+        if weights is not None:
+            statistics["return_on_w"] = float(estimate.mean @ weights)
+            statistics["return_standard_error"] = error
+        return InnerLoopResponse(policy, estimate.mean, statistics, estimate.standard_error)
+
+    def _frozen_policy(self) -> FrozenPolicy:
+        return FrozenPolicy(
+            frozen_network_copy(self.model.policy),
+            observation_normalizer=(
+                ObservationNormalizer.of(self.training_envs)
+                if self._normalize_observations
+                else None
+            ),
         )
-        return InnerLoopResponse(
+
+    def _start_model(self, at_call: int) -> Any:
+        """A new model (:meth:`new_model`), fitted to ``pretrain`` where given. With observation
+        normalisation the statistics start from the demonstrations' observations, so that
+        the fitted actor sees the inputs training will give it."""
+        model = self.new_model(at_call)
+        if self.pretrain is None:
+            return model
+        import torch
+
+        observations = np.asarray(self.pretrain.acting_observations, dtype=np.float64)
+        if self._normalize_observations:
+            statistics = self.training_envs.obs_rms
+            flat = observations.reshape(len(observations), *statistics.mean.shape)
+            statistics.update(flat)
+            observations = self.training_envs.normalize_obs(flat)
+        policy = model.policy
+        parameters = policy.actor.parameters() if self.learner == "sac" else policy.parameters()
+        optimizer = torch.optim.Adam(parameters, lr=self.pretrain_learning_rate)
+        self.pretrain_losses = fit_action_likelihood(
             policy,
-            estimate.mean,
-            {
-                "mu_seconds": time.perf_counter() - start,
-                "mu_max_standard_error": float(estimate.standard_error.max()),
-            },
+            observations,
+            self.pretrain.actions,
+            optimizer=optimizer,
+            epochs=self.pretrain_epochs,
+            batch_size=self.pretrain_batch_size,
+            rng=np.random.default_rng(self.seed + at_call),
         )
+        return model
 
     def best_response(
         self, weights: np.ndarray, rng: np.random.Generator
@@ -253,7 +443,7 @@ class StableBaselinesInnerLoop:
         if self.normalize:
             self._reset_reward_statistics(observations_too=not continuing)
         if not continuing:
-            self.model = self.new_model(self._calls)
+            self.model = self._start_model(self._calls)
         else:
             if getattr(self.model, "replay_buffer", None) is not None:
                 self.model.replay_buffer.reset()  # its rewards belong to the previous w
@@ -262,30 +452,41 @@ class StableBaselinesInnerLoop:
             self.model._last_obs = self.training_envs.reset()
             self.model._last_episode_starts = np.ones(self.n_envs, dtype=bool)
         timesteps_before = self.model.num_timesteps if continuing else 0
+        adaptive = self.max_timesteps > self.timesteps
         callback = (
-            None
-            if self.patience is None
-            else RewardPlateau(
+            RewardPlateau(
                 self.patience,
                 self.check_every,
                 self.min_improvement,
                 self.training_envs if self.normalize else None,
             )
+            if self.patience is not None or adaptive
+            else None
         )
-        self.model.learn(
-            total_timesteps=self.timesteps, reset_num_timesteps=not continuing, callback=callback
-        )
+        first_call = [not continuing]
+
+        def learn(steps: int) -> None:
+            self.model.learn(
+                total_timesteps=steps, reset_num_timesteps=first_call[0], callback=callback
+            )
+            first_call[0] = False
+
+        extensions = 0
+        if callback is None:
+            learn(self.timesteps)
+        else:
+            extensions = train_adaptively(
+                learn,
+                callback,
+                lambda: int(self.model.num_timesteps - timesteps_before),
+                timesteps=self.timesteps,
+                max_timesteps=self.max_timesteps,
+                chunk=self.check_every,
+            )
         self._calls += 1
         training_seconds = time.perf_counter() - start
-        policy = FrozenPolicy(
-            frozen_network_copy(self.model.policy),
-            observation_normalizer=(
-                ObservationNormalizer.of(self.training_envs)
-                if self._normalize_observations
-                else None
-            ),
-        )
-        response = self.evaluate(policy, rng)
+        policy = self._frozen_policy()
+        response = self._evaluate(policy, np.asarray(weights, dtype=np.float64))
         return InnerLoopResponse(
             policy,
             response.feature_expectations,
@@ -295,7 +496,9 @@ class StableBaselinesInnerLoop:
                 "environment_steps": float(self.model.num_timesteps - timesteps_before),
                 "model_timesteps": float(self.model.num_timesteps),
                 "stopped_early": float(bool(callback is not None and callback.stopped_early)),
+                "extensions": float(extensions),
             },
+            response.standard_error,
         )
 
     def _reinitialise_critic(self) -> None:

@@ -1,0 +1,166 @@
+"""Standard errors of mu carried into the outer loop: the margin's standard error and its files."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import apprenticeship as ap
+from apprenticeship.algorithms.driver import margin_standard_error
+from apprenticeship.inner_loops.base import InnerLoopResponse
+
+OLD_RESULT = Path(__file__).parent / "data" / "result_before_standard_errors"
+
+
+class NoisyReplay:
+    """Replayed responses that report a per-feature standard error."""
+
+    gamma = None
+
+    def __init__(self, mus: list[list[float]], errors: list[list[float]]) -> None:
+        self.mus, self.errors, self.calls = np.array(mus), np.array(errors), 0
+
+    @property
+    def n_features(self) -> int:
+        return int(self.mus.shape[1])
+
+    def initial_policy(self) -> int:
+        return 0
+
+    def _response(self, index: int) -> InnerLoopResponse[int]:
+        return InnerLoopResponse(index, self.mus[index], {}, self.errors[index])
+
+    def evaluate(self, policy: int, rng: np.random.Generator) -> InnerLoopResponse[int]:
+        return self._response(policy)
+
+    def best_response(self, weights: np.ndarray, rng: np.random.Generator) -> Any:
+        self.calls += 1
+        return self._response(self.calls)
+
+
+MUS = [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]]
+ERRORS = [[0.01, 0.02], [0.03, 0.0], [0.02, 0.01]]
+EXPERT_ERROR = np.array([0.005, 0.01])
+
+
+def run(algorithm: str = "projection") -> ap.ApprenticeshipResult:
+    return ap.apprenticeship_learning(
+        np.array([0.8, 0.6]),
+        NoisyReplay(MUS, ERRORS),
+        algorithm=algorithm,  # type: ignore[arg-type]
+        eps=0.0,
+        max_iterations=2,
+        seed=0,
+        expert_standard_error=EXPERT_ERROR,
+    )
+
+
+def test_the_margin_standard_error_is_the_delta_method_bound_by_hand() -> None:
+    result = run()
+    mus = np.array(MUS)
+    for record, weights in zip(
+        result.history, [np.ones(1), np.array([0.0, 1.0]), np.array([0.0, 0.0, 1.0])], strict=True
+    ):
+        # Projection's mu_bar after these steps (beta = 1 each time, as the margins show).
+        gap = np.array([0.8, 0.6]) - weights @ mus[: len(weights)]
+        u = np.abs(gap) / np.linalg.norm(gap)
+        variance = (u @ EXPERT_ERROR) ** 2 + sum(
+            w**2 * (u @ np.array(e)) ** 2 for w, e in zip(weights, ERRORS, strict=False)
+        )
+        assert record.margin == pytest.approx(np.linalg.norm(gap))
+        assert record.margin_standard_error == pytest.approx(math.sqrt(variance), rel=1e-12)
+        assert np.array_equal(record.feature_standard_error, ERRORS[record.iteration])
+    last = result.history[-1]
+    half = 1.96 * last.margin_standard_error  # type: ignore[operator]
+    assert last.margin_interval() == (max(last.margin - half, 0.0), last.margin + half)
+    assert last.margin - half < 0  # clipped at 0: a margin cannot be negative
+
+
+def test_max_margin_uses_the_hull_weights_and_exact_runs_report_none() -> None:
+    result = run("max_margin")
+    assert all(error is not None and error > 0 for error in result.margin_standard_errors)
+    exact = ap.projection(
+        np.array([0.8, 0.6]),
+        ap.ReplayInnerLoop([0.2, 0.2], MUS),
+        eps=0.0,
+        max_iterations=2,
+        seed=0,
+    )
+    assert exact.margin_standard_errors == [None, None, None]
+    assert exact.history[0].margin_interval() is None
+
+
+def test_a_margin_that_is_no_distance_to_the_combination_gets_no_standard_error() -> None:
+    mus = np.array([[0.0, 0.0], [2.0, 0.0]])
+    assert (
+        margin_standard_error(
+            np.array([3.0, 0.0]), mus, np.array([0.0, 1.0]), 0.7, None, [None, np.ones(2)]
+        )
+        is None
+    )
+
+
+def test_the_interval_covers_the_true_margin_in_a_seeded_simulation() -> None:
+    """One noisy feature (where the bound is the delta method itself): t_hat +/- 1.96 se_hat
+    covers the true margin in about 95% of 4,000 draws."""
+    rng = np.random.default_rng(0)
+    mu_expert, mu_policy = np.array([3.0, 1.0]), np.array([1.0, 1.0])
+    error = np.array([0.2, 0.0])
+    truth = float(np.linalg.norm(mu_expert - mu_policy))
+    covered = 0
+    for _ in range(4_000):
+        estimate_e = mu_expert + rng.normal(0.0, error)
+        estimate_p = mu_policy + rng.normal(0.0, error)
+        mus = estimate_p[None]
+        t_hat = float(np.linalg.norm(estimate_e - estimate_p))
+        se = margin_standard_error(estimate_e, mus, np.ones(1), t_hat, error, [error])
+        assert se == pytest.approx(math.sqrt(2) * 0.2)
+        covered += abs(t_hat - truth) <= 1.96 * se
+    assert 0.935 <= covered / 4_000 <= 0.965
+
+
+def test_correlated_features_stay_covered_by_the_bound() -> None:
+    """Two perfectly correlated noisy features: the per-feature bound still covers ~95%."""
+    rng = np.random.default_rng(1)
+    mu_expert, error = np.array([2.0, 2.0]), np.array([0.1, 0.1])
+    truth = float(np.linalg.norm(mu_expert))
+    covered = 0
+    for _ in range(2_000):
+        estimate = mu_expert + rng.normal(0.0, 0.1) * np.ones(2)
+        t_hat = float(np.linalg.norm(estimate))
+        se = margin_standard_error(estimate, np.zeros((1, 2)), np.ones(1), t_hat, error, [None])
+        covered += abs(t_hat - truth) <= 1.96 * se  # type: ignore[operator]
+    assert covered / 2_000 >= 0.93
+
+
+def test_the_new_history_fields_round_trip_through_the_result_files(tmp_path: Path) -> None:
+    result = run()
+    loaded = ap.ApprenticeshipResult.load(result.save(tmp_path / "run"))
+    assert loaded == result
+    assert loaded.margin_standard_errors == result.margin_standard_errors
+    for before, after in zip(result.history, loaded.history, strict=True):
+        assert np.array_equal(before.feature_standard_error, after.feature_standard_error)
+
+
+def test_a_result_saved_before_standard_errors_existed_still_loads() -> None:
+    old = ap.ApprenticeshipResult.load(OLD_RESULT)
+    assert [round(t, 4) for t in old.margins] == [0.7211, 0.3536, 0.0943]
+    assert old.margin_standard_errors == [None, None, None]
+    assert all(record.feature_standard_error is None for record in old.history)
+
+
+def test_bad_standard_errors_are_refused() -> None:
+    with pytest.raises(ValueError, match="standard_error must be finite"):
+        InnerLoopResponse(0, np.zeros(2), {}, np.array([-1.0, 0.0]))
+    with pytest.raises(ValueError, match="expert_standard_error must hold 2"):
+        ap.projection(
+            np.array([0.8, 0.6]),
+            NoisyReplay(MUS, ERRORS),
+            eps=0.0,
+            max_iterations=1,
+            expert_standard_error=np.ones(3),
+        )

@@ -1,0 +1,272 @@
+"""The deep inner loop's levers: pretraining, Monte Carlo standard errors with adaptive episodes,
+and the adaptive step budget. Tiny budgets: every test runs in seconds."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import apprenticeship as ap
+
+pytest.importorskip("stable_baselines3")
+torch = pytest.importorskip("torch")
+
+from apprenticeship.envs import TabularEnv  # noqa: E402
+from apprenticeship.envs.rollouts import (  # noqa: E402
+    monte_carlo_feature_expectations_env,
+    record_demonstrations,
+)
+from apprenticeship.inner_loops.sb3 import (  # noqa: E402
+    RewardPlateau,
+    StableBaselinesInnerLoop,
+    train_adaptively,
+)
+from apprenticeship.network_policies import FrozenPolicy  # noqa: E402
+
+
+def cartpole_expert(observation: np.ndarray) -> int:
+    x, x_dot, theta, theta_dot = observation
+    return int(3.0 * theta + theta_dot + 0.1 * x + 0.3 * x_dot > 0)
+
+
+def cartpole_features() -> ap.RadialBasisFeatures:
+    return ap.RadialBasisFeatures(low=[-2.4, -2.0, -0.21, -2.5], high=[2.4, 2.0, 0.21, 2.5],
+                                  centers_per_dimension=2)  # fmt: skip
+
+
+def agreement(policy: Any, demos: ap.Demonstrations) -> float:
+    return float(np.mean(policy(demos.acting_observations) == demos.actions))
+
+
+# ---------------------------------------------------------------------- pretraining
+def test_pretraining_fits_the_demonstrations_and_is_pi_0(monkeypatch: pytest.MonkeyPatch) -> None:
+    torch.set_num_threads(1)
+    demos = record_demonstrations(gym.make("CartPole-v1"), cartpole_expert, 2, seed=0,
+                                  max_steps=150)  # fmt: skip
+    options: dict[str, Any] = dict(
+        n_envs=2, timesteps=64, evaluation_episodes=2, horizon=50, seed=0,
+        learner_kwargs={"n_steps": 32, "batch_size": 32, "n_epochs": 1},
+    )  # fmt: skip
+    plain = StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
+                                     **options)  # fmt: skip
+    untrained = plain.new_model(0)
+    inner = StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
+                                     pretrain=demos, pretrain_epochs=40, pretrain_batch_size=32,
+                                     **options)  # fmt: skip
+    pi_0 = inner.initial_policy()
+    # The likelihood of the demonstrated actions rose, and the fitted policy agrees with them.
+    losses = inner.pretrain_losses
+    assert len(losses) == 40 and losses[-1] < 0.5 * losses[0]
+    before = agreement(FrozenPolicy(untrained.policy), demos)
+    assert agreement(pi_0, demos) >= 0.95 > before + 0.05
+    # pi_0 is the model the first warm best response continues from.
+    model_parameters = [p.detach().clone() for p in inner.model.policy.parameters()]
+    frozen = list(pi_0.network.parameters())  # type: ignore[attr-defined]
+    assert all(torch.equal(a, b) for a, b in zip(model_parameters, frozen, strict=True))
+    built = []
+    monkeypatch.setattr(inner, "new_model", lambda at: built.append(at))
+    result = ap.projection(
+        ap.empirical_feature_expectations(demos, inner.features, inner.gamma),
+        inner, eps=0.0, max_iterations=1, seed=0,
+    )  # fmt: skip
+    assert built == []  # the warm start trained the pretrained model, built no other
+    assert repr(result.policies[0]) == "FrozenPolicy(ActorCriticPolicy)"
+    assert result.history[1].statistics["environment_steps"] == 64
+
+
+def test_sac_pretraining_fits_the_actor_mean() -> None:
+    torch.set_num_threads(1)
+    env = gym.make("Pendulum-v1")
+    demos = record_demonstrations(
+        env, lambda o: np.clip([-2.0 * o[2]], -2.0, 2.0).astype(np.float32), 2, seed=0,
+        max_steps=60,
+    )  # fmt: skip
+    options: dict[str, Any] = dict(
+        learner="sac", n_envs=1, timesteps=64, evaluation_episodes=1, horizon=20, seed=0,
+        learner_kwargs={"learning_starts": 16, "buffer_size": 500},
+    )  # fmt: skip
+    features = ap.RadialBasisFeatures(low=[-1, -1, -8], high=[1, 1, 8], centers_per_dimension=2)
+    untrained = StableBaselinesInnerLoop(lambda: gym.make("Pendulum-v1"), features, **options)
+    inner = StableBaselinesInnerLoop(lambda: gym.make("Pendulum-v1"), features, pretrain=demos,
+                                     pretrain_epochs=60, pretrain_learning_rate=3e-3,
+                                     **options)  # fmt: skip
+    fitted = inner.initial_policy()
+    random_actor = FrozenPolicy(untrained.new_model(0).policy)
+    observations, actions = demos.acting_observations, demos.actions.reshape(-1)
+
+    def error(policy: Any) -> float:
+        return float(np.mean(np.abs(policy(observations).reshape(-1) - actions)))
+
+    assert inner.pretrain_losses[-1] < inner.pretrain_losses[0]
+    assert error(fitted) < 0.5 * error(random_actor)
+
+
+def test_pretraining_refuses_dqn() -> None:
+    demos = record_demonstrations(gym.make("CartPole-v1"), cartpole_expert, 1, seed=0)
+    with pytest.raises(ValueError, match="DQN has none"):
+        StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
+                                 learner="dqn", pretrain=demos)  # fmt: skip
+
+
+# ---------------------------------------------------------------------- Monte Carlo errors
+class CoinFlip(gym.Env[int, int]):
+    """Reset shows heads (1) or tails (0) with probability 1/2; one step ends the episode and
+    shows the same side again. With one-hot features and gamma 1/2 an episode's discounted
+    sum is 1.5 on the side shown: each feature is 1.5 * Bernoulli(1/2), sd 0.75."""
+
+    observation_space = gym.spaces.Discrete(2)
+    action_space = gym.spaces.Discrete(1)
+
+    def reset(self, *, seed: int | None = None, options: Any = None) -> tuple[int, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.side = int(self.np_random.integers(2))
+        return self.side, {}
+
+    def step(self, action: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
+        return self.side, 0.0, True, False, {}
+
+
+def zeros(observations: np.ndarray) -> np.ndarray:
+    return np.zeros(len(observations), dtype=np.int64)
+
+
+def test_deterministic_dynamics_and_policy_give_a_standard_error_of_zero() -> None:
+    chain = np.array([[[0, 1, 0], [0, 0, 1], [0, 0, 1]]], dtype=float)  # one action, 0 -> 1 -> 2
+    mdp = ap.TabularMDP(chain, np.eye(3), [1.0, 0.0, 0.0], 0.9)
+    estimate = monte_carlo_feature_expectations_env(
+        [lambda: TabularEnv(mdp, max_episode_steps=20)] * 2, zeros,
+        ap.OneHotFeatures(3), gamma=0.9, n_episodes=6, horizon=20, seed=0,
+    )  # fmt: skip
+    assert estimate.n_episodes == 6
+    assert np.array_equal(estimate.standard_error, np.zeros(3))
+    assert estimate.return_standard_error(np.ones(3)) == 0.0
+
+
+def test_the_coin_flip_standard_error_is_the_closed_form() -> None:
+    estimate = monte_carlo_feature_expectations_env(
+        [CoinFlip] * 4, zeros, ap.OneHotFeatures(2), gamma=0.5, n_episodes=800, horizon=5, seed=3
+    )
+    sums = estimate.episode_sums
+    assert sums is not None and sums.shape == (800, 2)
+    assert set(np.unique(sums)) == {0.0, 1.5}
+    # The estimator is the sample sd over sqrt(n); its expectation is 0.75 / sqrt(n).
+    assert np.allclose(estimate.standard_error, sums.std(axis=0, ddof=1) / math.sqrt(800))
+    assert np.allclose(estimate.standard_error, 0.75 / math.sqrt(800), rtol=0.05)
+    # w . mu with w = (1, -1): per-episode returns are +/- 1.5, sd 1.5.
+    assert estimate.return_standard_error([1.0, -1.0]) == pytest.approx(
+        1.5 / math.sqrt(800), rel=0.05
+    )
+    # w = (1, 1): every episode returns 1.5, so the exact standard error is 0, while the bound
+    # sum_j |w_j| se_j that holds without the per-episode sums is 2 * 0.75 / sqrt(n).
+    assert estimate.return_standard_error([1.0, 1.0]) == pytest.approx(0.0, abs=1e-12)
+    bound = ap.MonteCarloEstimate(estimate.mean, estimate.standard_error, 800, 5, 0.0)
+    assert bound.return_standard_error([1.0, 1.0]) == pytest.approx(1.5 / math.sqrt(800), rel=0.05)
+
+
+def coin_inner(**options: Any) -> StableBaselinesInnerLoop:
+    return StableBaselinesInnerLoop(CoinFlip, ap.OneHotFeatures(2), gamma=0.5, n_envs=2,
+                                    evaluation_episodes=10, horizon=5, **options)  # fmt: skip
+
+
+def test_episodes_grow_until_the_standard_error_reaches_its_target() -> None:
+    rng = np.random.default_rng(0)
+    # pi_0 answers no w: the target is on ||se||_2 = 0.75 sqrt(2) / sqrt(n), n >= 113 for 0.1.
+    response = coin_inner(max_evaluation_episodes=2_000, mu_standard_error_target=0.1).evaluate(
+        zeros, rng
+    )
+    episodes = response.statistics["mu_episodes"]
+    assert response.standard_error is not None
+    assert float(np.linalg.norm(response.standard_error)) <= 0.1
+    assert 100 <= episodes <= 400
+    capped = coin_inner(max_evaluation_episodes=40, mu_standard_error_target=0.01).evaluate(
+        zeros, rng
+    )
+    assert capped.statistics["mu_episodes"] == 40
+    fixed = coin_inner().evaluate(zeros, rng)
+    assert fixed.statistics["mu_episodes"] == 10
+    assert fixed.standard_error is not None and fixed.standard_error.shape == (2,)
+    with pytest.raises(ValueError, match="needs mu_standard_error_target"):
+        coin_inner(max_evaluation_episodes=40)
+
+
+# ---------------------------------------------------------------------- adaptive budget
+def scripted(means: list[float], trend: RewardPlateau, window: int) -> Any:
+    """A fake ``learn(n)`` that feeds ``trend`` one window of reward ``means[i]`` per ``window``
+    steps; returns it and the step counter."""
+    used = [0]
+
+    def learn(steps: int) -> None:
+        for _ in range(steps // window):
+            mean = means[min(used[0] // window, len(means) - 1)]
+            used[0] += window
+            if not trend({"rewards": np.full(window, mean)}, {}):
+                return
+
+    return learn, lambda: used[0]
+
+
+@pytest.mark.parametrize(
+    ("means", "patience", "expected_steps", "extensions"),
+    [
+        ([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0], None, 800, 4),  # climbs to the cap
+        ([0.1, 0.2, 0.3, 0.4, 0.45, 0.45, 0.45, 0.45], None, 600, 2),  # levels off: stops
+        ([0.5, 0.5, 0.5, 0.5, 0.5, 0.5], None, 400, 0),  # flat: the base budget only
+        ([0.5, 0.4, 0.3, 0.2, 0.1], 2, 300, 0),  # falling: patience stops within the base
+    ],
+)
+def test_the_budget_extends_while_climbing_and_stops_on_a_plateau(
+    means: list[float], patience: int | None, expected_steps: int, extensions: int
+) -> None:
+    trend = RewardPlateau(patience, check_every=100, min_improvement=0.01, normalized=None)
+    learn, used = scripted(means, trend, 100)
+    done = train_adaptively(learn, trend, used, timesteps=400, max_timesteps=800, chunk=100)
+    assert (used(), done) == (expected_steps, extensions)
+
+
+def test_the_inner_loop_reports_the_extended_steps() -> None:
+    torch.set_num_threads(1)
+    mdp = ap.random_mdp(6, 2, 6, gamma=0.9, seed=0)
+    inner = StableBaselinesInnerLoop(
+        lambda: TabularEnv(mdp, max_episode_steps=30), ap.OneHotFeatures(6), gamma=0.9,
+        n_envs=2, timesteps=128, max_timesteps=512, check_every=64, min_improvement=0.0,
+        evaluation_episodes=2, horizon=30, seed=0,
+        learner_kwargs={"n_steps": 32, "batch_size": 64, "n_epochs": 1},
+    )  # fmt: skip
+    response = inner.best_response(np.eye(6)[0], np.random.default_rng(0))
+    steps, extensions = response.statistics["environment_steps"], response.statistics["extensions"]
+    assert 128 <= steps <= 512 and steps == 128 + 64 * extensions
+    assert response.statistics["return_on_w"] == pytest.approx(response.feature_expectations[0])
+    with pytest.raises(ValueError, match="max_timesteps"):
+        StableBaselinesInnerLoop(lambda: TabularEnv(mdp), ap.OneHotFeatures(6), timesteps=100,
+                                 max_timesteps=50)  # fmt: skip
+
+
+# ---------------------------------------------------------------------- command line
+def test_learn_command_exposes_the_levers(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from apprenticeship.cli import main
+
+    torch.set_num_threads(1)
+    env = gym.make("CartPole-v1")
+    record_demonstrations(env, cartpole_expert, 2, seed=0, max_steps=100).save(
+        tmp_path / "expert.npz"
+    )
+    out = tmp_path / "run"
+    arguments = ["learn", "--env", "CartPole-v1", "--demos", str(tmp_path / "expert.npz"),
+                 "--features", "rbf:2", "--timesteps", "128", "--max-timesteps", "256",
+                 "--n-envs", "2", "--max-iterations", "1", "--mu-episodes", "2",
+                 "--mu-max-episodes", "6", "--mu-target", "0.0001", "--pretrain-epochs", "3",
+                 "--scaled-eps", "0", "--out", str(out), "--no-plots", "--json"]  # fmt: skip
+    assert main(arguments) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["pretrain_epochs"] == 3 and 128 <= summary["environment_steps"] <= 256
+    result = ap.ApprenticeshipResult.load(out)
+    assert result.policies[0] == "FrozenPolicy(ActorCriticPolicy)"  # pi_0: the fitted actor
+    # The target is out of reach: every mu used the cap of 6 episodes; t has its error.
+    assert [r.statistics["mu_episodes"] for r in result.history] == [6.0, 6.0]
+    assert summary["margin_standard_error"] == result.history[-1].margin_standard_error > 0
