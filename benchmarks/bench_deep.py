@@ -476,11 +476,14 @@ def first_reaching(values: Sequence[float], threshold: float, at_most: bool = Fa
 
 
 def warm_fraction_of_cold(warm: dict[str, Any], cold: dict[str, Any]) -> float | None:
-    """Steps after which warm's margin first was <= cold's final margin, over cold's steps."""
-    index = first_reaching(warm["margins"], cold["margins"][-1], at_most=True)
+    """Steps after which warm's margin first was <= cold's final margin, over cold's steps.
+
+    Only trained responses count (iteration 0 is the same random policy in both runs).
+    """
+    index = first_reaching(warm["margins"][1:], cold["margins"][-1], at_most=True)
     if index is None:
         return None
-    return warm["environment_steps"][index] / cold["environment_steps"][-1]
+    return warm["environment_steps"][index + 1] / cold["environment_steps"][-1]
 
 
 def curve(run: dict[str, Any]) -> list[float]:

@@ -141,6 +141,11 @@ def test_summaries_steps_to_expert_level_and_warm_vs_cold() -> None:
     fractions = bench.warm_vs_cold(store)
     assert fractions[0] == (0, 5, pytest.approx(1 / 3))
     assert fractions[1] == (1, 5, None)
+    # the shared random start (iteration 0) never counts as reaching cold's margin
+    assert (
+        bench.warm_fraction_of_cold(run([5, 6], [0, 10], [0, 0]), run([5, 5], [0, 10], [0, 0]))
+        is None
+    )
     text = bench.table({"cartpole": store}, TASKS, quick=False)
     assert "<= 1/2 in 1/2 seeds" in text
     assert "| acrobot (PPO, 16,384 x 3 = 49,152 steps) | not run |" in text
