@@ -54,6 +54,13 @@ of each response from ``--evaluation-episodes`` Monte Carlo episodes):
 * ``projection warm`` / ``projection cold``: the inner loop continues one model across
   iterations, or trains a fresh one for each ``w``. Reported for the mixture (the guarantee's
   policy: ``sum_i lambda_i J(pi_i)`` with the hull weights of ``mu_E``) and the best policy.
+* ``projection warm + BC pretraining``: the same warm loop whose actor is first fitted to the
+  demonstrations (``StableBaselinesInnerLoop(pretrain=demos)``, ``--bc-epochs`` epochs), so
+  ``pi_0`` is the cloned policy and every ``w`` continues from it. No environment steps are
+  spent on the fit.
+* ``projection warm, critic reset`` (only with ``--methods``): warm, with the critic
+  re-initialised for every ``w``; the earlier version of this table measured it (it slowed
+  CartPole down and did not help the highway).
 * ``GAIL``: PPO with a discriminator reward at the same total number of environment steps
   (4 rounds per outer iteration).
 * ``BC``: a policy network fitted to the demonstrations (no environment steps), for each of
@@ -61,11 +68,12 @@ of each response from ``--evaluation-episodes`` Monte Carlo episodes):
 
 Reported, as mean +- the 95% Student-t half-width over seeds: the normalised return
 ``(J - J_random) / (J_expert - J_random)`` (1 = the expert, 0 = uniformly random actions; both
-references measured on the same evaluation episodes), the final margin ``t``, the environment
-steps and wall seconds at the first iteration whose mixture reaches 0.95 (over the seeds that
-reached it; GAIL's wall time is its total scaled by the step fraction), and per seed the
-fraction of cold's steps after which the warm run's margin was at or below cold's final margin
-(the target: <= 1/2).
+references measured on the same evaluation episodes); the final margin ``t`` and, beside it,
+the mean over seeds of its own Monte Carlo 95% half-width ``1.96 se(t)`` (from the inner loop's
+standard errors of ``mu``); the environment steps and wall seconds at the first iteration whose
+mixture reaches 0.95 (over the seeds that reached it; GAIL's wall time is its total scaled by
+the step fraction); and per seed the fraction of cold's steps after which the warm run's margin
+was at or below cold's final margin (the target: <= 1/2).
 """
 
 from __future__ import annotations
@@ -391,6 +399,8 @@ def run_projection(
         "wall_seconds": [float(r.wall_seconds) for r in result.history],
         "returns": returns,
         "mixture_returns": mixture_returns,
+        # the Monte Carlo standard error of each t_i (None where not known)
+        "margin_standard_errors": list(result.margin_standard_errors),
         "seconds": seconds,
     }
 
@@ -443,6 +453,9 @@ def run_bc(task: Task, demos: ap.Demonstrations, settings: Settings, seed: int) 
 #: Method name -> how it runs on (task, demonstrations, settings, seed).
 METHODS: dict[str, Callable[[Task, ap.Demonstrations, Settings, int], dict[str, Any]]] = {
     "projection warm": lambda t, d, s, seed: run_projection(t, d, s, seed, warm_start=True),
+    "projection warm + BC pretraining": lambda t, d, s, seed: run_projection(
+        t, d, s, seed, warm_start=True, pretrain=d, pretrain_epochs=s.bc_epochs
+    ),
     "projection cold": lambda t, d, s, seed: run_projection(t, d, s, seed, warm_start=False),
     "BC": run_bc,
     "GAIL": run_gail,
@@ -452,7 +465,13 @@ METHODS: dict[str, Callable[[Task, ap.Demonstrations, Settings, int], dict[str, 
 }
 #: What runs by default (the critic reset was measured by the previous version of this table:
 #: it slowed CartPole down and did not help the highway; ``--methods`` can still ask for it).
-DEFAULT_METHODS = ("projection warm", "projection cold", "BC", "GAIL")
+DEFAULT_METHODS = (
+    "projection warm",
+    "projection warm + BC pretraining",
+    "projection cold",
+    "BC",
+    "GAIL",
+)
 
 
 def run_key(method: str, n_demonstrations: int, seed: int) -> str:
@@ -504,6 +523,7 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
     rows = []
     for (method, demos), runs in sorted(groups.items(), key=lambda item: _order(item[0])):
         final, best, margins, steps, seconds, reached = [], [], [], [], [], 0
+        half_widths = []
         for seed, run in runs:
             reference = references[str(seed)]
 
@@ -517,6 +537,9 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
             if "mixture_returns" in run:
                 best.append(norm(max(run["returns"])))
                 margins.append(run["margins"][-1])
+                error = run.get("margin_standard_errors", [None])[-1]
+                if error is not None:
+                    half_widths.append(1.96 * error)
             if "environment_steps" in run:
                 normalised = [norm(v) if math.isfinite(v) else -math.inf for v in values]
                 index = first_reaching(normalised, EXPERT_LEVEL)
@@ -536,6 +559,7 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
                 "final": confidence_interval(final),
                 "best": confidence_interval(best) if best else None,
                 "margin": confidence_interval(margins) if margins else None,
+                "margin_half_width": float(np.mean(half_widths)) if half_widths else None,
                 "total_steps": max(r.get("environment_steps", [0.0])[-1] for _, r in runs),
                 "seconds": confidence_interval([r["seconds"] for _, r in runs]),
                 "reached": reached,
@@ -569,10 +593,10 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
     from apprenticeship.experiments.report import confidence_interval, format_interval
 
     lines = [
-        "| task (budget) | method | demos | seeds | env steps | wall s | margin t "
+        "| task (budget) | method | demos | seeds | env steps | wall s | margin t | t's MC +- "
         "| mixture or final / expert | best / expert | reached 0.95 | steps to 0.95 "
         "| wall s to 0.95 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     notes = []
     for name in TASK_NAMES:
@@ -584,7 +608,7 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
         )
         rows = summarise(store.get(name, {}))
         if not rows:
-            lines.append(f"| {label} | not run | | | | | | | | | | |")
+            lines.append(f"| {label} | not run | | | | | | | | | | | |")
             continue
         for row in rows:
 
@@ -594,7 +618,8 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
             lines.append(
                 f"| {label} | {row['method']} | {row['demonstrations']} | {row['seeds']} "
                 f"| {row['total_steps']:,.0f} | {cell(row['seconds'], 0)} "
-                f"| {cell(row['margin'], 3)} | {cell(row['final'], 2)} | {cell(row['best'], 2)} "
+                f"| {cell(row['margin'], 3)} | {cell(row['margin_half_width'], 3)} "
+                f"| {cell(row['final'], 2)} | {cell(row['best'], 2)} "
                 f"| {row['reached']}/{row['seeds'] if row['method'] != 'BC' else '-'} "
                 f"| {cell(row['steps_to_level'], 0)} | {cell(row['seconds_to_level'], 0)} |"
             )
