@@ -515,13 +515,14 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
     from apprenticeship.experiments.report import confidence_interval
 
     references = task_store.get("reference", {})
-    groups: dict[tuple[str, int], list[tuple[int, dict[str, Any]]]] = {}
+    groups: dict[tuple[str, int, tuple[int, ...]], list[tuple[int, dict[str, Any]]]] = {}
     for key, run in task_store.get("runs", {}).items():
         method, demos, seed = parse_key(key)
+        budget = () if method == "BC" else tuple(run.get("budget", ()))
         if str(seed) in references:
-            groups.setdefault((method, demos), []).append((seed, run))
+            groups.setdefault((method, demos, budget), []).append((seed, run))
     rows = []
-    for (method, demos), runs in sorted(groups.items(), key=lambda item: _order(item[0])):
+    for (method, demos, budget), runs in sorted(groups.items(), key=lambda item: _order(item[0])):
         final, best, margins, steps, seconds, reached = [], [], [], [], [], 0
         half_widths = []
         for seed, run in runs:
@@ -555,6 +556,7 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
             {
                 "method": method,
                 "demonstrations": demos,
+                "budget": budget,
                 "seeds": len(runs),
                 "final": confidence_interval(final),
                 "best": confidence_interval(best) if best else None,
@@ -570,10 +572,10 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
-def _order(group: tuple[str, int]) -> tuple[int, int]:
+def _order(group: tuple[Any, ...]) -> tuple[Any, ...]:
     names = list(METHODS)
-    method, demos = group
-    return (names.index(method) if method in names else len(names), demos)
+    method, *rest = group
+    return (names.index(method) if method in names else len(names), *rest)
 
 
 def warm_vs_cold(task_store: dict[str, Any]) -> list[tuple[int, int, float | None]]:
@@ -588,27 +590,30 @@ def warm_vs_cold(task_store: dict[str, Any]) -> list[tuple[int, int, float | Non
     return sorted(pairs)
 
 
+def shown_budget(budget: tuple[int, ...]) -> str:
+    """``steps x iterations`` of a row's runs (``-`` for cloning, which uses no steps)."""
+    return f"{budget[0]:,} x {budget[1]}" if len(budget) == 2 else "-"
+
+
 def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool) -> str:
     """The Markdown report: one table of every task and method, then warm vs cold per task."""
     from apprenticeship.experiments.report import confidence_interval, format_interval
 
     lines = [
-        "| task (budget) | method | demos | seeds | env steps | wall s | margin t | t's MC +- "
-        "| mixture or final / expert | best / expert | reached 0.95 | steps to 0.95 "
+        "| task | method | steps x iterations | demos | seeds | env steps | wall s | margin t "
+        "| t's MC +- | mixture or final / expert | best / expert | reached 0.95 | steps to 0.95 "
         "| wall s to 0.95 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     notes = []
     for name in TASK_NAMES:
         task = tasks[name]
         budget = task.budget.quick() if quick else task.budget
-        label = (
-            f"{name} ({task.learner.upper()}, {budget.timesteps:,} x {budget.iterations} "
-            f"= {budget.total:,} steps)"
-        )
+        label = f"{name} ({task.learner.upper()})"
         rows = summarise(store.get(name, {}))
         if not rows:
-            lines.append(f"| {label} | not run | | | | | | | | | | | |")
+            planned = f"{budget.timesteps:,} x {budget.iterations}"
+            lines.append(f"| {label} | not run | {planned} | | | | | | | | | | | |")
             continue
         for row in rows:
 
@@ -616,7 +621,8 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
                 return "-" if value is None else format_interval(value, digits)
 
             lines.append(
-                f"| {label} | {row['method']} | {row['demonstrations']} | {row['seeds']} "
+                f"| {label} | {row['method']} | {shown_budget(row['budget'])} "
+                f"| {row['demonstrations']} | {row['seeds']} "
                 f"| {row['total_steps']:,.0f} | {cell(row['seconds'], 0)} "
                 f"| {cell(row['margin'], 3)} | {cell(row['margin_half_width'], 3)} "
                 f"| {cell(row['final'], 2)} | {cell(row['best'], 2)} "
@@ -764,6 +770,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--evaluation-episodes", type=int, default=10)
     parser.add_argument("--return-episodes", type=int, default=10)
     parser.add_argument("--bc-epochs", type=int, default=30)
+    parser.add_argument("--timesteps", type=int, help="steps per iteration (each task's own)")
+    parser.add_argument("--iterations", type=int, help="outer iterations (each task's own)")
     parser.add_argument("--quick", action="store_true", help="a smoke run (see the docstring)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (1)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/deep"))
@@ -783,6 +791,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     for name in [] if args.report_only else args.tasks:
         task = tasks[name]
         budget = task.budget.quick() if args.quick else task.budget
+        budget = Budget(args.timesteps or budget.timesteps, args.iterations or budget.iterations)
         settings = Settings(budget, args.evaluation_episodes, args.return_episodes, args.bc_epochs)
         for seed in args.seeds:
             if str(seed) not in load_store(out, name).get("reference", {}):

@@ -110,6 +110,7 @@ def run(margins: list[float], steps: list[float], returns: list[float]) -> dict[
         "returns": returns,
         "mixture_returns": returns,
         "seconds": steps[-1] / 100,
+        "budget": [100, 3],
     }
 
 
@@ -148,7 +149,8 @@ def test_summaries_steps_to_expert_level_and_warm_vs_cold() -> None:
     )
     text = bench.table({"cartpole": store}, TASKS, quick=False)
     assert "<= 1/2 in 1/2 seeds" in text
-    assert "| acrobot (PPO, 16,384 x 3 = 49,152 steps) | not run |" in text
+    assert "| acrobot (PPO) | not run | 16,384 x 3 |" in text
+    assert "| cartpole (PPO) | projection warm | 100 x 3 | 5 | 2 |" in text
 
 
 def test_store_resumes_by_key(tmp_path: Path) -> None:
