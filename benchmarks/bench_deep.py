@@ -114,6 +114,31 @@ def true_returns(
     return float(demos.rewards.sum() / len(demos))
 
 
+#: Inner-loop levers (issue 12) as method variants of warm projection: name -> lever options.
+LEVERS: dict[str, tuple[str, ...]] = {
+    "projection warm, pretrained": ("pretrain",),
+    "projection warm, adaptive mu": ("mu",),
+    "projection warm, adaptive steps": ("steps",),
+    "projection warm, all levers": ("pretrain", "mu", "steps"),
+}
+
+
+def lever_options(
+    levers: tuple[str, ...], demos: ap.Demonstrations, args: argparse.Namespace
+) -> dict[str, Any]:
+    """The ``StableBaselinesInnerLoop`` options that switch ``levers`` on."""
+    options: dict[str, Any] = {}
+    if "pretrain" in levers:
+        options.update(pretrain=demos, pretrain_epochs=args.pretrain_epochs)
+    if "mu" in levers:
+        options.update(max_evaluation_episodes=args.mu_max_episodes,
+                       mu_standard_error_target=args.mu_target)  # fmt: skip
+    if "steps" in levers:
+        options.update(max_timesteps=args.max_timesteps_factor * args.timesteps,
+                       check_every=args.timesteps // 3)  # fmt: skip
+    return options
+
+
 def run_apprenticeship(
     task: Task,
     mu_expert: np.ndarray,
@@ -121,6 +146,8 @@ def run_apprenticeship(
     warm: bool,
     args: argparse.Namespace,
     reset_critic: bool = False,
+    levers: dict[str, Any] | None = None,
+    expert_standard_error: np.ndarray | None = None,
 ) -> dict[str, Any]:
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
@@ -137,6 +164,7 @@ def run_apprenticeship(
         horizon=task.horizon,
         seed=args.seed,
         learner_kwargs=task.learner_kwargs,
+        **(levers or {}),
     )
     start = time.perf_counter()
     result = ap.apprenticeship_learning(
@@ -146,6 +174,7 @@ def run_apprenticeship(
         eps=0.0,
         max_iterations=args.iterations,
         seed=args.seed,
+        expert_standard_error=expert_standard_error,
     )
     seconds = time.perf_counter() - start
     seed = args.seed + 7
@@ -164,6 +193,8 @@ def run_apprenticeship(
         "guarantee": result.guarantee,
         "scaled_guarantee": result.scaled_guarantee,
         "seconds": seconds,
+        "margin_standard_errors": result.margin_standard_errors,
+        "mu_episodes": [r.statistics.get("mu_episodes") for r in result.history],
     }
 
 
@@ -213,6 +244,7 @@ METHODS = (
     "projection warm, critic reset",
     "GAIL",
     "behavioural cloning",
+    *LEVERS,
 )
 
 
@@ -229,7 +261,14 @@ def run_method(
         return run_bc(task, demos, args)
     algorithm = "projection" if method.startswith("projection") else "max_margin"
     warm = "warm" in method
-    return run_apprenticeship(task, mu_expert, algorithm, warm, args, "critic reset" in method)
+    expert = ap.MonteCarloEstimate.from_episode_sums(
+        ap.discounted_feature_sums(demos, task.features, task.gamma), 0, 0.0
+    )
+    return run_apprenticeship(
+        task, mu_expert, algorithm, warm, args, "critic reset" in method,
+        levers=lever_options(LEVERS.get(method, ()), demos, args),
+        expert_standard_error=expert.standard_error,
+    )  # fmt: skip
 
 
 def steps_to_reach(run: dict[str, Any], margin: float) -> tuple[float, float] | None:
@@ -327,6 +366,12 @@ def main() -> None:
     parser.add_argument("--return-episodes", type=int, default=10)
     parser.add_argument("--bc-epochs", type=int, default=30)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--pretrain-epochs", type=int, default=30, help="the pretrained variants")
+    parser.add_argument("--mu-max-episodes", type=int, default=100, help="adaptive mu's cap")
+    parser.add_argument("--mu-target", type=float, default=0.05,
+                        help="adaptive mu: the standard error of w . mu to reach")  # fmt: skip
+    parser.add_argument("--max-timesteps-factor", type=int, default=3,
+                        help="adaptive steps: the cap as a multiple of --timesteps")  # fmt: skip
     parser.add_argument("--threads", type=int, default=1, help="torch threads (1)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/deep"))
     parser.add_argument("--plot", type=Path, default=None)

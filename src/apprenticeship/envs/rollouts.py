@@ -96,6 +96,11 @@ def monte_carlo_feature_expectations_env(
         gamma, horizon: discount and episode cut-off.
         seed: the vector environment is reset with it (sub-environment ``i`` gets ``seed + i``).
         autoreset_mode: ``NEXT_STEP`` (Gymnasium's default) or ``SAME_STEP`` (SB3's).
+
+    Returns:
+        A :class:`~apprenticeship.MonteCarloEstimate` that keeps the per-episode discounted
+        sums (``episode_sums``), so batches can be pooled and ``return_standard_error(w)``
+        is exact.
     """
     gamma = check_gamma(gamma)
     n_episodes = check_positive_int(n_episodes, "n_episodes")

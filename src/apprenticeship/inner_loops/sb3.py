@@ -27,6 +27,20 @@ normalise observations with the statistics of their own iteration.
 consecutive windows of ``check_every`` environment steps; ``timesteps`` stays the budget.
 The steps actually used are reported as the response's ``environment_steps``.
 
+Three levers for sample efficiency and for an outer loop that does not react to noise
+(issue 12; ``benchmarks/bench_deep.py`` measures each):
+
+* ``pretrain=demonstrations``: every new model's actor is first fitted to the demonstrated
+  (observation, action) pairs by maximum likelihood (the fitting loop of network behavioural
+  cloning), so ``pi_0`` is the cloned policy and warm starts continue from it;
+* ``max_timesteps``: an iteration whose training reward under ``w`` is still climbing after
+  ``timesteps`` steps goes on in chunks of ``check_every`` steps, up to the cap
+  (:func:`train_adaptively`);
+* ``max_evaluation_episodes`` with ``mu_standard_error_target``: Monte Carlo episodes are added
+  until the standard error of the return ``w . mu`` reaches the target. Every response carries
+  the per-feature standard error of its ``mu`` (``InnerLoopResponse.standard_error``), which
+  the outer loop turns into the margin's standard error.
+
 Each response is a deterministic function of the model, the weights and the call index: the
 random generators are reseeded and the training episodes restarted at every call (so an episode
 never spans two outer iterations). :meth:`~StableBaselinesInnerLoop.save_checkpoint` and
