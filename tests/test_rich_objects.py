@@ -40,6 +40,7 @@ def test_result_to_dataframe_has_one_row_per_iteration(worked: ap.Apprenticeship
     np.testing.assert_allclose(frame["margin"], [np.sqrt(0.52), np.sqrt(0.125), 0.0943], atol=1e-4)
     np.testing.assert_allclose(frame["mixture_weight"].sum(), 1.0)
     assert frame["scaled_margin"].isna().all()  # a replay knows no gamma
+    assert frame["margin_standard_error"].isna().all()  # and its mu are exact
 
 
 def test_result_plot_returns_the_figure(worked: ap.ApprenticeshipResult) -> None:

@@ -228,7 +228,8 @@ class ApprenticeshipResult:
 
         Columns: ``iteration``, ``margin``, ``scaled_margin`` (``(1 - gamma) t``, NaN without
         ``gamma``), ``beta``, ``repeated``, ``mixture_weight`` (``lambda_i``), ``wall_seconds``,
-        then the inner loop's statistics (one column per key).
+        ``margin_standard_error`` (NaN where exact), then the inner loop's statistics (one
+        column per key).
         """
         from apprenticeship._extras import require_extra
 
@@ -243,6 +244,9 @@ class ApprenticeshipResult:
                 "repeated": record.repeated,
                 "mixture_weight": float(weight),
                 "wall_seconds": record.wall_seconds,
+                "margin_standard_error": (
+                    np.nan if record.margin_standard_error is None else record.margin_standard_error
+                ),
                 **dict(record.statistics),
             }
             for record, weight in zip(self.history, self.mixture_weights, strict=True)
