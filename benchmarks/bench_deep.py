@@ -58,6 +58,8 @@ of each response from ``--evaluation-episodes`` Monte Carlo episodes):
   demonstrations (``StableBaselinesInnerLoop(pretrain=demos)``, ``--bc-epochs`` epochs), so
   ``pi_0`` is the cloned policy and every ``w`` continues from it. No environment steps are
   spent on the fit.
+* ``projection warm, adaptive mu`` / ``adaptive steps`` / ``all levers`` (only with
+  ``--methods``): H5's other inner-loop levers (:data:`LEVER_OPTIONS`).
 * ``projection warm, critic reset`` (only with ``--methods``): warm, with the critic
   re-initialised for every ``w``; the earlier version of this table measured it (it slowed
   CartPole down and did not help the highway).
@@ -399,8 +401,10 @@ def run_projection(
         "wall_seconds": [float(r.wall_seconds) for r in result.history],
         "returns": returns,
         "mixture_returns": mixture_returns,
-        # the Monte Carlo standard error of each t_i (None where not known)
+        # the Monte Carlo standard error of each t_i from the learner's mu (None where not
+        # known; mu_E's own error is not included: expert_standard_error is not passed)
         "margin_standard_errors": list(result.margin_standard_errors),
+        "mu_episodes": [r.statistics.get("mu_episodes") for r in result.history],
         "seconds": seconds,
     }
 
@@ -454,7 +458,7 @@ def run_bc(task: Task, demos: ap.Demonstrations, settings: Settings, seed: int) 
 METHODS: dict[str, Callable[[Task, ap.Demonstrations, Settings, int], dict[str, Any]]] = {
     "projection warm": lambda t, d, s, seed: run_projection(t, d, s, seed, warm_start=True),
     "projection warm + BC pretraining": lambda t, d, s, seed: run_projection(
-        t, d, s, seed, warm_start=True, pretrain=d, pretrain_epochs=s.bc_epochs
+        t, d, s, seed, warm_start=True, **LEVER_OPTIONS["BC pretraining"](d, s)
     ),
     "projection cold": lambda t, d, s, seed: run_projection(t, d, s, seed, warm_start=False),
     "BC": run_bc,
@@ -463,6 +467,34 @@ METHODS: dict[str, Callable[[Task, ap.Demonstrations, Settings, int], dict[str, 
         t, d, s, seed, warm_start=True, reset_critic=True
     ),
 }
+#: H5's other inner-loop levers (issue 12), available with ``--methods``: as many Monte Carlo
+#: episodes as a standard error of 0.05 on ``w . mu`` needs (at most 100), and a step budget
+#: that goes on in thirds of an iteration while the reward under ``w`` climbs (at most 3x).
+LEVER_OPTIONS: dict[str, Callable[[ap.Demonstrations, Settings], dict[str, Any]]] = {
+    "adaptive mu": lambda d, s: {"max_evaluation_episodes": 100, "mu_standard_error_target": 0.05},
+    "adaptive steps": lambda d, s: {
+        "max_timesteps": 3 * s.budget.timesteps,
+        "check_every": max(s.budget.timesteps // 3, 1),
+    },
+    "BC pretraining": lambda d, s: {"pretrain": d, "pretrain_epochs": s.bc_epochs},
+}
+
+
+def all_levers(task: Task, d: ap.Demonstrations, s: Settings, seed: int) -> dict[str, Any]:
+    options: dict[str, Any] = {}
+    for lever in LEVER_OPTIONS.values():
+        options.update(lever(d, s))
+    return run_projection(task, d, s, seed, warm_start=True, **options)
+
+
+METHODS["projection warm, adaptive mu"] = lambda t, d, s, seed: run_projection(
+    t, d, s, seed, warm_start=True, **LEVER_OPTIONS["adaptive mu"](d, s)
+)
+METHODS["projection warm, adaptive steps"] = lambda t, d, s, seed: run_projection(
+    t, d, s, seed, warm_start=True, **LEVER_OPTIONS["adaptive steps"](d, s)
+)
+METHODS["projection warm, all levers"] = all_levers
+
 #: What runs by default (the critic reset was measured by the previous version of this table:
 #: it slowed CartPole down and did not help the highway; ``--methods`` can still ask for it).
 DEFAULT_METHODS = (
