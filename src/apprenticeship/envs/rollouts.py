@@ -96,6 +96,11 @@ def monte_carlo_feature_expectations_env(
         gamma, horizon: discount and episode cut-off.
         seed: the vector environment is reset with it (sub-environment ``i`` gets ``seed + i``).
         autoreset_mode: ``NEXT_STEP`` (Gymnasium's default) or ``SAME_STEP`` (SB3's).
+
+    Returns:
+        A :class:`~apprenticeship.MonteCarloEstimate` that keeps the per-episode discounted
+        sums (``episode_sums``), so batches can be pooled and ``return_standard_error(w)``
+        is exact.
     """
     gamma = check_gamma(gamma)
     n_episodes = check_positive_int(n_episodes, "n_episodes")
@@ -140,13 +145,8 @@ def monte_carlo_feature_expectations_env(
     finally:
         envs.close()
     episodes = np.array([episode for done in finished for episode in done[:quota]])
-    spread = episodes.std(axis=0, ddof=1) if len(episodes) > 1 else np.zeros(episodes.shape[1])
-    return MonteCarloEstimate(
-        mean=episodes.mean(axis=0),
-        standard_error=spread / math.sqrt(len(episodes)),
-        n_episodes=len(episodes),
-        horizon=horizon,
-        truncation_bound=truncation_error_bound(gamma, horizon),
+    return MonteCarloEstimate.from_episode_sums(
+        episodes, horizon, truncation_error_bound(gamma, horizon)
     )
 
 
