@@ -21,6 +21,7 @@ from apprenticeship.rewards import (
 )
 from apprenticeship.tabular_features import TabularFeatures
 from apprenticeship.transitions import (
+    ScaledPolicyMatrix,
     as_stacked_transitions,
     average_over_actions,
     state_action_selector,
@@ -44,6 +45,47 @@ def test_the_three_transition_layouts_give_one_stacked_matrix() -> None:
     np.testing.assert_allclose(per_action.toarray(), stacked.toarray(), rtol=1e-14)
     # Re-validating rescales a copy (the caller's matrix is never changed), within an ulp.
     np.testing.assert_allclose(again.toarray(), stacked.toarray(), rtol=1e-15)
+
+
+def _ragged_transitions(n_states: int, n_actions: int, seed: int) -> sp.csr_matrix:
+    """Stacked transitions whose rows hold 1 to ``n_states`` entries, varying within a state."""
+    rng = np.random.default_rng(seed)
+    dense = rng.random((n_actions, n_states, n_states))
+    dense *= rng.random((n_actions, n_states, 1)) > rng.random((n_actions, n_states, n_states))
+    dense[:, np.arange(n_states), np.arange(n_states)] += 0.1  # no empty row
+    return as_stacked_transitions(dense / dense.sum(axis=2, keepdims=True))[0]
+
+
+@pytest.mark.parametrize("layout", ["ragged", "gridworld"])
+def test_the_scaled_policy_matrix_is_the_row_gather_after_every_update(layout: str) -> None:
+    # Ragged rows need padded slots; the gridworld's rows fill theirs (the gather fast path).
+    if layout == "ragged":
+        stacked, n_actions = _ragged_transitions(23, 3, seed=4), 3
+    else:
+        mdp = ap.gridworld(size=8, macrocell_size=4)
+        stacked, n_actions = mdp.transitions, mdp.n_actions
+    n_states = stacked.shape[1]
+    rng = np.random.default_rng(5)
+    actions = rng.integers(0, n_actions, n_states)
+    held = ScaledPolicyMatrix(stacked, n_actions, actions, scale=0.75)
+    for step in range(6):
+        if step < 5:  # a few states at a time, named by the caller
+            changed = np.sort(rng.choice(n_states, size=1 + 2 * step, replace=False))
+            actions = actions.copy()
+            actions[changed] = (actions[changed] + rng.integers(1, n_actions, changed.size)) % (
+                n_actions
+            )
+            held.set_actions(actions, changed)
+        else:  # every state anew, the changes found by comparison
+            actions = rng.integers(0, n_actions, n_states)
+            held.set_actions(actions)
+        gathered = stacked[np.arange(n_states) * n_actions + actions]
+        np.testing.assert_array_equal(held.matrix.toarray(), 0.75 * gathered.toarray())
+        np.testing.assert_array_equal(held.actions, actions)
+        # Padded slots store explicit zeros; the gridworld's slots are exactly its rows.
+        assert (held.matrix.nnz > gathered.nnz) == (layout == "ragged")
+        vector = rng.random(n_states)
+        np.testing.assert_allclose(held.matrix @ vector, 0.75 * (gathered @ vector), rtol=1e-14)
 
 
 def test_average_over_actions_is_the_dense_policy_matrix() -> None:

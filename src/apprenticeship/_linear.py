@@ -30,19 +30,27 @@ Solvers (``method``), and what ``"auto"`` picks by the state count ``S`` (timing
 
 from __future__ import annotations
 
+import importlib.metadata
 import importlib.util
 import math
+import os
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
 
+try:  # scipy's compiled CSR kernel: ``y += A x`` in one pass, without ``A @ x``'s dispatch
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
+except ImportError:  # pragma: no cover - a scipy that moved its private kernels
+    _csr_matvec = None
+
 #: Largest state count solved with SuperLU under ``method="auto"`` (about 550 x 550 cells).
 DIRECT_SOLVER_MAX_STATES = 300_000
 
 #: Largest state count factorised with the COLAMD ordering; larger ones use ``MMD_AT_PLUS_A``.
-COLAMD_MAX_STATES = 20_000
+COLAMD_MAX_STATES = 1_000
 
 #: Extra fixed-point iterations allowed past the contraction's count, for round-off.
 FIXED_POINT_SLACK = 0.1
@@ -64,6 +72,30 @@ class DiscountedSolve:
     method: str
     iterations: int
     error_bound: float
+
+
+def add_product(matrix: sp.csr_matrix, x: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out += matrix @ x`` in place and in one pass; returns ``out``.
+
+    The loops' hot spot (Bellman backups, evaluation sweeps, fixed-point solves): ``out`` starts
+    as the reward (or right-hand side), so ``R + M x`` costs one kernel call and no temporary.
+    ``matrix`` is a float64 CSR matrix and ``x``, ``out`` are contiguous float64 vectors of its
+    column and row counts (unchecked: this is an internal kernel). scipy's own compiled kernel
+    is called directly, which saves ``@``'s argument checks and the zeroed result array (a
+    third of a policy sweep's time at 16,384 states); without it, ``out += matrix @ x``.
+
+    Example:
+        >>> import numpy as np, scipy.sparse as sp
+        >>> from apprenticeship._linear import add_product
+        >>> add_product(sp.csr_matrix([[0.0, 2.0], [1.0, 0.0]]), np.array([1.0, 3.0]), np.ones(2))
+        array([7., 2.])
+    """
+    if _csr_matvec is None:  # pragma: no cover - see the import
+        out += matrix @ x
+        return out
+    n_rows, n_columns = matrix.shape
+    _csr_matvec(n_rows, n_columns, matrix.indptr, matrix.indices, matrix.data, x, out)
+    return out
 
 
 def pardiso_available() -> bool:
@@ -156,8 +188,7 @@ class DiscountedSystem:
         """
         held = self._pardiso.get(transpose)
         if held is None:
-            import pypardiso  # the optional extra
-
+            pypardiso = _import_pypardiso()
             for solver, _ in self._pardiso.values():
                 solver.free_memory(everything=True)
             self._pardiso.clear()
@@ -169,6 +200,37 @@ class DiscountedSystem:
             held = self._pardiso[transpose] = (solver, system)
         solver, system = held
         return np.asarray(solver.solve(system, rhs), dtype=np.float64)
+
+
+def _import_pypardiso() -> Any:
+    """``import pypardiso`` (the optional extra), pointing it at MKL's runtime library first.
+
+    pypardiso builds a solver at import and, unless ``PYPARDISO_MKL_RT`` names the library or
+    the loader's search path has it, finds ``mkl_rt`` by a recursive glob over the whole
+    environment: seconds in an environment with large packages. The ``mkl`` wheel's own file
+    list names the library, so ``PYPARDISO_MKL_RT`` is set from it when not set already.
+    """
+    if "PYPARDISO_MKL_RT" not in os.environ:
+        library = _mkl_runtime_library()
+        if library is not None:
+            os.environ["PYPARDISO_MKL_RT"] = library
+    import pypardiso
+
+    return pypardiso
+
+
+def _mkl_runtime_library() -> str | None:
+    """The path of ``libmkl_rt`` as installed by the ``mkl`` distribution, if any."""
+    try:
+        files = importlib.metadata.files("mkl") or []
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    for file in files:
+        if file.name.startswith(("libmkl_rt.so", "libmkl_rt.dylib", "mkl_rt")):
+            path = Path(str(file.locate())).resolve()
+            if path.is_file():
+                return str(path)
+    return None
 
 
 def solve_discounted(
@@ -203,26 +265,69 @@ def _fixed_point(
     tol: float,
     x0: np.ndarray | None,
 ) -> DiscountedSolve:
-    """Iterate ``x <- rhs + gamma M x`` until the a-posteriori error bound is below ``tol``."""
-    operator = matrix.T.tocsr() if transpose else matrix
+    """Iterate ``x <- rhs + gamma M x`` until the a-posteriori error bound is below ``tol``.
+
+    Each iteration is one kernel pass into a buffer that starts as ``rhs``, with ``gamma``
+    folded into a copy of ``M``'s values. The bound is not evaluated at every iteration: it
+    falls by at least ``gamma`` per iteration, so after a check at bound ``b`` it cannot reach
+    ``tol`` within fewer than ``r = log(tol / b) / log(gamma)`` further iterations at the
+    contraction's worst rate; the next check comes after half of ``r`` (at least one), which
+    stops at most a few iterations late when the bound falls at the rate ``gamma`` itself
+    (occupancy measures do) and never past the contraction's count.
+    """
+    operator = scaled_csr((matrix.T if transpose else matrix).tocsr(), gamma)
+    rhs = np.ascontiguousarray(rhs, dtype=np.float64)
     x = np.array(rhs if x0 is None else x0, dtype=np.float64)
+    previous = np.empty_like(x)
+    change = np.empty_like(x)
     factor_bound = gamma / (1.0 - gamma) if gamma > 0 else 0.0
     bound = np.inf
     cap = 1
+    next_check = 1
     iteration = 0
     while iteration < cap:
         iteration += 1
-        updated = rhs + gamma * (operator @ x)
-        change = updated - x
-        step = float(np.abs(change).sum() if transpose else np.abs(change).max())
-        x = updated
+        x, previous = previous, x
+        np.copyto(x, rhs)
+        add_product(operator, previous, x)
+        if iteration < next_check:
+            continue
+        np.subtract(x, previous, out=change)
+        if transpose:
+            step = float(np.abs(change, out=change).sum())
+        else:
+            step = max(float(change.max()), -float(change.min())) if change.size else 0.0
         bound = factor_bound * step
         if bound <= tol:
             return DiscountedSolve(x, "iterative", iteration, bound)
         if iteration == 1:
             cap = fixed_point_iteration_cap(gamma, bound, tol) if np.isfinite(bound) else 1
+        next_check = min(cap, iteration + max(1, _iterations_to_reach(gamma, bound, tol) // 2))
     raise SolverConvergenceError(
         f"the fixed-point solve stopped at an error bound of {bound:.3g} after {iteration} "
         f"iterations, above tol={tol:.3g} (gamma={gamma}): round-off limits its accuracy; "
         "ask for a larger tol or use method='direct'"
+    )
+
+
+def _iterations_to_reach(gamma: float, bound: float, tol: float) -> int:
+    """Iterations a bound shrinking by ``gamma`` per iteration needs from ``bound`` to ``tol``
+    (0 if ``gamma == 0`` or the bound is not finite)."""
+    if gamma == 0.0 or not np.isfinite(bound) or bound <= tol:
+        return 0
+    return math.floor(math.log(tol / bound) / math.log(gamma))
+
+
+def scaled_csr(matrix: sp.csr_matrix, factor: float) -> sp.csr_matrix:
+    """``factor * matrix`` as a CSR matrix sharing ``matrix``'s index arrays (new values only).
+
+    Example:
+        >>> import scipy.sparse as sp
+        >>> from apprenticeship._linear import scaled_csr
+        >>> scaled_csr(sp.csr_matrix([[0.0, 2.0], [1.0, 0.0]]), 0.5).toarray()
+        array([[0. , 1. ],
+               [0.5, 0. ]])
+    """
+    return sp.csr_matrix(
+        (factor * matrix.data, matrix.indices, matrix.indptr), shape=matrix.shape, copy=False
     )

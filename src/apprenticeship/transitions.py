@@ -6,7 +6,8 @@ Transitions are stored once, as a single ``(S * A) x S`` CSR matrix whose row ``
 itself) to that layout and validates it: finite, non-negative, rows summing to 1 within
 :data:`apprenticeship._validation.PROBABILITY_ATOL` (then rescaled to sum to 1 exactly), in
 O(nnz) time and memory. :func:`average_over_actions` is the one home of the policy transition
-matrix ``P_pi = sum_a pi(a | .) P(. | ., a)``.
+matrix ``P_pi = sum_a pi(a | .) P(. | ., a)``; :class:`ScaledPolicyMatrix` holds ``c P_pi`` of a
+deterministic policy for the planners' sweeps, rewriting only the rows whose action changes.
 """
 
 from __future__ import annotations
@@ -25,7 +26,12 @@ from apprenticeship._validation import (
     check_real_dtype,
 )
 
-__all__ = ["as_stacked_transitions", "average_over_actions", "state_action_selector"]
+__all__ = [
+    "ScaledPolicyMatrix",
+    "as_stacked_transitions",
+    "average_over_actions",
+    "state_action_selector",
+]
 
 
 # ---------------------------------------------------------------------- policy matrices
@@ -71,6 +77,98 @@ def average_over_actions(stacked: sp.csr_matrix, probabilities: np.ndarray) -> s
     matrix = (state_action_selector(probabilities) @ stacked).tocsr()
     matrix.eliminate_zeros()
     return matrix
+
+
+class ScaledPolicyMatrix:
+    """``scale * P_pi`` of a deterministic policy, kept in preallocated arrays and updated in
+    place when some states change action.
+
+    Row ``s`` holds row ``s * A + actions[s]`` of the stacked ``(S * A) x S`` matrix, times
+    ``scale`` (the planners fold the discount in: ``gamma P_pi``). Each state owns a slot as
+    wide as its longest action row, the shorter rows padded with explicit zeros in column
+    ``s``, so :meth:`set_actions` rewrites the changed states' slots only: O(their entries)
+    instead of an O(nnz) row gather per policy. :attr:`matrix` is the CSR view of the slots,
+    for mat-vecs (its explicit zeros make it unfit for factorising: use
+    :meth:`apprenticeship.mdp.TabularMDP.transitions_for_actions` for that).
+
+    Example:
+        >>> import numpy as np
+        >>> import apprenticeship as ap
+        >>> from apprenticeship.transitions import ScaledPolicyMatrix
+        >>> mdp = ap.random_mdp(4, 2, 2, seed=0)
+        >>> held = ScaledPolicyMatrix(mdp.transitions, 2, np.zeros(4, dtype=int), scale=0.5)
+        >>> held.set_actions(np.array([1, 0, 1, 0]))
+        >>> plain = 0.5 * mdp.transitions_for_actions([1, 0, 1, 0]).toarray()
+        >>> bool(np.array_equal(held.matrix.toarray(), plain))
+        True
+    """
+
+    def __init__(
+        self, stacked: sp.csr_matrix, n_actions: int, actions: np.ndarray, scale: float = 1.0
+    ) -> None:
+        n_states = stacked.shape[1]
+        self._stacked = stacked
+        self._n_actions = n_actions
+        self._scale = scale
+        self._row_starts = stacked.indptr[:-1]
+        self._row_lengths = np.diff(stacked.indptr)
+        lengths = self._row_lengths.reshape(n_states, n_actions)
+        widths = lengths[:, 0].copy()  # the longest row per state, column by column (fast)
+        for action in range(1, n_actions):
+            np.maximum(widths, lengths[:, action], out=widths)
+        # Whether every action's row of a state is as long as its slot (no padding ever).
+        self._rows_fill_slots = bool((lengths == widths[:, None]).all())
+        indptr = np.zeros(n_states + 1, dtype=stacked.indptr.dtype)
+        np.cumsum(widths, out=indptr[1:])
+        self._slot_widths = widths
+        self._slot_starts = indptr[:-1]
+        self._indices = np.empty(int(indptr[-1]), dtype=stacked.indices.dtype)
+        self._data = np.empty(int(indptr[-1]))
+        self._actions = np.array(actions, dtype=np.int64)
+        self._write(np.arange(n_states))
+        self.matrix = sp.csr_matrix(
+            (self._data, self._indices, indptr), shape=(n_states, n_states), copy=False
+        )
+
+    @property
+    def actions(self) -> np.ndarray:
+        """The policy's actions, shape ``(S,)`` (a copy)."""
+        return self._actions.copy()
+
+    def set_actions(self, actions: np.ndarray, changed: np.ndarray | None = None) -> None:
+        """Switch to ``actions``; ``changed`` lists the states whose action differs, if known."""
+        if changed is None:
+            changed = np.flatnonzero(actions != self._actions)
+        if changed.size:
+            self._actions[changed] = actions[changed]
+            self._write(changed)
+
+    def _write(self, states: np.ndarray) -> None:
+        """Copy the chosen rows of ``states`` (sorted) into their slots, padding with zeros."""
+        rows = states * self._n_actions + self._actions[states]
+        scale = self._scale
+        if self._rows_fill_slots and states.size == self._slot_widths.size:
+            chosen = self._stacked[rows]  # scipy's compiled row gather: the same layout
+            np.copyto(self._indices, chosen.indices)
+            np.multiply(chosen.data, scale, out=self._data)
+            return
+        widths = self._slot_widths[states]
+        ends = np.cumsum(widths)
+        # Entry j of the k-th slot: slot position slot_start + j, row position row_start + j.
+        within_shift = np.repeat(ends - widths, widths)
+        entry = np.arange(int(ends[-1]) if ends.size else 0)
+        destination = entry + np.repeat(self._slot_starts[states], widths) - within_shift
+        source = entry + np.repeat(self._row_starts[rows], widths) - within_shift
+        if self._rows_fill_slots:
+            self._indices[destination] = self._stacked.indices[source]
+            self._data[destination] = scale * self._stacked.data[source]
+            return
+        padding = entry - within_shift >= np.repeat(self._row_lengths[rows], widths)
+        source[padding] = 0
+        self._indices[destination] = np.where(
+            padding, np.repeat(states, widths), self._stacked.indices[source]
+        )
+        self._data[destination] = np.where(padding, 0.0, scale * self._stacked.data[source])
 
 
 # ---------------------------------------------------------------------- conversion

@@ -144,40 +144,86 @@ def test_iterative_and_direct_evaluation_agree() -> None:
     assert np.abs(direct - iterative).max() <= 1e-11
 
 
-def _reference_value_iteration(
-    mdp: ap.TabularMDP, rewards: np.ndarray, tie: float, sweeps: int
+def _tie_broken(q: np.ndarray, current: np.ndarray | None, tie: float) -> np.ndarray:
+    """The documented tie rule, written plainly: per state, keep ``current`` if its Q-value is
+    within ``tie`` of the best, else take the lowest-index action within ``tie``."""
+    best = q.max(axis=1)
+    actions = np.empty(q.shape[0], dtype=np.int64)
+    for state in range(q.shape[0]):
+        within = np.flatnonzero(q[state] >= best[state] - tie)
+        keep = current is not None and current[state] in within
+        actions[state] = current[state] if keep and current is not None else within[0]
+    return actions
+
+
+def _reference_planner(
+    mdp: ap.TabularMDP,
+    rewards: np.ndarray,
+    tie: float,
+    steps: int,
+    sweeps: int,
+    initial: np.ndarray | None = None,
 ) -> list[np.ndarray]:
-    """The documented tie rule, written plainly: every greedy step's actions for ``sweeps``
-    value-iteration backups (keep the current action within ``tie`` of the best, else the
-    lowest-index action within ``tie``)."""
-    values = np.zeros(mdp.n_states)
-    current: np.ndarray | None = None
+    """Plain value iteration (``sweeps=0``) or modified policy iteration: the policy the
+    planner returns after each of ``steps`` iterations. Value iteration's is the tie-broken
+    greedy policy of that iteration's Q against ``initial`` (no history); modified policy
+    iteration's greedy step at each iteration is tie-broken against the previous one's."""
+    n_states, n_actions = mdp.n_states, mdp.n_actions
+    values = np.zeros(n_states)
+    current = initial
     history = []
-    for _ in range(sweeps):
-        q = rewards[:, None] + mdp.gamma * (mdp.transitions @ values).reshape(
-            mdp.n_states, mdp.n_actions
-        )
-        best = q.max(axis=1)
-        actions = np.empty(mdp.n_states, dtype=np.int64)
-        for state in range(mdp.n_states):
-            within = np.flatnonzero(q[state] >= best[state] - tie)
-            keep = current is not None and current[state] in within
-            actions[state] = current[state] if keep and current is not None else within[0]
+    for _ in range(steps):
+        q = rewards[:, None] + mdp.gamma * (mdp.transitions @ values).reshape(n_states, n_actions)
+        actions = _tie_broken(q, initial if sweeps == 0 else current, tie)
         history.append(actions)
-        current, values = actions, best
+        values = q.max(axis=1)
+        if sweeps:
+            current = actions
+            matrix = mdp.transitions_for_actions(actions)
+            for _ in range(sweeps):
+                values = rewards + mdp.gamma * (matrix @ values)
     return history
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_greedy_steps_follow_the_documented_tie_rule(seed: int) -> None:
-    # Rewards on a coarse grid of values make exact and near ties common; every greedy step
-    # of the planner (seen through max_iterations) must match the plain implementation.
+@pytest.mark.parametrize("sweeps", [0, 2])
+@pytest.mark.parametrize("warm", [False, True])
+def test_greedy_steps_follow_the_documented_tie_rule(seed: int, sweeps: int, warm: bool) -> None:
+    # Rewards on a coarse grid of values make exact and near ties common; the policy after
+    # every iteration (seen through max_iterations) must match the plain implementation.
     mdp = ap.random_mdp(30, 4, 3, branching=2, gamma=0.9, seed=seed)
-    rewards = np.random.default_rng(seed).integers(0, 3, 30).astype(np.float64)
-    tie = 1e-3
-    reference = _reference_value_iteration(mdp, rewards, tie, 12)
-    for sweeps, expected in enumerate(reference, start=1):
-        result = ap.value_iteration(
-            mdp, ap.StateRewards(rewards), max_iterations=sweeps, tol=1e-14, tie_tolerance=tie
-        )
+    rng = np.random.default_rng(seed)
+    rewards = rng.integers(0, 3, 30).astype(np.float64)
+    initial = rng.integers(0, 4, 30) if warm else None
+    tie = 0.05  # wide enough that value iteration's final rule and a per-step one differ here
+    reference = _reference_planner(mdp, rewards, tie, 12, sweeps, initial)
+    start = None if initial is None else ap.TabularPolicy.deterministic(initial, 4)
+    for steps, expected in enumerate(reference, start=1):
+        # initial_values=0 keeps the warm start's V_0 at zero, as in the reference.
+        options = dict(max_iterations=steps, tol=1e-14, tie_tolerance=tie, initial_policy=start)
+        if sweeps:
+            result = ap.policy_iteration(
+                mdp, ap.StateRewards(rewards), evaluation_sweeps=sweeps,
+                initial_values=np.zeros(30), **options,
+            )  # fmt: skip
+        else:
+            result = ap.value_iteration(
+                mdp, ap.StateRewards(rewards), initial_values=np.zeros(30), **options
+            )
         np.testing.assert_array_equal(result.policy.deterministic_actions, expected)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_bound_of_every_value_iteration_holds_for_its_greedy_policy(seed: int) -> None:
+    # Stopped after k backups (converged or not), the returned greedy policy is within the
+    # reported bound of V* in every state, and the values bracket V* as MacQueen says.
+    mdp = ap.random_mdp(5, 3, 3, branching=2, gamma=0.9, seed=seed)
+    rewards = np.random.default_rng(seed).random(5)
+    optimum, _ = brute_force_optimum(mdp, rewards)
+    for steps in (1, 2, 5, 20, 200):
+        result = ap.value_iteration(mdp, ap.StateRewards(rewards), max_iterations=steps)
+        achieved = brute_force_policy_values(mdp, result.policy.probabilities, rewards)
+        assert (optimum - achieved).max() <= result.suboptimality_bound + 1e-12
+        if result.converged:  # centred values: within half the bound of V*
+            assert np.abs(result.values - optimum).max() <= result.suboptimality_bound / 2 + 1e-12
+        np.testing.assert_allclose(result.policy.deterministic_actions, result.q_values.argmax(1))

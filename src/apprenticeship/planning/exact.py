@@ -25,12 +25,21 @@ Howard's policy iteration stops when the greedy policy no longer changes, which 
 The default ``tol`` is ``1e-6 * max|R| / (1 - gamma)``: one part per million of the largest value
 any policy can have.
 
-**Ties.** The greedy step keeps the current action of a state whenever its Q-value is within
-``tie_tolerance`` of the best; otherwise it takes the lowest-index action within ``tie_tolerance``
-of the best. An action therefore changes only when the change improves its Q-value by more than
-the tolerance, so policy iteration cannot cycle between tied actions (the failure of
-pymdptoolbox's policy iteration on symmetric grids). The default tolerance is
-``1e-12 * max|R| / (1 - gamma)`` plus the evaluation error, negligible against ``tol``.
+**Ties.** Each greedy step of (modified) policy iteration keeps the current action of a state
+(the previous step's, or ``initial_policy``'s) whenever its Q-value is within ``tie_tolerance``
+of the best; otherwise it takes the lowest-index action within ``tie_tolerance`` of the best. An
+action therefore changes only when the change improves its Q-value by more than the tolerance,
+so policy iteration cannot cycle between tied actions (the failure of pymdptoolbox's policy
+iteration on symmetric grids). Value iteration needs greedy actions only once: its policy is the
+greedy policy of its last Q by the same rule, with ``initial_policy``'s actions (if given) as the
+current ones. The default tolerance is ``1e-12 * max|R| / (1 - gamma)`` plus the evaluation
+error, negligible against ``tol``.
+
+**Cost per iteration.** A backup is one pass of the sparse kernel into a ``Q`` buffer that starts
+as the reward (``Q = R + P (gamma V)``), the row maximum, and ``T V - V`` for the span; value
+iteration adds nothing else. Modified policy iteration's sweeps ``V <- R_pi + gamma P_pi V`` are
+one kernel pass each over ``gamma P_pi`` (:class:`apprenticeship.transitions.ScaledPolicyMatrix`,
+rewritten only where the greedy step changed an action).
 
 **Warm starts.** When the reward changes a little, as between apprenticeship iterations, pass
 the previous solution's ``policy`` as ``initial_policy``: it is evaluated exactly under the *new*
@@ -49,7 +58,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from apprenticeship._linear import SolveMethod, solve_discounted
+from apprenticeship._linear import SolveMethod, add_product, solve_discounted
 from apprenticeship._validation import as_float_vector, check_positive_int, check_real
 from apprenticeship.mdp import RewardLike, TabularMDP
 from apprenticeship.planning.tolerance import (
@@ -61,6 +70,7 @@ from apprenticeship.planning.tolerance import (
 )
 from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
 from apprenticeship.rewards import explicit_reward
+from apprenticeship.transitions import ScaledPolicyMatrix
 
 #: Progress callback: ``callback(iteration, suboptimality_bound)`` after every greedy step.
 PlanningCallback = Callable[[int, float], None]
@@ -250,48 +260,69 @@ def policy_values(
     return solve_discounted(matrix, policy_reward, mdp.gamma, tol=tol, method=method).x
 
 
-def _row_max(q_values: np.ndarray) -> np.ndarray:
-    """``q_values.max(axis=1)`` for an ``(S, A)`` array, column by column.
+def _row_max(q_values: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``q_values.max(axis=1)`` for an ``(S, A)`` array into ``out``, column by column.
 
     NumPy's reduction along a short inner axis is ~25x slower than ``A - 1`` element-wise
     maxima of the columns; this is the hot spot of every Bellman backup.
     """
-    best = q_values[:, 0].copy()
+    np.copyto(out, q_values[:, 0])
     for action in range(1, q_values.shape[1]):
-        np.maximum(best, q_values[:, action], out=best)
-    return best
+        np.maximum(out, q_values[:, action], out=out)
+    return out
 
 
-def _greedy(
-    q_values: np.ndarray, best: np.ndarray, current: np.ndarray | None, tie_tolerance: float
-) -> tuple[np.ndarray, bool]:
-    """Tie-broken greedy actions: keep ``current`` within the tolerance, else lowest index.
+class _Greedy:
+    """Tie-broken greedy steps: keep the current action within the tolerance, else lowest index.
 
-    Returns the actions and whether any differs from ``current`` (True without ``current``).
     The lowest-index search runs only on the states whose current action fell out of the
-    tolerance, usually few once the values settle.
+    tolerance, usually few once the values settle. Index buffers are allocated once per run.
     """
-    threshold = best - tie_tolerance
-    n_states, n_actions = q_values.shape
-    if current is None:
-        return _lowest_within(q_values, threshold), True
-    flat = np.arange(n_states, dtype=np.int64) * n_actions + current
-    moved = np.flatnonzero(q_values.ravel().take(flat) < threshold)
-    if moved.size == 0:
-        return current, False
-    actions = current.copy()
-    actions[moved] = _lowest_within(q_values[moved], threshold[moved])
-    return actions, True
+
+    def __init__(self, n_states: int, n_actions: int, tie_tolerance: float) -> None:
+        self.tie_tolerance = tie_tolerance
+        self._first_entries = np.arange(n_states, dtype=np.int64) * n_actions
+        self._entries = np.empty(n_states, dtype=np.int64)
+        self._current_q = np.empty(n_states)
+        self._threshold = np.empty(n_states)
+
+    def step(
+        self, q_values: np.ndarray, best: np.ndarray, current: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The greedy actions and the states whose action differs from ``current`` (None
+        without ``current``: every state is new). ``current`` itself is returned unchanged
+        when no state moves."""
+        threshold = np.subtract(best, self.tie_tolerance, out=self._threshold)
+        if current is None:
+            return _lowest_within(q_values, threshold), None
+        np.add(self._first_entries, current, out=self._entries)
+        q_values.ravel().take(self._entries, out=self._current_q)
+        moved = np.flatnonzero(self._current_q < threshold)
+        if moved.size == 0:
+            return current, moved
+        actions = current.copy()
+        actions[moved] = _lowest_within(q_values[moved], threshold[moved])
+        return actions, moved
 
 
-def _sweep(
-    matrix: sp.csr_matrix, values: np.ndarray, policy_reward: np.ndarray, gamma: float
+def _backup(
+    transitions: sp.csr_matrix,
+    values: np.ndarray,
+    flat_rewards: np.ndarray,
+    gamma: float,
+    scaled_values: np.ndarray,
+    q_values: np.ndarray,
 ) -> np.ndarray:
-    """``R_pi + gamma P_pi V`` in the mat-vec's buffer (the bits of the plain expression)."""
-    updated = matrix @ values
-    updated *= gamma
-    updated += policy_reward
-    return updated
+    """``Q = R + P (gamma V)`` into ``q_values`` (``(S, A)``): one kernel pass from ``R``.
+
+    ``flat_rewards`` is ``R(s, a)`` in the state-major order of ``Q``'s entries (a contiguous
+    copy: broadcasting an ``(S,)`` reward into ``Q`` costs several times more than the copy).
+    """
+    np.multiply(values, gamma, out=scaled_values)
+    flat_q = q_values.reshape(-1)
+    np.copyto(flat_q, flat_rewards)
+    add_product(transitions, scaled_values, flat_q)
+    return q_values
 
 
 def _lowest_within(q_values: np.ndarray, threshold: np.ndarray) -> np.ndarray:
@@ -389,62 +420,85 @@ def _plan(
     values, current, values_are_exact = _start(
         mdp, settings, options.initial_values, options.initial_policy
     )
+    values = np.array(values, dtype=np.float64)  # the loop's own buffer
     callback = options.callback
     rewards = settings.rewards
-    # (S,) rewards broadcast over the actions.
-    reward_columns = rewards[:, None] if rewards.ndim == 1 else rewards
     n_states, n_actions, gamma = mdp.n_states, mdp.n_actions, mdp.gamma
+    # R(s, a) flat, in the order of Q's entries ((S,) rewards repeated over the actions).
+    if rewards.ndim == 1:
+        flat_rewards = np.repeat(rewards, n_actions)
+    else:
+        flat_rewards = np.ascontiguousarray(rewards).reshape(-1)
     transitions = mdp.transitions
-    matrix: sp.csr_matrix | None = None
-    # R_pi of the policy `matrix` belongs to (set with it when rewards depend on the action).
-    policy_reward = rewards
+    greedy = _Greedy(n_states, n_actions, settings.tie_tolerance)
+    # Work buffers, reused by every iteration: gamma V, Q, the backed-up values, T V - V.
+    scaled_values = np.empty(n_states)
+    q_values = np.empty((n_states, n_actions))
+    backed_up = np.empty(n_states)
+    change = np.empty(n_states)
+    # gamma P_pi of the current policy, rewritten where actions change (modified PI), and R_pi.
+    swept: ScaledPolicyMatrix | None = None
+    policy_reward = rewards if rewards.ndim == 1 else np.empty(n_states)
+    policy_reward_written = False  # whether policy_reward holds R_pi of the current actions
+    all_states = np.arange(n_states)
     evaluation_count = 0
     converged = False
     residual = bound = np.inf
-    q_values = np.empty((n_states, n_actions))
-    actions = np.zeros(n_states, dtype=np.int64)
+    actions = np.zeros(n_states, dtype=np.int64) if current is None else current
     iteration = 0
     for iteration in range(1, settings.max_iterations + 1):
-        # Q = R + gamma P V, computed in the mat-vec's own buffer (same bits as R + gamma (P V)).
-        q_values = transitions @ values
-        q_values *= gamma
-        q_values = q_values.reshape(n_states, n_actions)
-        q_values += reward_columns
-        backed_up = _row_max(q_values)
-        actions, changed = _greedy(q_values, backed_up, current, settings.tie_tolerance)
-        change = backed_up - values
-        bounds = MacQueenBounds.of(change, gamma)
+        _backup(transitions, values, flat_rewards, gamma, scaled_values, q_values)
+        _row_max(q_values, backed_up)
+        bounds = MacQueenBounds.of(np.subtract(backed_up, values, out=change), gamma)
         residual = max(abs(bounds.high), abs(bounds.low))  # max |T V - V|, no extra pass
         bound = bounds.greedy_loss_bound
         if callback is not None:
             callback(iteration, bound)
+        if sweeps == 0:
+            # Value iteration needs greedy actions only once, from the final Q.
+            if bounds.greedy_within(settings.tol):
+                converged = True
+                actions = greedy.step(q_values, backed_up, current)[0]
+                values, q_values = _centred(bounds, backed_up, q_values, gamma)
+                break
+            values, backed_up = backed_up, values
+            continue
+        actions, moved = greedy.step(q_values, backed_up, current)
         if sweeps is None:
-            if values_are_exact and not changed:
+            if values_are_exact and moved is not None and moved.size == 0:
                 converged = True
                 break
         elif bounds.greedy_within(settings.tol):
             converged = True
-            # Centre the values between the MacQueen bounds; Q shifts by gamma times that.
-            shift = bounds.centre_shift
-            values = backed_up + shift
-            q_values = q_values + gamma * shift
+            values, q_values = _centred(bounds, backed_up, q_values, gamma)
             break
-        if sweeps != 0 and (matrix is None or changed):
-            matrix = mdp.transitions_for_actions(actions)
-            if rewards.ndim == 2:
-                policy_reward = rewards[np.arange(n_states), actions]
+        if rewards.ndim == 2:  # R_pi(s) = R(s, pi(s)), rewritten where the action changed
+            states = moved if policy_reward_written and moved is not None else all_states
+            policy_reward[states] = rewards[states, actions[states]]
+            policy_reward_written = True
         current = actions
         if sweeps is None:
+            matrix = mdp.transitions_for_actions(actions)
             values = solve_discounted(
                 matrix, policy_reward, gamma, tol=settings.evaluation_tol, x0=values
             ).x
             values_are_exact = True
             evaluation_count += 1
             continue
-        values = backed_up
+        if swept is None:
+            swept = ScaledPolicyMatrix(transitions, n_actions, actions, scale=gamma)
+        else:
+            swept.set_actions(actions, moved)
+        # m sweeps V <- R_pi + gamma P_pi V, from V = T V, alternating two buffers.
+        values, backed_up = backed_up, values
         for _ in range(sweeps):
-            values = _sweep(matrix, values, policy_reward, gamma)
+            np.copyto(backed_up, policy_reward)
+            add_product(swept.matrix, values, backed_up)
+            values, backed_up = backed_up, values
         evaluation_count += sweeps
+    else:
+        if sweeps == 0:  # not converged: the greedy policy of the last backup
+            actions = greedy.step(q_values, values, current)[0]
     return PlanningResult(
         values=values,
         q_values=q_values,
@@ -456,3 +510,12 @@ def _plan(
         method=settings.method,
         evaluation_sweeps=evaluation_count,
     )
+
+
+def _centred(
+    bounds: MacQueenBounds, backed_up: np.ndarray, q_values: np.ndarray, gamma: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``T V`` moved to the middle of the MacQueen bounds, and ``Q`` moved by ``gamma`` times
+    that shift."""
+    shift = bounds.centre_shift
+    return backed_up + shift, q_values + gamma * shift
