@@ -4,6 +4,7 @@ fixed point's contraction-derived iteration cap and non-convergence error."""
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -70,6 +71,37 @@ def test_fixed_point_stops_within_the_contraction_count(gamma: float, transpose:
     first_bound = float(first.sum() if transpose else first.max())
     needed = 1 + math.ceil(math.log(tol / first_bound) / math.log(gamma))
     assert solve.iterations <= needed <= fixed_point_iteration_cap(gamma, first_bound, tol)
+
+
+@pytest.mark.parametrize("gamma", [0.5, 0.9, 0.99])
+def test_scheduled_checks_stop_an_occupancy_solve_at_its_first_iteration_within_tol(
+    gamma: float,
+) -> None:
+    # For a distribution D the l1 norm of x_n - x_{n-1} = (gamma M^T)^n D is exactly gamma^n:
+    # the bound falls at the contraction's rate, so checking it only at scheduled iterations
+    # must still stop at the first iteration whose bound is below tol.
+    matrix = _random_stochastic(50, seed=9)
+    initial = np.random.default_rng(10).dirichlet(np.ones(50))
+    tol = 1e-9
+    solve = solve_discounted(matrix, initial, gamma, transpose=True, tol=tol, method="iterative")
+    first = next(n for n in range(1, 10**5) if gamma / (1 - gamma) * gamma**n <= tol)
+    assert first <= solve.iterations <= first + 1  # +1: round-off at the boundary
+    assert solve.error_bound <= tol
+    exact = np.linalg.solve(np.eye(50) - gamma * matrix.toarray().T, initial)
+    assert np.abs(solve.x - exact).sum() <= tol
+
+
+def test_pardiso_is_pointed_at_the_mkl_runtime_library(monkeypatch: pytest.MonkeyPatch) -> None:
+    # pypardiso finds MKL by a recursive glob over the environment (seconds) unless told where
+    # it is; the mkl wheel's file list names the library.
+    pytest.importorskip("pypardiso")
+    monkeypatch.delenv("PYPARDISO_MKL_RT", raising=False)
+    library = _linear._mkl_runtime_library()
+    if library is None:
+        pytest.skip("MKL is not installed as the mkl wheel here")
+    assert "mkl_rt" in library and os.path.isfile(library)
+    _linear._import_pypardiso()
+    assert os.environ["PYPARDISO_MKL_RT"] == library
 
 
 @pytest.mark.parametrize("ordering_threshold", [0, 10**9])  # MMD_AT_PLUS_A, COLAMD

@@ -8,8 +8,9 @@ Solvers (``method``), and what ``"auto"`` picks by the state count ``S`` (timing
 
 * ``"direct"``: SuperLU (``scipy.sparse.linalg.splu``), exact to round-off. Up to
   :data:`COLAMD_MAX_STATES` states with the COLAMD column ordering (the results of earlier
-  releases, bit for bit), above with the minimum-degree ordering of ``A^T + A``
-  (``MMD_AT_PLUS_A``), which halves the fill of the gridworld systems and is 1.3-2x faster.
+  releases, bit for bit, on small models), above with the minimum-degree ordering of
+  ``A^T + A`` (``MMD_AT_PLUS_A``), which halves the fill of the gridworld systems and is
+  1.1-2x faster from 32 x 32 cells up.
   ``"auto"`` uses it up to :data:`DIRECT_SOLVER_MAX_STATES` states (a 512 x 512 gridworld
   factorises in ~0.6 GB).
 * ``"pardiso"``: Intel MKL PARDISO through ``pypardiso`` (the optional extra
@@ -25,7 +26,9 @@ Solvers (``method``), and what ``"auto"`` picks by the state count ``S`` (timing
   it must reach ``tol`` within ``1 + log(tol / b_1) / log(gamma)`` iterations
   (:func:`fixed_point_iteration_cap`). Only round-off can keep it above ``tol`` (a ``tol``
   below the precision of doubles), and then :class:`SolverConvergenceError` is raised rather
-  than returning a result that misses the requested tolerance.
+  than returning a result that misses the requested tolerance. Each iteration is one pass of
+  the sparse kernel (:func:`add_product`); the bound is checked on a schedule that the same
+  contraction fixes (see :func:`_fixed_point`), not at every iteration.
 """
 
 from __future__ import annotations
