@@ -26,6 +26,8 @@ Cases (``--size`` is the grid side):
 * ``maxent_full``: the same fit run to ``maxent_irl``'s own stopping rule (up to 500
   iterations), with its evaluations, outcome and final gradient norm;
 * ``lpal``: LPAL (``ap.lpal``) against the exact ``mu_E`` of a sparse random reward.
+* ``lpal_clarabel``: the same with ``CLARABEL_MIN_PAIRS = 0`` in the new checkout (``"auto"``
+  takes Clarabel, the ``lp`` extra, at every size; a no-op in the landed one).
 
 The machine may be shared: compare only numbers from one run, and read the medians.
 """
@@ -103,7 +105,8 @@ CASES: dict[str, str] = {
         result = ap.lpal(mdp, mu_expert)
         seconds = time.perf_counter() - start
         mu = ap.feature_expectations(mdp, result.policy)
-        extra = {"margin": float(result.margin), "min_gap": float((mu - mu_expert).min())}
+        extra = {"margin": float(result.margin), "min_gap": float((mu - mu_expert).min()),
+                 "method": result.method, "flow_residual": float(result.flow_residual)}
     """,
 }
 
@@ -127,6 +130,12 @@ CASES["maxent_full"] = (
 )
 CASES["plan_mu_no_extra"] = _variant("plan_mu", "_linear.pardiso_available = lambda: False")
 CASES["projection_mmd"] = _variant("projection", "_linear.COLAMD_MAX_STATES = 0")
+# LPAL's "auto" on Clarabel at every size (the lp extra; a no-op on the landed code, which runs
+# highs-ipm): at 64 x 64 and above plain ``lpal`` already does.
+CASES["lpal_clarabel"] = _variant(
+    "lpal",
+    "from apprenticeship.algorithms import linear_program; linear_program.CLARABEL_MIN_PAIRS = 0",
+)
 
 PRELUDE = """
 import json, resource, sys, time

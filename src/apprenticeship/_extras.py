@@ -29,6 +29,7 @@ EXTRAS = {
     "starlette": "playground",
     "uvicorn": "playground",
     "highway_env": "highway",
+    "clarabel": "lp",
 }
 
 

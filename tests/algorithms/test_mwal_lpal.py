@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -192,7 +193,8 @@ def test_lpal_value_is_the_game_value(seed: int) -> None:
     assert float((exact - mu_expert).min()) == pytest.approx(result.margin, abs=1e-7)
 
 
-def test_lpal_optimum_can_need_a_stochastic_policy() -> None:
+@pytest.mark.parametrize("method", ["auto", "clarabel"])
+def test_lpal_optimum_can_need_a_stochastic_policy(method: str) -> None:
     """From the start state, action 0 leads to an absorbing state paying feature 0 and action 1
     to one paying feature 1: every deterministic policy earns one feature only (min gap 0), the
     50/50 policy earns both (min gap gamma / (2 (1 - gamma)) = 0.5); the vertices miss it."""
@@ -205,17 +207,21 @@ def test_lpal_optimum_can_need_a_stochastic_policy() -> None:
     mu_expert = np.zeros(2)
     mus = deterministic_mus(mdp)
     assert float(mus.min(axis=1).max()) == pytest.approx(0.0, abs=1e-12)
-    result = lpal(mdp, mu_expert)
+    if method == "clarabel":
+        pytest.importorskip("clarabel")
+    result = lpal(mdp, mu_expert, method=method)  # type: ignore[arg-type]
     assert result.margin == pytest.approx(0.5, abs=1e-9)
     np.testing.assert_allclose(result.policy.probabilities[0], [0.5, 0.5], atol=1e-9)
     assert result.margin == pytest.approx(dense_lpal_value(mdp, mu_expert), abs=1e-9)
     assert result.margin == pytest.approx(game_value_over_mixtures(mus, mu_expert), abs=1e-9)
 
 
-@pytest.mark.parametrize("method", ["highs-ipm", "highs-ds", "highs"])
+@pytest.mark.parametrize("method", ["highs-ipm", "highs-ds", "highs", "clarabel"])
 def test_lpal_mu_matches_the_engine_and_methods_agree(grid16, method: str) -> None:  # type: ignore[no-untyped-def]
     mdp, true_weights, _, mu_expert = grid16
-    result = lpal(mdp, mu_expert, method=method)
+    if method == "clarabel":
+        pytest.importorskip("clarabel")
+    result = lpal(mdp, mu_expert, method=method)  # type: ignore[arg-type]
     assert result.method == method
     exact = result.exact_feature_expectations(mdp)
     np.testing.assert_allclose(exact, result.feature_expectations, atol=1e-6)
@@ -267,6 +273,70 @@ def test_lpal_errors(tiny, grid16) -> None:  # type: ignore[no-untyped-def]
         lpal(mdp, [np.nan, 0.0, 0.0])
     with pytest.raises(RuntimeError, match=r"did not solve .* status 1"):
         lpal(grid16[0], grid16[3], time_limit=1e-9)
+
+
+# ---------------------------------------------------------------------------- LPAL: Clarabel
+
+
+def check_clarabel(mdp: ap.TabularMDP, mu_expert: np.ndarray) -> None:
+    """Clarabel's full LP against HiGHS's (dual simplex): the same B, a feasible occupancy, and a
+    stationary policy whose exact mu (dense solve) has min gap B."""
+    pytest.importorskip("clarabel")
+    full = lpal(mdp, mu_expert, method="highs-ds")
+    result = lpal(mdp, mu_expert, method="clarabel")
+    assert result.method == "clarabel" and result.status == 0
+    assert result.margin == pytest.approx(full.margin, abs=1e-7)
+    assert result.flow_residual <= 1e-8
+    assert result.occupancy.sum() == pytest.approx(1.0 / (1.0 - mdp.gamma), abs=1e-7)
+    exact = (
+        dense_state_action_mu(mdp, result.policy.probabilities)
+        if mdp.state_action_features
+        else brute_force_feature_expectations(mdp, result.policy.probabilities)
+    )
+    np.testing.assert_allclose(exact, result.feature_expectations, atol=1e-7)
+    assert float((exact - mu_expert).min()) == pytest.approx(full.margin, abs=1e-7)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_clarabel_equals_the_full_lp_on_random_mdps(seed: int) -> None:
+    mdp = ap.random_mdp(30, 3, 5, branching=3, gamma=0.9, seed=seed)
+    check_clarabel(mdp, expert_mu(mdp, seed, noise=0.3))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_clarabel_with_state_action_features(seed: int) -> None:
+    mdp = state_action_world(seed)
+    assert mdp.state_action_features
+    check_clarabel(mdp, expert_mu(mdp, seed, noise=0.2))
+
+
+def test_clarabel_on_a_gridworld_matches_highs(grid16) -> None:  # type: ignore[no-untyped-def]
+    mdp, _, _, mu_expert = grid16
+    check_clarabel(mdp, mu_expert)
+    uniform = ap.TabularPolicy.uniform(mdp.n_states, mdp.n_actions)
+    check_clarabel(mdp, ap.feature_expectations(mdp, uniform) + 0.1)  # v* < 0
+
+
+def test_clarabel_missing_extra_and_auto_fallback(grid16, monkeypatch: pytest.MonkeyPatch) -> None:  # type: ignore[no-untyped-def]
+    from apprenticeship._extras import MissingExtraError
+    from apprenticeship.algorithms import linear_program
+
+    mdp, mu_expert = grid16[0], grid16[3]
+    monkeypatch.setattr(linear_program, "CLARABEL_MIN_PAIRS", 100)
+    if linear_program.extra_available("clarabel"):
+        assert lpal(mdp, mu_expert).method == "clarabel"  # above the threshold
+    monkeypatch.setitem(sys.modules, "clarabel", None)  # as if not installed
+    with pytest.raises(MissingExtraError, match=r"pip install 'apprenticeship\[lp\]'"):
+        lpal(mdp, mu_expert, method="clarabel")
+    assert lpal(mdp, mu_expert).method == "highs-ipm"  # without the extra, the old rule
+    monkeypatch.setattr(linear_program, "FULL_LP_MAX_PAIRS", 100)
+    assert lpal(mdp, mu_expert, gap_tol=1e-2).method == "column_generation"
+
+
+def test_clarabel_failure_raises(grid16) -> None:  # type: ignore[no-untyped-def]
+    pytest.importorskip("clarabel")
+    with pytest.raises(RuntimeError, match="Clarabel did not solve the LPAL program"):
+        lpal(grid16[0], grid16[3], method="clarabel", time_limit=1e-9)
 
 
 # ---------------------------------------------------------------------------- LPAL: columns

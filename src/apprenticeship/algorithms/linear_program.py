@@ -26,6 +26,13 @@ Two ways to solve it (``method=``):
   (``"highs-ipm"``, which ends with a crossover to a vertex), ``"highs-ds"`` (dual simplex) or
   ``"highs"`` (HiGHS chooses). Exact to the LP tolerance; its time grows about as ``S^2.3``
   (``docs/performance.md``).
+* **The full LP with Clarabel** (``"clarabel"``, the ``lp`` extra: ``pip install
+  'apprenticeship[lp]'``): an interior-point method with a sparse direct LDL factorisation, on
+  the conic form of the same LP (flow rows in the zero cone, feature rows and ``x >= 0`` in the
+  non-negative cone), to feasibility and gap tolerance ``tol``. No crossover: the result is a
+  point of the optimal face (an equally optimal, possibly more stochastic policy). Equal to
+  HiGHS's ``B`` to about ``1e-10`` on small problems and 10 to 20 times faster from 64 x 64
+  gridworlds up (``docs/performance.md``).
 * **Column generation** (``"column_generation"``, Dantzig-Wolfe decomposition of the same LP).
   The flow polytope's vertices are the occupancies ``x_j`` of deterministic stationary policies,
   so ``v* = max_lambda min_i (sum_j lambda_j mu_j - mu_E)_i`` over mixture weights ``lambda`` on
@@ -42,8 +49,10 @@ Two ways to solve it (``method=``):
   solve, so its time grows like planning's, not like the LP's; the bound converges quickly to
   a few parts in 10^4 of ``1 / (1 - gamma)`` and then slowly (the tail of Dantzig-Wolfe).
 
-``"auto"`` (the default) takes ``"highs-ipm"`` up to :data:`FULL_LP_MAX_PAIRS` state-action
-pairs and column generation above.
+``"auto"`` (the default) takes ``"clarabel"`` above :data:`CLARABEL_MIN_PAIRS` state-action
+pairs when the ``lp`` extra is installed; otherwise (and always at and below that size, so that
+small results do not depend on the extra) ``"highs-ipm"`` up to :data:`FULL_LP_MAX_PAIRS` pairs
+and column generation above.
 """
 
 from __future__ import annotations
@@ -59,6 +68,7 @@ import numpy.typing as npt
 import scipy.sparse as sp
 from scipy.optimize import OptimizeWarning, linprog
 
+from apprenticeship._extras import extra_available, require_extra
 from apprenticeship._validation import as_float_vector, check_gamma, check_positive_int
 from apprenticeship.feature_expectations import (
     DEFAULT_TOLERANCE,
@@ -69,11 +79,17 @@ from apprenticeship.mdp import FeatureWeights, TabularMDP
 from apprenticeship.planning import policy_iteration
 from apprenticeship.policies import TabularPolicy
 
-#: The methods :func:`lpal` accepts: ``"auto"``, the full LP with HiGHS, or column generation.
-LPMethod = Literal["auto", "highs-ipm", "highs-ds", "highs", "column_generation"]
+#: The methods :func:`lpal` accepts: ``"auto"``, the full LP with HiGHS or Clarabel, or column
+#: generation.
+LPMethod = Literal["auto", "highs-ipm", "highs-ds", "highs", "clarabel", "column_generation"]
 
 #: The full-LP methods (HiGHS through :func:`scipy.optimize.linprog`).
 FULL_LP_METHODS = ("highs-ipm", "highs-ds", "highs")
+
+#: ``"auto"`` solves the full LP with Clarabel (the ``lp`` extra, when installed) above this many
+#: state-action pairs ``S A`` and with ``"highs-ipm"`` at and below (measured:
+#: ``docs/performance.md``), so results on small problems do not depend on the extra.
+CLARABEL_MIN_PAIRS = 10_000
 
 #: ``"auto"`` solves the full LP up to this many state-action pairs ``S A`` and uses column
 #: generation above (measured: ``docs/performance.md``).
@@ -103,13 +119,14 @@ class LPALResult:
         mu_expert: the ``mu_E`` matched.
         gamma: the MDP's discount.
         method: the method used (``"auto"`` resolved).
-        status: ``scipy.optimize.linprog``'s status for the full LP (0: optimal); for column
+        status: 0 for the full LP (optimal; HiGHS's or Clarabel's other outcomes raise); for column
             generation 0 when the certified gap reached ``gap_tol``, 1 when ``max_columns`` or
             ``time_limit`` stopped it first (the result is then the best mixture found).
         message: the solver's message.
         solver_iterations: interior-point or simplex iterations; pricing steps (columns
             generated) for column generation.
-        solve_seconds: time inside ``linprog``; the whole loop for column generation.
+        solve_seconds: time inside ``linprog`` or Clarabel (its set-up included); the whole loop
+            for column generation.
         build_seconds: time building the sparse constraint matrices.
         flow_residual: ``max_s |sum_a x(s, a) - gamma (P^T x)(s) - D(s)|`` of the returned ``x``.
         upper_bound: column generation's certified upper bound on ``v*`` (``margin <= v* <=
@@ -244,17 +261,21 @@ def lpal(
     Args:
         mdp: a :class:`~apprenticeship.TabularMDP` (features in ``[0, 1]``).
         mu_expert: ``mu_E``, length ``k``, in the units of ``mu`` (same ``gamma``).
-        method: ``"auto"`` (default: ``"highs-ipm"`` up to :data:`FULL_LP_MAX_PAIRS`
-            state-action pairs, else ``"column_generation"``), ``"highs-ipm"`` (interior
-            point), ``"highs-ds"`` (dual simplex), ``"highs"`` (HiGHS chooses) or
+        method: ``"auto"`` (default: ``"clarabel"`` above :data:`CLARABEL_MIN_PAIRS`
+            state-action pairs when the ``lp`` extra is installed; otherwise ``"highs-ipm"`` up
+            to :data:`FULL_LP_MAX_PAIRS` pairs and ``"column_generation"`` above),
+            ``"highs-ipm"`` (interior point), ``"highs-ds"`` (dual simplex), ``"highs"``
+            (HiGHS chooses), ``"clarabel"`` (Clarabel's interior point, the ``lp`` extra) or
             ``"column_generation"`` (Dantzig-Wolfe, see the module docstring).
         tol: HiGHS's primal and dual feasibility tolerance (and the interior-point optimality
-            tolerance), in ``(0, 1e-3]``; for column generation, that of its master LP.
+            tolerance), in ``(0, 1e-3]``; Clarabel's feasibility and (absolute and relative)
+            gap tolerance; for column generation, that of its master LP.
         crossover: for ``"highs-ipm"``, push the interior solution to a vertex (HiGHS's
             default: at most ``S + k`` non-zero ``x(s, a)``, so the policy randomises in at
             most about ``k`` states). ``False`` returns a point inside the optimal face (a
             stochastic policy, equally optimal), sometimes faster (``benchmarks/bench_lpal.py``).
-        time_limit: seconds HiGHS (or the column-generation loop) may spend; ``None`` for no
+            Clarabel has no crossover (its result is always such an interior point).
+        time_limit: seconds HiGHS, Clarabel or the column-generation loop may spend; ``None`` for no
             limit.
         gap_tol: column generation stops once ``upper_bound - margin <= gap_tol`` (default
             :data:`DEFAULT_RELATIVE_GAP` ``/ (1 - gamma)``); ignored by the full LP.
@@ -264,10 +285,12 @@ def lpal(
         An :class:`LPALResult`.
 
     Raises:
-        RuntimeError: when HiGHS stops without an optimal solution of the full LP (time or
-            iteration limit, numerical trouble), naming its status and message. Column
+        RuntimeError: when HiGHS or Clarabel stops without an optimal solution of the full
+            LP (time or iteration limit, numerical trouble), naming its status. Column
             generation stopped by ``max_columns`` or ``time_limit`` returns its best mixture
             with ``status`` 1 and the certified gap instead.
+        MissingExtraError: ``method="clarabel"`` without the ``lp`` extra (an
+            :class:`ImportError` naming ``pip install 'apprenticeship[lp]'``).
 
     Example:
         >>> import apprenticeship as ap
@@ -283,8 +306,7 @@ def lpal(
     """
     expert = _check_arguments(mdp, mu_expert, method, tol, time_limit)
     if method == "auto":
-        full = mdp.n_states * mdp.n_actions <= FULL_LP_MAX_PAIRS
-        method = "highs-ipm" if full else "column_generation"
+        method = _auto_method(mdp.n_states * mdp.n_actions)
     if method == "column_generation":
         if gap_tol is None:
             gap_tol = DEFAULT_RELATIVE_GAP / (1.0 - mdp.gamma)
@@ -304,7 +326,7 @@ def _full_lp(
     crossover: bool,
     time_limit: float | None,
 ) -> LPALResult:
-    """The whole LP in one HiGHS call."""
+    """The whole LP in one HiGHS or Clarabel call."""
     start = time.perf_counter()
     flow, feature_block = lpal_constraints(mdp)
     n_states, n_actions = mdp.n_states, mdp.n_actions
@@ -315,49 +337,125 @@ def _full_lp(
     inequality = sp.hstack([-feature_block, np.ones((n_features, 1))], format="csc")
     objective = np.zeros(n_pairs + 1)
     objective[-1] = -1.0  # maximise B
-    bounds = np.zeros((n_pairs + 1, 2))
-    bounds[:, 1] = np.inf
-    bounds[-1] = (-np.inf, np.inf)
-    options = _highs_options(method, tol, crossover, time_limit)
+    program = _FullProgram(equality, mdp.initial, inequality, -expert, objective)
     build_seconds = time.perf_counter() - start
     start = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", "Unrecognized options", OptimizeWarning)
-        solution = linprog(
-            objective,
-            A_ub=inequality,
-            b_ub=-expert,
-            A_eq=equality,
-            b_eq=mdp.initial,
-            bounds=bounds,
-            method=method,
-            options=options,
-        )
+    if method == "clarabel":
+        solution = _solve_with_clarabel(program, tol, time_limit)
+    else:
+        solution = _solve_with_highs(program, method, tol, crossover, time_limit)
     solve_seconds = time.perf_counter() - start
-    if solution.status != 0 or solution.x is None:
-        raise RuntimeError(
-            f"HiGHS ({method}) did not solve the LPAL program: status {solution.status}, "
-            f"{solution.message!r}; try method='highs-ds', a looser tol or a larger time_limit"
-        )
-    occupancy = np.maximum(np.asarray(solution.x[:n_pairs], dtype=np.float64), 0.0)
-    margin = float(solution.x[-1])
+    occupancy = np.maximum(solution.z[:n_pairs], 0.0)
     flow_residual = float(np.abs(flow @ occupancy - mdp.initial).max())
     table = occupancy.reshape(n_states, n_actions)
     mu = np.asarray(feature_block @ occupancy, dtype=np.float64).ravel()
     return LPALResult(
         policy=_policy_of(table),
         occupancy=table,
-        margin=margin,
+        margin=float(solution.z[-1]),
         feature_expectations=mu,
         mu_expert=expert,
         gamma=mdp.gamma,
         method=method,
-        status=int(solution.status),
-        message=str(solution.message),
-        solver_iterations=int(getattr(solution, "nit", 0) or 0),
+        status=0,
+        message=solution.message,
+        solver_iterations=solution.iterations,
         solve_seconds=solve_seconds,
         build_seconds=build_seconds,
         flow_residual=flow_residual,
+    )
+
+
+@dataclass(frozen=True)
+class _FullProgram:
+    """The full LP over ``z = [x, B]``: minimise ``objective . z`` subject to
+    ``equality z = equality_rhs``, ``inequality z <= inequality_rhs`` and ``x >= 0``."""
+
+    equality: sp.csc_matrix
+    equality_rhs: np.ndarray
+    inequality: sp.csc_matrix
+    inequality_rhs: np.ndarray
+    objective: np.ndarray
+
+
+@dataclass(frozen=True)
+class _FullSolution:
+    """An optimal ``z = [x, B]`` with the solver's message and iteration count."""
+
+    z: np.ndarray
+    message: str
+    iterations: int
+
+
+def _solve_with_highs(
+    program: _FullProgram, method: str, tol: float, crossover: bool, time_limit: float | None
+) -> _FullSolution:
+    """HiGHS through :func:`scipy.optimize.linprog`; ``RuntimeError`` unless optimal."""
+    bounds = np.zeros((program.objective.shape[0], 2))
+    bounds[:, 1] = np.inf
+    bounds[-1] = (-np.inf, np.inf)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "Unrecognized options", OptimizeWarning)
+        solution = linprog(
+            program.objective,
+            A_ub=program.inequality,
+            b_ub=program.inequality_rhs,
+            A_eq=program.equality,
+            b_eq=program.equality_rhs,
+            bounds=bounds,
+            method=method,
+            options=_highs_options(method, tol, crossover, time_limit),
+        )
+    if solution.status != 0 or solution.x is None:
+        raise RuntimeError(
+            f"HiGHS ({method}) did not solve the LPAL program: status {solution.status}, "
+            f"{solution.message!r}; try method='highs-ds', a looser tol or a larger time_limit"
+        )
+    return _FullSolution(
+        z=np.asarray(solution.x, dtype=np.float64),
+        message=str(solution.message),
+        iterations=int(getattr(solution, "nit", 0) or 0),
+    )
+
+
+def _solve_with_clarabel(
+    program: _FullProgram, tol: float, time_limit: float | None
+) -> _FullSolution:
+    """Clarabel's interior point (sparse LDL) on the conic form ``A z + s = b``: the flow rows in
+    the zero cone, the feature rows and ``-x <= 0`` in the non-negative cone. Its feasibility and
+    gap tolerances are ``tol``. ``RuntimeError`` unless Clarabel reports ``Solved``."""
+    clarabel = require_extra("clarabel", "lpal(method='clarabel')")
+    n_variables = program.objective.shape[0]
+    n_pairs = n_variables - 1
+    sign = sp.hstack([-sp.identity(n_pairs, format="csc"), sp.csc_matrix((n_pairs, 1))])
+    constraints = sp.vstack([program.equality, program.inequality, sign], format="csc")
+    rhs = np.concatenate([program.equality_rhs, program.inequality_rhs, np.zeros(n_pairs)])
+    cones = [
+        clarabel.ZeroConeT(program.equality.shape[0]),
+        clarabel.NonnegativeConeT(program.inequality.shape[0] + n_pairs),
+    ]
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.tol_feas = tol
+    settings.tol_gap_abs = tol
+    settings.tol_gap_rel = tol
+    if time_limit is not None:
+        settings.time_limit = float(time_limit)
+    no_quadratic_term = sp.csc_matrix((n_variables, n_variables))
+    solver = clarabel.DefaultSolver(
+        no_quadratic_term, program.objective, constraints, rhs, cones, settings
+    )
+    solution = solver.solve()
+    status = str(solution.status)
+    if solution.status != clarabel.SolverStatus.Solved:
+        raise RuntimeError(
+            f"Clarabel did not solve the LPAL program: status {status}; try a looser tol, a "
+            f"larger time_limit or method='highs-ipm'"
+        )
+    return _FullSolution(
+        z=np.asarray(solution.x, dtype=np.float64),
+        message=f"Clarabel: {status} after {solution.iterations} iterations",
+        iterations=int(solution.iterations),
     )
 
 
@@ -507,6 +605,15 @@ def _column_generation(
     )
 
 
+def _auto_method(n_pairs: int) -> LPMethod:
+    """``"auto"``'s choice for ``S A`` state-action pairs: ``"clarabel"`` above
+    :data:`CLARABEL_MIN_PAIRS` when the ``lp`` extra is installed; otherwise ``"highs-ipm"`` up
+    to :data:`FULL_LP_MAX_PAIRS` and ``"column_generation"`` above."""
+    if n_pairs > CLARABEL_MIN_PAIRS and extra_available("clarabel"):
+        return "clarabel"
+    return "highs-ipm" if n_pairs <= FULL_LP_MAX_PAIRS else "column_generation"
+
+
 def _check_arguments(
     mdp: TabularMDP,
     mu_expert: npt.ArrayLike,
@@ -522,10 +629,10 @@ def _check_arguments(
         raise ValueError(
             f"mu_expert has {expert.shape[0]} features but the MDP has {mdp.n_features}"
         )
-    if method not in ("auto", *FULL_LP_METHODS, "column_generation"):
+    if method not in ("auto", *FULL_LP_METHODS, "clarabel", "column_generation"):
         raise ValueError(
-            f"method must be 'auto', 'highs-ipm', 'highs-ds', 'highs' or 'column_generation', "
-            f"got {method!r}"
+            f"method must be 'auto', 'highs-ipm', 'highs-ds', 'highs', 'clarabel' or "
+            f"'column_generation', got {method!r}"
         )
     if not math.isfinite(tol) or not 0.0 < tol <= 1e-3:
         raise ValueError(f"tol must lie in (0, 1e-3], got {tol}")
