@@ -20,7 +20,7 @@ occupancy, which it never reaches; uniform here), so the optimum ``B`` is the ga
 The optimum may need a stochastic policy. No inner RL loop runs: one solve replaces MWAL's
 ``T`` best responses.
 
-Two ways to solve it (``method=``):
+Three ways to solve it (``method=``):
 
 * **The full LP** with HiGHS through :func:`scipy.optimize.linprog`: its interior-point method
   (``"highs-ipm"``, which ends with a crossover to a vertex), ``"highs-ds"`` (dual simplex) or
@@ -31,8 +31,9 @@ Two ways to solve it (``method=``):
   the conic form of the same LP (flow rows in the zero cone, feature rows and ``x >= 0`` in the
   non-negative cone), to feasibility and gap tolerance ``tol``. No crossover: the result is a
   point of the optimal face (an equally optimal, possibly more stochastic policy). Equal to
-  HiGHS's ``B`` to about ``1e-10`` on small problems and 10 to 20 times faster from 64 x 64
-  gridworlds up (``docs/performance.md``).
+  HiGHS's ``B`` to about ``1e-10`` on small problems; 10 to 12 times faster than
+  ``"highs-ipm"`` on 64 x 64 and 96 x 96 gridworlds (16 s at 96 x 96), 203 s at 128 x 128
+  (``docs/performance.md``).
 * **Column generation** (``"column_generation"``, Dantzig-Wolfe decomposition of the same LP).
   The flow polytope's vertices are the occupancies ``x_j`` of deterministic stationary policies,
   so ``v* = max_lambda min_i (sum_j lambda_j mu_j - mu_E)_i`` over mixture weights ``lambda`` on
