@@ -276,18 +276,11 @@ def monte_carlo_feature_expectations(
     n_episodes = check_positive_int(n_episodes, "n_episodes")
     demonstrations = rollout(mdp, policy, n_episodes, horizon, rng)
     sums = discounted_feature_sums(demonstrations, mdp, mdp.gamma)
-    spread = sums.std(axis=0, ddof=1) if n_episodes > 1 else np.zeros(sums.shape[1])
     if mdp.state_action_features:
         truncation_bound = mdp.gamma**horizon / (1.0 - mdp.gamma)
     else:
         truncation_bound = truncation_error_bound(mdp.gamma, horizon)
-    return MonteCarloEstimate(
-        mean=sums.mean(axis=0),
-        standard_error=spread / math.sqrt(n_episodes),
-        n_episodes=n_episodes,
-        horizon=horizon,
-        truncation_bound=truncation_bound,
-    )
+    return MonteCarloEstimate.from_episode_sums(sums, horizon, truncation_bound)
 
 
 def empirical_feature_expectations(

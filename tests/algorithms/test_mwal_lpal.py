@@ -288,11 +288,7 @@ def check_clarabel(mdp: ap.TabularMDP, mu_expert: np.ndarray) -> None:
     assert result.margin == pytest.approx(full.margin, abs=1e-7)
     assert result.flow_residual <= 1e-8
     assert result.occupancy.sum() == pytest.approx(1.0 / (1.0 - mdp.gamma), abs=1e-7)
-    exact = (
-        dense_state_action_mu(mdp, result.policy.probabilities)
-        if mdp.state_action_features
-        else brute_force_feature_expectations(mdp, result.policy.probabilities)
-    )
+    exact = dense_policy_mu(mdp, result.policy.probabilities)
     np.testing.assert_allclose(exact, result.feature_expectations, atol=1e-7)
     assert float((exact - mu_expert).min()) == pytest.approx(full.margin, abs=1e-7)
 
@@ -370,15 +366,18 @@ def check_column_generation(mdp: ap.TabularMDP, mu_expert: np.ndarray, gap_tol: 
     assert columns.optimality_gap <= gap_tol
     # The returned policy is stationary and its exact mu (dense solve) is the mixture's.
     assert isinstance(columns.policy, ap.TabularPolicy)
-    exact = (
-        dense_state_action_mu(mdp, columns.policy.probabilities)
-        if mdp.state_action_features
-        else brute_force_feature_expectations(mdp, columns.policy.probabilities)
-    )
+    exact = dense_policy_mu(mdp, columns.policy.probabilities)
     np.testing.assert_allclose(exact, columns.feature_expectations, atol=1e-10)
     assert float((exact - mu_expert).min()) == pytest.approx(columns.margin, abs=1e-10)
     assert columns.flow_residual <= 1e-10
     assert columns.occupancy.sum() == pytest.approx(1.0 / (1.0 - mdp.gamma), abs=1e-9)
+
+
+def dense_policy_mu(mdp: ap.TabularMDP, probabilities: np.ndarray) -> np.ndarray:
+    """A policy's exact ``mu`` by a dense solve, for state or state-action features."""
+    if mdp.state_action_features:
+        return dense_state_action_mu(mdp, probabilities)
+    return brute_force_feature_expectations(mdp, probabilities)
 
 
 def dense_state_action_mu(mdp: ap.TabularMDP, probabilities: np.ndarray) -> np.ndarray:
