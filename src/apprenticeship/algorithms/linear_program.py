@@ -71,13 +71,12 @@ from scipy.optimize import OptimizeWarning, linprog
 
 from apprenticeship._extras import extra_available, require_extra
 from apprenticeship._validation import as_float_vector, check_gamma, check_positive_int
+from apprenticeship.algorithms.column_generation import generate_columns
 from apprenticeship.feature_expectations import (
     DEFAULT_TOLERANCE,
     feature_expectations,
-    occupancy_measure,
 )
-from apprenticeship.mdp import FeatureWeights, TabularMDP
-from apprenticeship.planning import policy_iteration
+from apprenticeship.mdp import TabularMDP
 from apprenticeship.policies import TabularPolicy
 
 #: The methods :func:`lpal` accepts: ``"auto"``, the full LP with HiGHS or Clarabel, or column
@@ -460,75 +459,6 @@ def _solve_with_clarabel(
     )
 
 
-@dataclass
-class _Columns:
-    """The deterministic policies found so far: actions, state occupancies ``d_j`` and ``mu_j``."""
-
-    actions: list[np.ndarray]
-    occupancies: list[np.ndarray]
-    mus: list[np.ndarray]
-    seen: set[bytes]
-
-    def add(self, mdp: TabularMDP, policy: TabularPolicy) -> bool:
-        """Add ``policy``'s column; ``False`` (nothing added) if it is one of the columns."""
-        actions = np.argmax(policy.probabilities, axis=1)
-        key = actions.tobytes()
-        if key in self.seen:
-            return False
-        self.seen.add(key)
-        occupancy = occupancy_measure(mdp, policy)
-        self.actions.append(actions)
-        self.occupancies.append(occupancy)
-        self.mus.append(mdp.expected_features(occupancy[:, None] * policy.probabilities))
-        return True
-
-    def policy(self, index: int, n_actions: int) -> TabularPolicy:
-        """The deterministic policy of column ``index``."""
-        return TabularPolicy.deterministic(self.actions[index], n_actions=n_actions)
-
-    def mixture(self, weights: np.ndarray, n_actions: int) -> np.ndarray:
-        """``x = sum_j lambda_j x_j``, shape ``(S, A)``, over the columns with weight > 0."""
-        n_states = self.occupancies[0].shape[0]
-        table = np.zeros((n_states, n_actions))
-        rows = np.arange(n_states)
-        for j in np.flatnonzero(weights > 0.0):
-            np.add.at(table, (rows, self.actions[j]), weights[j] * self.occupancies[j])
-        return table
-
-
-def _column_index(columns: _Columns, policy: TabularPolicy) -> int:
-    """The index of the column of deterministic ``policy`` (already among ``columns``)."""
-    actions = np.argmax(policy.probabilities, axis=1)
-    return next(j for j, known in enumerate(columns.actions) if np.array_equal(known, actions))
-
-
-def _master(mus: np.ndarray, expert: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """The restricted master LP ``max_{lambda in simplex} min_i (lambda @ mus - mu_E)_i``.
-
-    Returns the mixture weights ``lambda`` and the dual prices ``w`` (on the simplex) of the
-    ``k`` feature rows.
-    """
-    n_columns, n_features = mus.shape
-    # Variables [lambda, t]: maximise t s.t. t - (lambda @ mus)_i <= -mu_E,i, sum(lambda) = 1.
-    solution = linprog(
-        np.r_[np.zeros(n_columns), -1.0],
-        A_ub=np.hstack([-mus.T, np.ones((n_features, 1))]),
-        b_ub=-expert,
-        A_eq=np.r_[np.ones(n_columns), 0.0][None, :],
-        b_eq=[1.0],
-        bounds=[(0.0, None)] * n_columns + [(None, None)],
-        method="highs-ds",
-        options={"primal_feasibility_tolerance": tol, "dual_feasibility_tolerance": tol},
-    )
-    if solution.status != 0 or solution.x is None:
-        raise RuntimeError(
-            f"HiGHS did not solve LPAL's master LP: status {solution.status}, {solution.message!r}"
-        )
-    weights = np.maximum(np.asarray(solution.x[:n_columns], dtype=np.float64), 0.0)
-    prices = np.maximum(-np.asarray(solution.ineqlin.marginals, dtype=np.float64), 0.0)
-    return weights / weights.sum(), prices / prices.sum()
-
-
 def _column_generation(
     mdp: TabularMDP,
     expert: np.ndarray,
@@ -537,54 +467,12 @@ def _column_generation(
     tol: float,
     time_limit: float | None,
 ) -> LPALResult:
-    """Dantzig-Wolfe column generation (see the module docstring)."""
+    """LPAL by column generation (:mod:`~apprenticeship.algorithms.column_generation`)."""
     start = time.perf_counter()
     flow, feature_block = lpal_constraints(mdp)
     build_seconds = time.perf_counter() - start
-    start = time.perf_counter()
-    # Plan to a quarter of the gap: the planner's bound enters the certified upper bound.
-    planning_tol = 0.25 * gap_tol
-    columns = _Columns([], [], [], set())
-    prices = np.full(mdp.n_features, 1.0 / mdp.n_features)
-    warm_start: TabularPolicy | None = None
-    upper = math.inf
-    margin = -math.inf
-    weights = np.ones(1)
-    status, message = 1, f"stopped after max_columns={max_columns} pricing steps"
-    for _ in range(max_columns):
-        plan = policy_iteration(
-            mdp,
-            FeatureWeights(prices),
-            evaluation_sweeps=20,
-            tol=planning_tol,
-            initial_policy=warm_start,
-        )
-        policy = plan.policy
-        added = columns.add(mdp, policy)
-        index = len(columns.mus) - 1 if added else _column_index(columns, policy)
-        # v* <= max_pi w . (mu(pi) - mu_E) <= w . (mu_new - mu_E) + planning and mu errors.
-        bound = float(prices @ (columns.mus[index] - expert)) + plan.suboptimality_bound
-        upper = min(upper, bound + DEFAULT_TOLERANCE)
-        if not added:  # the master cannot change: the planner's tolerance limits the gap
-            gap = upper - margin
-            if gap <= gap_tol:
-                status, message = 0, f"certified gap {gap:.3g} <= gap_tol {gap_tol:.3g}"
-            else:
-                message = f"pricing repeated a column at certified gap {gap:.3g}"
-            break
-        mus = np.array(columns.mus)
-        weights, prices = _master(mus, expert, tol)
-        mixture_mu = weights @ mus
-        # Start the next plan from the known column worth most under the new prices.
-        warm_start = columns.policy(int(np.argmax(mus @ prices)), mdp.n_actions)
-        margin = float((mixture_mu - expert).min())
-        if upper - margin <= gap_tol:
-            status, message = 0, f"certified gap {upper - margin:.3g} <= gap_tol {gap_tol:.3g}"
-            break
-        if time_limit is not None and time.perf_counter() - start > time_limit:
-            message = f"stopped by time_limit={time_limit:g} s"
-            break
-    table = columns.mixture(weights, mdp.n_actions)
+    outcome = generate_columns(mdp, expert, gap_tol, max_columns, tol, time_limit)
+    table = outcome.occupancy
     occupancy = table.ravel()
     mu = np.asarray(feature_block @ occupancy, dtype=np.float64).ravel()
     margin = float((mu - expert).min())
@@ -596,13 +484,13 @@ def _column_generation(
         mu_expert=expert,
         gamma=mdp.gamma,
         method="column_generation",
-        status=status,
-        message=f"{message}; {len(columns.mus)} columns, {int((weights > 0).sum())} in the mixture",
-        solver_iterations=len(columns.mus),
-        solve_seconds=time.perf_counter() - start,
+        status=outcome.status,
+        message=outcome.message,
+        solver_iterations=outcome.n_columns,
+        solve_seconds=outcome.solve_seconds,
         build_seconds=build_seconds,
         flow_residual=float(np.abs(flow @ occupancy - mdp.initial).max()),
-        upper_bound=max(upper, margin),
+        upper_bound=max(outcome.upper_bound, margin),
     )
 
 
