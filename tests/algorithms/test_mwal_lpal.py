@@ -193,17 +193,23 @@ def test_lpal_value_is_the_game_value(seed: int) -> None:
     assert float((exact - mu_expert).min()) == pytest.approx(result.margin, abs=1e-7)
 
 
-@pytest.mark.parametrize("method", ["auto", "clarabel"])
-def test_lpal_optimum_can_need_a_stochastic_policy(method: str) -> None:
+def two_absorbing_states() -> ap.TabularMDP:
     """From the start state, action 0 leads to an absorbing state paying feature 0 and action 1
-    to one paying feature 1: every deterministic policy earns one feature only (min gap 0), the
-    50/50 policy earns both (min gap gamma / (2 (1 - gamma)) = 0.5); the vertices miss it."""
+    to one paying feature 1 (gamma 0.5)."""
     stay = np.eye(3)
     transitions = np.array([stay, stay])
     transitions[0, 0] = [0.0, 1.0, 0.0]
     transitions[1, 0] = [0.0, 0.0, 1.0]
     features = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    mdp = ap.TabularMDP(transitions, features=features, initial=[1.0, 0.0, 0.0], gamma=0.5)
+    return ap.TabularMDP(transitions, features=features, initial=[1.0, 0.0, 0.0], gamma=0.5)
+
+
+@pytest.mark.parametrize("method", ["auto", "clarabel"])
+def test_lpal_optimum_can_need_a_stochastic_policy(method: str) -> None:
+    """From the start state, action 0 leads to an absorbing state paying feature 0 and action 1
+    to one paying feature 1: every deterministic policy earns one feature only (min gap 0), the
+    50/50 policy earns both (min gap gamma / (2 (1 - gamma)) = 0.5); the vertices miss it."""
+    mdp = two_absorbing_states()
     mu_expert = np.zeros(2)
     mus = deterministic_mus(mdp)
     assert float(mus.min(axis=1).max()) == pytest.approx(0.0, abs=1e-12)
@@ -425,12 +431,7 @@ def test_column_generation_bounds_bracket_the_game_value(seed: int) -> None:
 def test_column_generation_finds_a_stochastic_optimum() -> None:
     """The two-absorbing-states example: no deterministic policy reaches B = 0.5; the mixture of
     two does, and its stationary policy is 50/50 in the start state."""
-    stay = np.eye(3)
-    transitions = np.array([stay, stay])
-    transitions[0, 0] = [0.0, 1.0, 0.0]
-    transitions[1, 0] = [0.0, 0.0, 1.0]
-    features = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    mdp = ap.TabularMDP(transitions, features=features, initial=[1.0, 0.0, 0.0], gamma=0.5)
+    mdp = two_absorbing_states()
     result = lpal(mdp, np.zeros(2), method="column_generation", gap_tol=1e-10)
     assert result.margin == pytest.approx(0.5, abs=1e-12)
     np.testing.assert_allclose(result.policy.probabilities[0], [0.5, 0.5], atol=1e-12)
