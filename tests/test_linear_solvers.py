@@ -11,7 +11,7 @@ import pytest
 import scipy.sparse as sp
 
 import apprenticeship as ap
-from apprenticeship import _linear
+from apprenticeship import _linear, _pardiso
 from apprenticeship._linear import (
     DiscountedSystem,
     SolverConvergenceError,
@@ -96,11 +96,11 @@ def test_pardiso_is_pointed_at_the_mkl_runtime_library(monkeypatch: pytest.Monke
     # it is; the mkl wheel's file list names the library.
     pytest.importorskip("pypardiso")
     monkeypatch.delenv("PYPARDISO_MKL_RT", raising=False)
-    library = _linear._mkl_runtime_library()
+    library = _pardiso._mkl_runtime_library()
     if library is None:
         pytest.skip("MKL is not installed as the mkl wheel here")
     assert "mkl_rt" in library and os.path.isfile(library)
-    _linear._import_pypardiso()
+    _pardiso.import_pypardiso()
     assert os.environ["PYPARDISO_MKL_RT"] == library
 
 
@@ -120,17 +120,76 @@ def test_direct_orderings_agree_with_a_dense_solve(
 
 
 @pytest.mark.slow  # loading MKL takes seconds
-def test_pardiso_agrees_with_a_dense_solve() -> None:
+def test_pardiso_agrees_with_a_dense_solve_with_one_factor_for_both_directions() -> None:
     pytest.importorskip("pypardiso")
     matrix = _random_stochastic(60, seed=7)
     rhs = np.random.default_rng(8).random(60)
     system = DiscountedSystem(matrix, 0.95, "pardiso")
     dense = np.eye(60) - 0.95 * matrix.toarray()
-    # One factor is held at a time: the third solve refactorises the first direction.
     for transpose, operator in ((False, dense), (True, dense.T), (False, dense)):
         solve = system.solve(rhs, transpose=transpose)
         assert solve.method == "pardiso"
         np.testing.assert_allclose(solve.x, np.linalg.solve(operator, rhs), atol=1e-11)
+    factor = system.pardiso_factor()
+    assert (factor.analyses, factor.factorizations) == (1, 1)  # both directions, one factor
+
+
+def _same_pattern_pair(n_states: int, seed: int) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """Two row-stochastic matrices with one sparsity pattern and different values."""
+    first = _random_stochastic(n_states, seed)
+    values = np.random.default_rng(seed + 1).random(first.nnz) + 0.1
+    second = sp.csr_matrix((values, first.indices, first.indptr), shape=first.shape)
+    second = sp.csr_matrix(second.multiply(1.0 / second.sum(axis=1)))
+    return first, second
+
+
+@pytest.mark.slow  # loading MKL takes seconds
+def test_an_inherited_pardiso_factor_reuses_the_analysis_of_the_same_pattern() -> None:
+    pytest.importorskip("pypardiso")
+    first, second = _same_pattern_pair(80, seed=9)
+    rhs = np.random.default_rng(10).random(80)
+    earlier = DiscountedSystem(first, 0.9, "pardiso")
+    earlier.solve(rhs)
+    later = DiscountedSystem(second, 0.9, "pardiso", inherit_from=earlier)
+    dense = np.eye(80) - 0.9 * second.toarray()
+    np.testing.assert_allclose(later.solve(rhs).x, np.linalg.solve(dense, rhs), atol=1e-11)
+    np.testing.assert_allclose(
+        later.solve(rhs, transpose=True).x, np.linalg.solve(dense.T, rhs), atol=1e-11
+    )
+    factor = later.pardiso_factor()
+    assert (factor.analyses, factor.factorizations) == (1, 2)  # one analysis for both
+    # The earlier system gave its factor up; solved again, it factorises afresh, still right.
+    earlier_dense = np.eye(80) - 0.9 * first.toarray()
+    np.testing.assert_allclose(
+        earlier.solve(rhs).x, np.linalg.solve(earlier_dense, rhs), atol=1e-11
+    )
+    assert earlier.pardiso_factor() is not factor
+    # A different pattern gets a new analysis.
+    other = DiscountedSystem(_random_stochastic(80, seed=11), 0.9, "pardiso", inherit_from=later)
+    other.solve(rhs)
+    assert (factor.analyses, factor.factorizations) == (2, 3)
+
+
+@pytest.mark.slow  # loading MKL takes seconds
+def test_a_pardiso_factor_releases_its_memory_when_collected(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    pytest.importorskip("pypardiso")
+    released: list[object] = []
+    original = _pardiso._release
+
+    def recording_release(solver: object) -> None:
+        released.append(solver)
+        original(solver)
+
+    monkeypatch.setattr(_pardiso, "_release", recording_release)
+    factor = _pardiso.PardisoFactor(sp.csr_matrix(np.array([[2.0, 1.0], [0.0, 1.0]])))
+    solver = factor._solver
+    del factor
+    import gc
+
+    gc.collect()
+    assert released == [solver]  # pypardiso alone would keep MKL's buffers until told
 
 
 def test_pardiso_without_the_extra_names_the_fix(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -162,3 +221,50 @@ def test_issue_case_gamma_0_9999_on_32_x_32_meets_tol() -> None:
     tol = 1e-8  # relative 1e-12 of sum(d) = 10^4: above round-off (the bound is exact math)
     mu = ap.feature_expectations(mdp, policy, method="iterative", tol=tol)
     assert np.abs(mu - 156.25).max() <= tol
+
+
+def test_direct_solves_keep_the_fill_reducing_order_on_any_policy() -> None:
+    # Partial pivoting would reorder rows and multiply the fill on policies like this one
+    # (uniformly random actions per cell); diagonal pivots are stable (diagonal dominance)
+    # and keep the minimum-degree order's fill.
+    mdp = ap.gridworld(32, 4)
+    actions = np.random.default_rng(12).integers(0, mdp.n_actions, mdp.n_states)
+    matrix = mdp.policy_transition_matrix(ap.TabularPolicy.deterministic(actions, mdp.n_actions))
+    system = DiscountedSystem(matrix, mdp.gamma, "direct")
+    rhs = np.random.default_rng(13).random(mdp.n_states)
+    dense = np.eye(mdp.n_states) - mdp.gamma * matrix.toarray()
+    np.testing.assert_allclose(system.solve(rhs).x, np.linalg.solve(dense, rhs), atol=1e-10)
+    np.testing.assert_allclose(
+        system.solve(rhs, transpose=True).x, np.linalg.solve(dense.T, rhs), atol=1e-8
+    )
+    from scipy.sparse.linalg import splu
+
+    pivoting = splu(sp.csc_matrix(sp.identity(mdp.n_states) - mdp.gamma * matrix),
+                    permc_spec="MMD_AT_PLUS_A")  # fmt: skip
+    fill = system._factor.L.nnz + system._factor.U.nnz
+    assert fill < 0.7 * (pivoting.L.nnz + pivoting.U.nnz)  # 23,016 against 39,167
+
+
+@pytest.mark.slow  # loading MKL takes seconds
+def test_the_tabular_inner_loop_chains_pardiso_factors_through_one_analysis(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # Above PARDISO_CHAIN_MIN_STATES each response's system inherits the previous one's
+    # factor: every gridworld policy matrix has the same pattern, so one analysis serves all,
+    # and mu matches the SuperLU solve of a fresh inner loop.
+    pytest.importorskip("pypardiso")
+    mdp = ap.gridworld(16, 4)
+    rng = np.random.default_rng(14)
+    weight_list = [rng.standard_normal(mdp.n_features) for _ in range(4)]
+    monkeypatch.setattr(_linear, "PARDISO_CHAIN_MIN_STATES", 10**9)
+    direct = ap.TabularInnerLoop(mdp)
+    expected = [direct.best_response(w, rng).feature_expectations for w in weight_list]
+    monkeypatch.setattr(_linear, "PARDISO_CHAIN_MIN_STATES", 0)
+    chained = ap.TabularInnerLoop(mdp)
+    for weights, mu in zip(weight_list, expected):
+        np.testing.assert_allclose(chained.best_response(weights, rng).feature_expectations,
+                                   mu, atol=1e-10)  # fmt: skip
+    system = chained._previous[1]
+    assert system.method == "pardiso"
+    factor = system.pardiso_factor()
+    assert factor.analyses == 1 and factor.factorizations == len(weight_list) - 1

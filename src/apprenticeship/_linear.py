@@ -10,12 +10,21 @@ Solvers (``method``), and what ``"auto"`` picks by the state count ``S`` (timing
   :data:`COLAMD_MAX_STATES` states with the COLAMD column ordering (the results of earlier
   releases, bit for bit, on small models), above with the minimum-degree ordering of
   ``A^T + A`` (``MMD_AT_PLUS_A``), which halves the fill of the gridworld systems and is
-  1.1-2x faster from 32 x 32 cells up.
+  1.1-2x faster from 32 x 32 cells up, and without row pivoting (diagonal pivots in
+  SuperLU's symmetric mode). ``I - gamma M`` is strictly diagonally dominant by rows (its
+  diagonal ``1 - gamma M_ss`` exceeds ``gamma sum_{t != s} M_st``), so elimination in any
+  symmetric order is stable without pivoting (the growth factor is at most 2); partial
+  pivoting adds nothing but fill, and on some policies a lot of it: on a 128 x 128
+  gridworld under uniformly random actions per cell it grew the factors from 0.66 M to 8.2 M
+  non-zeros and the factorisation from 0.14 s to 5.1 s.
   ``"auto"`` uses it up to :data:`DIRECT_SOLVER_MAX_STATES` states (a 512 x 512 gridworld
   factorises in ~0.6 GB).
 * ``"pardiso"``: Intel MKL PARDISO through ``pypardiso`` (the optional extra
   ``apprenticeship[fast]``), exact to round-off. ``"auto"`` uses it above
-  :data:`DIRECT_SOLVER_MAX_STATES` states when it is installed.
+  :data:`DIRECT_SOLVER_MAX_STATES` states when it is installed, and from
+  :data:`PARDISO_CHAIN_MIN_STATES` states for a chain of systems that share a sparsity pattern
+  (``inherit_from``: an outer loop's successive policies), where its analysis is done once
+  and each policy costs a numeric factorisation only (see :mod:`apprenticeship._pardiso`).
 * ``"iterative"``: the fixed point ``x <- b + gamma M x``, what ``"auto"`` uses above
   :data:`DIRECT_SOLVER_MAX_STATES` states without PARDISO (SuperLU's fill there passes 2 GB,
   and Krylov methods stall or break down on these strongly non-normal systems). Because
@@ -33,16 +42,15 @@ Solvers (``method``), and what ``"auto"`` picks by the state count ``S`` (timing
 
 from __future__ import annotations
 
-import importlib.metadata
 import importlib.util
 import math
-import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
+
+from apprenticeship._pardiso import PardisoFactor
 
 try:  # scipy's compiled CSR kernel: ``y += A x`` in one pass, without ``A @ x``'s dispatch
     from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
@@ -51,6 +59,10 @@ except ImportError:  # pragma: no cover - a scipy that moved its private kernels
 
 #: Largest state count solved with SuperLU under ``method="auto"`` (about 550 x 550 cells).
 DIRECT_SOLVER_MAX_STATES = 300_000
+
+#: Smallest state count at which ``"auto"`` factorises a chain of systems of one pattern (an
+#: outer loop's policies) with PARDISO when it is installed, reusing its analysis.
+PARDISO_CHAIN_MIN_STATES = 10_000
 
 #: Largest state count factorised with the COLAMD ordering; larger ones use ``MMD_AT_PLUS_A``.
 COLAMD_MAX_STATES = 1_000
@@ -106,8 +118,11 @@ def pardiso_available() -> bool:
     return importlib.util.find_spec("pypardiso") is not None
 
 
-def auto_method(n_states: int) -> str:
-    """The solver ``method="auto"`` uses for ``n_states`` states (see the module docstring)."""
+def auto_method(n_states: int, *, chained: bool = False) -> str:
+    """The solver ``method="auto"`` uses for ``n_states`` states (see the module docstring);
+    ``chained``: the system inherits from an earlier one (:class:`DiscountedSystem`)."""
+    if chained and n_states >= PARDISO_CHAIN_MIN_STATES and pardiso_available():
+        return "pardiso"
     if n_states <= DIRECT_SOLVER_MAX_STATES:
         return "direct"
     return "pardiso" if pardiso_available() else "iterative"
@@ -131,15 +146,28 @@ def fixed_point_iteration_cap(gamma: float, first_bound: float, tol: float) -> i
 class DiscountedSystem:
     """``(I - gamma M)`` for one row-stochastic ``M``, solvable for many right-hand sides.
 
-    With a direct method the factorisation is computed once, on first use. SuperLU's factor
-    serves both ``(I - gamma M) x = b`` and the transposed system (``trans="T"``): so one
-    factorisation gives a policy's values for any reward *and* its occupancy measure.
-    PARDISO factorises one direction at a time (see :meth:`_pardiso_solve`).
+    With a direct method the factorisation is computed once, on first use, and serves both
+    ``(I - gamma M) x = b`` and the transposed system: so one factorisation gives a policy's
+    values for any reward *and* its occupancy measure (SuperLU's ``trans="T"``, PARDISO's
+    transposed solve).
+
+    ``inherit_from`` hands this system the PARDISO factor of an earlier one (an outer loop's
+    previous policy): when both matrices have the same sparsity pattern, the fill-reducing
+    ordering and symbolic factorisation are reused and only the numeric factorisation is
+    redone. The earlier system gives its factor up and factorises afresh if solved again.
     """
 
-    def __init__(self, matrix: sp.csr_matrix, gamma: float, method: SolveMethod = "auto") -> None:
+    def __init__(
+        self,
+        matrix: sp.csr_matrix,
+        gamma: float,
+        method: SolveMethod = "auto",
+        *,
+        inherit_from: DiscountedSystem | None = None,
+    ) -> None:
         if method == "auto":
-            method = auto_method(matrix.shape[0])  # type: ignore[assignment]
+            chained = inherit_from is not None
+            method = auto_method(matrix.shape[0], chained=chained)  # type: ignore[assignment]
         if method not in _METHODS:
             raise ValueError(
                 f"method must be 'auto', 'direct', 'iterative' or 'pardiso', got {method!r}"
@@ -153,7 +181,11 @@ class DiscountedSystem:
         self.gamma = gamma
         self.method = method
         self._factor: Any = None
-        self._pardiso: dict[bool, tuple[Any, sp.csr_matrix]] = {}
+        self._pardiso: PardisoFactor | None = None
+        # an earlier system's PARDISO factor, refactorised for this matrix on first use
+        self._inherited: PardisoFactor | None = None
+        if method == "pardiso" and inherit_from is not None:
+            self._inherited = inherit_from._give_up_pardiso()
 
     def solve(
         self,
@@ -172,68 +204,45 @@ class DiscountedSystem:
             return _fixed_point(self.matrix, rhs, self.gamma, transpose=transpose, tol=tol, x0=x0)
         rhs = np.ascontiguousarray(rhs, dtype=np.float64)
         if self.method == "pardiso":
-            return DiscountedSolve(self._pardiso_solve(rhs, transpose), "pardiso", 1, 0.0)
+            x = self.pardiso_factor().solve(rhs, transpose=transpose)
+            return DiscountedSolve(x, "pardiso", 1, 0.0)
         if self._factor is None:
             from scipy.sparse.linalg import splu  # imported here: it is slow to import
 
-            n_states = self.matrix.shape[0]
-            system = sp.identity(n_states, format="csc") - self.gamma * self.matrix.tocsc()
-            ordering = "COLAMD" if n_states <= COLAMD_MAX_STATES else "MMD_AT_PLUS_A"
-            self._factor = splu(system, permc_spec=ordering)
+            system = self._system().tocsc()
+            if self.matrix.shape[0] <= COLAMD_MAX_STATES:
+                self._factor = splu(system, permc_spec="COLAMD")
+            else:  # diagonal pivots in the fill-reducing order (the module docstring says why)
+                self._factor = splu(
+                    system,
+                    permc_spec="MMD_AT_PLUS_A",
+                    diag_pivot_thresh=0.0,
+                    options={"SymmetricMode": True},
+                )
         x = self._factor.solve(rhs, trans="T" if transpose else "N")
         return DiscountedSolve(np.asarray(x), "direct", 1, 0.0)
 
-    def _pardiso_solve(self, rhs: np.ndarray, transpose: bool) -> np.ndarray:
-        """PARDISO's solve of ``I - gamma M`` (or its transpose), factorised on first use.
+    def pardiso_factor(self) -> PardisoFactor:
+        """This system's PARDISO factor, computed on first use (``method="pardiso"`` only)."""
+        if self._pardiso is None:
+            inherited, self._inherited = self._inherited, None
+            if inherited is None:
+                self._pardiso = PardisoFactor(self._system())
+            else:
+                inherited.refactorize(self._system())
+                self._pardiso = inherited
+        return self._pardiso
 
-        One factorisation is held at a time: asking for the other direction frees it first, so
-        a system used both ways (the tabular inner loop) never holds two large factors.
-        """
-        held = self._pardiso.get(transpose)
-        if held is None:
-            pypardiso = _import_pypardiso()
-            for solver, _ in self._pardiso.values():
-                solver.free_memory(everything=True)
-            self._pardiso.clear()
-            operator = self.matrix.T if transpose else self.matrix
-            n_states = self.matrix.shape[0]
-            system = sp.csr_matrix(sp.identity(n_states, format="csr") - self.gamma * operator)
-            solver = pypardiso.PyPardisoSolver()
-            solver.factorize(system)
-            held = self._pardiso[transpose] = (solver, system)
-        solver, system = held
-        return np.asarray(solver.solve(system, rhs), dtype=np.float64)
+    def _give_up_pardiso(self) -> PardisoFactor | None:
+        """Hand this system's PARDISO factor (computed or inherited) to a successor."""
+        factor = self._pardiso if self._pardiso is not None else self._inherited
+        self._pardiso = self._inherited = None
+        return factor
 
-
-def _import_pypardiso() -> Any:
-    """``import pypardiso`` (the optional extra), pointing it at MKL's runtime library first.
-
-    pypardiso builds a solver at import and, unless ``PYPARDISO_MKL_RT`` names the library or
-    the loader's search path has it, finds ``mkl_rt`` by a recursive glob over the whole
-    environment: seconds in an environment with large packages. The ``mkl`` wheel's own file
-    list names the library, so ``PYPARDISO_MKL_RT`` is set from it when not set already.
-    """
-    if "PYPARDISO_MKL_RT" not in os.environ:
-        library = _mkl_runtime_library()
-        if library is not None:
-            os.environ["PYPARDISO_MKL_RT"] = library
-    import pypardiso
-
-    return pypardiso
-
-
-def _mkl_runtime_library() -> str | None:
-    """The path of ``libmkl_rt`` as installed by the ``mkl`` distribution, if any."""
-    try:
-        files = importlib.metadata.files("mkl") or []
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    for file in files:
-        if file.name.startswith(("libmkl_rt.so", "libmkl_rt.dylib", "mkl_rt")):
-            path = Path(str(file.locate())).resolve()
-            if path.is_file():
-                return str(path)
-    return None
+    def _system(self) -> sp.csr_matrix:
+        """``I - gamma M`` as a CSR matrix."""
+        n_states = self.matrix.shape[0]
+        return sp.csr_matrix(sp.identity(n_states, format="csr") - self.gamma * self.matrix)
 
 
 def solve_discounted(

@@ -37,9 +37,9 @@ class TabularInnerLoop:
             ``"policy_iteration"`` (Howard, exact) or ``"value_iteration"``.
         evaluation_sweeps: sweeps per policy for modified policy iteration.
         warm_start: start each plan from the previous response's policy, evaluated under the
-            new reward. The linear system of each response's policy is kept, so its LU
-            factorisation (up to ``DIRECT_SOLVER_MAX_STATES`` states) serves both that
-            policy's ``mu`` and the next call's warm start.
+            new reward. The linear system of each response's policy is kept, so its
+            factorisation serves both that policy's ``mu`` and the next call's warm start (and,
+            with PARDISO, each new policy's factorisation reuses the previous one's analysis).
         tol: planning tolerance (default: the planners' relative ``1e-6``).
         initial: the default ``pi_0``; the uniformly random policy unless given.
 
@@ -122,7 +122,12 @@ class TabularInnerLoop:
             )  # fmt: skip
         planning_seconds = time.perf_counter() - start
         start = time.perf_counter()
-        system = DiscountedSystem(self.mdp.policy_transition_matrix(plan.policy), self.mdp.gamma)
+        # The previous system's warm start is done: its PARDISO analysis (if any) passes on.
+        system = DiscountedSystem(
+            self.mdp.policy_transition_matrix(plan.policy),
+            self.mdp.gamma,
+            inherit_from=self._previous[1] if self._previous is not None else None,
+        )
         mu = self._mu(system, plan.policy)
         self._previous = (plan.policy, system)
         return InnerLoopResponse(
