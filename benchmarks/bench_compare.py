@@ -26,6 +26,8 @@ Cases (``--size`` is the grid side):
 * ``maxent_full``: the same fit run to ``maxent_irl``'s own stopping rule (up to 500
   iterations), with its evaluations, outcome and final gradient norm;
 * ``lpal``: LPAL (``ap.lpal``) against the exact ``mu_E`` of a sparse random reward.
+* ``lpal_column_generation``: the same with ``method="column_generation"`` in the new checkout
+  (the landed one runs its full LP);
 * ``lpal_clarabel``: the same with ``CLARABEL_MIN_PAIRS = 0`` in the new checkout (``"auto"``
   takes Clarabel, the ``lp`` extra, at every size; a no-op in the landed one).
 
@@ -132,6 +134,13 @@ CASES["plan_mu_no_extra"] = _variant("plan_mu", "_linear.pardiso_available = lam
 CASES["projection_mmd"] = _variant("projection", "_linear.COLAMD_MAX_STATES = 0")
 # LPAL's "auto" on Clarabel at every size (the lp extra; a no-op on the landed code, which runs
 # highs-ipm): at 64 x 64 and above plain ``lpal`` already does.
+# LPAL by column generation in the new checkout (certified gap 1e-4 / (1 - gamma)); the landed
+# checkout, which has no such method, runs its default full LP (highs-ipm).
+CASES["lpal_column_generation"] = _variant(
+    "lpal",
+    "from apprenticeship.algorithms import linear_program; lpal_method = 'column_generation' "
+    "if hasattr(linear_program, 'FULL_LP_MAX_PAIRS') else 'highs-ipm'",
+).replace("ap.lpal(mdp, mu_expert)", "ap.lpal(mdp, mu_expert, method=lpal_method)")
 CASES["lpal_clarabel"] = _variant(
     "lpal",
     "from apprenticeship.algorithms import linear_program; linear_program.CLARABEL_MIN_PAIRS = 0",

@@ -261,7 +261,7 @@ def test_the_tabular_inner_loop_chains_pardiso_factors_through_one_analysis(
     expected = [direct.best_response(w, rng).feature_expectations for w in weight_list]
     monkeypatch.setattr(_linear, "PARDISO_CHAIN_MIN_STATES", 0)
     chained = ap.TabularInnerLoop(mdp)
-    for weights, mu in zip(weight_list, expected):
+    for weights, mu in zip(weight_list, expected, strict=True):
         np.testing.assert_allclose(chained.best_response(weights, rng).feature_expectations,
                                    mu, atol=1e-10)  # fmt: skip
     system = chained._previous[1]

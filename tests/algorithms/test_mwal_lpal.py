@@ -713,3 +713,21 @@ def test_lpal_with_state_action_features_matches_the_engine() -> None:
         result.feature_expectations, ap.feature_expectations(mdp, result.policy), atol=1e-7
     )
     assert result.margin >= -1e-8  # the expert itself is feasible with B = 0
+
+
+@pytest.mark.slow  # loading MKL takes seconds
+def test_column_generation_with_chained_pardiso_occupancies(
+    grid16, monkeypatch: pytest.MonkeyPatch
+) -> None:  # type: ignore[no-untyped-def]
+    # The columns' occupancy solves chain one PARDISO analysis (every gridworld policy has the
+    # same pattern); the certified result is the same as with SuperLU's solves.
+    pytest.importorskip("pypardiso")
+    from apprenticeship import _linear
+
+    mdp, _, _, mu_expert = grid16
+    direct = lpal(mdp, mu_expert, method="column_generation", gap_tol=1e-8)
+    monkeypatch.setattr(_linear, "PARDISO_CHAIN_MIN_STATES", 0)
+    chained = lpal(mdp, mu_expert, method="column_generation", gap_tol=1e-8)
+    assert chained.status == 0 and chained.solver_iterations == direct.solver_iterations
+    assert chained.margin == pytest.approx(direct.margin, abs=1e-9)
+    assert chained.upper_bound == pytest.approx(direct.upper_bound, abs=1e-9)

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linprog
 
-from apprenticeship.feature_expectations import DEFAULT_TOLERANCE, occupancy_measure
+from apprenticeship._linear import DiscountedSystem
+from apprenticeship.feature_expectations import DEFAULT_TOLERANCE
 from apprenticeship.mdp import FeatureWeights, TabularMDP
 from apprenticeship.planning import policy_iteration
 from apprenticeship.policies import TabularPolicy
@@ -56,12 +57,17 @@ class ColumnGenerationOutcome:
 
 @dataclass
 class PolicyColumns:
-    """The deterministic policies found so far: actions, state occupancies ``d_j`` and ``mu_j``."""
+    """The deterministic policies found so far: actions, state occupancies ``d_j`` and ``mu_j``.
 
-    actions: list[np.ndarray]
-    occupancies: list[np.ndarray]
-    mus: list[np.ndarray]
-    seen: set[bytes]
+    Each occupancy is one solve of ``(I - gamma P_pi^T) d = D``; the systems are chained
+    (``DiscountedSystem``'s ``inherit_from``), so with PARDISO the columns share one analysis.
+    """
+
+    actions: list[np.ndarray] = field(default_factory=list)
+    occupancies: list[np.ndarray] = field(default_factory=list)
+    mus: list[np.ndarray] = field(default_factory=list)
+    seen: set[bytes] = field(default_factory=set)
+    last_system: DiscountedSystem | None = None
 
     def add(self, mdp: TabularMDP, policy: TabularPolicy) -> bool:
         """Add ``policy``'s column; ``False`` (nothing added) if it is one of the columns."""
@@ -70,7 +76,11 @@ class PolicyColumns:
         if key in self.seen:
             return False
         self.seen.add(key)
-        occupancy = occupancy_measure(mdp, policy)
+        system = DiscountedSystem(
+            mdp.policy_transition_matrix(policy), mdp.gamma, inherit_from=self.last_system
+        )
+        occupancy = system.solve(mdp.initial, transpose=True, tol=DEFAULT_TOLERANCE).x
+        self.last_system = system
         self.actions.append(actions)
         self.occupancies.append(occupancy)
         self.mus.append(mdp.expected_features(occupancy[:, None] * policy.probabilities))
@@ -135,9 +145,9 @@ def generate_columns(
     start = time.perf_counter()
     # Plan to a quarter of the gap: the planner's bound enters the certified upper bound.
     planning_tol = 0.25 * gap_tol
-    columns = PolicyColumns([], [], [], set())
+    columns = PolicyColumns()
     prices = np.full(mdp.n_features, 1.0 / mdp.n_features)
-    warm_start: TabularPolicy | None = None
+    warm_values: np.ndarray | None = None
     upper = math.inf
     margin = -math.inf
     weights = np.ones(1)
@@ -148,8 +158,11 @@ def generate_columns(
             FeatureWeights(prices),
             evaluation_sweeps=20,
             tol=planning_tol,
-            initial_policy=warm_start,
+            initial_values=warm_values,
         )
+        # The next plan starts from these values: the prices move little between steps, and
+        # a start needs no solve (an initial policy would be evaluated exactly first).
+        warm_values = plan.values
         policy = plan.policy
         added = columns.add(mdp, policy)
         index = len(columns.mus) - 1 if added else column_index(columns, policy)
@@ -166,8 +179,6 @@ def generate_columns(
         mus = np.array(columns.mus)
         weights, prices = master_lp(mus, expert, tol)
         mixture_mu = weights @ mus
-        # Start the next plan from the known column worth most under the new prices.
-        warm_start = columns.policy(int(np.argmax(mus @ prices)), mdp.n_actions)
         margin = float((mixture_mu - expert).min())
         if upper - margin <= gap_tol:
             status, message = 0, f"certified gap {upper - margin:.3g} <= gap_tol {gap_tol:.3g}"
