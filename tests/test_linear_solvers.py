@@ -126,11 +126,50 @@ def test_pardiso_agrees_with_a_dense_solve() -> None:
     rhs = np.random.default_rng(8).random(60)
     system = DiscountedSystem(matrix, 0.95, "pardiso")
     dense = np.eye(60) - 0.95 * matrix.toarray()
-    # One factor is held at a time: the third solve refactorises the first direction.
+    # One factor serves both directions.
     for transpose, operator in ((False, dense), (True, dense.T), (False, dense)):
         solve = system.solve(rhs, transpose=transpose)
         assert solve.method == "pardiso"
         np.testing.assert_allclose(solve.x, np.linalg.solve(operator, rhs), atol=1e-11)
+
+
+def test_a_pardiso_factor_solves_both_directions_and_keeps_the_analysis_of_a_pattern() -> None:
+    pytest.importorskip("pypardiso")
+    from apprenticeship._linear import PardisoFactor
+
+    rng = np.random.default_rng(9)
+    factor = PardisoFactor()
+    first = _random_stochastic(50, seed=10)
+    # The same pattern with other values, then another pattern.
+    second = sp.csr_matrix((rng.random(first.nnz), first.indices, first.indptr), shape=(50, 50))
+    second = sp.csr_matrix(second / second.sum(axis=1))
+    third = _random_stochastic(50, seed=11)
+    assert not np.array_equal(third.indices, first.indices)
+    for matrix, analyses in zip((first, second, third), [1, 1, 2], strict=True):
+        system = (sp.identity(50, format="csr") - 0.9 * matrix).tocsr()
+        factor.factorise(system)
+        assert factor.analyses == analyses
+        dense = system.toarray()
+        for transpose, operator in ((False, dense), (True, dense.T)):
+            rhs = rng.random(50)
+            solution = factor.solve(rhs, transpose=transpose)
+            np.testing.assert_allclose(solution, np.linalg.solve(operator, rhs), atol=1e-12)
+    factor.free()
+    with pytest.raises(RuntimeError, match="factorise"):
+        factor.solve(np.ones(50))
+
+
+def test_a_pardiso_factor_refuses_a_matrix_that_needs_pivoting() -> None:
+    pytest.importorskip("pypardiso")
+    from apprenticeship._linear import PardisoFactor
+
+    # A tridiagonal matrix with a zero first pivot: PARDISO without pivoting perturbs it, and
+    # the solves would be wrong.
+    diagonal = np.r_[0.0, np.full(19, 4.0)]
+    matrix = sp.diags([np.ones(19), diagonal, np.ones(19)], [-1, 0, 1], format="csr")
+    matrix.eliminate_zeros()
+    with pytest.raises(ValueError, match="splu"):
+        PardisoFactor().factorise(matrix)
 
 
 def test_pardiso_without_the_extra_names_the_fix(monkeypatch: pytest.MonkeyPatch) -> None:

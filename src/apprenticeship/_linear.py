@@ -15,7 +15,9 @@ Solvers (``method``), and what ``"auto"`` picks by the state count ``S`` (timing
   factorises in ~0.6 GB).
 * ``"pardiso"``: Intel MKL PARDISO through ``pypardiso`` (the optional extra
   ``apprenticeship[fast]``), exact to round-off. ``"auto"`` uses it above
-  :data:`DIRECT_SOLVER_MAX_STATES` states when it is installed.
+  :data:`DIRECT_SOLVER_MAX_STATES` states when it is installed. One factor
+  (:class:`PardisoFactor`) serves both the system and its transpose, and a matrix with the
+  same sparsity pattern is refactorised without a new symbolic analysis.
 * ``"iterative"``: the fixed point ``x <- b + gamma M x``, what ``"auto"`` uses above
   :data:`DIRECT_SOLVER_MAX_STATES` states without PARDISO (SuperLU's fill there passes 2 GB,
   and Krylov methods stall or break down on these strongly non-normal systems). Because
@@ -37,6 +39,7 @@ import importlib.metadata
 import importlib.util
 import math
 import os
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -57,6 +60,14 @@ COLAMD_MAX_STATES = 1_000
 
 #: Extra fixed-point iterations allowed past the contraction's count, for round-off.
 FIXED_POINT_SLACK = 0.1
+
+#: PARDISO's settings (``iparm``, 1-based) for the discounted systems, which are strictly
+#: diagonally dominant by rows (``I - gamma M``, ``M`` row-stochastic), so no pivot is ever
+#: perturbed: user values (1), nested-dissection ordering from METIS (2), no iterative
+#: refinement (8: MKL's default runs two steps per solve, which triples a solve's cost for a
+#: residual of 1e-14 instead of 7e-14), the nonsymmetric pivot threshold 1e-13 (10), no
+#: scaling and no weighted matching (11, 13: both serve matrices far from diagonal dominance).
+PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0}
 
 SolveMethod = Literal["auto", "direct", "iterative", "pardiso"]
 
@@ -133,11 +144,19 @@ class DiscountedSystem:
 
     With a direct method the factorisation is computed once, on first use. SuperLU's factor
     serves both ``(I - gamma M) x = b`` and the transposed system (``trans="T"``): so one
-    factorisation gives a policy's values for any reward *and* its occupancy measure.
-    PARDISO factorises one direction at a time (see :meth:`_pardiso_solve`).
+    factorisation gives a policy's values for any reward *and* its occupancy measure; so does
+    PARDISO's (:class:`PardisoFactor`, which ``factor`` may pass in to reuse its symbolic
+    analysis for a matrix of the same sparsity pattern).
     """
 
-    def __init__(self, matrix: sp.csr_matrix, gamma: float, method: SolveMethod = "auto") -> None:
+    def __init__(
+        self,
+        matrix: sp.csr_matrix,
+        gamma: float,
+        method: SolveMethod = "auto",
+        *,
+        factor: PardisoFactor | None = None,
+    ) -> None:
         if method == "auto":
             method = auto_method(matrix.shape[0])  # type: ignore[assignment]
         if method not in _METHODS:
@@ -153,7 +172,8 @@ class DiscountedSystem:
         self.gamma = gamma
         self.method = method
         self._factor: Any = None
-        self._pardiso: dict[bool, tuple[Any, sp.csr_matrix]] = {}
+        self._pardiso = factor
+        self._pardiso_system: sp.csr_matrix | None = None  # what the factor holds for us
 
     def solve(
         self,
@@ -184,25 +204,103 @@ class DiscountedSystem:
         return DiscountedSolve(np.asarray(x), "direct", 1, 0.0)
 
     def _pardiso_solve(self, rhs: np.ndarray, transpose: bool) -> np.ndarray:
-        """PARDISO's solve of ``I - gamma M`` (or its transpose), factorised on first use.
-
-        One factorisation is held at a time: asking for the other direction frees it first, so
-        a system used both ways (the tabular inner loop) never holds two large factors.
-        """
-        held = self._pardiso.get(transpose)
-        if held is None:
-            pypardiso = _import_pypardiso()
-            for solver, _ in self._pardiso.values():
-                solver.free_memory(everything=True)
-            self._pardiso.clear()
-            operator = self.matrix.T if transpose else self.matrix
+        """PARDISO's solve of ``I - gamma M`` (or its transpose), factorised on first use."""
+        if self._pardiso is None:
+            self._pardiso = PardisoFactor()
+        if self._pardiso_system is None or self._pardiso.matrix is not self._pardiso_system:
             n_states = self.matrix.shape[0]
-            system = sp.csr_matrix(sp.identity(n_states, format="csr") - self.gamma * operator)
-            solver = pypardiso.PyPardisoSolver()
-            solver.factorize(system)
-            held = self._pardiso[transpose] = (solver, system)
-        solver, system = held
-        return np.asarray(solver.solve(system, rhs), dtype=np.float64)
+            system = sp.csr_matrix(sp.identity(n_states, format="csr") - self.gamma * self.matrix)
+            self._pardiso.factorise(system)
+            self._pardiso_system = self._pardiso.matrix
+        return self._pardiso.solve(rhs, transpose=transpose)
+
+
+class PardisoFactor:
+    """PARDISO's LU factor of a diagonally dominant sparse matrix, for solves with it and its
+    transpose.
+
+    :meth:`factorise` runs PARDISO's symbolic analysis (ordering and fill pattern) only when
+    the sparsity pattern differs from the last matrix's, and its numeric factorisation every
+    time, in the same memory: the soft planner refactorises ``I - gamma M_pi`` for policy after
+    policy, whose pattern stays that of the dynamics. Transposed solves use the same factor
+    (PARDISO's ``iparm[12] = 2``). Settings: :data:`PARDISO_SETTINGS`. MKL's memory is freed
+    when the object is collected (or by :meth:`free`).
+
+    Example:
+        >>> import numpy as np, scipy.sparse as sp
+        >>> from apprenticeship._linear import PardisoFactor
+        >>> factor = PardisoFactor()
+        >>> factor.factorise(sp.csr_matrix([[2.0, 1.0], [0.0, 4.0]]))
+        >>> factor.solve(np.array([3.0, 4.0])), factor.solve(np.array([2.0, 5.0]), transpose=True)
+        (array([1., 1.]), array([1., 1.]))
+    """
+
+    def __init__(self) -> None:
+        self._solver: Any = None
+        self._matrix: sp.csr_matrix | None = None
+        self._release: weakref.finalize[[Any], PardisoFactor] | None = None
+        self.analyses = 0
+
+    def factorise(self, matrix: sp.csr_matrix) -> None:
+        """Factorise ``matrix`` (float64 CSR), reusing the analysis of an equal pattern."""
+        matrix = sp.csr_matrix(matrix, dtype=np.float64)
+        matrix.sort_indices()
+        previous = self._matrix
+        self._matrix = None  # unusable until the new factorisation succeeds
+        same_pattern = (
+            previous is not None
+            and np.array_equal(previous.indptr, matrix.indptr)
+            and np.array_equal(previous.indices, matrix.indices)
+        )
+        if self._solver is None or not same_pattern:
+            self.free()
+            solver = _import_pypardiso().PyPardisoSolver()
+            for index, value in PARDISO_SETTINGS.items():
+                solver.set_iparm(index, value)
+            self._release = weakref.finalize(self, _free_pardiso, solver)
+            self._solver = solver
+            self._run(11, matrix, np.zeros(matrix.shape[0]))
+            self.analyses += 1
+        self._run(22, matrix, np.zeros(matrix.shape[0]))
+        perturbed = int(self._solver.get_iparm(14))
+        if perturbed:
+            raise ValueError(
+                f"PARDISO perturbed {perturbed} pivot(s): the matrix is too far from diagonal "
+                "dominance for PardisoFactor's settings (no pivoting, no refinement); factorise "
+                "it with scipy.sparse.linalg.splu instead"
+            )
+        self._matrix = matrix
+
+    @property
+    def matrix(self) -> sp.csr_matrix | None:
+        """The matrix now factorised (None before :meth:`factorise` or after :meth:`free`)."""
+        return self._matrix
+
+    def solve(self, rhs: np.ndarray, *, transpose: bool = False) -> np.ndarray:
+        """``matrix^-1 rhs`` (``matrix^-T rhs`` if ``transpose``) with the held factor."""
+        if self._matrix is None:
+            raise RuntimeError("PardisoFactor.solve needs a factorise() first")
+        self._solver.set_iparm(12, 2 if transpose else 0)
+        rhs = np.ascontiguousarray(rhs, dtype=np.float64)
+        return np.asarray(self._run(33, self._matrix, rhs), dtype=np.float64)
+
+    def free(self) -> None:
+        """Release MKL's memory for this factor (a later :meth:`factorise` starts afresh)."""
+        if self._release is not None:
+            self._release()
+        self._solver = None
+        self._matrix = None
+        self._release = None
+
+    def _run(self, phase: int, matrix: sp.csr_matrix, rhs: np.ndarray) -> Any:
+        # pypardiso's public solve() always runs analysis and factorisation together (phase
+        # 13) for a matrix it has not seen; its phase-by-phase call is what keeps the analysis.
+        self._solver.set_phase(phase)
+        return self._solver._call_pardiso(matrix, rhs)
+
+
+def _free_pardiso(solver: Any) -> None:
+    solver.free_memory(everything=True)
 
 
 def _import_pypardiso() -> Any:
