@@ -312,3 +312,53 @@ def test_a_held_factor_with_a_stalling_refinement_falls_back_to_a_fresh_factor()
     occupancy = solver.occupancy(far)
     assert solver.factorisations == before + 1  # the held factor could not refine it
     np.testing.assert_allclose(occupancy, soft_occupancy_measure(mdp, far), rtol=1e-12)
+
+
+@pytest.mark.parametrize("causal", [True, False])
+def test_a_held_pardiso_factor_gives_the_superlu_answers(
+    causal: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The PARDISO backend of the held factor (the default from 10,000 states with the fast
+    extra), forced on a small model: the same values and occupancies as the SuperLU one over
+    a sequence of near and far rewards, with one symbolic analysis for all of them."""
+    pytest.importorskip("pypardiso")
+    from apprenticeship.planning import soft
+    from apprenticeship.planning.soft import OCCUPANCY_TOLERANCE, SoftPolicyIterationSolver
+
+    mdp = ap.gridworld(size=16, macrocell_size=4, gamma=0.95)
+    superlu = SoftPolicyIterationSolver(mdp, causal=causal)
+    monkeypatch.setattr(soft, "PARDISO_HELD_FACTOR_MIN_STATES", 0)
+    pardiso = SoftPolicyIterationSolver(mdp, causal=causal)
+    assert pardiso._method == "pardiso" and superlu._method == "direct"
+    base = np.linspace(-1.0, 1.0, 16)
+    for weights in (base, base + 1e-3, 6.0 * base[::-1], base):
+        results = [
+            solver.plan(ap.FeatureWeights(weights), tol=1e-11) for solver in (pardiso, superlu)
+        ]
+        assert all(result.converged for result in results)
+        np.testing.assert_allclose(results[0].values, results[1].values, rtol=0, atol=3e-11)
+        occupancies = [
+            solver.occupancy(result, optimistic=not causal)
+            for solver, result in zip((pardiso, superlu), results, strict=True)
+        ]
+        assert np.abs(occupancies[0] - occupancies[1]).sum() <= 2 * OCCUPANCY_TOLERANCE / 0.05
+    assert pardiso.factorisations >= 2
+    assert pardiso._pardiso is not None and pardiso._pardiso.analyses == 1
+
+
+def test_chord_steps_stop_when_a_new_factor_is_cheaper() -> None:
+    """The cost rule: with contraction ``c`` per chord step, ``log(remaining) / -log(c)``
+    steps are left; a refactorisation is taken once that exceeds its cost in solves (SuperLU
+    40, PARDISO 12) plus the 3 steps after it."""
+    from apprenticeship.planning.soft import SoftPolicyIterationSolver
+
+    solver = SoftPolicyIterationSolver(ap.gridworld(size=8, macrocell_size=4, gamma=0.9))
+    assert solver._method == "direct"
+    # 1e12 below: 40 steps at contraction 0.5, 12 at 0.1, 47 at 0.555.
+    assert not solver._chord_too_slow(0.5, 1e12)
+    assert solver._chord_too_slow(0.555, 1e12)
+    assert not solver._chord_too_slow(0.9999, 1.0)  # already there
+    assert not solver._chord_too_slow(0.0, 1e12)  # exact in one step
+    solver._method = "pardiso"  # the rule only (no factor is made here)
+    assert solver._chord_too_slow(0.5, 1e12)
+    assert not solver._chord_too_slow(0.1, 1e12)

@@ -52,6 +52,7 @@ exact planners.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Literal
@@ -60,7 +61,14 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from apprenticeship._linear import DiscountedSystem, solve_discounted
+from apprenticeship._linear import (
+    DiscountedSystem,
+    PardisoFactor,
+    SolveMethod,
+    auto_method,
+    pardiso_available,
+    solve_discounted,
+)
 from apprenticeship._validation import as_float_vector, check_finite, check_positive_int
 from apprenticeship.mdp import RewardLike, TabularMDP
 from apprenticeship.planning.tolerance import (
@@ -87,6 +95,22 @@ OCCUPANCY_TOLERANCE = 1e-12
 
 #: Most refinement passes of an occupancy solve with a reused factor before a fresh one is made.
 OCCUPANCY_REFINEMENT_PASSES = 20
+
+#: What a refactorisation costs in solves with a held factor, by backend (measured on the
+#: gridworlds' systems from 128 x 128 to 512 x 512: SuperLU 40-65, PARDISO 12-20; the lower
+#: ends are taken). Chord steps (and occupancy refinement passes) go on only while the count
+#: their observed contraction predicts stays below this plus :data:`STEPS_AFTER_REFACTORISATION`.
+REFACTORISATION_COST_IN_SOLVES = {"direct": 40.0, "pardiso": 12.0}
+
+#: The solves a fresh factor still needs after it is made (one Newton step, then chord steps
+#: with a near-exact factor, each gaining several digits).
+STEPS_AFTER_REFACTORISATION = 3.0
+
+#: From this many states :class:`SoftPolicyIterationSolver` holds PARDISO factors (the ``fast``
+#: extra) instead of SuperLU's: with the symbolic analysis kept, a refactorisation is ~3x
+#: faster from 128 x 128 gridworld cells up (0.10 s against 0.30 s at 16,384 states, 1.4 s
+#: against 4.9 s at 262,144) for solves ~1-1.5x as slow; at 64 x 64 the two are even.
+PARDISO_HELD_FACTOR_MIN_STATES = 10_000
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -267,7 +291,7 @@ class SoftPolicyIterationSolver:
 
     MaxEnt IRL solves the soft Bellman equation for a sequence of rewards that L-BFGS moves a
     little at a time. Between solves this object holds the last soft values (the next warm
-    start) and one SuperLU factor of ``I - gamma J`` for the last factorised policy (one
+    start) and one LU factor of ``I - gamma J`` for the last factorised policy (one
     factor solves both ``J`` and ``J^T`` systems). A step with the held factor,
     ``V <- V + (I - gamma J_old)^-1 (T V - V)`` (a chord step), costs two triangular solves
     instead of a factorisation. While each chord step shrinks the span of ``T V - V`` to at
@@ -283,8 +307,11 @@ class SoftPolicyIterationSolver:
     ``||d - d*||_1``, is at most ``1e-12 / (1 - gamma)``; if it stalls (a pass shrinks
     ``||r||_1`` less than :data:`CHORD_CONTRACTION`) or takes more than
     :data:`OCCUPANCY_REFINEMENT_PASSES` passes, it factorises
-    ``M_pi`` itself (and holds that factor). Above the SuperLU range (``method="auto"`` of
-    :mod:`apprenticeship._linear`) no factor is held and every step is an exact Newton step.
+    ``M_pi`` itself (and holds that factor). From :data:`PARDISO_HELD_FACTOR_MIN_STATES`
+    states the factor is PARDISO's when the ``fast`` extra is installed (one symbolic analysis
+    for the whole sequence: every ``M_pi`` has the dynamics' sparsity pattern). Without it,
+    above the SuperLU range (``method="auto"`` of :mod:`apprenticeship._linear`) no factor is
+    held and every step is an exact Newton step.
 
     Args:
         mdp: the model.
@@ -315,6 +342,13 @@ class SoftPolicyIterationSolver:
         self.values: np.ndarray | None = None
         self.factorisations = 0
         self._system: DiscountedSystem | None = None
+        self._method: SolveMethod = (
+            "pardiso"
+            if mdp.n_states >= PARDISO_HELD_FACTOR_MIN_STATES and pardiso_available()
+            else auto_method(mdp.n_states)  # type: ignore[assignment]
+        )
+        # PARDISO's factor (its analysis and memory) outlives each system it factorises.
+        self._pardiso = PardisoFactor() if self._method == "pardiso" else None
 
     def plan(
         self,
@@ -355,13 +389,15 @@ class SoftPolicyIterationSolver:
         matrix = _soft_policy_matrix(mdp.transitions, result, optimistic)
         tol = OCCUPANCY_TOLERANCE / (1.0 - mdp.gamma)
         if self._system is not None:
-            occupancy = _refined_occupancy(self._system, matrix, mdp.initial, mdp.gamma, tol)
+            occupancy = _refined_occupancy(
+                self._system, matrix, mdp.initial, mdp.gamma, tol, self._refactorisation_cost
+            )
             if occupancy is not None:
                 return occupancy
         self._factorise(matrix)
         assert self._system is not None
         occupancy = self._system.solve(mdp.initial, transpose=True, tol=tol).x
-        self._keep_if_direct()
+        self._keep_if_factor()
         return occupancy
 
     # ------------------------------------------------------------------ the held factor
@@ -374,24 +410,36 @@ class SoftPolicyIterationSolver:
         """Hold ``I - gamma matrix`` (its factor is made on first solve); the old one goes
         first, so that two large factors never coexist."""
         self._system = None
-        self._system = DiscountedSystem(matrix, self.mdp.gamma)
+        self._system = DiscountedSystem(matrix, self.mdp.gamma, self._method, factor=self._pardiso)
         self.factorisations += 1
 
     def _solve(self, change: np.ndarray, tol: float) -> np.ndarray:
         """One step ``(I - gamma J_held)^-1 change``."""
         assert self._system is not None
         step = self._system.solve(change, tol=tol).x
-        self._keep_if_direct()
+        self._keep_if_factor()
         return step
 
-    def _keep_if_direct(self) -> None:
-        """Only a direct (SuperLU) factor is worth holding: another method's next solve
-        would cost as much as a new one."""
-        if self._system is not None and self._system.method != "direct":
+    def _keep_if_factor(self) -> None:
+        """Only a factor (SuperLU's or PARDISO's) is worth holding: the fixed point's next
+        solve would cost as much as a new one."""
+        if self._system is not None and self._system.method not in ("direct", "pardiso"):
             self._system = None
 
     def _release(self) -> None:
         self._system = None
+
+    def _chord_too_slow(self, contraction: float, remaining: float) -> bool:
+        """Whether reaching the target, ``remaining`` times below the present error, by steps
+        that shrink it ``contraction``-fold each costs more than refactorising."""
+        if remaining <= 1.0 or contraction <= 0.0:
+            return False
+        steps = math.log(remaining) / -math.log(contraction)
+        return steps > self._refactorisation_cost + STEPS_AFTER_REFACTORISATION
+
+    @property
+    def _refactorisation_cost(self) -> float:
+        return REFACTORISATION_COST_IN_SOLVES.get(self._method, 0.0)
 
 
 def soft_occupancy_measure(
@@ -559,10 +607,16 @@ def _soft_policy_matrix(
 
 
 def _refined_occupancy(
-    system: DiscountedSystem, matrix: sp.csr_matrix, initial: np.ndarray, gamma: float, tol: float
+    system: DiscountedSystem,
+    matrix: sp.csr_matrix,
+    initial: np.ndarray,
+    gamma: float,
+    tol: float,
+    refactorisation_cost: float,
 ) -> np.ndarray | None:
     """``(I - gamma M^T)^-1 D`` by iterative refinement with another matrix's factor, to an
-    l1 error of at most ``tol``; None if the refinement stalls (the factor is too far off)."""
+    l1 error of at most ``tol``; None if the refinement stalls (the factor is too far off) or
+    its contraction predicts more passes than ``refactorisation_cost`` (in solves)."""
     transposed = matrix.T
     occupancy = system.solve(initial, transpose=True).x
     previous = np.inf
@@ -576,6 +630,10 @@ def _refined_occupancy(
             return occupancy
         if size > CHORD_CONTRACTION * previous:
             return None
+        if np.isfinite(previous) and size > 0.0:
+            passes = math.log(size / ((1.0 - gamma) * tol)) / -math.log(size / previous)
+            if passes > refactorisation_cost:
+                return None
         previous = size
         occupancy = occupancy + system.solve(residual, transpose=True).x
     return None
@@ -622,6 +680,8 @@ def _infinite_horizon(
                 newton._release()
                 if span > previous_span:
                     values, q_values, backed_up, change, bounds = before_chord
+            elif newton._chord_too_slow(span / previous_span, span * bounds.factor / (2 * tol)):
+                newton._release()  # converging, but a new factor gets there for less
         before_chord = None
         if newton.holds_factor:
             before_chord = (values, q_values, backed_up, change, bounds)
