@@ -22,9 +22,10 @@ Cases (``--size`` is the grid side):
   ``bench_learning.py`` runs them;
 * ``projection_mmd``: the same with ``COLAMD_MAX_STATES = 0`` in the new checkout (the
   fill-reducing ordering at every size; a no-op in the landed one);
-* ``maxent``: maximum-causal-entropy IRL from 100 expert trajectories (``--iterations``);
+* ``maxent``: maximum-causal-entropy IRL from 100 expert trajectories (``--iterations``,
+  ``--l2``: the penalty, default 0, where the optimal expert makes the fit diverge);
 * ``maxent_full``: the same fit run to ``maxent_irl``'s own stopping rule (up to 500
-  iterations), with its evaluations, outcome and final gradient norm;
+  iterations), with its evaluations, outcome, final gradient norm and objective;
 * ``lpal``: LPAL (``ap.lpal``) against the exact ``mu_E`` of a sparse random reward.
 * ``lpal_clarabel``: the same with ``CLARABEL_MIN_PAIRS = 0`` in the new checkout (``"auto"``
   takes Clarabel, the ``lp`` extra, at every size; a no-op in the landed one).
@@ -92,7 +93,7 @@ CASES: dict[str, str] = {
         expert = ap.policy_iteration(mdp, weights, evaluation_sweeps=20).policy
         demos = ap.rollout(mdp, expert, 100, 200, np.random.default_rng(1))
         start = time.perf_counter()
-        result = ap.maxent_irl(mdp, demos, max_iterations=ITERATIONS)
+        result = ap.maxent_irl(mdp, demos, max_iterations=ITERATIONS, l2=L2)
         seconds = time.perf_counter() - start
         extra = {"evaluations": int(getattr(result, "evaluations", -1))}
     """,
@@ -125,7 +126,10 @@ CASES["maxent_full"] = (
         'extra = {"evaluations": int(getattr(result, "evaluations", -1))}',
         'extra = {"evaluations": result.evaluations, "converged": result.converged,\n'
         '                 "diverged": bool(getattr(result, "diverged", False)),\n'
-        '                 "gradient_norm": float(result.gradient_norm_history[-1])}',
+        '                 "gradient_norm": float(result.gradient_norm_history[-1]),\n'
+        '                 "objective": float(result.objective_history[-1]),\n'
+        '                 "max_abs_weight": float(np.abs(result.weights).max()),\n'
+        '                 "weights_head": [float(w) for w in result.weights[:3]]}',
     )
 )
 CASES["plan_mu_no_extra"] = _variant("plan_mu", "_linear.pardiso_available = lambda: False")
@@ -143,6 +147,7 @@ import numpy as np
 import apprenticeship as ap
 SIZE = {size}
 ITERATIONS = {iterations}
+L2 = {l2}
 """
 
 REPORT = """
@@ -150,9 +155,10 @@ print(json.dumps({"seconds": seconds, **extra}))
 """
 
 
-def run_child(src: Path, case: str, size: int, iterations: int) -> dict[str, float]:
+def run_child(src: Path, case: str, size: int, iterations: int, l2: float) -> dict[str, float]:
     """Run one case under ``src`` in a fresh interpreter; its result and its peak RSS."""
-    body = PRELUDE.format(size=size, iterations=iterations) + textwrap.dedent(CASES[case])
+    body = PRELUDE.format(size=size, iterations=iterations, l2=repr(l2))
+    body += textwrap.dedent(CASES[case])
     wrapper = (
         "import resource, subprocess, sys, json\n"
         "done = subprocess.run([sys.executable, '-c', sys.argv[1]], capture_output=True, "
@@ -184,6 +190,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--size", type=int, default=128)
     parser.add_argument("--iterations", type=int, default=100)
+    parser.add_argument("--l2", type=float, default=0.0, help="maxent cases: the l2 penalty")
     parser.add_argument("--json", type=Path, help="also write every run here")
     args = parser.parse_args()
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start")
@@ -194,7 +201,7 @@ def main() -> None:
         runs: dict[str, list[dict[str, float]]] = {"landed": [], "new": []}
         for _ in range(args.repeats):
             for label, src in (("landed", args.baseline), ("new", NEW_SRC)):
-                runs[label].append(run_child(src, case, args.size, args.iterations))
+                runs[label].append(run_child(src, case, args.size, args.iterations, args.l2))
         median = {
             label: statistics.median(run["seconds"] for run in results)
             for label, results in runs.items()
