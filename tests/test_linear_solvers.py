@@ -11,7 +11,7 @@ import pytest
 import scipy.sparse as sp
 
 import apprenticeship as ap
-from apprenticeship import _linear, _pardiso
+from apprenticeship import _linear
 from apprenticeship._linear import (
     DiscountedSystem,
     SolverConvergenceError,
@@ -96,11 +96,11 @@ def test_pardiso_is_pointed_at_the_mkl_runtime_library(monkeypatch: pytest.Monke
     # it is; the mkl wheel's file list names the library.
     pytest.importorskip("pypardiso")
     monkeypatch.delenv("PYPARDISO_MKL_RT", raising=False)
-    library = _pardiso._mkl_runtime_library()
+    library = _linear._mkl_runtime_library()
     if library is None:
         pytest.skip("MKL is not installed as the mkl wheel here")
     assert "mkl_rt" in library and os.path.isfile(library)
-    _pardiso.import_pypardiso()
+    _linear._import_pypardiso()
     assert os.environ["PYPARDISO_MKL_RT"] == library
 
 
@@ -120,76 +120,56 @@ def test_direct_orderings_agree_with_a_dense_solve(
 
 
 @pytest.mark.slow  # loading MKL takes seconds
-def test_pardiso_agrees_with_a_dense_solve_with_one_factor_for_both_directions() -> None:
+def test_pardiso_agrees_with_a_dense_solve() -> None:
     pytest.importorskip("pypardiso")
     matrix = _random_stochastic(60, seed=7)
     rhs = np.random.default_rng(8).random(60)
     system = DiscountedSystem(matrix, 0.95, "pardiso")
     dense = np.eye(60) - 0.95 * matrix.toarray()
+    # One factor serves both directions.
     for transpose, operator in ((False, dense), (True, dense.T), (False, dense)):
         solve = system.solve(rhs, transpose=transpose)
         assert solve.method == "pardiso"
         np.testing.assert_allclose(solve.x, np.linalg.solve(operator, rhs), atol=1e-11)
-    factor = system.pardiso_factor()
-    assert (factor.analyses, factor.factorizations) == (1, 1)  # both directions, one factor
 
 
-def _same_pattern_pair(n_states: int, seed: int) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    """Two row-stochastic matrices with one sparsity pattern and different values."""
-    first = _random_stochastic(n_states, seed)
-    values = np.random.default_rng(seed + 1).random(first.nnz) + 0.1
-    second = sp.csr_matrix((values, first.indices, first.indptr), shape=first.shape)
-    second = sp.csr_matrix(second.multiply(1.0 / second.sum(axis=1)))
-    return first, second
-
-
-@pytest.mark.slow  # loading MKL takes seconds
-def test_an_inherited_pardiso_factor_reuses_the_analysis_of_the_same_pattern() -> None:
+def test_a_pardiso_factor_solves_both_directions_and_keeps_the_analysis_of_a_pattern() -> None:
     pytest.importorskip("pypardiso")
-    first, second = _same_pattern_pair(80, seed=9)
-    rhs = np.random.default_rng(10).random(80)
-    earlier = DiscountedSystem(first, 0.9, "pardiso")
-    earlier.solve(rhs)
-    later = DiscountedSystem(second, 0.9, "pardiso", inherit_from=earlier)
-    dense = np.eye(80) - 0.9 * second.toarray()
-    np.testing.assert_allclose(later.solve(rhs).x, np.linalg.solve(dense, rhs), atol=1e-11)
-    np.testing.assert_allclose(
-        later.solve(rhs, transpose=True).x, np.linalg.solve(dense.T, rhs), atol=1e-11
-    )
-    factor = later.pardiso_factor()
-    assert (factor.analyses, factor.factorizations) == (1, 2)  # one analysis for both
-    # The earlier system gave its factor up; solved again, it factorises afresh, still right.
-    earlier_dense = np.eye(80) - 0.9 * first.toarray()
-    np.testing.assert_allclose(
-        earlier.solve(rhs).x, np.linalg.solve(earlier_dense, rhs), atol=1e-11
-    )
-    assert earlier.pardiso_factor() is not factor
-    # A different pattern gets a new analysis.
-    other = DiscountedSystem(_random_stochastic(80, seed=11), 0.9, "pardiso", inherit_from=later)
-    other.solve(rhs)
-    assert (factor.analyses, factor.factorizations) == (2, 3)
+    from apprenticeship._linear import PardisoFactor
+
+    rng = np.random.default_rng(9)
+    factor = PardisoFactor()
+    first = _random_stochastic(50, seed=10)
+    # The same pattern with other values, then another pattern.
+    second = sp.csr_matrix((rng.random(first.nnz), first.indices, first.indptr), shape=(50, 50))
+    second = sp.csr_matrix(second / second.sum(axis=1))
+    third = _random_stochastic(50, seed=11)
+    assert not np.array_equal(third.indices, first.indices)
+    for matrix, analyses in zip((first, second, third), [1, 1, 2], strict=True):
+        system = (sp.identity(50, format="csr") - 0.9 * matrix).tocsr()
+        factor.factorise(system)
+        assert factor.analyses == analyses
+        dense = system.toarray()
+        for transpose, operator in ((False, dense), (True, dense.T)):
+            rhs = rng.random(50)
+            solution = factor.solve(rhs, transpose=transpose)
+            np.testing.assert_allclose(solution, np.linalg.solve(operator, rhs), atol=1e-12)
+    factor.free()
+    with pytest.raises(RuntimeError, match="factorise"):
+        factor.solve(np.ones(50))
 
 
-@pytest.mark.slow  # loading MKL takes seconds
-def test_a_pardiso_factor_releases_its_memory_when_collected(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
+def test_a_pardiso_factor_refuses_a_matrix_that_needs_pivoting() -> None:
     pytest.importorskip("pypardiso")
-    released: list[object] = []
-    original = _pardiso._release
+    from apprenticeship._linear import PardisoFactor
 
-    def recording_release(solver: object) -> None:
-        released.append(solver)
-        original(solver)
-
-    monkeypatch.setattr(_pardiso, "_release", recording_release)
-    factor = _pardiso.PardisoFactor(sp.csr_matrix(np.array([[2.0, 1.0], [0.0, 1.0]])))
-    solver = factor._solver
-    del factor
-    import gc
-
-    gc.collect()
-    assert released == [solver]  # pypardiso alone would keep MKL's buffers until told
+    # A tridiagonal matrix with a zero first pivot: PARDISO without pivoting perturbs it, and
+    # the solves would be wrong.
+    diagonal = np.r_[0.0, np.full(19, 4.0)]
+    matrix = sp.diags([np.ones(19), diagonal, np.ones(19)], [-1, 0, 1], format="csr")
+    matrix.eliminate_zeros()
+    with pytest.raises(ValueError, match="splu"):
+        PardisoFactor().factorise(matrix)
 
 
 def test_pardiso_without_the_extra_names_the_fix(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -227,6 +207,8 @@ def test_direct_solves_keep_the_fill_reducing_order_on_any_policy() -> None:
     # Partial pivoting would reorder rows and multiply the fill on policies like this one
     # (uniformly random actions per cell); diagonal pivots are stable (diagonal dominance)
     # and keep the minimum-degree order's fill.
+    from scipy.sparse.linalg import splu
+
     mdp = ap.gridworld(32, 4)
     actions = np.random.default_rng(12).integers(0, mdp.n_actions, mdp.n_states)
     matrix = mdp.policy_transition_matrix(ap.TabularPolicy.deterministic(actions, mdp.n_actions))
@@ -237,21 +219,43 @@ def test_direct_solves_keep_the_fill_reducing_order_on_any_policy() -> None:
     np.testing.assert_allclose(
         system.solve(rhs, transpose=True).x, np.linalg.solve(dense.T, rhs), atol=1e-8
     )
-    from scipy.sparse.linalg import splu
-
-    pivoting = splu(sp.csc_matrix(sp.identity(mdp.n_states) - mdp.gamma * matrix),
-                    permc_spec="MMD_AT_PLUS_A")  # fmt: skip
+    pivoting = splu(sp.csc_matrix(dense), permc_spec="MMD_AT_PLUS_A")
     fill = system._factor.L.nnz + system._factor.U.nnz
     assert fill < 0.7 * (pivoting.L.nnz + pivoting.U.nnz)  # 23,016 against 39,167
+
+
+@pytest.mark.slow  # loading MKL takes seconds
+def test_a_pardiso_factor_releases_its_memory_when_collected(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # pypardiso alone keeps MKL's buffers until told to free them: every dropped factor would
+    # leak its memory (57 MB per 256 x 256 gridworld system).
+    pytest.importorskip("pypardiso")
+    import gc
+
+    released: list[object] = []
+    original = _linear._free_pardiso
+
+    def recording_release(solver: object) -> None:
+        released.append(solver)
+        original(solver)
+
+    monkeypatch.setattr(_linear, "_free_pardiso", recording_release)
+    system = DiscountedSystem(_random_stochastic(30, seed=15), 0.9, "pardiso")
+    system.solve(np.ones(30))
+    solver = system._pardiso._solver
+    del system
+    gc.collect()
+    assert released == [solver]
 
 
 @pytest.mark.slow  # loading MKL takes seconds
 def test_the_tabular_inner_loop_chains_pardiso_factors_through_one_analysis(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    # Above PARDISO_CHAIN_MIN_STATES each response's system inherits the previous one's
-    # factor: every gridworld policy matrix has the same pattern, so one analysis serves all,
-    # and mu matches the SuperLU solve of a fresh inner loop.
+    # Above PARDISO_CHAIN_MIN_STATES the responses' systems share one PARDISO factor: every
+    # gridworld policy matrix has the same pattern, so one analysis serves all, and mu
+    # matches SuperLU's.
     pytest.importorskip("pypardiso")
     mdp = ap.gridworld(16, 4)
     rng = np.random.default_rng(14)
@@ -262,9 +266,7 @@ def test_the_tabular_inner_loop_chains_pardiso_factors_through_one_analysis(
     monkeypatch.setattr(_linear, "PARDISO_CHAIN_MIN_STATES", 0)
     chained = ap.TabularInnerLoop(mdp)
     for weights, mu in zip(weight_list, expected, strict=True):
-        np.testing.assert_allclose(chained.best_response(weights, rng).feature_expectations,
-                                   mu, atol=1e-10)  # fmt: skip
-    system = chained._previous[1]
-    assert system.method == "pardiso"
-    factor = system.pardiso_factor()
-    assert factor.analyses == 1 and factor.factorizations == len(weight_list) - 1
+        response = chained.best_response(weights, rng)
+        np.testing.assert_allclose(response.feature_expectations, mu, atol=1e-10)
+    assert chained._previous is not None and chained._previous[1].method == "pardiso"
+    assert chained._factor.analyses == 1

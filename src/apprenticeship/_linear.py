@@ -21,10 +21,13 @@ Solvers (``method``), and what ``"auto"`` picks by the state count ``S`` (timing
   factorises in ~0.6 GB).
 * ``"pardiso"``: Intel MKL PARDISO through ``pypardiso`` (the optional extra
   ``apprenticeship[fast]``), exact to round-off. ``"auto"`` uses it above
-  :data:`DIRECT_SOLVER_MAX_STATES` states when it is installed, and from
-  :data:`PARDISO_CHAIN_MIN_STATES` states for a chain of systems that share a sparsity pattern
-  (``inherit_from``: an outer loop's successive policies), where its analysis is done once
-  and each policy costs a numeric factorisation only (see :mod:`apprenticeship._pardiso`).
+  :data:`DIRECT_SOLVER_MAX_STATES` states when it is installed. One factor
+  (:class:`PardisoFactor`) serves both the system and its transpose, and a matrix with the
+  same sparsity pattern is refactorised without a new symbolic analysis. A chain of systems
+  that share one factor (``DiscountedSystem(..., factor=)``: an outer loop's successive
+  policies, whose matrices share the dynamics' pattern) is solved with PARDISO by ``"auto"``
+  from :data:`PARDISO_CHAIN_MIN_STATES` states, where one analysis serves the whole chain
+  and each policy costs a numeric factorisation only.
 * ``"iterative"``: the fixed point ``x <- b + gamma M x``, what ``"auto"`` uses above
   :data:`DIRECT_SOLVER_MAX_STATES` states without PARDISO (SuperLU's fill there passes 2 GB,
   and Krylov methods stall or break down on these strongly non-normal systems). Because
@@ -42,15 +45,17 @@ Solvers (``method``), and what ``"auto"`` picks by the state count ``S`` (timing
 
 from __future__ import annotations
 
+import importlib.metadata
 import importlib.util
 import math
+import os
+import weakref
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
-
-from apprenticeship._pardiso import PardisoFactor
 
 try:  # scipy's compiled CSR kernel: ``y += A x`` in one pass, without ``A @ x``'s dispatch
     from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
@@ -60,8 +65,8 @@ except ImportError:  # pragma: no cover - a scipy that moved its private kernels
 #: Largest state count solved with SuperLU under ``method="auto"`` (about 550 x 550 cells).
 DIRECT_SOLVER_MAX_STATES = 300_000
 
-#: Smallest state count at which ``"auto"`` factorises a chain of systems of one pattern (an
-#: outer loop's policies) with PARDISO when it is installed, reusing its analysis.
+#: Smallest state count at which ``"auto"`` solves a chain of systems sharing one
+#: :class:`PardisoFactor` (an outer loop's policies) with PARDISO, when it is installed.
 PARDISO_CHAIN_MIN_STATES = 10_000
 
 #: Largest state count factorised with the COLAMD ordering; larger ones use ``MMD_AT_PLUS_A``.
@@ -69,6 +74,14 @@ COLAMD_MAX_STATES = 1_000
 
 #: Extra fixed-point iterations allowed past the contraction's count, for round-off.
 FIXED_POINT_SLACK = 0.1
+
+#: PARDISO's settings (``iparm``, 1-based) for the discounted systems, which are strictly
+#: diagonally dominant by rows (``I - gamma M``, ``M`` row-stochastic), so no pivot is ever
+#: perturbed: user values (1), nested-dissection ordering from METIS (2), no iterative
+#: refinement (8: MKL's default runs two steps per solve, which triples a solve's cost for a
+#: residual of 1e-14 instead of 7e-14), the nonsymmetric pivot threshold 1e-13 (10), no
+#: scaling and no weighted matching (11, 13: both serve matrices far from diagonal dominance).
+PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0}
 
 SolveMethod = Literal["auto", "direct", "iterative", "pardiso"]
 
@@ -120,7 +133,7 @@ def pardiso_available() -> bool:
 
 def auto_method(n_states: int, *, chained: bool = False) -> str:
     """The solver ``method="auto"`` uses for ``n_states`` states (see the module docstring);
-    ``chained``: the system inherits from an earlier one (:class:`DiscountedSystem`)."""
+    ``chained``: the system shares a :class:`PardisoFactor` with others."""
     if chained and n_states >= PARDISO_CHAIN_MIN_STATES and pardiso_available():
         return "pardiso"
     if n_states <= DIRECT_SOLVER_MAX_STATES:
@@ -146,15 +159,11 @@ def fixed_point_iteration_cap(gamma: float, first_bound: float, tol: float) -> i
 class DiscountedSystem:
     """``(I - gamma M)`` for one row-stochastic ``M``, solvable for many right-hand sides.
 
-    With a direct method the factorisation is computed once, on first use, and serves both
-    ``(I - gamma M) x = b`` and the transposed system: so one factorisation gives a policy's
-    values for any reward *and* its occupancy measure (SuperLU's ``trans="T"``, PARDISO's
-    transposed solve).
-
-    ``inherit_from`` hands this system the PARDISO factor of an earlier one (an outer loop's
-    previous policy): when both matrices have the same sparsity pattern, the fill-reducing
-    ordering and symbolic factorisation are reused and only the numeric factorisation is
-    redone. The earlier system gives its factor up and factorises afresh if solved again.
+    With a direct method the factorisation is computed once, on first use. SuperLU's factor
+    serves both ``(I - gamma M) x = b`` and the transposed system (``trans="T"``): so one
+    factorisation gives a policy's values for any reward *and* its occupancy measure; so does
+    PARDISO's (:class:`PardisoFactor`, which ``factor`` may pass in to reuse its symbolic
+    analysis for a matrix of the same sparsity pattern).
     """
 
     def __init__(
@@ -163,10 +172,10 @@ class DiscountedSystem:
         gamma: float,
         method: SolveMethod = "auto",
         *,
-        inherit_from: DiscountedSystem | None = None,
+        factor: PardisoFactor | None = None,
     ) -> None:
         if method == "auto":
-            chained = inherit_from is not None
+            chained = factor is not None
             method = auto_method(matrix.shape[0], chained=chained)  # type: ignore[assignment]
         if method not in _METHODS:
             raise ValueError(
@@ -181,11 +190,8 @@ class DiscountedSystem:
         self.gamma = gamma
         self.method = method
         self._factor: Any = None
-        self._pardiso: PardisoFactor | None = None
-        # an earlier system's PARDISO factor, refactorised for this matrix on first use
-        self._inherited: PardisoFactor | None = None
-        if method == "pardiso" and inherit_from is not None:
-            self._inherited = inherit_from._give_up_pardiso()
+        self._pardiso = factor
+        self._pardiso_system: sp.csr_matrix | None = None  # what the factor holds for us
 
     def solve(
         self,
@@ -204,13 +210,13 @@ class DiscountedSystem:
             return _fixed_point(self.matrix, rhs, self.gamma, transpose=transpose, tol=tol, x0=x0)
         rhs = np.ascontiguousarray(rhs, dtype=np.float64)
         if self.method == "pardiso":
-            x = self.pardiso_factor().solve(rhs, transpose=transpose)
-            return DiscountedSolve(x, "pardiso", 1, 0.0)
+            return DiscountedSolve(self._pardiso_solve(rhs, transpose), "pardiso", 1, 0.0)
         if self._factor is None:
             from scipy.sparse.linalg import splu  # imported here: it is slow to import
 
-            system = self._system().tocsc()
-            if self.matrix.shape[0] <= COLAMD_MAX_STATES:
+            n_states = self.matrix.shape[0]
+            system = sp.identity(n_states, format="csc") - self.gamma * self.matrix.tocsc()
+            if n_states <= COLAMD_MAX_STATES:
                 self._factor = splu(system, permc_spec="COLAMD")
             else:  # diagonal pivots in the fill-reducing order (the module docstring says why)
                 self._factor = splu(
@@ -222,27 +228,135 @@ class DiscountedSystem:
         x = self._factor.solve(rhs, trans="T" if transpose else "N")
         return DiscountedSolve(np.asarray(x), "direct", 1, 0.0)
 
-    def pardiso_factor(self) -> PardisoFactor:
-        """This system's PARDISO factor, computed on first use (``method="pardiso"`` only)."""
+    def _pardiso_solve(self, rhs: np.ndarray, transpose: bool) -> np.ndarray:
+        """PARDISO's solve of ``I - gamma M`` (or its transpose), factorised on first use."""
         if self._pardiso is None:
-            inherited, self._inherited = self._inherited, None
-            if inherited is None:
-                self._pardiso = PardisoFactor(self._system())
-            else:
-                inherited.refactorize(self._system())
-                self._pardiso = inherited
-        return self._pardiso
+            self._pardiso = PardisoFactor()
+        if self._pardiso_system is None or self._pardiso.matrix is not self._pardiso_system:
+            n_states = self.matrix.shape[0]
+            system = sp.csr_matrix(sp.identity(n_states, format="csr") - self.gamma * self.matrix)
+            self._pardiso.factorise(system)
+            self._pardiso_system = self._pardiso.matrix
+        return self._pardiso.solve(rhs, transpose=transpose)
 
-    def _give_up_pardiso(self) -> PardisoFactor | None:
-        """Hand this system's PARDISO factor (computed or inherited) to a successor."""
-        factor = self._pardiso if self._pardiso is not None else self._inherited
-        self._pardiso = self._inherited = None
-        return factor
 
-    def _system(self) -> sp.csr_matrix:
-        """``I - gamma M`` as a CSR matrix."""
-        n_states = self.matrix.shape[0]
-        return sp.csr_matrix(sp.identity(n_states, format="csr") - self.gamma * self.matrix)
+class PardisoFactor:
+    """PARDISO's LU factor of a diagonally dominant sparse matrix, for solves with it and its
+    transpose.
+
+    :meth:`factorise` runs PARDISO's symbolic analysis (ordering and fill pattern) only when
+    the sparsity pattern differs from the last matrix's, and its numeric factorisation every
+    time, in the same memory: the soft planner refactorises ``I - gamma M_pi`` for policy after
+    policy, whose pattern stays that of the dynamics. Transposed solves use the same factor
+    (PARDISO's ``iparm[12] = 2``). Settings: :data:`PARDISO_SETTINGS`. MKL's memory is freed
+    when the object is collected (or by :meth:`free`).
+
+    Example:
+        >>> import numpy as np, scipy.sparse as sp
+        >>> from apprenticeship._linear import PardisoFactor
+        >>> factor = PardisoFactor()
+        >>> factor.factorise(sp.csr_matrix([[2.0, 1.0], [0.0, 4.0]]))
+        >>> factor.solve(np.array([3.0, 4.0])), factor.solve(np.array([2.0, 5.0]), transpose=True)
+        (array([1., 1.]), array([1., 1.]))
+    """
+
+    def __init__(self) -> None:
+        self._solver: Any = None
+        self._matrix: sp.csr_matrix | None = None
+        self._release: weakref.finalize[[Any], PardisoFactor] | None = None
+        self.analyses = 0
+
+    def factorise(self, matrix: sp.csr_matrix) -> None:
+        """Factorise ``matrix`` (float64 CSR), reusing the analysis of an equal pattern."""
+        matrix = sp.csr_matrix(matrix, dtype=np.float64)
+        matrix.sort_indices()
+        previous = self._matrix
+        self._matrix = None  # unusable until the new factorisation succeeds
+        same_pattern = (
+            previous is not None
+            and np.array_equal(previous.indptr, matrix.indptr)
+            and np.array_equal(previous.indices, matrix.indices)
+        )
+        if self._solver is None or not same_pattern:
+            self.free()
+            solver = _import_pypardiso().PyPardisoSolver()
+            for index, value in PARDISO_SETTINGS.items():
+                solver.set_iparm(index, value)
+            self._release = weakref.finalize(self, _free_pardiso, solver)
+            self._solver = solver
+            self._run(11, matrix, np.zeros(matrix.shape[0]))
+            self.analyses += 1
+        self._run(22, matrix, np.zeros(matrix.shape[0]))
+        perturbed = int(self._solver.get_iparm(14))
+        if perturbed:
+            raise ValueError(
+                f"PARDISO perturbed {perturbed} pivot(s): the matrix is too far from diagonal "
+                "dominance for PardisoFactor's settings (no pivoting, no refinement); factorise "
+                "it with scipy.sparse.linalg.splu instead"
+            )
+        self._matrix = matrix
+
+    @property
+    def matrix(self) -> sp.csr_matrix | None:
+        """The matrix now factorised (None before :meth:`factorise` or after :meth:`free`)."""
+        return self._matrix
+
+    def solve(self, rhs: np.ndarray, *, transpose: bool = False) -> np.ndarray:
+        """``matrix^-1 rhs`` (``matrix^-T rhs`` if ``transpose``) with the held factor."""
+        if self._matrix is None:
+            raise RuntimeError("PardisoFactor.solve needs a factorise() first")
+        self._solver.set_iparm(12, 2 if transpose else 0)
+        rhs = np.ascontiguousarray(rhs, dtype=np.float64)
+        return np.asarray(self._run(33, self._matrix, rhs), dtype=np.float64)
+
+    def free(self) -> None:
+        """Release MKL's memory for this factor (a later :meth:`factorise` starts afresh)."""
+        if self._release is not None:
+            self._release()
+        self._solver = None
+        self._matrix = None
+        self._release = None
+
+    def _run(self, phase: int, matrix: sp.csr_matrix, rhs: np.ndarray) -> Any:
+        # pypardiso's public solve() always runs analysis and factorisation together (phase
+        # 13) for a matrix it has not seen; its phase-by-phase call is what keeps the analysis.
+        self._solver.set_phase(phase)
+        return self._solver._call_pardiso(matrix, rhs)
+
+
+def _free_pardiso(solver: Any) -> None:
+    solver.free_memory(everything=True)
+
+
+def _import_pypardiso() -> Any:
+    """``import pypardiso`` (the optional extra), pointing it at MKL's runtime library first.
+
+    pypardiso builds a solver at import and, unless ``PYPARDISO_MKL_RT`` names the library or
+    the loader's search path has it, finds ``mkl_rt`` by a recursive glob over the whole
+    environment: seconds in an environment with large packages. The ``mkl`` wheel's own file
+    list names the library, so ``PYPARDISO_MKL_RT`` is set from it when not set already.
+    """
+    if "PYPARDISO_MKL_RT" not in os.environ:
+        library = _mkl_runtime_library()
+        if library is not None:
+            os.environ["PYPARDISO_MKL_RT"] = library
+    import pypardiso
+
+    return pypardiso
+
+
+def _mkl_runtime_library() -> str | None:
+    """The path of ``libmkl_rt`` as installed by the ``mkl`` distribution, if any."""
+    try:
+        files = importlib.metadata.files("mkl") or []
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    for file in files:
+        if file.name.startswith(("libmkl_rt.so", "libmkl_rt.dylib", "mkl_rt")):
+            path = Path(str(file.locate())).resolve()
+            if path.is_file():
+                return str(path)
+    return None
 
 
 def solve_discounted(

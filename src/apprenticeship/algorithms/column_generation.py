@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linprog
 
-from apprenticeship._linear import DiscountedSystem
+from apprenticeship._linear import DiscountedSystem, PardisoFactor
 from apprenticeship.feature_expectations import DEFAULT_TOLERANCE
 from apprenticeship.mdp import FeatureWeights, TabularMDP
 from apprenticeship.planning import policy_iteration
@@ -59,15 +59,16 @@ class ColumnGenerationOutcome:
 class PolicyColumns:
     """The deterministic policies found so far: actions, state occupancies ``d_j`` and ``mu_j``.
 
-    Each occupancy is one solve of ``(I - gamma P_pi^T) d = D``; the systems are chained
-    (``DiscountedSystem``'s ``inherit_from``), so with PARDISO the columns share one analysis.
+    Each occupancy is one solve of ``(I - gamma P_pi^T) d = D``; the systems share one
+    PARDISO factor (``DiscountedSystem``'s ``factor``), so with the fast extra the columns
+    share one analysis.
     """
 
     actions: list[np.ndarray] = field(default_factory=list)
     occupancies: list[np.ndarray] = field(default_factory=list)
     mus: list[np.ndarray] = field(default_factory=list)
     seen: set[bytes] = field(default_factory=set)
-    last_system: DiscountedSystem | None = None
+    factor: PardisoFactor = field(default_factory=PardisoFactor)
 
     def add(self, mdp: TabularMDP, policy: TabularPolicy) -> bool:
         """Add ``policy``'s column; ``False`` (nothing added) if it is one of the columns."""
@@ -77,10 +78,9 @@ class PolicyColumns:
             return False
         self.seen.add(key)
         system = DiscountedSystem(
-            mdp.policy_transition_matrix(policy), mdp.gamma, inherit_from=self.last_system
+            mdp.policy_transition_matrix(policy), mdp.gamma, factor=self.factor
         )
         occupancy = system.solve(mdp.initial, transpose=True, tol=DEFAULT_TOLERANCE).x
-        self.last_system = system
         self.actions.append(actions)
         self.occupancies.append(occupancy)
         self.mus.append(mdp.expected_features(occupancy[:, None] * policy.probabilities))

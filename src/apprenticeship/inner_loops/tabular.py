@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from apprenticeship._linear import DiscountedSystem
+from apprenticeship._linear import DiscountedSystem, PardisoFactor
 from apprenticeship._validation import check_positive_int
 from apprenticeship.inner_loops.base import InnerLoopResponse
 from apprenticeship.mdp import FeatureWeights, TabularMDP
@@ -73,6 +73,7 @@ class TabularInnerLoop:
             mdp.check_policy(initial)
         self._initial = initial
         self._previous: tuple[TabularPolicy, DiscountedSystem] | None = None
+        self._factor = PardisoFactor()  # MKL is loaded only if a system factorises with it
 
     @property
     def n_features(self) -> int:
@@ -122,11 +123,11 @@ class TabularInnerLoop:
             )  # fmt: skip
         planning_seconds = time.perf_counter() - start
         start = time.perf_counter()
-        # The previous system's warm start is done: its PARDISO analysis (if any) passes on.
+        # One PARDISO factor is shared by the responses' systems (used above
+        # PARDISO_CHAIN_MIN_STATES with the fast extra): the previous system's warm start is
+        # done, so its factor can be refactorised here, and its analysis is reused.
         system = DiscountedSystem(
-            self.mdp.policy_transition_matrix(plan.policy),
-            self.mdp.gamma,
-            inherit_from=self._previous[1] if self._previous is not None else None,
+            self.mdp.policy_transition_matrix(plan.policy), self.mdp.gamma, factor=self._factor
         )
         mu = self._mu(system, plan.policy)
         self._previous = (plan.policy, system)
