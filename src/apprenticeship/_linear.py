@@ -66,8 +66,11 @@ FIXED_POINT_SLACK = 0.1
 #: perturbed: user values (1), nested-dissection ordering from METIS (2), no iterative
 #: refinement (8: MKL's default runs two steps per solve, which triples a solve's cost for a
 #: residual of 1e-14 instead of 7e-14), the nonsymmetric pivot threshold 1e-13 (10), no
-#: scaling and no weighted matching (11, 13: both serve matrices far from diagonal dominance).
-PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0}
+#: scaling and no weighted matching (11, 13: both serve matrices far from diagonal dominance),
+#: and MKL's conditional numerical reproducibility (34): without it the threaded factorisation
+#: differs from run to run in the last bits (2e-14 at 65,536 states), and so would every MaxEnt
+#: fit; with it the bits repeat for a given thread count, at the same speed here.
+PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0, 34: 1}
 
 SolveMethod = Literal["auto", "direct", "iterative", "pardiso"]
 
