@@ -67,10 +67,11 @@ FIXED_POINT_SLACK = 0.1
 #: refinement (8: MKL's default runs two steps per solve, which triples a solve's cost for a
 #: residual of 1e-14 instead of 7e-14), the nonsymmetric pivot threshold 1e-13 (10), no
 #: scaling and no weighted matching (11, 13: both serve matrices far from diagonal dominance),
-#: and MKL's conditional numerical reproducibility (34): without it the threaded factorisation
-#: differs from run to run in the last bits (2e-14 at 65,536 states), and so would every MaxEnt
-#: fit; with it the bits repeat for a given thread count, at the same speed here.
-PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0, 34: 1}
+#: and sequential forward and backward substitution (25): the threaded one differs from run to
+#: run in the last bits (2e-14 at 65,536 states), and so would every MaxEnt fit; sequential,
+#: a solve repeats bit for bit and costs ~1.25x (MKL's reproducibility mode, ``iparm[34]``,
+#: also repeats but made solves 4-5x slower).
+PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0, 25: 1}
 
 SolveMethod = Literal["auto", "direct", "iterative", "pardiso"]
 
