@@ -270,3 +270,70 @@ def test_learn_command_exposes_the_levers(tmp_path, capsys) -> None:  # type: ig
     # The target is out of reach: every mu used the cap of 6 episodes; t has its error.
     assert [r.statistics["mu_episodes"] for r in result.history] == [6.0, 6.0]
     assert summary["margin_standard_error"] == result.history[-1].margin_standard_error > 0
+
+
+# ---------------------------------------------------------------------- relabelled replay buffer
+def relabelling_dqn(**options: Any) -> StableBaselinesInnerLoop:
+    """DQN on CartPole (episodes terminate) that only collects: learning starts after 10,000."""
+    return StableBaselinesInnerLoop(
+        lambda: gym.make("CartPole-v1"), cartpole_features(), learner="dqn", gamma=0.9, n_envs=2,
+        timesteps=200, evaluation_episodes=1, horizon=10, seed=0,
+        learner_kwargs={"learning_starts": 10_000, "buffer_size": 1_000}, **options,
+    )  # fmt: skip
+
+
+def buffer_rewards_under(inner: StableBaselinesInnerLoop, weights: np.ndarray) -> np.ndarray:
+    """The wrapper's reward definition applied to every stored transition, by hand."""
+    buffer = inner.model.replay_buffer
+    rows = buffer.size()
+    observations = buffer.observations[:rows].reshape(-1, 4)
+    following = buffer.next_observations[:rows].reshape(-1, 4)
+    terminated = (buffer.dones[:rows] * (1 - buffer.timeouts[:rows])).reshape(-1) > 0
+    phi, phi_next = inner.features(observations), inner.features(following)
+    return (phi @ weights + 0.9 * terminated * (phi_next @ weights)).reshape(rows, -1)
+
+
+def test_relabelled_buffer_keeps_its_transitions_with_the_new_w_rewards() -> None:
+    inner = relabelling_dqn(relabel_replay_buffer=True)
+    rng = np.random.default_rng(0)
+    first_w = np.linspace(-1.0, 1.0, inner.n_features)
+    inner.best_response(first_w, rng)
+    buffer = inner.model.replay_buffer
+    rows = buffer.size()
+    assert rows * 2 == 200
+    terminated = buffer.dones[:rows] * (1 - buffer.timeouts[:rows])
+    assert terminated.sum() >= 2  # random actions end CartPole episodes: the terminal term counts
+    # What the wrapper gave while training equals the definition applied to the stored data.
+    np.testing.assert_allclose(buffer.rewards[:rows], buffer_rewards_under(inner, first_w),
+                               rtol=1e-5, atol=1e-6)  # fmt: skip
+    kept = buffer.observations[:rows].copy()
+    second_w = np.cos(np.arange(inner.n_features))
+    inner.best_response(second_w, rng)
+    assert buffer.size() == 2 * rows  # nothing emptied: the first w's transitions are still there
+    np.testing.assert_array_equal(buffer.observations[:rows], kept)
+    expected = buffer_rewards_under(inner, second_w)
+    assert not np.allclose(expected[:rows], buffer_rewards_under(inner, first_w)[:rows])
+    np.testing.assert_allclose(buffer.rewards[: 2 * rows], expected, rtol=1e-5, atol=1e-6)
+    # Without the option the buffer holds the second w's transitions only.
+    emptied = relabelling_dqn()
+    emptied.best_response(first_w, rng)
+    emptied.best_response(second_w, rng)
+    assert emptied.model.replay_buffer.size() == rows
+
+
+def test_a_relabelling_checkpoint_restores_the_buffer(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    inner = relabelling_dqn(relabel_replay_buffer=True)
+    inner.best_response(np.full(inner.n_features, 0.3), np.random.default_rng(0))
+    inner.save_checkpoint(tmp_path / "inner")
+    restored = relabelling_dqn(relabel_replay_buffer=True)
+    restored.load_checkpoint(tmp_path / "inner")
+    before, after = inner.model.replay_buffer, restored.model.replay_buffer
+    assert (after.pos, after.full) == (before.pos, before.full) == (100, False)
+    for name in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+        np.testing.assert_array_equal(getattr(after, name), getattr(before, name))
+
+
+def test_relabelling_refuses_ppo() -> None:
+    with pytest.raises(ValueError, match="PPO has none"):
+        StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
+                                 learner="ppo", relabel_replay_buffer=True)  # fmt: skip

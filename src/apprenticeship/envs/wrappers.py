@@ -11,6 +11,30 @@ import numpy.typing as npt
 from apprenticeship.features import FeatureMap
 
 
+def feature_rewards(
+    feature_map: FeatureMap,
+    weights: npt.ArrayLike,
+    observations: npt.ArrayLike,
+    next_observations: npt.ArrayLike,
+    terminated: npt.ArrayLike,
+    *,
+    gamma: float,
+) -> np.ndarray:
+    """The rewards :class:`FeatureRewardWrapper` gives a batch of transitions ``o -> o'``:
+    ``w . phi(o)``, plus ``gamma * w . phi(o')`` where the transition terminated the episode.
+
+    Used to relabel stored transitions for new weights (an off-policy learner's replay buffer):
+    the reward depends only on the observations and ``w``.
+    """
+    vector = np.asarray(weights, dtype=np.float64)
+    rewards = np.asarray(feature_map(np.asarray(observations))) @ vector
+    ended = np.asarray(terminated, dtype=bool).reshape(-1)
+    if ended.any():
+        last = np.asarray(feature_map(np.asarray(next_observations)[ended])) @ vector
+        rewards[ended] += gamma * last
+    return np.asarray(rewards, dtype=np.float64)
+
+
 class FeatureRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
     """Replace the reward by ``R = w . phi``, so that returns are ``w . mu`` exactly.
 
@@ -19,6 +43,8 @@ class FeatureRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
     counts once, the library's convention), so the discounted return of an episode is
     ``w . sum_t gamma^t phi(o_t)``. On truncation nothing is added: the learner bootstraps.
     This is a full wrapper, not a ``RewardWrapper``, because it needs observations.
+
+    :func:`feature_rewards` computes the same rewards for a batch of stored transitions.
 
     ``info`` keeps the environment's own reward as ``env_reward`` and the features of the new
     observation as ``features``. Change ``w`` in place with :meth:`set_weights`, also inside

@@ -9,12 +9,15 @@ sub-environment's :class:`~apprenticeship.envs.wrappers.FeatureRewardWrapper`, t
 environments). With ``warm_start=True`` the same model keeps training across outer iterations
 (``reset_num_timesteps=False``, so its timestep counter accumulates); off-policy learners (SAC,
 DQN) have their replay buffer emptied when the reward changes, since stored rewards belong to
-the old ``w``. With ``reset_critic=True`` a warm start keeps the actor but gives the critic
-(PPO's value network, SAC's Q-networks) fresh initial weights and restarts the optimiser, since
-the old critic estimates returns of the old reward; it is off by default because the old
-critic is usually a better start than a random one (``benchmarks/bench_deep.py`` measures
-both: on CartPole the reset slowed learning a lot, on the highway it made no real
-difference). With ``warm_start=False`` every response trains a new model from scratch.
+the old ``w``; with ``relabel_replay_buffer=True`` they keep it instead and every stored
+reward is recomputed for the new ``w`` (the reward is ``w . phi`` of the stored observations,
+:func:`~apprenticeship.envs.wrappers.feature_rewards`), so no transition is thrown away.
+With ``reset_critic=True`` a warm start keeps the actor but gives the critic (PPO's value
+network, SAC's Q-networks) fresh initial weights and restarts the optimiser, since the old
+critic estimates returns of the old reward; it is off by default because the old critic is
+usually a better start than a random one (``benchmarks/bench_deep.py`` measures both: on
+CartPole the reset slowed learning a lot, on the highway it made no real difference). With
+``warm_start=False`` every response trains a new model from scratch.
 
 With ``normalize=True`` the training environments are wrapped in SB3's ``VecNormalize``
 (observations and rewards). Its observation statistics carry over between warm-started
@@ -66,7 +69,7 @@ import numpy as np
 from apprenticeship._validation import check_gamma, check_positive_int, check_real
 from apprenticeship.demonstrations import Demonstrations
 from apprenticeship.envs.rollouts import monte_carlo_feature_expectations_env
-from apprenticeship.envs.wrappers import FeatureRewardWrapper
+from apprenticeship.envs.wrappers import FeatureRewardWrapper, feature_rewards
 from apprenticeship.feature_expectations import MonteCarloEstimate
 from apprenticeship.features import FeatureMap
 from apprenticeship.inner_loops.base import InnerLoopResponse
@@ -213,6 +216,9 @@ class StableBaselinesInnerLoop:
         pretrain_epochs, pretrain_learning_rate, pretrain_batch_size: that fit's passes over
             the pairs, Adam's step size (a fresh optimiser over the actor, so the learner's
             own optimiser state is untouched) and minibatch size.
+        relabel_replay_buffer: on warm starts of SAC or DQN, keep the replay buffer and
+            recompute its rewards for the new ``w`` instead of emptying it (see the module
+            docstring); the buffer then also goes into checkpoints.
         max_evaluation_episodes, mu_standard_error_target: as many Monte Carlo episodes as the
             margin needs: after ``evaluation_episodes``, more are run until the standard error
             of the return ``w . mu`` (exact, from the per-episode returns; for ``pi_0``, which
@@ -248,9 +254,21 @@ class StableBaselinesInnerLoop:
         pretrain_batch_size: int = 256,
         max_evaluation_episodes: int | None = None,
         mu_standard_error_target: float | None = None,
+        relabel_replay_buffer: bool = False,
     ) -> None:
         if learner not in ("ppo", "sac", "dqn"):
             raise ValueError(f"learner must be 'ppo', 'sac' or 'dqn', got {learner!r}")
+        if relabel_replay_buffer and learner == "ppo":
+            raise ValueError(
+                "relabel_replay_buffer keeps an off-policy learner's replay buffer and PPO has "
+                "none: use learner='sac' or 'dqn', or drop relabel_replay_buffer"
+            )
+        if relabel_replay_buffer and (learner_kwargs or {}).get("optimize_memory_usage"):
+            raise ValueError(
+                "relabel_replay_buffer needs the stored next observations: drop "
+                "optimize_memory_usage from learner_kwargs"
+            )
+        self.relabel_replay_buffer = bool(relabel_replay_buffer)
         if pretrain is not None and learner == "dqn":
             raise ValueError(
                 "pretraining fits an actor's likelihood and DQN has none: use learner='ppo' or "
@@ -460,7 +478,10 @@ class StableBaselinesInnerLoop:
             self.model = self._start_model(self._calls)
         else:
             if getattr(self.model, "replay_buffer", None) is not None:
-                self.model.replay_buffer.reset()  # its rewards belong to the previous w
+                if self.relabel_replay_buffer:
+                    self.relabel_rewards(weights)
+                else:
+                    self.model.replay_buffer.reset()  # its rewards belong to the previous w
             if self.reset_critic:
                 self._reinitialise_critic()
             self.model._last_obs = self.training_envs.reset()
@@ -514,6 +535,36 @@ class StableBaselinesInnerLoop:
             },
             response.standard_error,
         )
+
+    def relabel_rewards(self, weights: np.ndarray) -> None:
+        """Recompute every reward in the model's replay buffer as the training environments'
+        :class:`~apprenticeship.envs.wrappers.FeatureRewardWrapper` would give it under
+        ``weights`` (the buffer stores raw observations, also behind ``VecNormalize``)."""
+        buffer = self.model.replay_buffer
+        if getattr(buffer, "next_observations", None) is None or isinstance(
+            buffer.observations, dict
+        ):
+            raise ValueError(
+                f"cannot relabel a {type(buffer).__name__}: relabel_replay_buffer needs SB3's "
+                "ReplayBuffer with stored next observations (Box or Discrete observations, no "
+                "optimize_memory_usage)"
+            )
+        rows = buffer.size()
+        if rows == 0:
+            return
+        shape = self.training_envs.observation_space.shape
+        terminated = buffer.dones[:rows]
+        if buffer.handle_timeout_termination:  # ``dones`` counts truncations too
+            terminated = terminated * (1.0 - buffer.timeouts[:rows])
+        rewards = feature_rewards(
+            self.features,
+            np.asarray(weights, dtype=np.float64),
+            buffer.observations[:rows].reshape(-1, *shape),
+            buffer.next_observations[:rows].reshape(-1, *shape),
+            terminated.reshape(-1) > 0.5,
+            gamma=self._gamma,
+        )
+        buffer.rewards[:rows] = rewards.reshape(rows, -1)
 
     def _reinitialise_critic(self) -> None:
         """Fresh critic weights (from a new policy of the same constructor arguments) and a

@@ -8,7 +8,9 @@ tampered ``model.zip`` runs arbitrary code. A checkpoint here holds instead:
   space's random state, and the *structure* of its parameter and optimiser state dictionaries,
   with every tensor replaced by an index;
 * ``parameters.npz``: those tensors, as numeric arrays (read within a budget, no pickle);
-* ``normalization.npz``: ``VecNormalize``'s running statistics, with ``normalize=True``.
+* ``normalization.npz``: ``VecNormalize``'s running statistics, with ``normalize=True``;
+* ``replay_buffer.npz``: the filled part of an off-policy learner's replay buffer, with
+  ``relabel_replay_buffer=True`` (the buffer then carries over between iterations).
 
 Loading rebuilds the model from the inner loop's own settings (never from the file) and copies
 the arrays into its networks and optimisers (SB3's ``set_parameters`` with tensors we built);
@@ -38,6 +40,8 @@ MODEL_COUNTERS = (
     "exploration_rate",
 )
 _MAX_PARAMETER_BYTES = 2**30
+#: The replay buffer's arrays a checkpoint keeps (SB3's ``ReplayBuffer`` attributes).
+BUFFER_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 
 
 class CheckpointFormatError(StoredFileError):
@@ -71,6 +75,17 @@ def stage_checkpoint(inner: Any, writer: DirectoryWriter, prefix: str = "") -> N
             "variables": {name: _flatten(_attribute(model, name), arrays) for name in variables},
         }
         writer.add_npz(prefix + "parameters.npz", arrays)
+        if _keeps_buffer(inner):
+            buffer = model.replay_buffer
+            rows = buffer.size()
+            writer.add_npz(
+                prefix + "replay_buffer.npz",
+                {
+                    **{name: getattr(buffer, name)[:rows] for name in BUFFER_ARRAYS},
+                    "position": np.asarray(buffer.pos, np.int64),
+                    "full": np.asarray(buffer.full, np.bool_),
+                },
+            )
     if inner.normalize:
         observations, returns = inner.training_envs.obs_rms, inner.training_envs.ret_rms
         writer.add_npz(
@@ -82,6 +97,12 @@ def stage_checkpoint(inner: Any, writer: DirectoryWriter, prefix: str = "") -> N
              "ret_count": np.asarray(returns.count, np.float64)},
         )  # fmt: skip
     writer.add_json(prefix + "inner_loop.json", description)
+
+
+def _keeps_buffer(inner: Any) -> bool:
+    return bool(getattr(inner, "relabel_replay_buffer", False)) and (
+        getattr(inner.model, "replay_buffer", None) is not None
+    )
 
 
 def _plain(value: Any) -> Any:
@@ -194,6 +215,27 @@ def _restore_model(inner: Any, committed: CommittedDirectory, prefix: str, model
     if state is not None:
         rebuilt.action_space.np_random.bit_generator.state = state
     inner.model = rebuilt
+    if _keeps_buffer(inner):
+        _restore_buffer(rebuilt.replay_buffer, committed, prefix + "replay_buffer.npz")
+
+
+def _restore_buffer(buffer: Any, committed: CommittedDirectory, name: str) -> None:
+    if name not in committed:
+        raise CheckpointFormatError(f"a relabel_replay_buffer=True checkpoint needs {name}")
+    stored = committed.read_npz(name, budget=_MAX_PARAMETER_BYTES)
+    position, full = stored.get("position"), stored.get("full")
+    if position is None or full is None or position.shape != () or full.shape != ():
+        raise CheckpointFormatError(f"{name}: the buffer's position is missing")
+    rows = buffer.buffer_size if bool(full) else int(position)
+    if not 0 <= int(position) < buffer.buffer_size:
+        raise CheckpointFormatError(f"{name}: the position {int(position)} is out of range")
+    for key in BUFFER_ARRAYS:
+        target = getattr(buffer, key)
+        value = stored.get(key)
+        if value is None or value.shape != (rows, *target.shape[1:]):
+            raise CheckpointFormatError(f"{name}: {key} is missing or has the wrong shape")
+        target[:rows] = value
+    buffer.pos, buffer.full = int(position), bool(full)
 
 
 def _unflatten(value: Any, arrays: dict[str, np.ndarray]) -> Any:
