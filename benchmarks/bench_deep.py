@@ -43,10 +43,27 @@ where it has them: CartPole PPO (8 envs, n_steps 32, batch 256, GAE 0.8, 20 epoc
 clip 0.2, no entropy bonus; the zoo's linear schedules are constants here because warm starts
 continue one model across iterations), Acrobot PPO (normalised, n_steps 256, GAE 0.94, 4
 epochs; 8 envs instead of 16), MountainCar PPO (normalised, 16 envs, n_steps 16, GAE 0.98, 4
-epochs), Pendulum SAC (lr 1e-3, otherwise SB3's defaults, 1 env; a 20,000-transition buffer,
-since it is emptied for every new ``w``). The zoo's own gammas (0.98 for
+epochs), Pendulum SAC (lr 1e-3, otherwise SB3's defaults, 1 env; a 20,000-transition buffer
+that is kept across ``w``'s with its rewards recomputed for each new ``w``: the inner loop's
+``relabel_replay_buffer``, :attr:`Task.inner_options`). The zoo's own gammas (0.98 for
 CartPole PPO) are replaced by the task's gamma, which is also the discount of ``mu``. Budgets
 (:data:`BUDGETS`): steps per outer iteration x iterations, sized for a 2-core machine.
+
+Pendulum's budget, 4,000 x 3 = 12,000 SAC steps (the zoo trains SAC for 20,000), took 8-13
+minutes per seed on one of two shared cores (SAC there: 10-40 steps/s with torch threads 1).
+What it took (issue 12; seed 0 unless said): with 2,000 x 2 the responses were
+worse than ``pi_0`` along ``w`` (returns -1339 and -1404 against the pretrained ``pi_0``'s
+-1061), so the projection never moved (``t`` stayed 18.32, 0.03 of the expert). SAC alone, on
+the true reward or on ``w . phi`` with the true reward's unit weights (rewards about 1/12 of
+the true ones: no starvation, it learned faster), reaches the expert within 4,000-6,000 steps,
+and the first ``w`` (``mu_E - mu_0``) is within 30 degrees of the true reward's weights. On
+seed 0 with 4,000 x 3 and the buffer emptied for every ``w`` the mixture reached 0.95 only at
+12,000 steps (0.04 at 8,000); keeping and relabelling the buffer reached it at 8,000 (seeds 1
+and 2: at 4,000). A late, small ``w`` (the projection's residual) can be answered by a policy
+with a poor return (-1489, -1574 on seeds 0 and 2) that serves ``mu_E``'s match: the mixture
+gives it little weight, and the mixture stays at 0.96-0.99. The actor's pretraining (30
+epochs: 120 Adam steps on 5 episodes) leaves ``pi_0`` about random (-1061); 200 epochs give
+-269, and 20 episodes with 30 epochs -126 (the expert's level).
 
 Methods (the apprenticeship ones run ``--iterations`` projection steps of the budget; ``mu``
 of each response from ``--evaluation-episodes`` Monte Carlo episodes):
@@ -133,6 +150,8 @@ class Task:
     normalize: bool = False
     learner_kwargs: dict[str, Any] = field(default_factory=dict)
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    #: Options of :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop` for this task.
+    inner_options: dict[str, Any] = field(default_factory=dict)
 
     def make(self) -> Any:
         import gymnasium as gym
@@ -201,8 +220,9 @@ LEARNER_SETTINGS: dict[str, dict[str, Any]] = {
     "pendulum": {
         "learner": "sac",
         "n_envs": 1,
-        # the buffer holds one iteration's transitions (it is emptied for every new w)
         "learner_kwargs": {"learning_rate": 1e-3, "buffer_size": 20_000},
+        # keep the buffer across w's, its rewards recomputed for each new w
+        "inner_options": {"relabel_replay_buffer": True},
     },
     "highway": {"learner": "ppo", "n_envs": 4, "learner_kwargs": {}},
 }
@@ -212,7 +232,7 @@ BUDGETS: dict[str, Budget] = {
     "cartpole": Budget(12_288, 4),
     "acrobot": Budget(16_384, 3),
     "mountaincar": Budget(16_384, 3),
-    "pendulum": Budget(5_000, 3),
+    "pendulum": Budget(4_000, 3),
     "highway": Budget(12_000, 4),
     "highway-long": Budget(12_000, 4),
 }
@@ -373,7 +393,7 @@ def run_projection(
         horizon=task.horizon,
         seed=seed,
         learner_kwargs=task.learner_kwargs,
-        **options,
+        **{**task.inner_options, **options},
     )
     start = time.perf_counter()
     result = ap.apprenticeship_learning(

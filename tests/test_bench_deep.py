@@ -94,7 +94,10 @@ def test_learner_settings_build_sb3_models() -> None:
             normalize=task.normalize,
             horizon=task.horizon,
             learner_kwargs=task.learner_kwargs,
+            **task.inner_options,
         )
+        for option, value in task.inner_options.items():
+            assert getattr(inner, option) == value
         model = inner.new_model(0)
         assert model.gamma == task.gamma
         for option, value in task.learner_kwargs.items():
