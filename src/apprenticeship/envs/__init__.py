@@ -10,13 +10,14 @@ either order), so ``gym.make("apprenticeship/Highway-v0")``
 needs no import of this package.
 
 Also :class:`TabularEnv` (any tabular model as an environment) and
-:class:`FeatureRewardWrapper` (reward ``w . phi`` for the inner loop).
+:class:`FeatureRewardWrapper` (reward ``w . phi`` for the inner loop; :func:`feature_rewards`
+gives the same rewards for stored transitions).
 """
 
 from apprenticeship._registration import register_environments
 from apprenticeship.envs.highway import HighwayEnv, HighwayFeatures, expert_policy, render_state
 from apprenticeship.envs.tabular import TabularEnv
-from apprenticeship.envs.wrappers import FeatureRewardWrapper
+from apprenticeship.envs.wrappers import FeatureRewardWrapper, feature_rewards
 
 register_environments()
 
@@ -26,5 +27,6 @@ __all__ = [
     "HighwayFeatures",
     "TabularEnv",
     "expert_policy",
+    "feature_rewards",
     "render_state",
 ]

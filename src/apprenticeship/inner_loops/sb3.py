@@ -11,7 +11,7 @@ environments). With ``warm_start=True`` the same model keeps training across out
 DQN) have their replay buffer emptied when the reward changes, since stored rewards belong to
 the old ``w``; with ``relabel_replay_buffer=True`` they keep it instead and every stored
 reward is recomputed for the new ``w`` (the reward is ``w . phi`` of the stored observations,
-:func:`~apprenticeship.envs.wrappers.feature_rewards`), so no transition is thrown away.
+:func:`~apprenticeship.envs.feature_rewards`), so no transition is thrown away.
 With ``reset_critic=True`` a warm start keeps the actor but gives the critic (PPO's value
 network, SAC's Q-networks) fresh initial weights and restarts the optimiser, since the old
 critic estimates returns of the old reward; it is off by default because the old critic is
