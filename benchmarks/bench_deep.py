@@ -63,7 +63,10 @@ and 2: at 4,000). A late, small ``w`` (the projection's residual) can be answere
 with a poor return (-1489, -1574 on seeds 0 and 2) that serves ``mu_E``'s match: the mixture
 gives it little weight, and the mixture stays at 0.96-0.99. The actor's pretraining (30
 epochs: 120 Adam steps on 5 episodes) leaves ``pi_0`` about random (-1061); 200 epochs give
--269, and 20 episodes with 30 epochs -126 (the expert's level).
+-269, and 20 episodes with 30 epochs -126 (the expert's level). That underfitted ``pi_0``
+tilts the first ``w`` towards the speed (unit ``w`` (-0.48, -0.88) against the truth's
+(-0.84, -0.54)), which slowed SAC: without pretraining (``projection warm``, seed 0, buffer
+relabelled) the mixture was at 0.98 after 4,000 steps, against 0.03 with it.
 
 Methods (the apprenticeship ones run ``--iterations`` projection steps of the budget; ``mu``
 of each response from ``--evaluation-episodes`` Monte Carlo episodes):
