@@ -65,8 +65,8 @@ gives it little weight, and the mixture stays at 0.96-0.99. The actor's pretrain
 epochs: 120 Adam steps on 5 episodes) leaves ``pi_0`` about random (-1061); 200 epochs give
 -269, and 20 episodes with 30 epochs -126 (the expert's level). That underfitted ``pi_0``
 tilts the first ``w`` towards the speed (unit ``w`` (-0.48, -0.88) against the truth's
-(-0.84, -0.54)), which slowed SAC: without pretraining (``projection warm``, seed 0, buffer
-relabelled) the mixture was at 0.98 after 4,000 steps, against 0.03 with it.
+(-0.84, -0.54)), which slowed SAC: without pretraining (``projection warm``, seeds 0 and 1,
+buffer relabelled) the mixture was at 0.98 after 4,000 steps on both (0.03 and 0.99 with it).
 
 Methods (the apprenticeship ones run ``--iterations`` projection steps of the budget; ``mu``
 of each response from ``--evaluation-episodes`` Monte Carlo episodes):
