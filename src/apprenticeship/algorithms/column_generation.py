@@ -86,10 +86,6 @@ class PolicyColumns:
         self.mus.append(mdp.expected_features(occupancy[:, None] * policy.probabilities))
         return True
 
-    def policy(self, index: int, n_actions: int) -> TabularPolicy:
-        """The deterministic policy of column ``index``."""
-        return TabularPolicy.deterministic(self.actions[index], n_actions=n_actions)
-
     def mixture(self, weights: np.ndarray, n_actions: int) -> np.ndarray:
         """``x = sum_j lambda_j x_j``, shape ``(S, A)``, over the columns with weight > 0."""
         n_states = self.occupancies[0].shape[0]
