@@ -66,7 +66,11 @@ except ImportError:  # pragma: no cover - a scipy that moved its private kernels
 DIRECT_SOLVER_MAX_STATES = 300_000
 
 #: Smallest state count at which ``"auto"`` solves a chain of systems sharing one
-#: :class:`PardisoFactor` (an outer loop's policies) with PARDISO, when it is installed.
+#: :class:`PardisoFactor` (an outer loop's policies, the soft planner's held factors) with
+#: PARDISO, when it is installed: with the symbolic analysis kept, a refactorisation is ~3x
+#: faster than SuperLU's from 128 x 128 gridworld cells up (0.10 s against 0.30 s at 16,384
+#: states, 1.4 s against 4.9 s at 262,144) for solves ~1-1.5x as slow; at 64 x 64 the two
+#: are even.
 PARDISO_CHAIN_MIN_STATES = 10_000
 
 #: Largest state count factorised with the COLAMD ordering; larger ones use ``MMD_AT_PLUS_A``.

@@ -322,12 +322,12 @@ def test_a_held_pardiso_factor_gives_the_superlu_answers(
     extra), forced on a small model: the same values and occupancies as the SuperLU one over
     a sequence of near and far rewards, with one symbolic analysis for all of them."""
     pytest.importorskip("pypardiso")
-    from apprenticeship.planning import soft
+    from apprenticeship import _linear
     from apprenticeship.planning.soft import OCCUPANCY_TOLERANCE, SoftPolicyIterationSolver
 
     mdp = ap.gridworld(size=16, macrocell_size=4, gamma=0.95)
     superlu = SoftPolicyIterationSolver(mdp, causal=causal)
-    monkeypatch.setattr(soft, "PARDISO_HELD_FACTOR_MIN_STATES", 0)
+    monkeypatch.setattr(_linear, "PARDISO_CHAIN_MIN_STATES", 0)
     pardiso = SoftPolicyIterationSolver(mdp, causal=causal)
     assert pardiso._method == "pardiso" and superlu._method == "direct"
     base = np.linspace(-1.0, 1.0, 16)

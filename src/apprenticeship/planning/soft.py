@@ -66,7 +66,6 @@ from apprenticeship._linear import (
     PardisoFactor,
     SolveMethod,
     auto_method,
-    pardiso_available,
     solve_discounted,
 )
 from apprenticeship._validation import as_float_vector, check_finite, check_positive_int
@@ -105,12 +104,6 @@ REFACTORISATION_COST_IN_SOLVES = {"direct": 40.0, "pardiso": 12.0}
 #: The solves a fresh factor still needs after it is made (one Newton step, then chord steps
 #: with a near-exact factor, each gaining several digits).
 STEPS_AFTER_REFACTORISATION = 3.0
-
-#: From this many states :class:`SoftPolicyIterationSolver` holds PARDISO factors (the ``fast``
-#: extra) instead of SuperLU's: with the symbolic analysis kept, a refactorisation is ~3x
-#: faster from 128 x 128 gridworld cells up (0.10 s against 0.30 s at 16,384 states, 1.4 s
-#: against 4.9 s at 262,144) for solves ~1-1.5x as slow; at 64 x 64 the two are even.
-PARDISO_HELD_FACTOR_MIN_STATES = 10_000
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -307,7 +300,7 @@ class SoftPolicyIterationSolver:
     ``||d - d*||_1``, is at most ``1e-12 / (1 - gamma)``; if it stalls (a pass shrinks
     ``||r||_1`` less than :data:`CHORD_CONTRACTION`) or takes more than
     :data:`OCCUPANCY_REFINEMENT_PASSES` passes, it factorises
-    ``M_pi`` itself (and holds that factor). From :data:`PARDISO_HELD_FACTOR_MIN_STATES`
+    ``M_pi`` itself (and holds that factor). From ``_linear.PARDISO_CHAIN_MIN_STATES``
     states the factor is PARDISO's when the ``fast`` extra is installed (one symbolic analysis
     for the whole sequence: every ``M_pi`` has the dynamics' sparsity pattern). Without it,
     above the SuperLU range (``method="auto"`` of :mod:`apprenticeship._linear`) no factor is
@@ -342,11 +335,8 @@ class SoftPolicyIterationSolver:
         self.values: np.ndarray | None = None
         self.factorisations = 0
         self._system: DiscountedSystem | None = None
-        self._method: SolveMethod = (
-            "pardiso"
-            if mdp.n_states >= PARDISO_HELD_FACTOR_MIN_STATES and pardiso_available()
-            else auto_method(mdp.n_states)  # type: ignore[assignment]
-        )
+        # The held factors form one chain (every M_pi has the dynamics' pattern).
+        self._method: SolveMethod = auto_method(mdp.n_states, chained=True)  # type: ignore[assignment]
         # PARDISO's factor (its analysis and memory) outlives each system it factorises.
         self._pardiso = PardisoFactor() if self._method == "pardiso" else None
 
