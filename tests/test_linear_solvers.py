@@ -159,6 +159,34 @@ def test_a_pardiso_factor_solves_both_directions_and_keeps_the_analysis_of_a_pat
         factor.solve(np.ones(50))
 
 
+def test_pardiso_solves_of_a_large_system_repeat_bit_for_bit_and_meet_the_residual() -> None:
+    # PARDISO_SETTINGS promise repeatable results with its threaded (two-level) factorisation:
+    # two fresh factors of a 128 x 128 gridworld's I - gamma P_pi (16,384 states, big enough
+    # for the parallel code paths) give the same bits, in both directions, to a tight residual.
+    pytest.importorskip("pypardiso")
+    from apprenticeship._linear import PardisoFactor
+
+    mdp = ap.gridworld(128, 16)
+    actions = np.random.default_rng(12).integers(0, mdp.n_actions, mdp.n_states)
+    system = sp.csr_matrix(
+        sp.identity(mdp.n_states, format="csr")
+        - mdp.gamma * mdp.transitions_for_actions(actions)
+    )
+    rhs = np.random.default_rng(13).random(mdp.n_states)
+    solutions = []
+    for _ in range(2):
+        factor = PardisoFactor()
+        factor.factorise(system)
+        solutions.append((factor.solve(rhs), factor.solve(rhs, transpose=True)))
+        factor.free()
+    for first, second in zip(*solutions, strict=True):
+        assert np.array_equal(first, second)
+    forward, transposed = solutions[0]
+    # (I - gamma M) has an inverse of sup norm <= 1 / (1 - gamma): residuals bound the errors.
+    assert np.abs(system @ forward - rhs).max() < 1e-12
+    assert np.abs(system.T @ transposed - rhs).max() < 1e-12
+
+
 def test_a_pardiso_factor_refuses_a_matrix_that_needs_pivoting() -> None:
     pytest.importorskip("pypardiso")
     from apprenticeship._linear import PardisoFactor

@@ -85,11 +85,15 @@ FIXED_POINT_SLACK = 0.1
 #: refinement (8: MKL's default runs two steps per solve, which triples a solve's cost for a
 #: residual of 1e-14 instead of 7e-14), the nonsymmetric pivot threshold 1e-13 (10), no
 #: scaling and no weighted matching (11, 13: both serve matrices far from diagonal dominance),
-#: and sequential forward and backward substitution (25): the threaded one differs from run to
-#: run in the last bits (2e-14 at 65,536 states), and so would every MaxEnt fit; sequential,
-#: a solve repeats bit for bit and costs ~1.25x (MKL's reproducibility mode, ``iparm[34]``,
-#: also repeats but made solves 4-5x slower).
-PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0, 25: 1}
+#: the improved two-level parallel factorisation for nonsymmetric matrices (24 = 10: the
+#: numeric factorisation of a gridworld's ``I - gamma P_pi`` took 0.47-0.53x the classic
+#: algorithm's time at 128 x 128 and 256 x 256 cells and ~0.6x at 1,024 x 1,024, on 2 cores;
+#: its results repeat bit for bit from run to run), and sequential forward and backward
+#: substitution (25): the threaded one differs from run to run in the last bits (2e-14 at
+#: 65,536 states), and so would every MaxEnt fit; sequential, a solve repeats bit for bit and
+#: costs ~1.25x (MKL's reproducibility mode, ``iparm[34]``, also repeats but made solves 4-5x
+#: slower).
+PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0, 24: 10, 25: 1}
 
 SolveMethod = Literal["auto", "direct", "iterative", "pardiso"]
 
