@@ -264,7 +264,7 @@ def test_macqueen_bounds_bracket_the_optimal_values() -> None:
 def test_the_column_wise_logsumexp_matches_scipys() -> None:
     from scipy.special import logsumexp
 
-    from apprenticeship.planning.soft import _logsumexp_rows
+    from apprenticeship.planning.soft_backups import logsumexp_rows
 
     rng = np.random.default_rng(3)
     for n_actions in (1, 4, 7):
@@ -272,7 +272,7 @@ def test_the_column_wise_logsumexp_matches_scipys() -> None:
         q_values[0] = 1e300  # no overflow: the row maximum is subtracted first
         q_values[1, 0] = -1e300  # nor any trouble from one hopeless action
         expected = logsumexp(q_values, axis=1)
-        np.testing.assert_allclose(_logsumexp_rows(q_values), expected, rtol=1e-15, atol=0)
+        np.testing.assert_allclose(logsumexp_rows(q_values), expected, rtol=1e-15, atol=0)
 
 
 @pytest.mark.parametrize("causal", [True, False])

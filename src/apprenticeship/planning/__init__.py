@@ -3,7 +3,9 @@
 * :mod:`apprenticeship.planning.exact`: value iteration, (modified) policy iteration and exact
   policy evaluation for ``max`` Bellman backups.
 * :mod:`apprenticeship.planning.soft`: soft (log-sum-exp) value and policy iteration and the soft
-  policy's occupancy, the forward problem of MaxEnt / maximum causal entropy IRL.
+  policy's occupancy, the forward problem of MaxEnt / maximum causal entropy IRL (over
+  :mod:`~apprenticeship.planning.soft_backups`, :mod:`~apprenticeship.planning.soft_newton`
+  and :mod:`~apprenticeship.planning.soft_result`).
 * :mod:`apprenticeship.planning.tolerance`: the value scales, default tolerances and the
   MacQueen stopping rule both share.
 """
