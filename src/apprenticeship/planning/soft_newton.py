@@ -46,10 +46,12 @@ OCCUPANCY_TOLERANCE = 1e-12
 OCCUPANCY_REFINEMENT_PASSES = 20
 
 #: What a refactorisation costs in solves with a held factor, by backend (measured on the
-#: gridworlds' systems from 128 x 128 to 512 x 512: SuperLU 40-65, PARDISO 12-20; the lower
-#: ends are taken). Chord steps (and occupancy refinement passes) go on only while the count
-#: their observed contraction predicts stays below this plus :data:`STEPS_AFTER_REFACTORISATION`.
-REFACTORISATION_COST_IN_SOLVES = {"direct": 40.0, "pardiso": 12.0}
+#: gridworlds' systems from 128 x 128 to 512 x 512: SuperLU 40-65; PARDISO 12-20 with its
+#: classic factorisation, 3-8 with the two-level one of ``_linear.PARDISO_SETTINGS``; 10 MCE
+#: iterations at 256 x 256 took 27-30 s with 6 against 31-35 s with 12, load 4-5). Chord
+#: steps (and occupancy refinement passes) go on only while the count their observed
+#: contraction predicts stays below this plus :data:`STEPS_AFTER_REFACTORISATION`.
+REFACTORISATION_COST_IN_SOLVES = {"direct": 40.0, "pardiso": 6.0}
 
 #: The solves a fresh factor still needs after it is made (one Newton step, then chord steps
 #: with a near-exact factor, each gaining several digits).
