@@ -169,8 +169,7 @@ def test_pardiso_solves_of_a_large_system_repeat_bit_for_bit_and_meet_the_residu
     mdp = ap.gridworld(128, 16)
     actions = np.random.default_rng(12).integers(0, mdp.n_actions, mdp.n_states)
     system = sp.csr_matrix(
-        sp.identity(mdp.n_states, format="csr")
-        - mdp.gamma * mdp.transitions_for_actions(actions)
+        sp.identity(mdp.n_states, format="csr") - mdp.gamma * mdp.transitions_for_actions(actions)
     )
     rhs = np.random.default_rng(13).random(mdp.n_states)
     solutions = []

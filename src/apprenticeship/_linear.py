@@ -85,15 +85,23 @@ FIXED_POINT_SLACK = 0.1
 #: refinement (8: MKL's default runs two steps per solve, which triples a solve's cost for a
 #: residual of 1e-14 instead of 7e-14), the nonsymmetric pivot threshold 1e-13 (10), no
 #: scaling and no weighted matching (11, 13: both serve matrices far from diagonal dominance),
-#: the improved two-level parallel factorisation for nonsymmetric matrices (24 = 10: the
-#: numeric factorisation of a gridworld's ``I - gamma P_pi`` took 0.47-0.53x the classic
-#: algorithm's time at 128 x 128 and 256 x 256 cells and ~0.6x at 1,024 x 1,024, on 2 cores;
-#: its results repeat bit for bit from run to run), and sequential forward and backward
-#: substitution (25): the threaded one differs from run to run in the last bits (2e-14 at
-#: 65,536 states), and so would every MaxEnt fit; sequential, a solve repeats bit for bit and
-#: costs ~1.25x (MKL's reproducibility mode, ``iparm[34]``, also repeats but made solves 4-5x
-#: slower).
-PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0, 24: 10, 25: 1}
+#: and sequential forward and backward substitution (25): the threaded one differs from run to
+#: run in the last bits (2e-14 at 65,536 states), and so would every MaxEnt fit; sequential,
+#: a solve repeats bit for bit and costs ~1.25x (MKL's reproducibility mode, ``iparm[34]``,
+#: also repeats but made solves 4-5x slower). The factorisation algorithm (24) is chosen per
+#: factor (:class:`PardisoFactor`'s ``two_level``).
+PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0, 25: 1}
+
+#: ``iparm[24]`` of a :class:`PardisoFactor` with ``two_level=True``: MKL's two-level parallel
+#: factorisation. On a gridworld's ``I - gamma P_pi`` (2 cores, load 3-5) it factorised in
+#: ~0.7x the classic algorithm's time from 256 x 256 cells up (0.26-0.30 s against 0.36-0.43 s
+#: at 256 x 256, 1.3-1.5 s against 2.0-2.1 s at 512 x 512, 7.7-10.0 s against 11.4-11.6 s at
+#: 1,024 x 1,024), results repeating bit for bit, but its solves took up to 2x as long (0.034
+#: -0.049 s against 0.020-0.023 s at 256 x 256): it serves factors solved a few times each (a
+#: policy's values and occupancy), the classic one factors solved many times (the soft
+#: planner's chord steps). MKL's "improved" two-level variant (10) was faster still but
+#: crashed (a segmentation fault in a solve) once torch had been imported in the process.
+PARDISO_TWO_LEVEL = 1
 
 SolveMethod = Literal["auto", "direct", "iterative", "pardiso"]
 
@@ -261,7 +269,9 @@ class PardisoFactor:
     time, in the same memory: the soft planner refactorises ``I - gamma M_pi`` for policy after
     policy, whose pattern stays that of the dynamics. Transposed solves use the same factor
     (PARDISO's ``iparm[12] = 2``). Settings: :data:`PARDISO_SETTINGS`. MKL's memory is freed
-    when the object is collected (or by :meth:`free`).
+    when the object is collected (or by :meth:`free`). ``two_level`` picks MKL's two-level
+    parallel factorisation (:data:`PARDISO_TWO_LEVEL`: faster factorisations, slower solves)
+    over the classic one.
 
     Example:
         >>> import numpy as np, scipy.sparse as sp
@@ -272,7 +282,8 @@ class PardisoFactor:
         (array([1., 1.]), array([1., 1.]))
     """
 
-    def __init__(self) -> None:
+    def __init__(self, *, two_level: bool = True) -> None:
+        self.two_level = two_level
         self._solver: Any = None
         self._matrix: sp.csr_matrix | None = None
         self._release: weakref.finalize[[Any], PardisoFactor] | None = None
@@ -294,6 +305,7 @@ class PardisoFactor:
             solver = _import_pypardiso().PyPardisoSolver()
             for index, value in PARDISO_SETTINGS.items():
                 solver.set_iparm(index, value)
+            solver.set_iparm(24, PARDISO_TWO_LEVEL if self.two_level else 0)
             self._release = weakref.finalize(self, _free_pardiso, solver)
             self._solver = solver
             self._run(11, matrix, np.zeros(matrix.shape[0]))

@@ -46,12 +46,11 @@ OCCUPANCY_TOLERANCE = 1e-12
 OCCUPANCY_REFINEMENT_PASSES = 20
 
 #: What a refactorisation costs in solves with a held factor, by backend (measured on the
-#: gridworlds' systems from 128 x 128 to 512 x 512: SuperLU 40-65; PARDISO 12-20 with its
-#: classic factorisation, 3-8 with the two-level one of ``_linear.PARDISO_SETTINGS``; 10 MCE
-#: iterations at 256 x 256 took 27-30 s with 6 against 31-35 s with 12, load 4-5). Chord
-#: steps (and occupancy refinement passes) go on only while the count their observed
-#: contraction predicts stays below this plus :data:`STEPS_AFTER_REFACTORISATION`.
-REFACTORISATION_COST_IN_SOLVES = {"direct": 40.0, "pardiso": 6.0}
+#: gridworlds' systems from 128 x 128 to 512 x 512: SuperLU 40-65, PARDISO 12-20 with the
+#: classic factorisation this solver holds; the lower ends are taken). Chord steps (and
+#: occupancy refinement passes) go on only while the count their observed contraction
+#: predicts stays below this plus :data:`STEPS_AFTER_REFACTORISATION`.
+REFACTORISATION_COST_IN_SOLVES = {"direct": 40.0, "pardiso": 12.0}
 
 #: The solves a fresh factor still needs after it is made (one Newton step, then chord steps
 #: with a near-exact factor, each gaining several digits).
@@ -117,7 +116,9 @@ class SoftPolicyIterationSolver:
         # The held factors form one chain (every M_pi has the dynamics' pattern).
         self._method: SolveMethod = auto_method(mdp.n_states, chained=True)  # type: ignore[assignment]
         # PARDISO's factor (its analysis and memory) outlives each system it factorises.
-        self._pardiso = PardisoFactor() if self._method == "pardiso" else None
+        # (Chord steps solve many times with each factor: the classic factorisation, whose
+        # solves are the faster.)
+        self._pardiso = PardisoFactor(two_level=False) if self._method == "pardiso" else None
 
     def plan(
         self,
