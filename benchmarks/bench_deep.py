@@ -32,10 +32,12 @@ of seed ``s`` are reset with seeds ``1000 s + i``, evaluations with ``10_000 + 1
   reward ``-(theta^2 + 0.1 dtheta^2 + 0.001 u^2)`` is linear in them but for the torque term.
 * ``highway``: ``apprenticeship/HighwayVector-v0`` (Box(0, 1, (7,))), the "nice" style's exact
   expert (:func:`apprenticeship.envs.highway.expert_policy`), the paper's 15 features
-  (:class:`~apprenticeship.envs.highway.HighwayFeatures`: lane, speed and collision
-  indicators, each 0 or 1), 200-step episodes, gamma 0.95, PPO (SB3 defaults); the true
-  return is the style's reward. ``highway-long`` is the paper's setting: 1,200-step episodes
-  (2 minutes at 10 Hz), gamma 0.99.
+  (:class:`~apprenticeship.envs.highway.HighwayFeatures`: indicators of the lateral position
+  and of the relative position of the car in the own lane, collision included, each 0 or
+  ``1 / sqrt 2``), 200-step episodes, gamma 0.95, DQN with the replay buffer kept and
+  relabelled for every ``w`` (:data:`HIGHWAY_DQN`); the true return is the style's reward.
+  ``highway-long`` is the paper's setting: 1,200-step episodes (2 minutes at 10 Hz), gamma
+  0.99, the same learner.
 
 Learner settings are our own dicts (:data:`LEARNER_SETTINGS`) written from the rl-zoo3's
 published tuned SB3 hyperparameters (``hyperparams/{ppo,dqn,sac}.yml`` of DLR-RM/rl-baselines3-zoo)
@@ -67,6 +69,35 @@ epochs: 120 Adam steps on 5 episodes) leaves ``pi_0`` about random (-1061); 200 
 tilts the first ``w`` towards the speed (unit ``w`` (-0.48, -0.88) against the truth's
 (-0.84, -0.54)), which slowed SAC: without pretraining (``projection warm``, seeds 0 and 1,
 buffer relabelled) the mixture was at 0.98 after 4,000 steps on both (0.03 and 0.99 with it).
+
+The highway (issue 12), measured with ``benchmarks/diagnose_highway_responses.py``, which
+computes every response's exact ``mu`` and return on the tabular model the environment samples
+(seed 0, 5 demonstrations, unless said). Until then PPO (SB3 defaults, 12,000 x 4 steps,
+pretrained or not) stopped at 0.68-0.69 of the expert (BC: 0.73 from 1 or 5 episodes, 0.98
+from 20). What each lever showed:
+
+* Where the time goes: the environment is not the bottleneck (5,300 steps/s alone, 3,500 with
+  the reward wrapper); in one 6,000-step PPO iteration (23 s under cProfile) PPO's update took
+  49%, rollouts 38% (of which the environments 19%, the policy's forward passes 15%) and the
+  Monte Carlo ``mu`` 13%. The table's 58 steps/s (824-3,012 s for 48,000 steps) came from
+  sharing the two cores with other runs; alone it is 300-400 steps/s.
+* The ceiling of 4 iterations: with EXACT best responses and exact ``mu`` (the tabular inner
+  loop, random ``pi_0``, ``mu_E`` from the same 5 episodes) projection's mixture is at 0.63,
+  0.70, 0.78, 0.92 after 1-4 responses (seeds 1 and 2: 0.61, 0.70, 0.84, 0.84 and 0.62, 0.70,
+  0.79, 0.85) and 0.95, 0.98, 0.92 after 30; with 20 episodes 0.98, 0.97, 0.97 after 30. So
+  0.7 after 2-3 iterations is what projection itself gives; ``mu_E`` from 5 episodes limits
+  the rest.
+* PPO's responses did not respond: BC-pretrained, 6,000 steps per ``w``, its greedy policy
+  was ``pi_0`` again (``w . mu`` -8.07 on the first ``w`` against ``pi_0``'s -8.07 and the
+  exact optimum's +7.32; 8 iterations ended at a mixture of 0.68). The plateau is the inner
+  loop's, not ``mu``'s noise.
+* ``mu``'s noise: ``|mu_MC - mu_exact|`` was 0.2-0.65 (10 episodes) against margins of about
+  1; the mixture weighted by the exact ``mu``'s hull differed by at most 0.02.
+* DQN with the relabelled buffer (every transition of the run reused for every ``w``, as for
+  Pendulum's SAC): each response within 0.0-0.4 of the exact optimum on its ``w`` (``w . mu``
+  11.12 / 11.12, 3.34 / 3.74, 2.86 / 3.09, 3.87 / 3.91), the mixture at 0.63, 0.69, 0.74,
+  0.98 after 1-4 responses of 6,000 steps. DQN has no actor to pretrain, so the highway's
+  ``pi_0`` is random and the pretraining method does not apply (:func:`applies`).
 
 Methods (the apprenticeship ones run ``--iterations`` projection steps of the budget; ``mu``
 of each response from ``--evaluation-episodes`` Monte Carlo episodes):
@@ -193,6 +224,23 @@ def pendulum_features(observations: np.ndarray) -> np.ndarray:
     return np.stack([np.arctan2(sine, cosine) ** 2 / math.pi**2, speed**2 / 64.0], axis=1)
 
 
+#: Our DQN settings for the highway (not from the zoo, which has no such task): one gradient
+#: step of a 128-transition batch per environment step, a buffer that holds every transition of
+#: the run, the target network copied every 500 steps, exploration from 1 to 0.05 over the first
+#: 30% of each ``w``'s steps.
+HIGHWAY_DQN: dict[str, Any] = {
+    "learning_rate": 1e-3,
+    "buffer_size": 100_000,
+    "learning_starts": 1_000,
+    "batch_size": 128,
+    "target_update_interval": 500,
+    "exploration_fraction": 0.3,
+    "exploration_final_eps": 0.05,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "policy_kwargs": {"net_arch": [256, 256]},
+}
+
 #: Our learner settings per task (from rl-zoo3's tuned values where it has them; see above).
 LEARNER_SETTINGS: dict[str, dict[str, Any]] = {
     "cartpole": {
@@ -227,7 +275,14 @@ LEARNER_SETTINGS: dict[str, dict[str, Any]] = {
         # keep the buffer across w's, its rewards recomputed for each new w
         "inner_options": {"relabel_replay_buffer": True},
     },
-    "highway": {"learner": "ppo", "n_envs": 4, "learner_kwargs": {}},
+    # DQN (issue 12): PPO's responses hardly moved from pi_0 (see the module docstring); DQN
+    # with the replay buffer kept and relabelled for every w answers each w near-optimally.
+    "highway": {
+        "learner": "dqn",
+        "n_envs": 1,
+        "learner_kwargs": HIGHWAY_DQN,
+        "inner_options": {"relabel_replay_buffer": True},
+    },
 }
 
 #: Steps per outer iteration x iterations, per task.
@@ -236,8 +291,8 @@ BUDGETS: dict[str, Budget] = {
     "acrobot": Budget(16_384, 3),
     "mountaincar": Budget(16_384, 3),
     "pendulum": Budget(4_000, 3),
-    "highway": Budget(12_000, 4),
-    "highway-long": Budget(12_000, 4),
+    "highway": Budget(6_000, 5),
+    "highway-long": Budget(6_000, 5),
 }
 
 TASK_NAMES = ("cartpole", "highway", "acrobot", "mountaincar", "pendulum", "highway-long")
@@ -527,6 +582,11 @@ DEFAULT_METHODS = (
     "BC",
     "GAIL",
 )
+
+
+def applies(method: str, task: Task) -> bool:
+    """Whether ``method`` runs on ``task``: pretraining fits an actor, which DQN lacks."""
+    return not ("pretraining" in method or "all levers" in method) or task.learner != "dqn"
 
 
 def run_key(method: str, n_demonstrations: int, seed: int) -> str:
@@ -853,7 +913,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                 save_entry(
                     out, name, "reference", str(seed), reference_returns(task, settings, seed)
                 )
-            for method in args.methods:
+            for method in [m for m in args.methods if applies(m, task)]:
                 counts = args.bc_demonstrations if method == "BC" else [args.demonstrations]
                 for count in counts:
                     key = run_key(method, count, seed)

@@ -82,7 +82,7 @@ def test_readable_features_by_hand() -> None:
 def test_learner_settings_build_sb3_models() -> None:
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
-    for name in ("cartpole", "acrobot", "mountaincar", "pendulum"):
+    for name in ("cartpole", "acrobot", "mountaincar", "pendulum", "highway"):
         task = TASKS[name]
         inner = StableBaselinesInnerLoop(
             task.make,
@@ -102,7 +102,18 @@ def test_learner_settings_build_sb3_models() -> None:
         assert model.gamma == task.gamma
         for option, value in task.learner_kwargs.items():
             actual = getattr(model, option)  # PPO turns clip_range into a schedule
+            if option == "train_freq":  # DQN keeps a TrainFreq(frequency, unit)
+                actual = actual.frequency
             assert (actual(1.0) if callable(actual) else actual) == value
+
+
+def test_pretraining_methods_are_skipped_where_the_learner_has_no_actor() -> None:
+    highway, cartpole = TASKS["highway"], TASKS["cartpole"]
+    assert highway.learner == "dqn" and highway.inner_options["relabel_replay_buffer"]
+    assert not bench.applies("projection warm + BC pretraining", highway)
+    assert not bench.applies("projection warm, all levers", highway)
+    assert bench.applies("projection warm", highway) and bench.applies("BC", highway)
+    assert bench.applies("projection warm + BC pretraining", cartpole)
 
 
 def run(margins: list[float], steps: list[float], returns: list[float]) -> dict[str, Any]:
