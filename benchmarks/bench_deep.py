@@ -80,7 +80,7 @@ from 20). What each lever showed:
   the reward wrapper); in one 6,000-step PPO iteration (23 s under cProfile) PPO's update took
   49%, rollouts 38% (of which the environments 19%, the policy's forward passes 15%) and the
   Monte Carlo ``mu`` 13%. The table's 58 steps/s (824-3,012 s for 48,000 steps) came from
-  sharing the two cores with other runs; alone it is 300-400 steps/s.
+  sharing the two cores with other runs (260 steps/s under cProfile at load 2.8).
 * The ceiling of 4 iterations: with EXACT best responses and exact ``mu`` (the tabular inner
   loop, random ``pi_0``, ``mu_E`` from the same 5 episodes) projection's mixture is at 0.63,
   0.70, 0.78, 0.92 after 1-4 responses (seeds 1 and 2: 0.61, 0.70, 0.84, 0.84 and 0.62, 0.70,
@@ -98,6 +98,23 @@ from 20). What each lever showed:
   11.12 / 11.12, 3.34 / 3.74, 2.86 / 3.09, 3.87 / 3.91), the mixture at 0.63, 0.69, 0.74,
   0.98 after 1-4 responses of 6,000 steps. DQN has no actor to pretrain, so the highway's
   ``pi_0`` is random and the pretraining method does not apply (:func:`applies`).
+* The result, 6,000 x 5 DQN steps (457-589 s per seed on one of two shared cores, load 3-3.5):
+  mixture 0.98, 0.96, 0.89 on seeds 0-2 (best single policy 0.99, 0.99, 0.96; BC from the same
+  5 episodes 0.73, 0.70, 0.72). Seed 2 is where ``mu_E`` from 5 episodes bounds projection:
+  exact responses give 0.85 after 5 iterations and 0.92 after 30 there.
+* ``highway-long``, the same learner and budget (573-1,003 s per seed): mixture 0.92 and 0.80
+  on seeds 0 and 1 (best 0.92, 0.93), below BC from the same 5 episodes, which are 1,200 steps
+  long here (0.98, 0.99; from 1 episode 0.71). Diagnosed on seed 0 (the same run, 4
+  iterations): every response within 0-10% of the exact optimum on its ``w`` (``w . mu``
+  59.98 / 59.98, 25.08 / 28.01, 19.19 / 20.02, 32.09 / 32.62) and ``|mu_MC - mu_exact|``
+  0.3-0.8 against margins of 2.5-5.5; exact responses reach 0.96 after 3 iterations (seed 0)
+  and 0.98 after 5 (seed 1). So 5 iterations are too few for the ``w`` sequence the learner's
+  near-optimal answers give; more, cheaper iterations (the relabelled buffer makes a new ``w``
+  cheap) are the next lever, not measured yet.
+
+The ceilings above come from ``apprenticeship_learning(mu_E, TabularInnerLoop(highway_mdp(
+gamma=...)), algorithm="projection", eps=0.0, max_iterations=30)`` with each policy's
+episode return computed exactly (:func:`diagnose_highway_responses.exact_return_and_mu`).
 
 Methods (the apprenticeship ones run ``--iterations`` projection steps of the budget; ``mu``
 of each response from ``--evaluation-episodes`` Monte Carlo episodes):
