@@ -206,3 +206,26 @@ def test_collision_feature_fires_exactly_when_highway_env_reports_a_crash() -> N
         assert terminated == crashed
     env.close()
     assert crashed, "IDLE from seed 0 is expected to run into the car ahead"
+
+
+def test_numpy_observation_equals_highway_envs_own() -> None:
+    """The numpy Kinematics observation is highway-env's pandas one, bit for bit, along
+    episodes of random and expert actions, through resets, also with fewer vehicles than rows."""
+    pytest.importorskip("highway_env")
+    rng = np.random.default_rng(0)
+    for config in (None, {"vehicles_count": 2}):
+        theirs = make_highway_fast_env(config, numpy_observation=False)
+        ours = make_highway_fast_env(config)
+        for episode in range(2):
+            expected, _ = theirs.reset(seed=episode)
+            got, _ = ours.reset(seed=episode)
+            done = False
+            for _ in range(5):
+                assert got.dtype == expected.dtype and np.array_equal(got, expected)
+                if done:
+                    break
+                action = int(rng.integers(5)) if episode else HIGHWAY_FAST_EXPERTS["nice"](got)
+                expected, _, terminated, truncated, _ = theirs.step(action)
+                got, *_ = ours.step(action)
+                done = terminated or truncated
+        assert config is None or not got[-1].any()  # the unseen rows are zeros

@@ -337,7 +337,9 @@ def batch_expert(expert: Callable[[Any], int]) -> Callable[[np.ndarray], np.ndar
 DEFAULT_CONFIG: Mapping[str, Any] = {"vehicles_count": 10}
 
 
-def make_highway_fast_env(config: Mapping[str, Any] | None = None, *, render: bool = False) -> Any:
+def make_highway_fast_env(
+    config: Mapping[str, Any] | None = None, *, render: bool = False, numpy_observation: bool = True
+) -> Any:
     """``gym.make("highway-fast-v0", config=...)`` (default :data:`DEFAULT_CONFIG`); with
     ``render``, frames come from ``env.render()`` as RGB arrays.
 
@@ -352,4 +354,56 @@ def make_highway_fast_env(config: Mapping[str, Any] | None = None, *, render: bo
     settings = dict(DEFAULT_CONFIG if config is None else config)
     if settings.get("observation", {"type": "Kinematics"}) != {"type": "Kinematics"}:
         raise ValueError("the driving-style features read the default Kinematics observation")
-    return gym.make("highway-fast-v0", config=settings, render_mode="rgb_array" if render else None)
+    env = gym.make("highway-fast-v0", config=settings, render_mode="rgb_array" if render else None)
+    if numpy_observation:
+        _observe_with_numpy(env.unwrapped)
+    return env
+
+
+def _observe_with_numpy(base: Any) -> None:
+    """Make ``base`` (a highway-env environment) compute its default Kinematics observation
+    with :func:`kinematics_observation` from now on, also after every ``reset``."""
+    original = base.define_spaces
+
+    def define_spaces() -> None:
+        original()
+        observation_type = base.observation_type
+        observation_type.observe = lambda: kinematics_observation(observation_type)
+
+    base.define_spaces = define_spaces
+    define_spaces()
+
+
+def kinematics_observation(observation_type: Any) -> np.ndarray:
+    """highway-env's default ``KinematicObservation.observe()`` (presence, x, y, vx, vy of the
+    ego and its nearest vehicles ahead, relative to the ego, normalised and clipped, sorted),
+    computed with numpy: the same arithmetic in the same order, so the same float32 array,
+    without the per-step pandas frames and the vehicle attributes it does not use (lane
+    offsets, headings), which cost about 40% of a step."""
+    env = observation_type.env
+    shape = observation_type.space().shape
+    if not env.road:
+        return np.zeros(shape)
+    ego = observation_type.observer_vehicle
+    others = env.road.close_objects_to(
+        ego,
+        env.PERCEPTION_DISTANCE,
+        count=observation_type.vehicles_count - 1,
+        see_behind=observation_type.see_behind,
+        sort=observation_type.order == "sorted",
+        vehicles_only=not observation_type.include_obstacles,
+    )
+    rows = np.zeros(shape, dtype=np.float64)
+    ego_row = np.array([1.0, *ego.position, *ego.velocity])
+    rows[0] = ego_row
+    for index, other in enumerate(others[-observation_type.vehicles_count + 1 :], start=1):
+        rows[index] = np.array([1.0, *other.position, *other.velocity])
+        rows[index, 1:] -= ego_row[1:]
+    present = np.count_nonzero(rows[:, PRESENCE])
+    if observation_type.features_range is None:
+        observation_type.normalize_obs({})  # fills highway-env's default ranges
+    for column, name in ((X, "x"), (Y, "y"), (VX, "vx"), (VY, "vy")):
+        low, high = observation_type.features_range[name]
+        values = -1 + (rows[:present, column] - low) * (1 - -1) / (high - low)
+        rows[:present, column] = np.clip(values, -1, 1) if observation_type.clip else values
+    return rows.astype(observation_type.space().dtype)
