@@ -29,9 +29,13 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/highway_env")
     parser.add_argument("--gifs", type=Path, default=ROOT / "docs/figures/highway_env")
     parser.add_argument("--iterations", type=int, default=3)
-    parser.add_argument("--timesteps", type=int, default=1_500)
-    parser.add_argument("--episodes", type=int, default=10)
-    parser.add_argument("--evaluation-episodes", type=int, default=6)
+    parser.add_argument("--timesteps", type=int, default=2_048)
+    parser.add_argument("--episodes", type=int, default=5)
+    parser.add_argument("--evaluation-episodes", type=int, default=10)
+    parser.add_argument("--return-episodes", type=int, default=16)
+    parser.add_argument("--learner", choices=("ppo", "dqn"), default="ppo")
+    parser.add_argument("--no-pretrain", action="store_true")
+    parser.add_argument("--bc-epochs", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--styles", nargs="+")
     args = parser.parse_args()
@@ -42,6 +46,10 @@ def main() -> None:
         timesteps=args.timesteps,
         episodes=args.episodes,
         evaluation_episodes=args.evaluation_episodes,
+        return_episodes=args.return_episodes,
+        learner=args.learner,
+        pretrain=not args.no_pretrain,
+        bc_epochs=args.bc_epochs,
         seed=args.seed,
         styles=None if args.styles is None else tuple(args.styles),
         progress=False,

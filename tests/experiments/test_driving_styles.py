@@ -12,6 +12,7 @@ from apprenticeship.envs.highway_fast import STYLE_WEIGHTS, HighwayFastFeatures
 from apprenticeship.experiments.reproductions.driving_styles import (
     format_table,
     reproduce_driving_styles,
+    style_returns,
 )
 
 NAMES = list(HighwayFastFeatures().names)
@@ -20,34 +21,56 @@ NAMES = list(HighwayFastFeatures().names)
 def test_table_shows_discounted_time_fractions_side_by_side() -> None:
     expert = [0.0, 0.0, 5.0, 0.0, 5.0, 0.0, 0.0, 1.0, 4.0, 0.0]  # (1 - 0.8) * 5 = 1
     learned = [2.5, 2.5, 0.0, 5.0, 0.0, 0.0, 0.5, 0.0, 4.5, 0.25]
+    # right-lane's weights: lane 2 +1, medium +0.3, free +0.3 (8.0 here); lane 0 -0.5,
+    # tailgating -0.5 (-5.0); lane 1 -0.3 (1.5 with medium and free); lane 2 and free: 6.5
+    right_medium_free = [0.0, 0.0, 5.0, 0.0, 5.0, 0.0, 0.0, 0.0, 5.0, 0.0]
+    left_slow_tailgating = [5.0, 0.0, 0.0, 5.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0]
+    middle_medium_free = [0.0, 5.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 5.0, 0.0]
+    right_slow_free = [0.0, 0.0, 5.0, 5.0, 0.0, 0.0, 0.0, 0.0, 5.0, 0.0]
     row = {
         "expert": expert,
         "mixture": learned,
         "nearest": learned,
         "nearest_iteration": 2,
+        "mixture_weights": [0.5, 0.25, 0.25],
         "margins": [6.0, 3.25],
-        "return_expert": 1.5,
-        "return_mixture": 0.25,
-        "return_nearest": 0.25,
-        "return_random": -1.0,
+        "evaluated": {
+            "expert": right_medium_free,
+            "random": left_slow_tailgating,
+            "bc 1": middle_medium_free,
+            "bc 5": right_slow_free,
+            "responses": [right_slow_free, left_slow_tailgating, right_medium_free],
+        },
         "training_steps": 3000.0,
         "seconds": 12.4,
     }
     summary = {"gamma": 0.8, "features": NAMES, "styles": {"right-lane": row}, "seconds": 20.0}
+    assert style_returns("right-lane", row) == pytest.approx(
+        {"expert": 8.0, "random": -5.0, "bc 1": 1.5, "bc 5": 6.5, "mixture": 4.0, "nearest": 8.0}
+    )
     lines = format_table(summary).splitlines()
     assert "| right-lane | expert | 0.000 | 0.000 | 1.000 | 0.000 | 1.000 | 0.000 | 0.000 | " \
         "0.200 | 0.800 | 0.000 |" in lines  # fmt: skip
     assert "| right-lane | nearest (pi_2) | 0.500 | 0.500 | 0.000 | 1.000 | 0.000 | 0.000 | " \
         "0.100 | 0.000 | 0.900 | 0.050 |" in lines  # fmt: skip
     assert (
-        "| right-lane | 6.000 -> 3.250 | 1.500 / 0.250 / 0.250 / -1.000 | 0.50 / 0.50 | 3000 | 12 |"
-        in lines
+        "| style | margin t_0 -> t_n | return expert / mixture / nearest / bc 1 / bc 5 / random "
+        "| normalised mixture / nearest / bc 1 / bc 5 | learner steps | seconds |" in lines
+    )
+    # normalised (J - J_random) / (J_expert - J_random): 9 / 13, 13 / 13, 6.5 / 13, 11.5 / 13
+    assert (
+        "| right-lane | 6.000 -> 3.250 | 8.000 / 4.000 / 8.000 / 1.500 / 6.500 / -5.000 "
+        "| 0.69 / 1.00 / 0.50 / 0.88 | 3000 | 12 |" in lines
     )
 
 
 def test_unknown_styles_are_refused(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="unknown styles"):
         reproduce_driving_styles(tmp_path, styles=("polite",))
+    with pytest.raises(ValueError, match="learner must be one of ppo, dqn"):
+        reproduce_driving_styles(tmp_path, learner="sac")
+    with pytest.raises(ValueError, match="DQN has no actor to pretrain"):
+        reproduce_driving_styles(tmp_path, learner="dqn")
     assert not (tmp_path / "cells.jsonl").exists()
 
 
@@ -61,6 +84,8 @@ def test_a_tiny_run_records_learns_and_draws(tmp_path: Path) -> None:
         timesteps=40,
         episodes=2,
         evaluation_episodes=1,
+        return_episodes=1,
+        bc_epochs=2,
         styles=("right-lane",),
         progress=False,
     )
@@ -68,7 +93,14 @@ def test_a_tiny_run_records_learns_and_draws(tmp_path: Path) -> None:
     expert = np.asarray(row["expert"])
     # two demonstrations starting anywhere: the right lane dominates, the left lane is left
     assert expert[2] > expert[0] + expert[1]
-    assert row["return_expert"] == pytest.approx(float(np.dot(STYLE_WEIGHTS["right-lane"], expert)))
+    evaluated = row["evaluated"]
+    assert set(evaluated) == {"expert", "random", "bc 1", "bc 2", "responses"}
+    assert len(evaluated["responses"]) == 2  # pi_0 (the cloned policy) and pi_1
+    returns = style_returns("right-lane", row)
+    weights = np.asarray(STYLE_WEIGHTS["right-lane"])
+    assert returns["expert"] == pytest.approx(float(weights @ np.asarray(evaluated["expert"])))
+    # one evaluation episode of 30 steps at most: (1 - gamma) mu is a sub-distribution per group
+    assert 0.0 < 0.2 * np.asarray(evaluated["random"])[:3].sum() <= 1.0
     assert len(row["margins"]) == 2 and row["margins"][1] <= row["margins"][0] + 1e-12
     assert row["training_steps"] == 40
     for gif in (Path(row["gif"]), tmp_path / "right-lane_expert.gif"):

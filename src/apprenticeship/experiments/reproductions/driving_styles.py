@@ -23,8 +23,9 @@ per style) is a small one: the report says how close each style gets, feature by
 
 from __future__ import annotations
 
+import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -34,8 +35,19 @@ from apprenticeship.experiments.report import markdown_row, markdown_separator, 
 from apprenticeship.experiments.reproductions.common import ReproductionRun, SweepOptions
 from apprenticeship.experiments.sweep import Cell
 
+#: PPO settings for highway-fast-v0 (issue 12): SB3's defaults (a [64, 64] actor and critic,
+#: the network behavioural cloning fits; rollouts as long as the inner loop's budget allows)
+#: with a lower step size and no entropy bonus, so that training continues the pretrained
+#: (cloned) actor instead of unlearning it; the loop's ``gamma`` is :data:`GAMMA`.
+PPO_SETTINGS: Mapping[str, Any] = {
+    "batch_size": 64,
+    "n_epochs": 10,
+    "learning_rate": 3e-4,
+    "ent_coef": 0.0,
+}
 #: DQN settings for highway-fast-v0 (the values highway-env's documentation trains DQN with,
-#: a smaller buffer for the small budget); the loop's ``gamma`` is :data:`GAMMA`.
+#: a smaller buffer for the small budget): the first version of the experiment (no
+#: pretraining: DQN has no actor to fit).
 DQN_SETTINGS: Mapping[str, Any] = {
     "policy_kwargs": {"net_arch": [256, 256]},
     "learning_rate": 5e-4,
@@ -47,19 +59,25 @@ DQN_SETTINGS: Mapping[str, Any] = {
     "target_update_interval": 50,
     "exploration_fraction": 0.7,
 }
+LEARNER_SETTINGS: Mapping[str, Mapping[str, Any]] = {"ppo": PPO_SETTINGS, "dqn": DQN_SETTINGS}
 #: The discount of ``mu`` and of the learner (highway-env's DQN examples use 0.8).
 GAMMA = 0.8
 #: Decisions per highway-fast-v0 episode (30 s at one decision per second).
 EPISODE_STEPS = 30
+#: Reset seeds of the common evaluation episodes start here (the demonstrations use
+#: ``seed, seed + 1, ...``; the inner loop's Monte Carlo episodes their own seeds).
+RETURN_SEED = 50_000
 
 
 def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
-    """Demonstrate one style, learn it with projection over DQN, write its GIFs (a sweep cell)."""
+    """Demonstrate one style, learn it with projection over the deep inner loop, measure every
+    policy on common evaluation episodes, write the GIFs (a sweep cell)."""
     from apprenticeship._extras import require_extra
     from apprenticeship.algorithms.learner import apprenticeship_learning
+    from apprenticeship.baselines.cloning import behavioral_cloning_network
+    from apprenticeship.demonstrations import Demonstrations
     from apprenticeship.envs.highway_fast import (
         HIGHWAY_FAST_EXPERTS,
-        STYLE_WEIGHTS,
         HighwayFastFeatures,
         batch_expert,
         make_highway_fast_env,
@@ -67,13 +85,16 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     from apprenticeship.envs.rollouts import record_demonstrations
     from apprenticeship.feature_expectations import empirical_feature_expectations
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+    from apprenticeship.network_policies import RandomPolicy
 
     require_extra("torch", "the driving-style experiment", "deep").set_num_threads(1)
     start = time.perf_counter()
     name, seed = parameters["style"], int(parameters["seed"])
+    learner, pretrain = parameters["learner"], bool(parameters["pretrain"])
     features = HighwayFastFeatures()
+    env = make_highway_fast_env()
     demonstrations = record_demonstrations(
-        make_highway_fast_env(),
+        env,
         HIGHWAY_FAST_EXPERTS[name],
         parameters["episodes"],
         seed=seed,
@@ -83,14 +104,17 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     inner = StableBaselinesInnerLoop(
         make_highway_fast_env,
         features,
-        learner="dqn",
+        learner=learner,
         gamma=GAMMA,
         n_envs=1,
         timesteps=parameters["timesteps"],
         evaluation_episodes=parameters["evaluation_episodes"],
         horizon=EPISODE_STEPS,
         seed=seed,
-        learner_kwargs=dict(DQN_SETTINGS),
+        learner_kwargs=dict(LEARNER_SETTINGS[learner]),
+        pretrain=demonstrations if pretrain else None,
+        pretrain_epochs=parameters["bc_epochs"],
+        relabel_replay_buffer=learner == "dqn",
     )
     result = apprenticeship_learning(
         mu_expert,
@@ -100,13 +124,34 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
         max_iterations=parameters["iterations"],
         seed=seed,
     )
+    learning_seconds = time.perf_counter() - start
     mus = result.feature_expectations
     nearest = int(np.argmin(np.linalg.norm(mus - mu_expert, axis=1)))
-    weights = np.asarray(STYLE_WEIGHTS[name])
     steps = sum(record.statistics.get("environment_steps", 0.0) for record in result.history)
+    cloned = {
+        count: behavioral_cloning_network(
+            Demonstrations.from_trajectories([demonstrations[i] for i in range(count)]),
+            env.observation_space,
+            env.action_space,
+            epochs=parameters["bc_epochs"],
+            seed=seed,
+        ).policy
+        for count in sorted({1, int(parameters["episodes"])})
+    }
+    references = {
+        "expert": batch_expert(HIGHWAY_FAST_EXPERTS[name]),
+        "random": RandomPolicy(env.action_space, seed),
+        **{f"bc {count}": policy for count, policy in cloned.items()},
+    }
+    episodes = parameters["return_episodes"]
+    measured = {
+        key: style_mu(policy, episodes, seed).tolist() for key, policy in references.items()
+    }
+    responses = [style_mu(policy, episodes, seed).tolist() for policy in result.policies]
+    evaluation_seconds = time.perf_counter() - start - learning_seconds  # with the cloning
     gifs = Path(parameters["gif_dir"])
     gif = write_drive_gif(gifs / f"{name}_learned.gif", result.policies[nearest], seed)
-    write_drive_gif(gifs / f"{name}_expert.gif", batch_expert(HIGHWAY_FAST_EXPERTS[name]), seed)
+    write_drive_gif(gifs / f"{name}_expert.gif", references["expert"], seed)
     return {
         "expert": mu_expert.tolist(),
         "mixture": result.mixture_feature_expectations.tolist(),
@@ -114,16 +159,41 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
         "nearest_iteration": nearest,
         "mixture_weights": result.mixture_weights.tolist(),
         "margins": result.margins,
-        "return_expert": float(weights @ mu_expert),
-        "return_mixture": float(weights @ result.mixture_feature_expectations),
-        "return_nearest": float(weights @ mus[nearest]),
-        "return_random": float(weights @ mus[0]),
+        "evaluated": {**measured, "responses": responses},
         "training_steps": float(steps),
+        "iterations": [
+            {
+                key: record.statistics[key]
+                for key in ("environment_steps", "training_seconds", "mu_seconds", "return_on_w")
+                if key in record.statistics
+            }
+            for record in result.history
+        ],
+        "evaluation_seconds": evaluation_seconds,
         "demonstration_steps": int(sum(len(trajectory.actions) for trajectory in demonstrations)),
         "demonstration_crashes": int(sum(t.terminated for t in demonstrations)),
         "gif": gif,
+        "learning_seconds": learning_seconds,
         "seconds": time.perf_counter() - start,
     }
+
+
+def style_mu(policy: Any, episodes: int, seed: int) -> np.ndarray:
+    """``mu`` of the batch ``policy`` from ``episodes`` common evaluation episodes (episode
+    ``i`` reset with seed ``RETURN_SEED + 100 seed + i``, as every policy of a style is)."""
+    from apprenticeship.envs.highway_fast import HighwayFastFeatures, make_highway_fast_env
+    from apprenticeship.envs.rollouts import record_demonstrations
+    from apprenticeship.feature_expectations import empirical_feature_expectations
+
+    episodes_driven = record_demonstrations(
+        make_highway_fast_env(), one_observation(policy), episodes, seed=RETURN_SEED + 100 * seed
+    )
+    return empirical_feature_expectations(episodes_driven, HighwayFastFeatures(), GAMMA)
+
+
+def one_observation(policy: Any) -> Callable[[Any], int]:
+    """The one-observation form ``policy(observation) -> action`` of a batch policy."""
+    return lambda observation: int(np.asarray(policy(np.asarray(observation)[None])).reshape(-1)[0])
 
 
 def write_drive_gif(path: Path, policy: Any, seed: int) -> str | None:
@@ -139,8 +209,9 @@ def write_drive_gif(path: Path, policy: Any, seed: int) -> str | None:
     observation, _ = env.reset(seed=seed + 10_000)
     frames = [env.render()]
     done = False
+    act = one_observation(policy)
     while not done:
-        action = int(np.asarray(policy(np.asarray(observation)[None])).reshape(-1)[0])
+        action = act(observation)
         observation, _, terminated, truncated, _ = env.step(action)
         frames.append(env.render())
         done = terminated or truncated
@@ -156,24 +227,35 @@ def reproduce_driving_styles(
     *,
     gif_dir: Path | None = None,
     iterations: int = 3,
-    timesteps: int = 1_500,
-    episodes: int = 10,
-    evaluation_episodes: int = 6,
+    timesteps: int = 2_048,
+    episodes: int = 5,
+    evaluation_episodes: int = 10,
+    return_episodes: int = 20,
+    learner: str = "ppo",
+    pretrain: bool = True,
+    bc_epochs: int = 300,
     seed: int = 0,
     styles: tuple[str, ...] | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Learn each style (one cell each, one at a time); return the summary (``styles``: per
-    style the expert's, the mixture's and the nearest response's ``mu``, returns, margins,
-    steps and seconds; ``features``: the column names; ``seconds``).
+    style the expert's, the mixture's and the nearest response's ``mu``, the common
+    evaluation's ``mu`` of every policy, margins, steps and seconds; ``features``: the column
+    names; ``seconds``).
 
     Args:
         out: the output directory (its ``cells.jsonl`` is resumed from).
         gif_dir: where the GIFs go (default ``out``).
         iterations: projection's best responses per style.
-        timesteps: DQN steps per best response.
-        episodes: the expert's demonstrations.
-        evaluation_episodes: Monte Carlo episodes per ``mu``.
+        timesteps: learner steps per best response.
+        episodes: the expert's demonstrations (behavioural cloning is also fitted to the
+            first one alone).
+        evaluation_episodes: the inner loop's Monte Carlo episodes per ``mu``.
+        return_episodes: the common evaluation episodes every policy's return is measured on.
+        learner: ``"ppo"`` or ``"dqn"`` (:data:`LEARNER_SETTINGS`).
+        pretrain: fit PPO's actor to the demonstrations before the first ``w`` (so ``pi_0``
+            is the cloned policy); DQN has no actor to fit.
+        bc_epochs: passes over the demonstrated pairs of that fit and of the cloning baseline.
         seed: demonstrations, learner and GIF drives.
         styles: a subset of the styles (default all).
         progress: show the sweep's progress bar on a terminal.
@@ -184,12 +266,20 @@ def reproduce_driving_styles(
     unknown = [name for name in chosen if name not in HIGHWAY_FAST_EXPERTS]
     if unknown:
         raise ValueError(f"unknown styles {unknown}: use {', '.join(HIGHWAY_FAST_EXPERTS)}")
+    if learner not in LEARNER_SETTINGS:
+        raise ValueError(f"learner must be one of {', '.join(LEARNER_SETTINGS)}, got {learner!r}")
+    if pretrain and learner == "dqn":
+        raise ValueError("DQN has no actor to pretrain: use learner='ppo' or pretrain=False")
     run = ReproductionRun(out, SweepOptions("serial", None, None, progress))
     settings = {
         "iterations": iterations,
         "timesteps": timesteps,
         "episodes": episodes,
         "evaluation_episodes": evaluation_episodes,
+        "return_episodes": return_episodes,
+        "learner": learner,
+        "pretrain": pretrain,
+        "bc_epochs": bc_epochs,
         "seed": seed,
         "gif_dir": str(out if gif_dir is None else gif_dir),
     }
@@ -204,12 +294,36 @@ def reproduce_driving_styles(
     }
 
 
+def style_returns(style: str, row: Mapping[str, Any]) -> dict[str, float]:
+    """The returns ``w . mu`` under the style's
+    :data:`~apprenticeship.envs.highway_fast.STYLE_WEIGHTS` of every policy measured on the
+    common evaluation episodes (``expert``, ``random``, ``bc N``; ``mixture``: the
+    ``lambda``-weighted sum of the responses' returns, ``nearest``: the response nearest to
+    ``mu_E``)."""
+    from apprenticeship.envs.highway_fast import STYLE_WEIGHTS
+
+    weights = np.asarray(STYLE_WEIGHTS[style])
+    evaluated = row["evaluated"]
+    returns = {
+        key: float(weights @ np.asarray(mu)) for key, mu in evaluated.items() if key != "responses"
+    }
+    responses = np.asarray(evaluated["responses"]) @ weights
+    returns["mixture"] = float(np.asarray(row["mixture_weights"]) @ responses)
+    returns["nearest"] = float(responses[row["nearest_iteration"]])
+    return returns
+
+
+def normalised(returns: Mapping[str, float], key: str) -> float:
+    """``(J - J_random) / (J_expert - J_random)``: 1 is the expert, 0 uniformly random actions."""
+    span = returns["expert"] - returns["random"]
+    return (returns[key] - returns["random"]) / span if span else math.nan
+
+
 def format_table(summary: Mapping[str, Any]) -> str:
     """The Table-1-style comparison as Markdown: ``(1 - gamma) mu`` per feature (discounted
-    time fractions), expert against learned, then margins, returns under the style's
-    :data:`~apprenticeship.envs.highway_fast.STYLE_WEIGHTS` (also normalised,
-    ``(J - J_random) / (J_expert - J_random)``: 1 is the expert, 0 the random ``pi_0``),
-    steps and seconds."""
+    time fractions), expert (the demonstrations) against learned (the inner loop's Monte
+    Carlo ``mu``), then margins and the returns of :func:`style_returns` (also
+    :func:`normalised`), steps and seconds."""
     scale = 1.0 - float(summary["gamma"])
     names = summary["features"]
     lines = [
@@ -226,25 +340,32 @@ def format_table(summary: Mapping[str, Any]) -> str:
         ):
             values = [f"{scale * value:.3f}" for value in row[key]]
             lines.append(markdown_row([style, label, *values]))
+    kinds = ("expert", "mixture", "nearest", *sorted(_cloned(summary)), "random")
+    normalised_kinds = ("mixture", "nearest", *sorted(_cloned(summary)))
     lines += [
         "",
-        "| style | margin t_0 -> t_n | return expert / mixture / nearest / random | "
-        "normalised mixture / nearest | DQN steps | seconds |",
+        "| style | margin t_0 -> t_n | return " + " / ".join(kinds) + " | normalised "
+        + " / ".join(normalised_kinds) + " | learner steps | seconds |",
         markdown_separator(6),
-    ]
+    ]  # fmt: skip
     for style, row in summary["styles"].items():
         margins = " -> ".join(f"{margin:.3f}" for margin in row["margins"])
-        returns = " / ".join(
-            f"{row[f'return_{kind}']:.3f}" for kind in ("expert", "mixture", "nearest", "random")
-        )
-        span = row["return_expert"] - row["return_random"]
-        normalised = " / ".join(
-            f"{(row[f'return_{kind}'] - row['return_random']) / span:.2f}" if span else "n/a"
-            for kind in ("mixture", "nearest")
-        )
+        returns = style_returns(style, row)
         lines.append(
-            markdown_row([style, margins, returns, normalised, f"{row['training_steps']:.0f}",
-                          f"{row['seconds']:.0f}"])
+            markdown_row([
+                style,
+                margins,
+                " / ".join(f"{returns[kind]:.3f}" for kind in kinds),
+                " / ".join(f"{normalised(returns, kind):.2f}" for kind in normalised_kinds),
+                f"{row['training_steps']:.0f}",
+                f"{row['seconds']:.0f}",
+            ])
         )  # fmt: skip
     lines += ["", total_time_line(summary["seconds"])]
     return "\n".join(lines)
+
+
+def _cloned(summary: Mapping[str, Any]) -> set[str]:
+    """The cloning baselines measured (``bc N``: fitted to N demonstrations)."""
+    rows = summary["styles"].values()
+    return {key for row in rows for key in row["evaluated"] if key.startswith("bc ")}
