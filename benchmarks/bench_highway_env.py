@@ -28,13 +28,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/highway_env")
     parser.add_argument("--gifs", type=Path, default=ROOT / "docs/figures/highway_env")
-    parser.add_argument("--iterations", type=int, default=3)
-    parser.add_argument("--timesteps", type=int, default=2_048)
+    parser.add_argument("--iterations", type=int, default=4)
+    parser.add_argument("--timesteps", type=int, default=3_000)
     parser.add_argument("--episodes", type=int, default=5)
     parser.add_argument("--evaluation-episodes", type=int, default=10)
     parser.add_argument("--return-episodes", type=int, default=16)
-    parser.add_argument("--learner", choices=("ppo", "dqn"), default="ppo")
-    parser.add_argument("--no-pretrain", action="store_true")
+    parser.add_argument("--learner", choices=("dqn", "ppo"), default="dqn")
+    parser.add_argument("--pretrain", action="store_true", help="PPO only: BC-pretrained actor")
     parser.add_argument("--bc-epochs", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--styles", nargs="+")
@@ -48,7 +48,7 @@ def main() -> None:
         evaluation_episodes=args.evaluation_episodes,
         return_episodes=args.return_episodes,
         learner=args.learner,
-        pretrain=not args.no_pretrain,
+        pretrain=args.pretrain,
         bc_epochs=args.bc_epochs,
         seed=args.seed,
         styles=None if args.styles is None else tuple(args.styles),

@@ -70,7 +70,7 @@ def test_unknown_styles_are_refused(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="learner must be one of ppo, dqn"):
         reproduce_driving_styles(tmp_path, learner="sac")
     with pytest.raises(ValueError, match="DQN has no actor to pretrain"):
-        reproduce_driving_styles(tmp_path, learner="dqn")
+        reproduce_driving_styles(tmp_path, learner="dqn", pretrain=True)
     assert not (tmp_path / "cells.jsonl").exists()
 
 
@@ -81,11 +81,13 @@ def test_a_tiny_run_records_learns_and_draws(tmp_path: Path) -> None:
     summary = reproduce_driving_styles(
         tmp_path,
         iterations=1,
-        timesteps=40,
+        timesteps=64,
         episodes=2,
         evaluation_episodes=1,
         return_episodes=1,
         bc_epochs=2,
+        learner="ppo",
+        pretrain=True,
         styles=("right-lane",),
         progress=False,
     )
@@ -102,7 +104,7 @@ def test_a_tiny_run_records_learns_and_draws(tmp_path: Path) -> None:
     # one evaluation episode of 30 steps at most: (1 - gamma) mu is a sub-distribution per group
     assert 0.0 < 0.2 * np.asarray(evaluated["random"])[:3].sum() <= 1.0
     assert len(row["margins"]) == 2 and row["margins"][1] <= row["margins"][0] + 1e-12
-    assert row["training_steps"] == 40
+    assert row["training_steps"] == 64
     for gif in (Path(row["gif"]), tmp_path / "right-lane_expert.gif"):
         assert gif.is_file() and 0 < gif.stat().st_size < 1_000_000
     assert "| right-lane | expert |" in format_table(summary)

@@ -11,14 +11,26 @@ from the store):
    empirical feature expectations on
    :class:`~apprenticeship.envs.highway_fast.HighwayFastFeatures`;
 2. projection (``eps = 0``, ``iterations`` best responses) with
-   :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop` (DQN, warm-started, reward
-   ``w . phi``, ``mu`` by Monte Carlo);
-3. the response nearest to ``mu_E``, and the expert, each drive one episode into a GIF
+   :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop` (reward ``w . phi``,
+   warm: one model continued across the ``w``'s, ``mu`` by Monte Carlo): DQN whose replay
+   buffer is kept and relabelled for every new ``w`` (the default), or PPO whose actor is
+   first fitted to the demonstrations (``pretrain``: ``pi_0`` is then the cloned policy);
+3. behavioural cloning of the first demonstration and of all ``episodes`` (the floor to beat);
+4. every policy (the expert, uniformly random actions, the two clones, each response ``pi_i``)
+   drives the same ``return_episodes`` evaluation episodes (:func:`style_mu`), so the
+   normalised returns of :func:`style_returns` compare them on common starts: with
+   ``gamma = 0.8`` the first seconds of an episode weigh most, and the starting lane alone
+   moves a style's return a lot (right-lane's expert: 6.89 on the demonstrations' five starts,
+   5.50 on the evaluation's);
+5. the response nearest to ``mu_E``, and the expert, each drive one episode into a GIF
    (``STYLE_learned.gif``, ``STYLE_expert.gif``; needs pillow).
 
-Needs the ``highway`` and ``deep`` extras (and ``plots`` for the GIFs). On two shared cores
-highway-fast-v0 runs at about 8 steps per second, so the default budget (3 x 1,500 DQN steps
-per style) is a small one: the report says how close each style gets, feature by feature.
+Needs the ``highway`` and ``deep`` extras (and ``plots`` for the GIFs). highway-env's own
+simulation costs about 22 ms of CPU per decision with :func:`~apprenticeship.envs.highway_fast.
+make_highway_fast_env`'s numpy observation (39 ms with highway-env's pandas one), DQN's update
+about 8 ms more, so a 2-core machine shared with other work trains at 10-18 steps per second:
+the default budget (4 x 3,000 DQN steps per style, about 17 minutes) is a small one, and
+``docs/measurements/highway_env_styles.md`` says how close each style gets, feature by feature.
 """
 
 from __future__ import annotations
@@ -46,8 +58,8 @@ PPO_SETTINGS: Mapping[str, Any] = {
     "ent_coef": 0.0,
 }
 #: DQN settings for highway-fast-v0 (the values highway-env's documentation trains DQN with,
-#: a smaller buffer for the small budget): the first version of the experiment (no
-#: pretraining: DQN has no actor to fit).
+#: a buffer that holds the whole budget: with ``relabel_replay_buffer`` every transition is
+#: kept for every later ``w``).
 DQN_SETTINGS: Mapping[str, Any] = {
     "policy_kwargs": {"net_arch": [256, 256]},
     "learning_rate": 5e-4,
@@ -59,6 +71,7 @@ DQN_SETTINGS: Mapping[str, Any] = {
     "target_update_interval": 50,
     "exploration_fraction": 0.7,
 }
+#: The learner settings by ``learner`` name.
 LEARNER_SETTINGS: Mapping[str, Mapping[str, Any]] = {"ppo": PPO_SETTINGS, "dqn": DQN_SETTINGS}
 #: The discount of ``mu`` and of the learner (highway-env's DQN examples use 0.8).
 GAMMA = 0.8
@@ -226,13 +239,13 @@ def reproduce_driving_styles(
     out: Path,
     *,
     gif_dir: Path | None = None,
-    iterations: int = 3,
-    timesteps: int = 2_048,
+    iterations: int = 4,
+    timesteps: int = 3_000,
     episodes: int = 5,
     evaluation_episodes: int = 10,
-    return_episodes: int = 20,
-    learner: str = "ppo",
-    pretrain: bool = True,
+    return_episodes: int = 16,
+    learner: str = "dqn",
+    pretrain: bool = False,
     bc_epochs: int = 300,
     seed: int = 0,
     styles: tuple[str, ...] | None = None,
@@ -252,7 +265,8 @@ def reproduce_driving_styles(
             first one alone).
         evaluation_episodes: the inner loop's Monte Carlo episodes per ``mu``.
         return_episodes: the common evaluation episodes every policy's return is measured on.
-        learner: ``"ppo"`` or ``"dqn"`` (:data:`LEARNER_SETTINGS`).
+        learner: ``"dqn"`` (its replay buffer relabelled for every ``w``) or ``"ppo"``
+            (:data:`LEARNER_SETTINGS`).
         pretrain: fit PPO's actor to the demonstrations before the first ``w`` (so ``pi_0``
             is the cloned policy); DQN has no actor to fit.
         bc_epochs: passes over the demonstrated pairs of that fit and of the cloning baseline.
