@@ -26,11 +26,12 @@ from the store):
    (``STYLE_learned.gif``, ``STYLE_expert.gif``; needs pillow).
 
 Needs the ``highway`` and ``deep`` extras (and ``plots`` for the GIFs). highway-env's own
-simulation costs about 22 ms of CPU per decision with :func:`~apprenticeship.envs.highway_fast.
-make_highway_fast_env`'s numpy observation (39 ms with highway-env's pandas one), DQN's update
-about 8 ms more, so a 2-core machine shared with other work trains at 10-18 steps per second:
-the default budget (4 x 3,000 DQN steps per style, about 17 minutes) is a small one, and
-``docs/measurements/highway_env_styles.md`` says how close each style gets, feature by feature.
+simulation costs about 22 ms of CPU per decision with the numpy observation of
+:func:`~apprenticeship.envs.highway_fast.make_highway_fast_env` (39 ms with highway-env's
+pandas one), DQN's update about 8 ms more, so a 2-core machine shared with other work
+trains at 10-21 steps per second: the default budget (4 x 3,000 DQN steps per style, 14-17
+minutes) is a small one, and ``docs/measurements/highway_env_styles.md`` says how close each
+style gets, feature by feature, and what each lever changed.
 """
 
 from __future__ import annotations
@@ -375,7 +376,8 @@ def format_table(summary: Mapping[str, Any]) -> str:
                 f"{row['seconds']:.0f}",
             ])
         )  # fmt: skip
-    lines += ["", total_time_line(summary["seconds"])]
+    # the cells' own seconds: a resumed run's wall time leaves out the stored cells
+    lines += ["", total_time_line(sum(row["seconds"] for row in summary["styles"].values()))]
     return "\n".join(lines)
 
 
