@@ -1,12 +1,25 @@
-"""The driving-style experiment on highway-env's highway-fast-v0, learned with projection + DQN.
+"""The driving-style experiment on highway-env's highway-fast-v0, learned with projection.
 
-``python benchmarks/bench_highway_env.py [--iterations 3] [--timesteps 1500] [--styles nice ...]``
+``python benchmarks/bench_highway_env.py [--iterations 4] [--timesteps 3000] [--styles nice ...]
+[--learner ppo --pretrain]``
 
 Runs :func:`~apprenticeship.experiments.reproductions.driving_styles.reproduce_driving_styles`
-(one style at a time, resumable from ``--out/cells.jsonl``), writes ``--out/summary.json`` and
-``--out/table.md`` (the Table-1-style comparison) and a GIF per learned style in ``--gifs``.
-Needs the ``highway``, ``deep`` and ``plots`` extras. Run it niced on a shared machine; the
-learner uses one torch thread.
+(one style at a time, resumable from ``--out/cells.jsonl``: a finished style is kept, a killed
+one restarts), writes ``--out/summary.json`` and ``--out/table.md`` (the Table-1-style
+comparison) and a GIF per learned style in ``--gifs``. Needs the ``highway``, ``deep`` and
+``plots`` extras. Run it niced on a shared machine; the learner uses one torch thread.
+
+The defaults (issue 12): 5 demonstrations per style; DQN, warm, its replay buffer relabelled
+for every new ``w``, 4 x 3,000 steps per style (14-17 minutes per style on a shared 2-core
+machine, 48 minutes for the three); every policy measured on the same 16 evaluation
+episodes; behavioural cloning from 1 and 5 demonstrations beside it. Measured (seed 0,
+normalised mixture / nearest; ``docs/measurements/highway_env_styles.md``): right-lane 1.02 /
+1.03, nice 0.58 / 0.60, tailgating 0.57 / 0.61, each above cloning (0.24-0.49). Levers: the
+relabelled buffer and a fourth iteration lifted nice from 0.34 / 0.16 (DQN, buffer emptied
+per ``w``, 3 x 3,000); PPO with a BC-pretrained actor (``--learner ppo --pretrain``, 3 x
+2,048) stayed at 0.28 / 0.25 (the clone generalises poorly from 5 episodes: 47% of held-out
+actions); highway-env's pandas observation, replaced by the same arithmetic in numpy, was
+41% of a step (39.1 -> 22.5 ms of CPU).
 """
 
 from __future__ import annotations
@@ -28,10 +41,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/highway_env")
     parser.add_argument("--gifs", type=Path, default=ROOT / "docs/figures/highway_env")
-    parser.add_argument("--iterations", type=int, default=3)
-    parser.add_argument("--timesteps", type=int, default=1_500)
-    parser.add_argument("--episodes", type=int, default=10)
-    parser.add_argument("--evaluation-episodes", type=int, default=6)
+    parser.add_argument("--iterations", type=int, default=4)
+    parser.add_argument("--timesteps", type=int, default=3_000)
+    parser.add_argument("--episodes", type=int, default=5)
+    parser.add_argument("--evaluation-episodes", type=int, default=10)
+    parser.add_argument("--return-episodes", type=int, default=16)
+    parser.add_argument("--learner", choices=("dqn", "ppo"), default="dqn")
+    parser.add_argument("--pretrain", action="store_true", help="PPO only: BC-pretrained actor")
+    parser.add_argument("--bc-epochs", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--styles", nargs="+")
     args = parser.parse_args()
@@ -42,6 +59,10 @@ def main() -> None:
         timesteps=args.timesteps,
         episodes=args.episodes,
         evaluation_episodes=args.evaluation_episodes,
+        return_episodes=args.return_episodes,
+        learner=args.learner,
+        pretrain=args.pretrain,
+        bc_epochs=args.bc_epochs,
         seed=args.seed,
         styles=None if args.styles is None else tuple(args.styles),
         progress=False,
