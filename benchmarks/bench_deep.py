@@ -104,8 +104,8 @@ from 20). What each lever showed:
   exact responses give 0.85 after 5 iterations and 0.92 after 30 there.
 * ``highway-long``, the same learner and budget (573-1,003 s per seed): mixture 0.92, 0.80,
   0.97 on seeds 0-2 (best 0.92, 0.93, 0.99), below BC from the same 5 episodes, which are
-  1,200 steps long here (0.98, 0.99, 0.98; from 1 episode 0.71). Diagnosed on seed 0 (the same run, 4
-  iterations): every response within 0-10% of the exact optimum on its ``w`` (``w . mu``
+  1,200 steps long here (0.98, 0.99, 0.98; from 1 episode 0.71). Diagnosed on seed 0 (the
+  same run, 4 iterations): every response within 0-10% of the exact optimum on its ``w`` (``w . mu``
   59.98 / 59.98, 25.08 / 28.01, 19.19 / 20.02, 32.09 / 32.62) and ``|mu_MC - mu_exact|``
   0.3-0.8 against margins of 2.5-5.5; exact responses reach 0.96 after 3 iterations (seed 0)
   and 0.98 after 5 (seed 1). So 5 iterations are too few for the ``w`` sequence the learner's
