@@ -2,31 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import numpy as np
 import pytest
 
+from conftest import load_benchmark_script
+
 pytest.importorskip("stable_baselines3")
 
-BENCHMARK = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_deep.py"
 
-
-def load_benchmark() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("bench_deep", BENCHMARK)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_deep"] = module  # dataclasses look their module up by name
-    spec.loader.exec_module(module)
-    return module
-
-
-bench = load_benchmark()
+bench = load_benchmark_script("bench_deep")
 TASKS = bench.make_tasks()
 
 

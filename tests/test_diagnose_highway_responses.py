@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -13,22 +9,12 @@ import pytest
 
 import apprenticeship as ap
 from apprenticeship.inner_loops.base import InnerLoopResponse
+from conftest import load_benchmark_script
 
 pytest.importorskip("stable_baselines3")
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "diagnose_highway_responses.py"
 
-
-def load_script() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("diagnose_highway_responses", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["diagnose_highway_responses"] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-diagnostics = load_script()
+diagnostics = load_benchmark_script("diagnose_highway_responses")
 TASK = diagnostics.bench_deep.make_tasks()["highway"]
 
 
