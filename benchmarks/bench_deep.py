@@ -448,6 +448,18 @@ def reference_returns(task: Task, settings: Settings, seed: int) -> dict[str, fl
     }
 
 
+def learn_by_projection(
+    mu_expert: np.ndarray, inner: Any, iterations: int, seed: int
+) -> tuple[ap.ApprenticeshipResult, float]:
+    """Projection (``eps = 0``) for ``iterations`` outer steps over ``inner``: the
+    :class:`~apprenticeship.ApprenticeshipResult` and its wall seconds."""
+    start = time.perf_counter()
+    result = ap.apprenticeship_learning(
+        mu_expert, inner, algorithm="projection", eps=0.0, max_iterations=iterations, seed=seed
+    )
+    return result, time.perf_counter() - start
+
+
 def run_projection(
     task: Task, demos: ap.Demonstrations, settings: Settings, seed: int, **options: Any
 ) -> dict[str, Any]:
@@ -470,16 +482,7 @@ def run_projection(
         learner_kwargs=task.learner_kwargs,
         **{**task.inner_options, **options},
     )
-    start = time.perf_counter()
-    result = ap.apprenticeship_learning(
-        mu_expert,
-        inner,
-        algorithm="projection",
-        eps=0.0,
-        max_iterations=settings.budget.iterations,
-        seed=seed,
-    )
-    seconds = time.perf_counter() - start
+    result, seconds = learn_by_projection(mu_expert, inner, settings.budget.iterations, seed)
     evaluation = settings.evaluation_seed(seed)
     returns = [
         batch_returns(task, policy, settings.return_episodes, evaluation)

@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -187,16 +186,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         learner_kwargs=learner_kwargs,
         **options,
     )
-    start = time.perf_counter()
-    result = ap.apprenticeship_learning(
-        mu_expert,
-        inner,
-        algorithm="projection",
-        eps=0.0,
-        max_iterations=args.iterations or task.budget.iterations,
-        seed=args.seed,
+    result, seconds = bench_deep.learn_by_projection(
+        mu_expert, inner, args.iterations or task.budget.iterations, args.seed
     )
-    seconds = time.perf_counter() - start
     rows = diagnose(result, mu_expert, task)
     print(f"{args.task} {learner} seed {args.seed}: {seconds:.0f} s")
     print("it | return | |mu_MC - mu| | t | w.mu | w.mu* | w.mu_0 | mixture | mixture (exact mu)")
