@@ -15,6 +15,8 @@ Cases (``--size`` is the grid side):
 * ``plan_mu``: ``ap.gridworld(size, size // 8)``, modified policy iteration (20 sweeps) from
   scratch, then the exact ``mu`` of its policy (what ``bench_planning.py`` times as plan + mu);
 * ``plan_mu_no_extra``: the same as if ``pypardiso`` were not installed;
+* ``plan_mu_subnormals``: the same with ``FLUSH_SUBNORMALS = False`` in the new checkout (the
+  factorisations on the subnormal numbers; a no-op in checkouts without the switch);
 * ``backup``: 200 value-iteration backups (``max_iterations=200``) and, for reference, 200 bare
   ``P @ V``, reshape and row-max passes (column-wise maxima, the fastest numpy form); the
   second line reports the ratio of the two in each checkout;
@@ -136,6 +138,12 @@ CASES["maxent_full"] = (
 )
 CASES["plan_mu_no_extra"] = _variant("plan_mu", "_linear.pardiso_available = lambda: False")
 CASES["projection_mmd"] = _variant("projection", "_linear.COLAMD_MAX_STATES = 0")
+CASES["plan_mu_subnormals"] = _variant(
+    "plan_mu",
+    "import importlib.util; _fp = importlib.util.find_spec('apprenticeship._floating_point') and "
+    "importlib.import_module('apprenticeship._floating_point'); "
+    "_fp and setattr(_fp, 'FLUSH_SUBNORMALS', False)",
+)
 # LPAL's "auto" on Clarabel at every size (the lp extra; a no-op on the landed code, which runs
 # highs-ipm): at 64 x 64 and above plain ``lpal`` already does.
 # LPAL by column generation in the new checkout (certified gap 1e-4 / (1 - gamma)); the landed

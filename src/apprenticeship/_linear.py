@@ -57,6 +57,8 @@ from typing import Any, Literal
 import numpy as np
 import scipy.sparse as sp
 
+from apprenticeship._floating_point import subnormals_flushed
+
 try:  # scipy's compiled CSR kernel: ``y += A x`` in one pass, without ``A @ x``'s dispatch
     from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
 except ImportError:  # pragma: no cover - a scipy that moved its private kernels
@@ -236,16 +238,18 @@ class DiscountedSystem:
 
             n_states = self.matrix.shape[0]
             system = sp.identity(n_states, format="csc") - self.gamma * self.matrix.tocsc()
-            if n_states <= COLAMD_MAX_STATES:
-                self._factor = splu(system, permc_spec="COLAMD")
-            else:  # diagonal pivots in the fill-reducing order (the module docstring says why)
-                self._factor = splu(
-                    system,
-                    permc_spec="MMD_AT_PLUS_A",
-                    diag_pivot_thresh=0.0,
-                    options={"SymmetricMode": True},
-                )
-        x = self._factor.solve(rhs, trans="T" if transpose else "N")
+            with subnormals_flushed():
+                if n_states <= COLAMD_MAX_STATES:
+                    self._factor = splu(system, permc_spec="COLAMD")
+                else:  # diagonal pivots in the fill-reducing order (the module docstring: why)
+                    self._factor = splu(
+                        system,
+                        permc_spec="MMD_AT_PLUS_A",
+                        diag_pivot_thresh=0.0,
+                        options={"SymmetricMode": True},
+                    )
+        with subnormals_flushed():
+            x = self._factor.solve(rhs, trans="T" if transpose else "N")
         return DiscountedSolve(np.asarray(x), "direct", 1, 0.0)
 
     def _pardiso_solve(self, rhs: np.ndarray, transpose: bool) -> np.ndarray:
@@ -344,8 +348,11 @@ class PardisoFactor:
     def _run(self, phase: int, matrix: sp.csr_matrix, rhs: np.ndarray) -> Any:
         # pypardiso's public solve() always runs analysis and factorisation together (phase
         # 13) for a matrix it has not seen; its phase-by-phase call is what keeps the analysis.
+        # Subnormal numbers flushed: the factors of near-deterministic policies' systems hold
+        # them, and they made factorisations ~3x slower (apprenticeship._floating_point).
         self._solver.set_phase(phase)
-        return self._solver._call_pardiso(matrix, rhs)
+        with subnormals_flushed():
+            return self._solver._call_pardiso(matrix, rhs)
 
 
 def _free_pardiso(solver: Any) -> None:
