@@ -150,6 +150,67 @@ def monte_carlo_feature_expectations_env(
     )
 
 
+def monte_carlo_feature_expectations_to_target(
+    env_fn: Callable[[], gym.Env[Any, Any]],
+    policy: BatchPolicy,
+    features: FeatureFunction,
+    *,
+    gamma: float,
+    n_envs: int,
+    n_episodes: int,
+    max_episodes: int,
+    standard_error_target: float | None,
+    weights: np.ndarray | None,
+    horizon: int,
+    seed: int,
+) -> tuple[MonteCarloEstimate, float]:
+    """``mu(policy)`` by Monte Carlo, in batches until its standard error meets a target.
+
+    The first batch runs ``n_episodes`` episodes (:func:`monte_carlo_feature_expectations_env`
+    over ``min(n_envs, episodes)`` copies of ``env_fn``, reset with ``seed``; batch ``b`` with
+    ``seed + 7,919 b``). More batches follow, each sized so that the pooled episodes reach the
+    target if the spread holds (the count grows as ``(error / target)^2``, plus 10%; at least
+    ``n_episodes`` more), until the error is at most ``standard_error_target`` or
+    ``max_episodes`` episodes have run. The error is the exact standard error of the return
+    ``weights . mu`` (from the per-episode returns), or without ``weights`` the Euclidean norm
+    of the per-feature standard errors (a bound for every unit ``w``). A ``None`` target: one
+    batch.
+
+    Returns:
+        The pooled estimate and its error.
+    """
+    sums: list[np.ndarray] = []
+    wanted, batch = n_episodes, 0
+    while True:
+        batch_estimate = monte_carlo_feature_expectations_env(
+            [env_fn] * min(n_envs, wanted),
+            policy,
+            features,
+            gamma=gamma,
+            n_episodes=wanted,
+            horizon=horizon,
+            seed=seed + 7_919 * batch,
+        )
+        assert batch_estimate.episode_sums is not None
+        sums.append(batch_estimate.episode_sums)
+        estimate = MonteCarloEstimate.from_episode_sums(
+            np.concatenate(sums), horizon, batch_estimate.truncation_bound
+        )
+        error = (
+            float(np.linalg.norm(estimate.standard_error))
+            if weights is None
+            else estimate.return_standard_error(weights)
+        )
+        used = estimate.n_episodes
+        if standard_error_target is None or error <= standard_error_target:
+            return estimate, error
+        if used >= max_episodes:
+            return estimate, error
+        needed = math.ceil(used * (error / max(standard_error_target, 1e-12)) ** 2 * 1.1)
+        wanted = min(max(needed, used + n_episodes), max_episodes) - used
+        batch += 1
+
+
 def _time_limited(
     factory: Callable[[], gym.Env[Any, Any]], horizon: int
 ) -> Callable[[], gym.Env[Any, Any]]:

@@ -57,7 +57,6 @@ iteration, so later training does not change earlier responses.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -68,9 +67,8 @@ import numpy as np
 
 from apprenticeship._validation import check_gamma, check_positive_int, check_real
 from apprenticeship.demonstrations import Demonstrations
-from apprenticeship.envs.rollouts import monte_carlo_feature_expectations_env
-from apprenticeship.envs.wrappers import FeatureRewardWrapper, feature_rewards
-from apprenticeship.feature_expectations import MonteCarloEstimate
+from apprenticeship.envs.rollouts import monte_carlo_feature_expectations_to_target
+from apprenticeship.envs.wrappers import FeatureRewardWrapper
 from apprenticeship.features import FeatureMap
 from apprenticeship.inner_loops.base import InnerLoopResponse
 from apprenticeship.inner_loops.sb3_checkpoint import (
@@ -79,11 +77,17 @@ from apprenticeship.inner_loops.sb3_checkpoint import (
     restore_checkpoint,
     stage_checkpoint,
 )
+from apprenticeship.inner_loops.sb3_training import (
+    RewardPlateau,
+    pretrain_actor,
+    reinitialise_critic,
+    relabel_replay_buffer,
+    train_adaptively,
+)
 from apprenticeship.network_policies import (
     FrozenPolicy,
     ObservationNormalizer,
     RandomPolicy,
-    fit_action_likelihood,
     frozen_network_copy,
 )
 from apprenticeship.storage import CommittedDirectory, DirectoryWriter
@@ -96,90 +100,10 @@ __all__ = [
     "RandomPolicy",
     "RewardPlateau",
     "StableBaselinesInnerLoop",
+    "train_adaptively",
 ]
 
 Learner = Literal["ppo", "sac", "dqn"]
-
-
-class RewardPlateau:
-    """An SB3 callback (the callable form ``callback(locals, globals) -> bool``) that ends
-    training once the mean reward per step has not improved by ``min_improvement`` (relative
-    to its scale) over ``patience`` consecutive windows of ``check_every`` steps (never, with
-    ``patience=None``), and tells :func:`train_adaptively` whether the reward is still climbing.
-
-    ``normalized``, a ``VecNormalize`` or ``None``, gives the rewards before normalisation.
-    """
-
-    def __init__(
-        self, patience: int | None, check_every: int, min_improvement: float, normalized: Any
-    ) -> None:
-        self.patience = patience
-        self.check_every = check_every
-        self.min_improvement = min_improvement
-        self.normalized = normalized
-        self.window_total = 0.0
-        self.window_steps = 0
-        self.best = -np.inf
-        self.stale = 0
-        self.stopped_early = False
-        #: The mean reward per step of every finished window, in order.
-        self.window_means: list[float] = []
-        #: Whether the latest finished window improved on every earlier one.
-        self.improved = False
-
-    def __call__(self, local_variables: dict[str, Any], global_variables: dict[str, Any]) -> bool:
-        rewards = (
-            self.normalized.get_original_reward()
-            if self.normalized is not None
-            else np.asarray(local_variables["rewards"])
-        )
-        self.window_total += float(np.sum(rewards))
-        self.window_steps += len(rewards)
-        if self.window_steps < self.check_every:
-            return True
-        mean = self.window_total / self.window_steps
-        self.window_total, self.window_steps = 0.0, 0
-        self.window_means.append(mean)
-        # The first window always counts as an improvement (before it, the best is -inf).
-        self.improved = not self.window_means[:-1] or mean > self.best + (
-            self.min_improvement * max(abs(self.best), 1e-12)
-        )
-        if self.improved:
-            self.best, self.stale = mean, 0
-            return True
-        self.stale += 1
-        self.stopped_early = self.patience is not None and self.stale >= self.patience
-        return not self.stopped_early
-
-    @property
-    def climbing(self) -> bool:
-        """Whether training should go on: the latest window improved on all earlier ones by
-        ``min_improvement`` (and at least two windows have finished)."""
-        return len(self.window_means) >= 2 and self.improved and not self.stopped_early
-
-
-def train_adaptively(
-    learn: Callable[[int], None],
-    trend: RewardPlateau,
-    steps_used: Callable[[], int],
-    *,
-    timesteps: int,
-    max_timesteps: int,
-    chunk: int,
-) -> int:
-    """Train ``timesteps`` steps, then ``chunk`` more at a time while ``trend`` is still
-    climbing, up to ``max_timesteps`` in all; return the number of extensions.
-
-    ``learn(n)`` trains ``n`` more steps (feeding ``trend``, an SB3 callback);
-    ``steps_used()`` counts the steps trained so far in this iteration (a learner may overshoot
-    ``n``: PPO trains in whole rollouts). Stops as soon as ``trend`` stops early on a plateau.
-    """
-    learn(timesteps)
-    extensions = 0
-    while trend.climbing and steps_used() + chunk <= max_timesteps:
-        learn(chunk)
-        extensions += 1
-    return extensions
 
 
 class StableBaselinesInnerLoop:
@@ -381,36 +305,19 @@ class StableBaselinesInnerLoop:
         """``mu(policy)`` by Monte Carlo, in batches until the standard error the margin needs
         is reached (see ``max_evaluation_episodes``)."""
         start = time.perf_counter()
-        sums: list[np.ndarray] = []
-        wanted, batch = self.evaluation_episodes, 0
-        while True:
-            batch_estimate = monte_carlo_feature_expectations_env(
-                [self.env_fn] * min(self.n_envs, wanted),
-                policy,
-                self.features,
-                gamma=self._gamma,
-                n_episodes=wanted,
-                horizon=self.horizon,
-                seed=self.seed + 1_000_003 * (self._calls + 1) + 7_919 * batch,
-            )
-            assert batch_estimate.episode_sums is not None
-            sums.append(batch_estimate.episode_sums)
-            estimate = MonteCarloEstimate.from_episode_sums(
-                np.concatenate(sums), self.horizon, batch_estimate.truncation_bound
-            )
-            error = (
-                float(np.linalg.norm(estimate.standard_error))
-                if weights is None
-                else estimate.return_standard_error(weights)
-            )
-            target, used = self.mu_standard_error_target, estimate.n_episodes
-            if target is None or error <= target or used >= self.max_evaluation_episodes:
-                break
-            # Enough for the target if the spread holds (n grows as (error / target)^2).
-            needed = math.ceil(used * (error / max(target, 1e-12)) ** 2 * 1.1)
-            wanted = min(max(needed, used + self.evaluation_episodes), self.max_evaluation_episodes)
-            wanted -= used
-            batch += 1
+        estimate, error = monte_carlo_feature_expectations_to_target(
+            self.env_fn,
+            policy,
+            self.features,
+            gamma=self._gamma,
+            n_envs=self.n_envs,
+            n_episodes=self.evaluation_episodes,
+            max_episodes=self.max_evaluation_episodes,
+            standard_error_target=self.mu_standard_error_target,
+            weights=weights,
+            horizon=self.horizon,
+            seed=self.seed + 1_000_003 * (self._calls + 1),
+        )
         statistics = {
             "mu_seconds": time.perf_counter() - start,
             "mu_max_standard_error": float(estimate.standard_error.max()),
@@ -438,23 +345,13 @@ class StableBaselinesInnerLoop:
         model = self.new_model(at_call)
         if self.pretrain is None:
             return model
-        import torch
-
-        observations = np.asarray(self.pretrain.acting_observations, dtype=np.float64)
-        if self._normalize_observations:
-            statistics = self.training_envs.obs_rms
-            flat = observations.reshape(len(observations), *statistics.mean.shape)
-            statistics.update(flat)
-            observations = self.training_envs.normalize_obs(flat)
-        policy = model.policy
-        parameters = policy.actor.parameters() if self.learner == "sac" else policy.parameters()
-        optimizer = torch.optim.Adam(parameters, lr=self.pretrain_learning_rate)
-        self.pretrain_losses = fit_action_likelihood(
-            policy,
-            observations,
-            self.pretrain.actions,
-            optimizer=optimizer,
+        self.pretrain_losses = pretrain_actor(
+            model,
+            self.pretrain,
+            learner=self.learner,
+            normalizer=self.training_envs if self._normalize_observations else None,
             epochs=self.pretrain_epochs,
+            learning_rate=self.pretrain_learning_rate,
             batch_size=self.pretrain_batch_size,
             rng=np.random.default_rng(self.seed + at_call),
         )
@@ -539,54 +436,17 @@ class StableBaselinesInnerLoop:
     def relabel_rewards(self, weights: np.ndarray) -> None:
         """Recompute every reward in the model's replay buffer as the training environments'
         :class:`~apprenticeship.envs.wrappers.FeatureRewardWrapper` would give it under
-        ``weights`` (the buffer stores raw observations, also behind ``VecNormalize``)."""
-        buffer = self.model.replay_buffer
-        if getattr(buffer, "next_observations", None) is None or isinstance(
-            buffer.observations, dict
-        ):
-            raise ValueError(
-                f"cannot relabel a {type(buffer).__name__}: relabel_replay_buffer needs SB3's "
-                "ReplayBuffer with stored next observations (Box or Discrete observations, no "
-                "optimize_memory_usage)"
-            )
-        rows = buffer.size()
-        if rows == 0:
-            return
-        shape = self.training_envs.observation_space.shape
-        terminated = buffer.dones[:rows]
-        if buffer.handle_timeout_termination:  # ``dones`` counts truncations too
-            terminated = terminated * (1.0 - buffer.timeouts[:rows])
-        rewards = feature_rewards(
+        ``weights`` (:func:`~apprenticeship.inner_loops.sb3_training.relabel_replay_buffer`)."""
+        relabel_replay_buffer(
+            self.model.replay_buffer,
             self.features,
             np.asarray(weights, dtype=np.float64),
-            buffer.observations[:rows].reshape(-1, *shape),
-            buffer.next_observations[:rows].reshape(-1, *shape),
-            terminated.reshape(-1) > 0.5,
+            self.training_envs.observation_space.shape,
             gamma=self._gamma,
         )
-        buffer.rewards[:rows] = rewards.reshape(rows, -1)
 
     def _reinitialise_critic(self) -> None:
-        """Fresh critic weights (from a new policy of the same constructor arguments) and a
-        fresh optimiser; the actor keeps its weights. DQN has no separate critic."""
-        policy = self.model.policy
-        fresh = type(policy)(**policy._get_constructor_parameters())
-        if self.learner == "ppo":
-            policy.mlp_extractor.value_net.load_state_dict(
-                fresh.mlp_extractor.value_net.state_dict()
-            )
-            policy.value_net.load_state_dict(fresh.value_net.state_dict())
-            policy.optimizer = policy.optimizer_class(
-                policy.parameters(), lr=self.model.lr_schedule(1.0), **policy.optimizer_kwargs
-            )
-        elif self.learner == "sac":
-            policy.critic.load_state_dict(fresh.critic.state_dict())
-            policy.critic_target.load_state_dict(fresh.critic.state_dict())
-            policy.critic.optimizer = policy.optimizer_class(
-                policy.critic.parameters(),
-                lr=self.model.lr_schedule(1.0),
-                **policy.optimizer_kwargs,
-            )
+        reinitialise_critic(self.model, self.learner)
 
     def _reset_reward_statistics(self, observations_too: bool) -> None:
         """Forget ``VecNormalize``'s return statistics (and, for a new model, its observation
