@@ -4,7 +4,7 @@ The LU factors of ``I - gamma P_pi`` for a near-deterministic policy hold produc
 transition probabilities along the policy's paths, and on large models those products fall
 below the smallest normal double (about 2.2e-308). Arithmetic on such subnormal numbers runs
 in microcode, tens of times slower than on normal ones: PARDISO's numeric factorisation of a
-1,024 x 1,024 gridworld's system under a planned policy took 10.7-11.8 s, against 3.0-3.4 s
+1,024 x 1,024 gridworld's system under a planned policy took 10.6-11.7 s, against 2.8-3.2 s
 with the processor's flush-to-zero and denormals-are-zero modes on, and 3.4 s under a random
 policy (whose factor stays normal) either way. A flushed entry is below 2.2e-308 in absolute
 value, while the factors' other entries and every solution the library needs are of order
