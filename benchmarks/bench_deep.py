@@ -109,8 +109,19 @@ from 20). What each lever showed:
   59.98 / 59.98, 25.08 / 28.01, 19.19 / 20.02, 32.09 / 32.62) and ``|mu_MC - mu_exact|``
   0.3-0.8 against margins of 2.5-5.5; exact responses reach 0.96 after 3 iterations (seed 0)
   and 0.98 after 5 (seed 1). So 5 iterations are too few for the ``w`` sequence the learner's
-  near-optimal answers give; more, cheaper iterations (the relabelled buffer makes a new ``w``
-  cheap) are the next lever, not measured yet.
+  near-optimal answers give.
+* More, cheaper iterations at the same 30,000 steps, 3,000 x 10 (``--timesteps 3000
+  --iterations 10``; runs in ``results/deep/budget-3000x10/``): not better, so the budgets stay
+  6,000 x 5. ``highway-long``: mixture 0.93, 0.88, 0.94 on seeds 0-2 (6,000 x 5: 0.92, 0.80,
+  0.97; best 0.95, 0.96, 0.95; 406-641 s per seed, load 2-3.5), still below BC's 0.98;
+  ``highway``: 0.89, 0.92, 0.89 (6,000 x 5: 0.98, 0.96, 0.89; best 0.96, 0.95, 0.95; 298-359
+  s, load 2). With 3,000 steps per ``w`` the later responses are weaker (returns of single
+  policies down to -0.44 of the expert's level on ``highway-long``, margins 0.40-0.65 after 10
+  iterations against 0.30-0.78 after 5 on ``highway``): the extra iterations buy ``w``'s, the
+  halved steps lose answer quality: a wash on ``highway-long``, a loss on ``highway``.
+* GAIL (PPO, SB3's defaults, 4 rounds per iteration) at the same 30,000 steps on ``highway``:
+  0.73, 0.70, 0.72 on seeds 0-2 (115-131 s per seed), the same as BC from those 5 episodes
+  (0.73, 0.70, 0.72): its own 5-episode estimate stops moving after 3,000-6,000 steps.
 
 The ceilings above come from ``apprenticeship_learning(mu_E, TabularInnerLoop(highway_mdp(
 gamma=...)), algorithm="projection", eps=0.0, max_iterations=30)`` with each policy's
