@@ -121,7 +121,9 @@ from 20). What each lever showed:
   halved steps lose answer quality: a wash on ``highway-long``, a loss on ``highway``.
 * GAIL (PPO, SB3's defaults, 4 rounds per iteration) at the same 30,000 steps on ``highway``:
   0.73, 0.70, 0.72 on seeds 0-2 (115-131 s per seed), the same as BC from those 5 episodes
-  (0.73, 0.70, 0.72): its own 5-episode estimate stops moving after 3,000-6,000 steps.
+  (0.73, 0.70, 0.72): its own 5-episode estimate stops moving after 3,000-6,000 steps. On
+  ``highway-long`` 0.71, 0.71, 0.72 (252-308 s), BC's level from 1 episode, below BC's 0.98
+  from the same 5.
 
 The ceilings above come from ``apprenticeship_learning(mu_E, TabularInnerLoop(highway_mdp(
 gamma=...)), algorithm="projection", eps=0.0, max_iterations=30)`` with each policy's
