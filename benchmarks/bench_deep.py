@@ -768,8 +768,10 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
             def cell(value: Any, digits: int) -> str:
                 return "-" if value is None else format_interval(value, digits)
 
+            # GAIL trains PPO whatever the task's learner (the library's GAIL is PPO-based).
+            row_label = f"{name} (PPO)" if row["method"] == "GAIL" else label
             lines.append(
-                f"| {label} | {row['method']} | {shown_budget(row['budget'])} "
+                f"| {row_label} | {row['method']} | {shown_budget(row['budget'])} "
                 f"| {row['demonstrations']} | {row['seeds']} "
                 f"| {row['total_steps']:,.0f} | {cell(row['seconds'], 0)} "
                 f"| {cell(row['margin'], 3)} | {cell(row['margin_half_width'], 3)} "
