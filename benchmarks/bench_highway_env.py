@@ -51,7 +51,23 @@ def main() -> None:
     parser.add_argument("--bc-epochs", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--styles", nargs="+")
+    parser.add_argument(
+        "--learner-setting",
+        action="append",
+        default=[],
+        metavar="KEY=JSON",
+        help="replace one of the learner's settings, e.g. gradient_steps=2 (repeatable)",
+    )
     args = parser.parse_args()
+    overrides = {}
+    for setting in args.learner_setting:
+        key, sep, value = setting.partition("=")
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            sep = ""
+        if not sep:
+            parser.error(f"--learner-setting {setting!r}: write KEY=JSON, e.g. gradient_steps=2")
     summary = reproduce_driving_styles(
         args.out,
         gif_dir=args.gifs,
@@ -65,6 +81,7 @@ def main() -> None:
         bc_epochs=args.bc_epochs,
         seed=args.seed,
         styles=None if args.styles is None else tuple(args.styles),
+        learner_overrides=overrides,
         progress=False,
     )
     summary["load_average"] = list(os.getloadavg())

@@ -71,6 +71,8 @@ def test_unknown_styles_are_refused(tmp_path: Path) -> None:
         reproduce_driving_styles(tmp_path, learner="sac")
     with pytest.raises(ValueError, match="DQN has no actor to pretrain"):
         reproduce_driving_styles(tmp_path, learner="dqn", pretrain=True)
+    with pytest.raises(ValueError, match="SB3 keyword names, got \\['gradient steps'\\]"):
+        reproduce_driving_styles(tmp_path, learner_overrides={"gradient steps": 2})
     assert not (tmp_path / "cells.jsonl").exists()
 
 
@@ -89,8 +91,10 @@ def test_a_tiny_run_records_learns_and_draws(tmp_path: Path) -> None:
         learner="ppo",
         pretrain=True,
         styles=("right-lane",),
+        learner_overrides={"batch_size": 32},
         progress=False,
     )
+    assert summary["settings"]["learner_overrides"] == {"batch_size": 32}
     row = summary["styles"]["right-lane"]
     expert = np.asarray(row["expert"])
     # two demonstrations starting anywhere: the right lane dominates, the left lane is left

@@ -125,7 +125,10 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
         evaluation_episodes=parameters["evaluation_episodes"],
         horizon=EPISODE_STEPS,
         seed=seed,
-        learner_kwargs=dict(LEARNER_SETTINGS[learner]),
+        learner_kwargs={
+            **LEARNER_SETTINGS[learner],
+            **parameters.get("learner_overrides", {}),
+        },
         pretrain=demonstrations if pretrain else None,
         pretrain_epochs=parameters["bc_epochs"],
         relabel_replay_buffer=learner == "dqn",
@@ -250,6 +253,7 @@ def reproduce_driving_styles(
     bc_epochs: int = 300,
     seed: int = 0,
     styles: tuple[str, ...] | None = None,
+    learner_overrides: Mapping[str, Any] | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Learn each style (one cell each, one at a time); return the summary (``styles``: per
@@ -273,6 +277,8 @@ def reproduce_driving_styles(
         bc_epochs: passes over the demonstrated pairs of that fit and of the cloning baseline.
         seed: demonstrations, learner and GIF drives.
         styles: a subset of the styles (default all).
+        learner_overrides: SB3 keyword arguments that replace or add to the learner's
+            :data:`LEARNER_SETTINGS` (e.g. ``{"gradient_steps": 2}``; JSON values).
         progress: show the sweep's progress bar on a terminal.
     """
     from apprenticeship.envs.highway_fast import HIGHWAY_FAST_EXPERTS, HighwayFastFeatures
@@ -285,8 +291,12 @@ def reproduce_driving_styles(
         raise ValueError(f"learner must be one of {', '.join(LEARNER_SETTINGS)}, got {learner!r}")
     if pretrain and learner == "dqn":
         raise ValueError("DQN has no actor to pretrain: use learner='ppo' or pretrain=False")
+    overrides = dict(learner_overrides or {})
+    bad = [key for key in overrides if not key.isidentifier()]
+    if bad:
+        raise ValueError(f"learner_overrides keys must be SB3 keyword names, got {bad}")
     run = ReproductionRun(out, SweepOptions("serial", None, None, progress))
-    settings = {
+    settings: dict[str, Any] = {
         "iterations": iterations,
         "timesteps": timesteps,
         "episodes": episodes,
@@ -298,6 +308,8 @@ def reproduce_driving_styles(
         "seed": seed,
         "gif_dir": str(out if gif_dir is None else gif_dir),
     }
+    if overrides:  # only then: stores of runs with the plain settings keep resuming
+        settings["learner_overrides"] = overrides
     cells = [Cell(f"highway-fast/{name}", {"style": name, **settings}) for name in chosen]
     results = run.sweep(style_cell, cells, "driving styles on highway-fast-v0")
     return {
