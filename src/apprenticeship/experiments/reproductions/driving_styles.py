@@ -29,7 +29,7 @@ Needs the ``highway`` and ``deep`` extras (and ``plots`` for the GIFs). highway-
 simulation costs about 22 ms of CPU per decision with the numpy observation of
 :func:`~apprenticeship.envs.highway_fast.make_highway_fast_env` (39 ms with highway-env's
 pandas one), DQN's update about 8 ms more, so a 2-core machine shared with other work
-trains at 10-21 steps per second: the default budget (4 x 3,000 DQN steps per style, 14-17
+trains at 10-25 steps per second: the default budget (4 x 6,000 DQN steps per style, 16-24
 minutes) is a small one, and ``docs/measurements/highway_env_styles.md`` says how close each
 style gets, feature by feature, and what each lever changed.
 """
@@ -58,9 +58,9 @@ PPO_SETTINGS: Mapping[str, Any] = {
     "learning_rate": 3e-4,
     "ent_coef": 0.0,
 }
-#: DQN settings for highway-fast-v0 (the values highway-env's documentation trains DQN with,
-#: a buffer that holds the whole budget: with ``relabel_replay_buffer`` every transition is
-#: kept for every later ``w``).
+#: DQN settings for highway-fast-v0 (the values highway-env's documentation trains DQN with;
+#: with ``relabel_replay_buffer`` every stored transition serves every later ``w``: the
+#: 15,000-transition buffer holds 4 x 3,000 steps, the last 2.5 responses of 4 x 6,000).
 DQN_SETTINGS: Mapping[str, Any] = {
     "policy_kwargs": {"net_arch": [256, 256]},
     "learning_rate": 5e-4,
@@ -244,7 +244,7 @@ def reproduce_driving_styles(
     *,
     gif_dir: Path | None = None,
     iterations: int = 4,
-    timesteps: int = 3_000,
+    timesteps: int = 6_000,
     episodes: int = 5,
     evaluation_episodes: int = 10,
     return_episodes: int = 16,
