@@ -29,7 +29,7 @@ Needs the ``highway`` and ``deep`` extras (and ``plots`` for the GIFs). highway-
 simulation costs about 22 ms of CPU per decision with the numpy observation of
 :func:`~apprenticeship.envs.highway_fast.make_highway_fast_env` (39 ms with highway-env's
 pandas one), DQN's update about 8 ms more, so a 2-core machine shared with other work
-trains at 10-21 steps per second: the default budget (4 x 3,000 DQN steps per style, 14-17
+trains at 10-25 steps per second: the default budget (4 x 6,000 DQN steps per style, 16-24
 minutes) is a small one, and ``docs/measurements/highway_env_styles.md`` says how close each
 style gets, feature by feature, and what each lever changed.
 """
@@ -58,9 +58,9 @@ PPO_SETTINGS: Mapping[str, Any] = {
     "learning_rate": 3e-4,
     "ent_coef": 0.0,
 }
-#: DQN settings for highway-fast-v0 (the values highway-env's documentation trains DQN with,
-#: a buffer that holds the whole budget: with ``relabel_replay_buffer`` every transition is
-#: kept for every later ``w``).
+#: DQN settings for highway-fast-v0 (the values highway-env's documentation trains DQN with;
+#: with ``relabel_replay_buffer`` every stored transition serves every later ``w``: the
+#: 15,000-transition buffer holds 4 x 3,000 steps, the last 2.5 responses of 4 x 6,000).
 DQN_SETTINGS: Mapping[str, Any] = {
     "policy_kwargs": {"net_arch": [256, 256]},
     "learning_rate": 5e-4,
@@ -125,7 +125,10 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
         evaluation_episodes=parameters["evaluation_episodes"],
         horizon=EPISODE_STEPS,
         seed=seed,
-        learner_kwargs=dict(LEARNER_SETTINGS[learner]),
+        learner_kwargs={
+            **LEARNER_SETTINGS[learner],
+            **parameters.get("learner_overrides", {}),
+        },
         pretrain=demonstrations if pretrain else None,
         pretrain_epochs=parameters["bc_epochs"],
         relabel_replay_buffer=learner == "dqn",
@@ -241,7 +244,7 @@ def reproduce_driving_styles(
     *,
     gif_dir: Path | None = None,
     iterations: int = 4,
-    timesteps: int = 3_000,
+    timesteps: int = 6_000,
     episodes: int = 5,
     evaluation_episodes: int = 10,
     return_episodes: int = 16,
@@ -250,6 +253,7 @@ def reproduce_driving_styles(
     bc_epochs: int = 300,
     seed: int = 0,
     styles: tuple[str, ...] | None = None,
+    learner_overrides: Mapping[str, Any] | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Learn each style (one cell each, one at a time); return the summary (``styles``: per
@@ -273,6 +277,8 @@ def reproduce_driving_styles(
         bc_epochs: passes over the demonstrated pairs of that fit and of the cloning baseline.
         seed: demonstrations, learner and GIF drives.
         styles: a subset of the styles (default all).
+        learner_overrides: SB3 keyword arguments that replace or add to the learner's
+            :data:`LEARNER_SETTINGS` (e.g. ``{"gradient_steps": 2}``; JSON values).
         progress: show the sweep's progress bar on a terminal.
     """
     from apprenticeship.envs.highway_fast import HIGHWAY_FAST_EXPERTS, HighwayFastFeatures
@@ -285,8 +291,12 @@ def reproduce_driving_styles(
         raise ValueError(f"learner must be one of {', '.join(LEARNER_SETTINGS)}, got {learner!r}")
     if pretrain and learner == "dqn":
         raise ValueError("DQN has no actor to pretrain: use learner='ppo' or pretrain=False")
+    overrides = dict(learner_overrides or {})
+    bad = [key for key in overrides if not key.isidentifier()]
+    if bad:
+        raise ValueError(f"learner_overrides keys must be SB3 keyword names, got {bad}")
     run = ReproductionRun(out, SweepOptions("serial", None, None, progress))
-    settings = {
+    settings: dict[str, Any] = {
         "iterations": iterations,
         "timesteps": timesteps,
         "episodes": episodes,
@@ -298,6 +308,8 @@ def reproduce_driving_styles(
         "seed": seed,
         "gif_dir": str(out if gif_dir is None else gif_dir),
     }
+    if overrides:  # only then: stores of runs with the plain settings keep resuming
+        settings["learner_overrides"] = overrides
     cells = [Cell(f"highway-fast/{name}", {"style": name, **settings}) for name in chosen]
     results = run.sweep(style_cell, cells, "driving styles on highway-fast-v0")
     return {
