@@ -4,6 +4,7 @@ one tiny run end to end (slow: highway-env and DQN)."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -80,20 +81,20 @@ def test_unknown_styles_are_refused(tmp_path: Path) -> None:
 def test_a_tiny_run_records_learns_and_draws(tmp_path: Path) -> None:
     pytest.importorskip("highway_env")
     pytest.importorskip("stable_baselines3")
-    summary = reproduce_driving_styles(
-        tmp_path,
-        iterations=1,
-        timesteps=64,
-        episodes=2,
-        evaluation_episodes=1,
-        return_episodes=1,
-        bc_epochs=2,
-        learner="ppo",
-        pretrain=True,
-        styles=("right-lane",),
-        learner_overrides={"batch_size": 32},
-        progress=False,
-    )
+    settings: dict[str, Any] = {
+        "iterations": 1,
+        "timesteps": 64,
+        "episodes": 2,
+        "evaluation_episodes": 1,
+        "return_episodes": 1,
+        "bc_epochs": 2,
+        "learner": "ppo",
+        "pretrain": True,
+        "styles": ("right-lane",),
+        "learner_overrides": {"batch_size": 32},
+        "progress": False,
+    }
+    summary = reproduce_driving_styles(tmp_path, gif_dir=tmp_path / "gifs", **settings)
     assert summary["settings"]["learner_overrides"] == {"batch_size": 32}
     row = summary["styles"]["right-lane"]
     expert = np.asarray(row["expert"])
@@ -109,6 +110,12 @@ def test_a_tiny_run_records_learns_and_draws(tmp_path: Path) -> None:
     assert 0.0 < 0.2 * np.asarray(evaluated["random"])[:3].sum() <= 1.0
     assert len(row["margins"]) == 2 and row["margins"][1] <= row["margins"][0] + 1e-12
     assert row["training_steps"] == 64
-    for gif in (Path(row["gif"]), tmp_path / "right-lane_expert.gif"):
-        assert gif.is_file() and 0 < gif.stat().st_size < 1_000_000
+    assert row["gif"] == "right-lane_learned.gif"
+    for gif in ("right-lane_learned.gif", "right-lane_expert.gif"):
+        path = tmp_path / "gifs" / gif
+        assert path.is_file() and 0 < path.stat().st_size < 1_000_000
     assert "| right-lane | expert |" in format_table(summary)
+    # Where the GIFs go is not part of the cell: the store resumes with another --gifs (the
+    # cell is not run again, so nothing is drawn there).
+    resumed = reproduce_driving_styles(tmp_path, gif_dir=tmp_path / "elsewhere", **settings)
+    assert resumed["styles"] == summary["styles"] and not (tmp_path / "elsewhere").exists()

@@ -36,6 +36,7 @@ style gets, feature by feature, and what each lever changed.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -83,9 +84,11 @@ EPISODE_STEPS = 30
 RETURN_SEED = 50_000
 
 
-def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
+def style_cell(parameters: Mapping[str, Any], *, gif_dir: str) -> dict[str, Any]:
     """Demonstrate one style, learn it with projection over the deep inner loop, measure every
-    policy on common evaluation episodes, write the GIFs (a sweep cell)."""
+    policy on common evaluation episodes, write the GIFs into ``gif_dir`` (a sweep cell; where
+    the GIFs go is not one of its parameters, so a store resumes wherever they are written, and
+    its ``gif`` is the learned GIF's file name, or None without pillow)."""
     from apprenticeship._extras import require_extra
     from apprenticeship.algorithms.learner import apprenticeship_learning
     from apprenticeship.baselines.cloning import behavioral_cloning_network
@@ -166,7 +169,7 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     }
     responses = [style_mu(policy, episodes, seed).tolist() for policy in result.policies]
     evaluation_seconds = time.perf_counter() - start - learning_seconds  # with the cloning
-    gifs = Path(parameters["gif_dir"])
+    gifs = Path(gif_dir)
     gif = write_drive_gif(gifs / f"{name}_learned.gif", result.policies[nearest], seed)
     write_drive_gif(gifs / f"{name}_expert.gif", references["expert"], seed)
     return {
@@ -189,7 +192,7 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
         "evaluation_seconds": evaluation_seconds,
         "demonstration_steps": int(sum(len(trajectory.actions) for trajectory in demonstrations)),
         "demonstration_crashes": int(sum(t.terminated for t in demonstrations)),
-        "gif": gif,
+        "gif": None if gif is None else Path(gif).name,
         "learning_seconds": learning_seconds,
         "seconds": time.perf_counter() - start,
     }
@@ -306,16 +309,16 @@ def reproduce_driving_styles(
         "pretrain": pretrain,
         "bc_epochs": bc_epochs,
         "seed": seed,
-        "gif_dir": str(out if gif_dir is None else gif_dir),
     }
     if overrides:  # only then: stores of runs with the plain settings keep resuming
         settings["learner_overrides"] = overrides
     cells = [Cell(f"highway-fast/{name}", {"style": name, **settings}) for name in chosen]
-    results = run.sweep(style_cell, cells, "driving styles on highway-fast-v0")
+    cell_function = functools.partial(style_cell, gif_dir=str(out if gif_dir is None else gif_dir))
+    results = run.sweep(cell_function, cells, "driving styles on highway-fast-v0")
     return {
         "features": list(HighwayFastFeatures().names),
         "gamma": GAMMA,
-        "settings": {key: value for key, value in settings.items() if key != "gif_dir"},
+        "settings": settings,
         "styles": {cell.parameters["style"]: results[cell.key] for cell in cells},
         "seconds": run.seconds(),
     }
