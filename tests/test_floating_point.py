@@ -4,6 +4,7 @@ calling thread, and without changing any solution beyond the subnormal range."""
 from __future__ import annotations
 
 import threading
+from typing import Any
 
 import numpy as np
 import pytest
@@ -56,9 +57,29 @@ def test_other_threads_keep_their_subnormals_while_one_thread_flushes() -> None:
 
 
 def test_the_switch_turns_flushing_off(monkeypatch: pytest.MonkeyPatch) -> None:
+    with subnormals_flushed(when=False):
+        assert np.multiply(TINY, 0.5) == TINY / 2
     monkeypatch.setattr(_floating_point, "FLUSH_SUBNORMALS", False)
     with subnormals_flushed():
         assert np.multiply(TINY, 0.5) == TINY / 2
+
+
+def test_small_systems_are_solved_without_touching_the_modes(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    entered: list[bool] = []
+    original = _floating_point.subnormals_flushed
+
+    def recording(*, when: bool = True) -> Any:
+        entered.append(when)
+        return original(when=when)
+
+    monkeypatch.setattr(_linear, "subnormals_flushed", recording)
+    rhs = np.ones(2)
+    solve_discounted(sp.csr_matrix(np.eye(2)), rhs, 0.5, method="direct")
+    monkeypatch.setattr(_linear, "FLUSH_MIN_STATES", 2)
+    solve_discounted(sp.csr_matrix(np.eye(2)), rhs, 0.5, method="direct")
+    assert entered == [False, False, True, True]  # factorisation, solve; then flushed
 
 
 @pytest.mark.parametrize("method", _methods())
@@ -75,6 +96,7 @@ def test_a_cycles_occupancy_meets_its_closed_form_where_the_factor_underflows(
     start = np.zeros(n_states)
     start[0] = 1.0
     exact = gamma ** np.arange(n_states) / (1 - gamma**n_states)
+    monkeypatch.setattr(_linear, "FLUSH_MIN_STATES", 0)  # flush at this size too
     solves = {}
     for flush in (True, False):
         monkeypatch.setattr(_floating_point, "FLUSH_SUBNORMALS", flush)
@@ -97,6 +119,7 @@ def test_flushing_leaves_a_solve_without_subnormals_bit_for_bit_unchanged(
     dense[-1, 0] = 1.0
     matrix = sp.csr_matrix(dense / dense.sum(axis=1, keepdims=True))
     rhs = rng.random(300)
+    monkeypatch.setattr(_linear, "FLUSH_MIN_STATES", 0)
     solves = []
     for flush in (True, False):
         monkeypatch.setattr(_floating_point, "FLUSH_SUBNORMALS", flush)

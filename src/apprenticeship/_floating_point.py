@@ -44,8 +44,10 @@ _DENORMALS_ARE_ZERO = 1 << 6
 
 
 @contextlib.contextmanager
-def subnormals_flushed() -> Iterator[None]:
-    """Run the block with subnormal results and operands taken as zero (see the module).
+def subnormals_flushed(*, when: bool = True) -> Iterator[None]:
+    """Run the block with subnormal results and operands taken as zero (see the module);
+    ``when=False`` runs it unchanged (setting and restoring the modes costs ~10-20 us, which
+    only pays on large systems).
 
     Example:
         >>> import numpy as np
@@ -57,7 +59,7 @@ def subnormals_flushed() -> Iterator[None]:
         >>> bool(outside > 0), bool(inside == 0 or not flushing_supported())
         (True, True)
     """
-    libm = _libm() if FLUSH_SUBNORMALS else None
+    libm = _libm() if FLUSH_SUBNORMALS and when else None
     if libm is None:
         yield
         return

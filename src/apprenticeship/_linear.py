@@ -75,6 +75,12 @@ DIRECT_SOLVER_MAX_STATES = 300_000
 #: are even.
 PARDISO_CHAIN_MIN_STATES = 10_000
 
+#: Smallest state count whose factorisations and solves run with subnormal numbers flushed to
+#: zero (:mod:`apprenticeship._floating_point`): subnormal factor entries need long paths (a
+#: 1,024 x 1,024 gridworld's planned policy has them, 256 x 256 not yet), and setting the modes
+#: costs ~10-20 us, a lot for the solves of small models.
+FLUSH_MIN_STATES = 10_000
+
 #: Largest state count factorised with the COLAMD ordering; larger ones use ``MMD_AT_PLUS_A``.
 COLAMD_MAX_STATES = 1_000
 
@@ -238,7 +244,7 @@ class DiscountedSystem:
 
             n_states = self.matrix.shape[0]
             system = sp.identity(n_states, format="csc") - self.gamma * self.matrix.tocsc()
-            with subnormals_flushed():
+            with subnormals_flushed(when=n_states >= FLUSH_MIN_STATES):
                 if n_states <= COLAMD_MAX_STATES:
                     self._factor = splu(system, permc_spec="COLAMD")
                 else:  # diagonal pivots in the fill-reducing order (the module docstring: why)
@@ -248,7 +254,7 @@ class DiscountedSystem:
                         diag_pivot_thresh=0.0,
                         options={"SymmetricMode": True},
                     )
-        with subnormals_flushed():
+        with subnormals_flushed(when=self.matrix.shape[0] >= FLUSH_MIN_STATES):
             x = self._factor.solve(rhs, trans="T" if transpose else "N")
         return DiscountedSolve(np.asarray(x), "direct", 1, 0.0)
 
@@ -351,7 +357,7 @@ class PardisoFactor:
         # Subnormal numbers flushed: the factors of near-deterministic policies' systems hold
         # them, and they made factorisations ~3x slower (apprenticeship._floating_point).
         self._solver.set_phase(phase)
-        with subnormals_flushed():
+        with subnormals_flushed(when=matrix.shape[0] >= FLUSH_MIN_STATES):
             return self._solver._call_pardiso(matrix, rhs)
 
 

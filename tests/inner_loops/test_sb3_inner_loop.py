@@ -14,6 +14,7 @@ torch = pytest.importorskip("torch")
 
 from apprenticeship.envs import TabularEnv  # noqa: E402
 from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop  # noqa: E402
+from apprenticeship.inner_loops.sb3_training import reinitialise_critic  # noqa: E402
 
 
 def make_inner(warm: bool) -> tuple[ap.TabularMDP, StableBaselinesInnerLoop]:
@@ -253,7 +254,7 @@ def test_warm_start_resets_the_critic_but_keeps_the_actor() -> None:
     policy = inner.model.policy
     actor = [p.detach().clone() for p in policy.mlp_extractor.policy_net.parameters()]
     critic = [p.detach().clone() for p in policy.value_net.parameters()]
-    inner._reinitialise_critic()
+    reinitialise_critic(inner.model, inner.learner)
     assert inner.model.policy is policy
     assert all(
         torch.equal(a, b)

@@ -202,9 +202,7 @@ def monte_carlo_feature_expectations_to_target(
             else estimate.return_standard_error(weights)
         )
         used = estimate.n_episodes
-        if standard_error_target is None or error <= standard_error_target:
-            return estimate, error
-        if used >= max_episodes:
+        if standard_error_target is None or error <= standard_error_target or used >= max_episodes:
             return estimate, error
         needed = math.ceil(used * (error / max(standard_error_target, 1e-12)) ** 2 * 1.1)
         wanted = min(max(needed, used + n_episodes), max_episodes) - used

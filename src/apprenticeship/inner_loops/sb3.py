@@ -380,7 +380,7 @@ class StableBaselinesInnerLoop:
                 else:
                     self.model.replay_buffer.reset()  # its rewards belong to the previous w
             if self.reset_critic:
-                self._reinitialise_critic()
+                reinitialise_critic(self.model, self.learner)
             self.model._last_obs = self.training_envs.reset()
             self.model._last_episode_starts = np.ones(self.n_envs, dtype=bool)
         timesteps_before = self.model.num_timesteps if continuing else 0
@@ -444,9 +444,6 @@ class StableBaselinesInnerLoop:
             self.training_envs.observation_space.shape,
             gamma=self._gamma,
         )
-
-    def _reinitialise_critic(self) -> None:
-        reinitialise_critic(self.model, self.learner)
 
     def _reset_reward_statistics(self, observations_too: bool) -> None:
         """Forget ``VecNormalize``'s return statistics (and, for a new model, its observation
