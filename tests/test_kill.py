@@ -45,15 +45,21 @@ def history(result: ap.ApprenticeshipResult) -> tuple[list[float], np.ndarray, n
 
 @pytest.mark.slow
 def test_killed_learn_runs_resume_exactly_or_are_refused(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
-    assert main([*LEARN, "--out", str(tmp_path / "whole")]) == 0
-    capsys.readouterr()
+    # The uninterrupted run, timed: kills fall at fractions of its wall time, so that on a
+    # loaded machine (slower imports, slower iterations) they still spread over the run.
+    command = [sys.executable, "-m", "apprenticeship.cli", *LEARN]
+    environment = {**os.environ, "PYTHONPATH": SRC}
+    start = time.perf_counter()
+    whole = subprocess.run([*command, "--out", str(tmp_path / "whole")], env=environment,
+                           stdout=subprocess.DEVNULL, check=False)  # fmt: skip
+    duration = time.perf_counter() - start
+    assert whole.returncode == 0
     reference = history(ap.ApprenticeshipResult.load(tmp_path / "whole"))
     rng = np.random.default_rng(0)
     outcomes = {"resumed": 0, "refused": 0}
     for index in range(24):
         folder = tmp_path / f"killed{index}"
-        command = [sys.executable, "-m", "apprenticeship.cli", *LEARN, "--out", str(folder)]
-        killed_run(command, float(rng.uniform(0.5, 3.5)))
+        killed_run([*command, "--out", str(folder)], float(rng.uniform(0.15, 0.95)) * duration)
         try:
             code = main([*LEARN, "--out", str(folder), "--resume"])
         except SystemExit as stop:
