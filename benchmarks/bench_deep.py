@@ -605,6 +605,11 @@ METHODS["projection warm, adaptive steps"] = lambda t, d, s, seed: run_projectio
     t, d, s, seed, warm_start=True, **LEVER_OPTIONS["adaptive steps"](d, s)
 )
 METHODS["projection warm, all levers"] = all_levers
+#: The off-policy learners' warm start from the demonstrations: their transitions in every
+#: replay buffer, relabelled with each ``w`` (``StableBaselinesInnerLoop(replay_demonstrations=)``).
+METHODS["projection warm + replayed demonstrations"] = lambda t, d, s, seed: run_projection(
+    t, d, s, seed, warm_start=True, replay_demonstrations=d
+)
 
 #: What runs by default (the critic reset was measured by the previous version of this table:
 #: it slowed CartPole down and did not help the highway; ``--methods`` can still ask for it).
@@ -618,7 +623,10 @@ DEFAULT_METHODS = (
 
 
 def applies(method: str, task: Task) -> bool:
-    """Whether ``method`` runs on ``task``: pretraining fits an actor, which DQN lacks."""
+    """Whether ``method`` runs on ``task``: pretraining fits an actor, which DQN lacks, and
+    replayed demonstrations need a replay buffer, which PPO lacks."""
+    if "replayed demonstrations" in method:
+        return task.learner != "ppo"
     return not ("pretraining" in method or "all levers" in method) or task.learner != "dqn"
 
 

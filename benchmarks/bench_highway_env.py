@@ -52,6 +52,11 @@ def main() -> None:
     parser.add_argument("--pretrain", action="store_true", help="PPO only: BC-pretrained actor")
     parser.add_argument("--bc-epochs", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--replay-demonstrations",
+        action="store_true",
+        help="DQN: the demonstrated transitions also go into the replay buffer",
+    )
     parser.add_argument("--styles", nargs="+")
     parser.add_argument(
         "--learner-setting",
@@ -84,6 +89,7 @@ def main() -> None:
         seed=args.seed,
         styles=None if args.styles is None else tuple(args.styles),
         learner_overrides=overrides,
+        replay_demonstrations=args.replay_demonstrations,
         progress=False,
     )
     summary["load_average"] = list(os.getloadavg())

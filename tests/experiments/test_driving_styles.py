@@ -74,6 +74,8 @@ def test_unknown_styles_are_refused(tmp_path: Path) -> None:
         reproduce_driving_styles(tmp_path, learner="dqn", pretrain=True)
     with pytest.raises(ValueError, match="SB3 keyword names, got \\['gradient steps'\\]"):
         reproduce_driving_styles(tmp_path, learner_overrides={"gradient steps": 2})
+    with pytest.raises(ValueError, match="PPO has none"):
+        reproduce_driving_styles(tmp_path, learner="ppo", replay_demonstrations=True)
     assert not (tmp_path / "cells.jsonl").exists()
 
 

@@ -25,6 +25,9 @@ from apprenticeship.inner_loops.sb3 import (  # noqa: E402
     StableBaselinesInnerLoop,
     train_adaptively,
 )
+from apprenticeship.inner_loops.sb3_training import (  # noqa: E402
+    add_demonstrations_to_replay_buffer,
+)
 from apprenticeship.network_policies import FrozenPolicy  # noqa: E402
 
 
@@ -337,3 +340,109 @@ def test_relabelling_refuses_ppo() -> None:
     with pytest.raises(ValueError, match="PPO has none"):
         StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
                                  learner="ppo", relabel_replay_buffer=True)  # fmt: skip
+
+
+# ---------------------------------------------------------------------- demonstrations, replayed
+def cartpole_demonstrations() -> ap.Demonstrations:
+    """One episode that terminates (always pushing right) and one truncated after 7 steps (the
+    balancing expert): 17 transitions, an odd number, so 2 columns leave a partial last row."""
+    env = gym.make("CartPole-v1")
+    falling = record_demonstrations(env, lambda observation: 1, 1, seed=3)
+    balancing = record_demonstrations(env, cartpole_expert, 1, seed=4, max_steps=7)
+    env.close()
+    assert falling[0].terminated and balancing[0].truncated and not balancing[0].terminated
+    demos = ap.Demonstrations.from_trajectories([falling[0], balancing[0]])
+    assert demos.n_transitions % 2 == 1
+    return demos
+
+
+def test_demonstrations_enter_the_buffer_as_transitions_with_w_rewards() -> None:
+    demos = cartpole_demonstrations()
+    n = demos.n_transitions
+    rows = (n + 1) // 2
+    for relabel in (True, False):
+        inner = relabelling_dqn(replay_demonstrations=demos, relabel_replay_buffer=relabel)
+        first_w = np.linspace(-1.0, 1.0, inner.n_features)
+        inner.best_response(first_w, np.random.default_rng(0))
+        buffer = inner.model.replay_buffer
+        assert buffer.size() == rows + 100  # the demonstrations' rows, then 200 own steps
+        flat = buffer.observations[:rows].reshape(-1, 4)
+        np.testing.assert_allclose(flat[:n], demos.acting_observations, rtol=1e-6)
+        np.testing.assert_allclose(flat[n], demos.acting_observations[0], rtol=1e-6)  # padding
+        following = buffer.next_observations[:rows].reshape(-1, 4)[:n]
+        ends = np.cumsum(demos.lengths) - 1
+        last_observations = demos.observations[demos.offsets[1:] + np.arange(len(demos))]
+        np.testing.assert_allclose(following[ends], last_observations, rtol=1e-6)
+        np.testing.assert_array_equal(buffer.actions[:rows].reshape(-1)[:n], demos.actions)
+        dones = buffer.dones[:rows].reshape(-1)[:n]
+        timeouts = buffer.timeouts[:rows].reshape(-1)[:n]
+        assert np.flatnonzero(dones).tolist() == ends.tolist()
+        assert np.flatnonzero(timeouts).tolist() == [ends[1]]  # only the truncated episode
+        expected = buffer_rewards_under(inner, first_w)
+        np.testing.assert_allclose(buffer.rewards[: buffer.size()], expected, rtol=1e-5, atol=1e-6)
+        # The next w: kept and relabelled, or stored again in the emptied buffer.
+        second_w = np.cos(np.arange(inner.n_features))
+        inner.best_response(second_w, np.random.default_rng(0))
+        assert buffer.size() == (rows + 200 if relabel else rows + 100)
+        np.testing.assert_allclose(buffer.observations[:rows].reshape(-1, 4)[:n],
+                                   demos.acting_observations, rtol=1e-6)  # fmt: skip
+        expected = buffer_rewards_under(inner, second_w)
+        np.testing.assert_allclose(buffer.rewards[: buffer.size()], expected, rtol=1e-5, atol=1e-6)
+
+
+def test_demonstrated_box_actions_are_stored_scaled_as_sb3_stores_them() -> None:
+    from stable_baselines3 import SAC
+
+    env = gym.make("Pendulum-v1")
+    model = SAC("MlpPolicy", env, buffer_size=10, learning_starts=10, device="cpu", seed=0)
+    observations = np.tile(np.array([[1.0, 0.0, 0.5]]), (4, 1))
+    demos = ap.Demonstrations.from_trajectories(
+        [ap.Trajectory(observations=observations, actions=[[-2.0], [0.0], [2.0]])]
+    )
+    assert add_demonstrations_to_replay_buffer(model.replay_buffer, demos, env.action_space) == 3
+    np.testing.assert_allclose(model.replay_buffer.actions[:3, 0, 0], [-1.0, 0.0, 1.0])
+    assert model.replay_buffer.pos == 3 and not model.replay_buffer.full
+    long = ap.Demonstrations.from_trajectories(
+        [ap.Trajectory(observations=np.tile(observations[:1], (12, 1)), actions=np.zeros((11, 1)))]
+    )
+    with pytest.raises(ValueError, match="raise buffer_size"):
+        add_demonstrations_to_replay_buffer(model.replay_buffer, long, env.action_space)
+    env.close()
+
+
+def test_learn_command_replays_demonstrations_in_a_relabelled_buffer(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from apprenticeship.cli import main
+    from apprenticeship.experiments.learn_gym import RUN_KIND
+    from apprenticeship.storage import CommittedDirectory
+
+    torch.set_num_threads(1)
+    env = gym.make("CartPole-v1")
+    demos = record_demonstrations(env, cartpole_expert, 2, seed=0, max_steps=25)
+    demos.save(tmp_path / "expert.npz")
+    out = tmp_path / "run"
+    arguments = ["learn", "--env", "CartPole-v1", "--demos", str(tmp_path / "expert.npz"),
+                 "--features", "rbf:2", "--inner", "dqn", "--relabel-replay-buffer",
+                 "--replay-demonstrations", "--timesteps", "64", "--n-envs", "2",
+                 "--max-iterations", "1", "--mu-episodes", "1", "--scaled-eps", "0",
+                 "--out", str(out), "--no-plots", "--json"]  # fmt: skip
+    assert main(arguments) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["relabel_replay_buffer"] and summary["replay_demonstrations"]
+    stored = CommittedDirectory.open(out, RUN_KIND).read_npz("inner/replay_buffer.npz")
+    # 50 demonstrated transitions in 25 rows of 2 columns, then the learner's 64 steps.
+    assert stored["observations"].shape[:2] == (25 + 32, 2)
+    np.testing.assert_allclose(stored["observations"][:25].reshape(-1, 4),
+                               demos.acting_observations, rtol=1e-6)  # fmt: skip
+    np.testing.assert_array_equal(stored["actions"][:25].reshape(-1), demos.actions)
+
+
+def test_replay_demonstrations_refuse_ppo() -> None:
+    with pytest.raises(ValueError, match="PPO has none"):
+        StableBaselinesInnerLoop(
+            lambda: gym.make("CartPole-v1"),
+            cartpole_features(),
+            learner="ppo",
+            replay_demonstrations=cartpole_demonstrations(),
+        )

@@ -93,6 +93,18 @@ def add_gymnasium_options(learn: argparse.ArgumentParser) -> None:
         "the first w; pi_0 is then the fitted policy (ppo, sac; default 0: off)",
     )
     deep.add_argument(
+        "--relabel-replay-buffer",
+        action="store_true",
+        help="keep an off-policy learner's replay buffer across w's, its rewards recomputed "
+        "as w . phi for each new w (sac, dqn; default: emptied for each w)",
+    )
+    deep.add_argument(
+        "--replay-demonstrations",
+        action="store_true",
+        help="put the demonstrated transitions into the replay buffer, rewarded w . phi for "
+        "each w (sac, dqn)",
+    )
+    deep.add_argument(
         "--mu-episodes",
         "--evaluation-episodes",
         dest="evaluation_episodes",
@@ -148,6 +160,8 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
             patience=args.patience,
             max_timesteps=args.max_timesteps,
             pretrain_epochs=args.pretrain_epochs,
+            relabel_replay_buffer=args.relabel_replay_buffer,
+            replay_demonstrations=args.replay_demonstrations,
             max_evaluation_episodes=args.mu_max_episodes,
             mu_target=args.mu_target,
             **options,

@@ -200,9 +200,11 @@ class GymLearnSummary(RunOutcome):
     seconds: float
     margin_standard_error: float | None = None
     pretrain_epochs: int = 0
+    relabel_replay_buffer: bool = False
+    replay_demonstrations: bool = False
 
 
-# Over 80 lines: its twenty-five keyword options, spelled out; the body is some seventy lines.
+# Over 80 lines: its twenty-seven keyword options, spelled out; the body is some seventy lines.
 def learn_gymnasium(
     env_id: str,
     demonstrations_path: str | Path,
@@ -227,6 +229,8 @@ def learn_gymnasium(
     patience: int | None = None,
     max_timesteps: int | None = None,
     pretrain_epochs: int = 0,
+    relabel_replay_buffer: bool = False,
+    replay_demonstrations: bool = False,
     max_evaluation_episodes: int | None = None,
     mu_target: float | None = None,
     callback: IterationCallback | None = None,
@@ -237,7 +241,9 @@ def learn_gymnasium(
 
     The levers of the inner loop (:class:`~apprenticeship.inner_loops.sb3.
     StableBaselinesInnerLoop`): ``pretrain_epochs > 0`` fits the actor to the demonstrations
-    before the first ``w``; ``max_timesteps`` lets an iteration still climbing go on past
+    before the first ``w``; ``relabel_replay_buffer`` keeps SAC's or DQN's replay buffer
+    across ``w``'s (its rewards recomputed) and ``replay_demonstrations`` puts the
+    demonstrated transitions into it; ``max_timesteps`` lets an iteration still climbing go on past
     ``timesteps``; ``max_evaluation_episodes`` runs more Monte Carlo episodes until the standard
     error of ``w . mu`` is at most ``mu_target`` (on the ``(1 - gamma)``-scaled axis like
     ``eps``; default ``eps / 2``). ``mu_E``'s standard error (from the per-demonstration sums)
@@ -279,6 +285,8 @@ def learn_gymnasium(
         max_timesteps=max_timesteps,
         pretrain=demonstrations if pretrain_epochs > 0 else None,
         pretrain_epochs=max(pretrain_epochs, 1),
+        relabel_replay_buffer=relabel_replay_buffer,
+        replay_demonstrations=demonstrations if replay_demonstrations else None,
         max_evaluation_episodes=max_evaluation_episodes,
         mu_standard_error_target=None if mu_target is None else mu_target / (1.0 - gamma),
     )
@@ -317,6 +325,8 @@ def learn_gymnasium(
         seconds=result.history[-1].wall_seconds,
         margin_standard_error=result.history[-1].margin_standard_error,
         pretrain_epochs=pretrain_epochs,
+        relabel_replay_buffer=relabel_replay_buffer,
+        replay_demonstrations=replay_demonstrations,
     )
     if out is not None:
         writer = DirectoryWriter(out, RUN_KIND)

@@ -79,6 +79,7 @@ from apprenticeship.inner_loops.sb3_checkpoint import (
 )
 from apprenticeship.inner_loops.sb3_training import (
     RewardPlateau,
+    add_demonstrations_to_replay_buffer,
     pretrain_actor,
     reinitialise_critic,
     relabel_replay_buffer,
@@ -143,6 +144,13 @@ class StableBaselinesInnerLoop:
         relabel_replay_buffer: on warm starts of SAC or DQN, keep the replay buffer and
             recompute its rewards for the new ``w`` instead of emptying it (see the module
             docstring); the buffer then also goes into checkpoints.
+        replay_demonstrations: demonstrations whose transitions SAC or DQN find in every new
+            replay buffer, beside their own steps (:func:`~apprenticeship.inner_loops.
+            sb3_training.add_demonstrations_to_replay_buffer`), with rewards ``w . phi`` for
+            each ``w``: off-policy learning from the expert's own state-action pairs from the
+            first update on. They are stored again whenever the buffer is emptied; with
+            ``relabel_replay_buffer`` they stay while the buffer holds them (give it a
+            ``buffer_size`` above the run's steps plus the demonstrated transitions).
         max_evaluation_episodes, mu_standard_error_target: as many Monte Carlo episodes as the
             margin needs: after ``evaluation_episodes``, more are run until the standard error
             of the return ``w . mu`` (exact, from the per-episode returns; for ``pi_0``, which
@@ -179,6 +187,7 @@ class StableBaselinesInnerLoop:
         max_evaluation_episodes: int | None = None,
         mu_standard_error_target: float | None = None,
         relabel_replay_buffer: bool = False,
+        replay_demonstrations: Demonstrations | None = None,
     ) -> None:
         if learner not in ("ppo", "sac", "dqn"):
             raise ValueError(f"learner must be 'ppo', 'sac' or 'dqn', got {learner!r}")
@@ -193,6 +202,20 @@ class StableBaselinesInnerLoop:
                 "optimize_memory_usage from learner_kwargs"
             )
         self.relabel_replay_buffer = bool(relabel_replay_buffer)
+        if replay_demonstrations is not None:
+            if learner == "ppo":
+                raise ValueError(
+                    "replay_demonstrations fills an off-policy learner's replay buffer and PPO "
+                    "has none: use learner='sac' or 'dqn', or pretrain= to fit PPO's actor"
+                )
+            if (learner_kwargs or {}).get("optimize_memory_usage"):
+                raise ValueError(
+                    "replay_demonstrations needs the stored next observations: drop "
+                    "optimize_memory_usage from learner_kwargs"
+                )
+            if replay_demonstrations.n_transitions == 0:
+                raise ValueError("replay_demonstrations needs at least one transition")
+        self.replay_demonstrations = replay_demonstrations
         if pretrain is not None and learner == "dqn":
             raise ValueError(
                 "pretraining fits an actor's likelihood and DQN has none: use learner='ppo' or "
@@ -373,12 +396,14 @@ class StableBaselinesInnerLoop:
             self._reset_reward_statistics(observations_too=not continuing)
         if not continuing:
             self.model = self._start_model(self._calls)
+            self._store_demonstrations(weights)
         else:
             if getattr(self.model, "replay_buffer", None) is not None:
                 if self.relabel_replay_buffer:
                     self.relabel_rewards(weights)
                 else:
                     self.model.replay_buffer.reset()  # its rewards belong to the previous w
+                    self._store_demonstrations(weights)
             if self.reset_critic:
                 reinitialise_critic(self.model, self.learner)
             self.model._last_obs = self.training_envs.reset()
@@ -444,6 +469,18 @@ class StableBaselinesInnerLoop:
             self.training_envs.observation_space.shape,
             gamma=self._gamma,
         )
+
+    def _store_demonstrations(self, weights: np.ndarray) -> None:
+        """Put ``replay_demonstrations`` into the model's (new or emptied) replay buffer, with
+        rewards under ``weights``."""
+        if self.replay_demonstrations is None:
+            return
+        add_demonstrations_to_replay_buffer(
+            self.model.replay_buffer,
+            self.replay_demonstrations,
+            self.training_envs.action_space,
+        )
+        self.relabel_rewards(weights)
 
     def _reset_reward_statistics(self, observations_too: bool) -> None:
         """Forget ``VecNormalize``'s return statistics (and, for a new model, its observation

@@ -1,7 +1,8 @@
 """Training helpers over a stable-baselines3 model, for
 :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop`: the adaptive step budget
 (:class:`RewardPlateau`, :func:`train_adaptively`), a replay buffer relabelled for a new ``w``
-(:func:`relabel_replay_buffer`), a fresh critic for a warm-started actor
+(:func:`relabel_replay_buffer`), demonstrated transitions stored in a replay buffer
+(:func:`add_demonstrations_to_replay_buffer`), a fresh critic for a warm-started actor
 (:func:`reinitialise_critic`) and an actor fitted to demonstrations (:func:`pretrain_actor`).
 
 Nothing here imports stable-baselines3, and torch only inside :func:`pretrain_actor`: the
@@ -141,6 +142,77 @@ def relabel_replay_buffer(
         gamma=gamma,
     )
     buffer.rewards[:rows] = rewards.reshape(rows, -1)
+
+
+def add_demonstrations_to_replay_buffer(
+    buffer: Any, demonstrations: Demonstrations, action_space: Any
+) -> int:
+    """Store every demonstrated transition ``(o_t, a_t, o_{t+1})`` in an SB3 ``ReplayBuffer``
+    as the learner's own steps would be stored (raw observations; Box actions rescaled to
+    [-1, 1] as SB3 stores them; an episode's last step done, and marked a time-out where the
+    episode was truncated rather than terminated), with zero rewards: call
+    :func:`relabel_replay_buffer` afterwards to give them ``w . phi``. Return the number of
+    buffer rows written.
+
+    A buffer of ``n_envs`` columns takes ``n_envs`` transitions per row; a last, partial row is
+    completed with the first transitions again, so that no slot holds stale data.
+
+    Raises:
+        ValueError: for a buffer without stored next observations, or one too small to hold
+            the demonstrations.
+    """
+    if getattr(buffer, "next_observations", None) is None or isinstance(buffer.observations, dict):
+        raise ValueError(
+            f"cannot store demonstrations in a {type(buffer).__name__}: it needs SB3's "
+            "ReplayBuffer with stored next observations (Box or Discrete observations, no "
+            "optimize_memory_usage)"
+        )
+    trajectory, time = demonstrations.observation_trajectory_index()
+    lengths = demonstrations.lengths
+    acting = time != lengths[trajectory]  # o_t with an action after it
+    rows_of_actions = np.flatnonzero(acting)
+    observations = demonstrations.observations[rows_of_actions]
+    next_observations = demonstrations.observations[rows_of_actions + 1]
+    last_step = time[acting] == lengths[trajectory[acting]] - 1
+    terminated = np.asarray(demonstrations.terminated, dtype=bool)[trajectory[acting]]
+    truncated = np.asarray(demonstrations.truncated, dtype=bool)[trajectory[acting]]
+    dones = last_step & (terminated | truncated)
+    timeouts = last_step & truncated & ~terminated
+    actions = np.asarray(demonstrations.actions, dtype=np.float64)
+    low, high = getattr(action_space, "low", None), getattr(action_space, "high", None)
+    if low is not None and high is not None:  # a Box: SB3 stores actions scaled to [-1, 1]
+        actions = (
+            2.0
+            * (actions.reshape(len(actions), -1) - low.reshape(-1))
+            / (high.reshape(-1) - low.reshape(-1))
+            - 1.0
+        )
+    n_transitions = len(actions)
+    n_envs = int(buffer.n_envs)
+    rows = -(-n_transitions // n_envs)
+    if rows > buffer.buffer_size:
+        raise ValueError(
+            f"the demonstrations' {n_transitions} transitions need {rows} rows of the replay "
+            f"buffer ({n_envs} per row), which has {buffer.buffer_size}: raise buffer_size"
+        )
+    order = np.arange(rows * n_envs) % n_transitions  # a partial last row repeats the first
+    positions = (buffer.pos + np.arange(rows)) % buffer.buffer_size
+
+    def table(values: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+        return values[order].reshape(rows, n_envs, *shape)
+
+    observation_shape = buffer.obs_shape
+    buffer.observations[positions] = table(observations, observation_shape)
+    buffer.next_observations[positions] = table(next_observations, observation_shape)
+    buffer.actions[positions] = table(actions.reshape(n_transitions, -1), (buffer.action_dim,))
+    buffer.rewards[positions] = 0.0
+    buffer.dones[positions] = table(dones.astype(np.float32), ())
+    if buffer.handle_timeout_termination:
+        buffer.timeouts[positions] = table(timeouts.astype(np.float32), ())
+    if buffer.pos + rows >= buffer.buffer_size:
+        buffer.full = True
+    buffer.pos = int((buffer.pos + rows) % buffer.buffer_size)
+    return rows
 
 
 def reinitialise_critic(model: Any, learner: str) -> None:

@@ -135,6 +135,9 @@ def style_cell(parameters: Mapping[str, Any], *, gif_dir: str) -> dict[str, Any]
         pretrain=demonstrations if pretrain else None,
         pretrain_epochs=parameters["bc_epochs"],
         relabel_replay_buffer=learner == "dqn",
+        replay_demonstrations=(
+            demonstrations if parameters.get("replay_demonstrations", False) else None
+        ),
     )
     result = apprenticeship_learning(
         mu_expert,
@@ -257,6 +260,7 @@ def reproduce_driving_styles(
     seed: int = 0,
     styles: tuple[str, ...] | None = None,
     learner_overrides: Mapping[str, Any] | None = None,
+    replay_demonstrations: bool = False,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Learn each style (one cell each, one at a time); return the summary (``styles``: per
@@ -282,6 +286,9 @@ def reproduce_driving_styles(
         styles: a subset of the styles (default all).
         learner_overrides: SB3 keyword arguments that replace or add to the learner's
             :data:`LEARNER_SETTINGS` (e.g. ``{"gradient_steps": 2}``; JSON values).
+        replay_demonstrations: DQN only: the demonstrated transitions also go into the
+            replay buffer, relabelled with every ``w`` like the learner's own
+            (``StableBaselinesInnerLoop(replay_demonstrations=)``).
         progress: show the sweep's progress bar on a terminal.
     """
     from apprenticeship.envs.highway_fast import HIGHWAY_FAST_EXPERTS, HighwayFastFeatures
@@ -294,6 +301,11 @@ def reproduce_driving_styles(
         raise ValueError(f"learner must be one of {', '.join(LEARNER_SETTINGS)}, got {learner!r}")
     if pretrain and learner == "dqn":
         raise ValueError("DQN has no actor to pretrain: use learner='ppo' or pretrain=False")
+    if replay_demonstrations and learner != "dqn":
+        raise ValueError(
+            "replay_demonstrations fills DQN's replay buffer and PPO has none: use "
+            "learner='dqn' or replay_demonstrations=False"
+        )
     overrides = dict(learner_overrides or {})
     bad = [key for key in overrides if not key.isidentifier()]
     if bad:
@@ -312,6 +324,8 @@ def reproduce_driving_styles(
     }
     if overrides:  # only then: stores of runs with the plain settings keep resuming
         settings["learner_overrides"] = overrides
+    if replay_demonstrations:  # the same
+        settings["replay_demonstrations"] = True
     cells = [Cell(f"highway-fast/{name}", {"style": name, **settings}) for name in chosen]
     cell_function = functools.partial(style_cell, gif_dir=str(out if gif_dir is None else gif_dir))
     results = run.sweep(cell_function, cells, "driving styles on highway-fast-v0")
