@@ -124,6 +124,22 @@ from 20). What each lever showed:
   (0.73, 0.70, 0.72): its own 5-episode estimate stops moving after 3,000-6,000 steps. On
   ``highway-long`` 0.71, 0.71, 0.72 (252-308 s), BC's level from 1 episode, below BC's 0.98
   from the same 5.
+* The demonstrations in DQN's replay buffer (``projection warm + replayed demonstrations``:
+  ``StableBaselinesInnerLoop(replay_demonstrations=demos)``, the 5 episodes' 6,000
+  transitions there from the first step, relabelled with every ``w``; kept in
+  ``results/deep/replayed-demonstrations/``): ``highway-long`` seed 0 ended at 0.83 (the
+  same run without them: 0.92; the responses' returns 198, 131, 236, 203, 208 against 198,
+  133, 234, 234, 129, margin 3.96 against 2.32; 775 s, load 4). No gain, so it is not a
+  default; it stays a method and a ``learn`` flag (``--replay-demonstrations``).
+* What 5 demonstrations allow (``benchmarks/demonstration_ceilings.py``,
+  ``results/deep/diagnostics/ceilings_vector.json``): projection with EXACT best responses
+  towards ``mu_E`` from the benchmark's own 5 episodes reaches 0.92, 0.86, 0.85 (seeds 0-2)
+  after 5 responses on ``highway`` and 0.95, 0.98, 0.91 on ``highway-long``; towards ``mu_E``
+  from 20 episodes 0.97, 0.93, 0.98 and 0.98, 0.99, 0.99 (after 10 responses on ``highway``:
+  0.97, 0.97, 0.97). ``||mu_E - mu_true||`` falls from 0.48-0.81 to 0.20-0.34 on ``highway``.
+  So ``projection warm`` also runs with 20 episodes on both highway tasks
+  (:attr:`Task.more_demonstrations`), with 10 responses on ``highway``; BC keeps its 1, 5 and
+  20.
 
 The ceilings above come from ``apprenticeship_learning(mu_E, TabularInnerLoop(highway_mdp(
 gamma=...)), algorithm="projection", eps=0.0, max_iterations=30)`` with each policy's
@@ -216,6 +232,10 @@ class Task:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     #: Options of :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop` for this task.
     inner_options: dict[str, Any] = field(default_factory=dict)
+    #: More demonstration counts ``projection warm`` also runs with (beside
+    #: ``--demonstrations``), each with its budget: the highway tasks' 20 episodes, where
+    #: ``mu_E`` from 5 caps even exact best responses (``benchmarks/demonstration_ceilings.py``).
+    more_demonstrations: dict[int, Budget] = field(default_factory=dict)
 
     def make(self) -> Any:
         import gymnasium as gym
@@ -345,6 +365,7 @@ def make_tasks() -> dict[str, Task]:
         expert=expert_policy(STYLES["nice"]),
         gamma=0.95,
         horizon=200,
+        more_demonstrations={20: Budget(6_000, 10)},
         **settings("highway"),
     )
     tasks = [
@@ -388,7 +409,12 @@ def make_tasks() -> dict[str, Task]:
             **settings("pendulum"),
         ),
         replace(
-            highway, name="highway-long", gamma=0.99, horizon=1200, budget=BUDGETS["highway-long"]
+            highway,
+            name="highway-long",
+            gamma=0.99,
+            horizon=1200,
+            budget=BUDGETS["highway-long"],
+            more_demonstrations={20: BUDGETS["highway-long"]},
         ),
     ]
     return {task.name: task for task in tasks}
@@ -650,15 +676,20 @@ def first_reaching(values: Sequence[float], threshold: float, at_most: bool = Fa
     return None
 
 
-def warm_fraction_of_cold(warm: dict[str, Any], cold: dict[str, Any]) -> float | None:
+def warm_fraction_of_cold(
+    warm: dict[str, Any], cold: dict[str, Any], pretrained: bool = False
+) -> float | None:
     """Steps after which warm's margin first was <= cold's final margin, over cold's steps.
 
-    Only trained responses count (iteration 0 is the same random policy in both runs).
+    Only trained responses count (iteration 0 is the same random policy in both runs), unless
+    ``pretrained``: then ``pi_0`` is the policy fitted to the demonstrations, and reaching the
+    margin with it takes no environment steps.
     """
-    index = first_reaching(warm["margins"][1:], cold["margins"][-1], at_most=True)
+    start = 0 if pretrained else 1
+    index = first_reaching(warm["margins"][start:], cold["margins"][-1], at_most=True)
     if index is None:
         return None
-    return warm["environment_steps"][index + 1] / cold["environment_steps"][-1]
+    return warm["environment_steps"][index + start] / cold["environment_steps"][-1]
 
 
 def curve(run: dict[str, Any]) -> list[float]:
@@ -734,15 +765,24 @@ def _order(group: tuple[Any, ...]) -> tuple[Any, ...]:
     return (names.index(method) if method in names else len(names), *rest)
 
 
-def warm_vs_cold(task_store: dict[str, Any]) -> list[tuple[int, int, float | None]]:
-    """(seed, demonstrations, warm's fraction of cold's steps) for each seed that has both."""
+#: The warm starts compared with ``projection cold``: the continued model, and the continued
+#: model whose ``pi_0`` is the actor fitted to the demonstrations (no environment steps).
+WARM_STARTS = ("projection warm", "projection warm + BC pretraining")
+
+
+def warm_vs_cold(
+    task_store: dict[str, Any], method: str = "projection warm"
+) -> list[tuple[int, int, float | None]]:
+    """(seed, demonstrations, ``method``'s fraction of cold's steps) for each seed that has
+    both runs."""
     runs = task_store.get("runs", {})
     pairs = []
     for key, warm in runs.items():
-        method, demos, seed = parse_key(key)
+        name, demos, seed = parse_key(key)
         cold = runs.get(run_key("projection cold", demos, seed))
-        if method == "projection warm" and cold is not None:
-            pairs.append((seed, demos, warm_fraction_of_cold(warm, cold)))
+        if name == method and cold is not None:
+            pretrained = "pretraining" in method
+            pairs.append((seed, demos, warm_fraction_of_cold(warm, cold, pretrained)))
     return sorted(pairs)
 
 
@@ -787,15 +827,17 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
                 f"| {row['reached']}/{row['seeds'] if row['method'] != 'BC' else '-'} "
                 f"| {cell(row['steps_to_level'], 0)} | {cell(row['seconds_to_level'], 0)} |"
             )
-        pairs = warm_vs_cold(store.get(name, {}))
-        if pairs:
+        for method in WARM_STARTS:
+            pairs = warm_vs_cold(store.get(name, {}), method)
+            if not pairs:
+                continue
             fractions = [f for _, _, f in pairs]
             within = sum(1 for f in fractions if f is not None and f <= 0.5)
             shown = ", ".join("never" if f is None else f"{f:.2f}" for f in fractions)
             mean = confidence_interval(fractions)
             notes.append(
-                f"* {name}: warm reached cold's final margin after {shown} of cold's steps "
-                f"(seeds {', '.join(str(s) for s, _, _ in pairs)}; mean "
+                f"* {name}, {method}: reached cold's final margin after {shown} of cold's "
+                f"steps (seeds {', '.join(str(s) for s, _, _ in pairs)}; mean "
                 f"{format_interval(mean, 2)} over the seeds that reached it); "
                 f"<= 1/2 in {within}/{len(pairs)} seeds"
             )
@@ -958,13 +1000,18 @@ def main(argv: Sequence[str] | None = None) -> None:
                 )
             for method in [m for m in args.methods if applies(m, task)]:
                 counts = args.bc_demonstrations if method == "BC" else [args.demonstrations]
+                more = task.more_demonstrations if method == "projection warm" else {}
+                if not args.quick:
+                    counts = [*counts, *(c for c in more if c not in counts)]
                 for count in counts:
                     key = run_key(method, count, seed)
                     if key in load_store(out, name).get("runs", {}):
                         continue
                     print(f"{name}: {key} ...", flush=True)
-                    run = METHODS[method](task, demonstrations(task, count, seed), settings, seed)
-                    run["budget"] = [budget.timesteps, budget.iterations]
+                    chosen = replace(settings, budget=more[count]) if count in more else settings
+                    demos = demonstrations(task, count, seed)
+                    run = METHODS[method](task, demos, chosen, seed)
+                    run["budget"] = [chosen.budget.timesteps, chosen.budget.iterations]
                     save_entry(out, name, "runs", key, run)
     store = {name: load_store(out, name) for name in TASK_NAMES}
     text = table(store, tasks, args.quick)

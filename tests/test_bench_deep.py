@@ -35,6 +35,12 @@ def test_every_task_of_the_table_is_built_with_its_budget() -> None:
         assert task.budget.total <= 100_000
         assert task.budget.quick().total < task.budget.total
     assert TASKS["pendulum"].learner == "sac"
+    # projection also learns from 20 highway episodes, where 5 cap even exact responses
+    assert TASKS["highway"].more_demonstrations == {20: bench.Budget(6_000, 10)}
+    assert TASKS["highway-long"].more_demonstrations == {20: bench.BUDGETS["highway-long"]}
+    assert TASKS["cartpole"].more_demonstrations == {}
+    for task in TASKS.values():
+        assert all(budget.total <= 100_000 for budget in task.more_demonstrations.values())
 
 
 @pytest.mark.parametrize("name", [n for n in bench.TASK_NAMES if n != "highway-long"])
@@ -144,11 +150,21 @@ def test_summaries_steps_to_expert_level_and_warm_vs_cold() -> None:
     fractions = bench.warm_vs_cold(store)
     assert fractions[0] == (0, 5, pytest.approx(1 / 3))
     assert fractions[1] == (1, 5, None)
-    # the shared random start (iteration 0) never counts as reaching cold's margin
+    # the shared random start (iteration 0) never counts as reaching cold's margin, but a
+    # pretrained pi_0 (the cloned policy) does, at no environment steps
     assert (
         bench.warm_fraction_of_cold(run([5, 6], [0, 10], [0, 0]), run([5, 5], [0, 10], [0, 0]))
         is None
     )
+    cloned, cold = run([2, 6], [0, 10], [0, 0]), run([5, 3], [0, 10], [0, 0])
+    assert bench.warm_fraction_of_cold(cloned, cold, pretrained=True) == 0.0
+    assert bench.warm_fraction_of_cold(cloned, cold) is None
+    store["runs"][bench.run_key("projection warm + BC pretraining", 5, 0)] = cloned
+    assert bench.warm_vs_cold(store, "projection warm + BC pretraining") == [(0, 5, 0.0)]
+    assert "pretraining: reached cold's final margin after 0.00 of cold's steps" in bench.table(
+        {"cartpole": store}, TASKS, quick=False
+    )
+    del store["runs"][bench.run_key("projection warm + BC pretraining", 5, 0)]
     text = bench.table({"cartpole": store}, TASKS, quick=False)
     assert "<= 1/2 in 1/2 seeds" in text
     assert "| acrobot (PPO) | not run | 16,384 x 3 |" in text
