@@ -140,6 +140,15 @@ from 20). What each lever showed:
   So ``projection warm`` also runs with 20 episodes on both highway tasks
   (:attr:`Task.more_demonstrations`), with 10 responses on ``highway``; BC keeps its 1, 5 and
   20.
+* What 20 episodes gave with the DQN learner (load 3-4, three runs beside each): ``highway``
+  with 6,000 x 10 steps: 0.95, 0.94, 0.96 on seeds 0-2 (1,427, 1,061, 1,035 s; best single
+  policies 0.98-1.00); with 6,000 x 5 (``results/deep/budget-6000x5-20demos/``)
+  0.95, 0.93 on seeds 0-1 (5 episodes: 0.98, 0.96). The mixture's first 5 iterations repeat
+  the 5-iteration run exactly, and the later 5 responses moved it by at most 0.01: their
+  returns (0.37-0.93) fall below the best earlier one (0.98-1.00). ``highway-long`` with
+  6,000 x 5: 0.88, 0.94, 0.86 (611-964 s; 5 episodes: 0.92, 0.80, 0.97), where the exact
+  responses' ceiling is 0.98-0.99: its DQN responses (best single ones 0.89-0.98) are the
+  limit there, not ``mu_E``.
 
 The ceilings above come from ``apprenticeship_learning(mu_E, TabularInnerLoop(highway_mdp(
 gamma=...)), algorithm="projection", eps=0.0, max_iterations=30)`` with each policy's
