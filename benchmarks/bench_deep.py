@@ -147,7 +147,7 @@ from 20). What each lever showed:
   the 5-iteration run exactly, and the later 5 responses moved it by at most 0.01: their
   returns (0.37-0.93) fall below the best earlier one (0.98-1.00). ``highway-long`` with
   6,000 x 5: 0.88, 0.94, 0.86 (611-964 s; 5 episodes: 0.92, 0.80, 0.97), where the exact
-  responses' ceiling is 0.98-0.99: its DQN responses (best single ones 0.89-0.98) are the
+  responses' ceiling is 0.98-0.99: its DQN responses (best single ones 0.94-0.98) are the
   limit there, not ``mu_E``.
 
 The ceilings above come from ``apprenticeship_learning(mu_E, TabularInnerLoop(highway_mdp(
