@@ -16,6 +16,7 @@ import pytest
 
 import apprenticeship as ap
 from apprenticeship.cli import main
+from apprenticeship.storage import MANIFEST_NAME
 
 SRC = str(Path(__file__).resolve().parent.parent / "src")
 LEARN = ["learn", "--size", "16", "--macrocell", "4", "--demonstrations", "5",
@@ -45,21 +46,32 @@ def history(result: ap.ApprenticeshipResult) -> tuple[list[float], np.ndarray, n
 
 @pytest.mark.slow
 def test_killed_learn_runs_resume_exactly_or_are_refused(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
-    # The uninterrupted run, timed: kills fall at fractions of its wall time, so that on a
-    # loaded machine (slower imports, slower iterations) they still spread over the run.
+    # The uninterrupted run, timed: when its first checkpoint was committed and when it ended.
+    # Kills fall from 3/4 of the first checkpoint's time (refusals) to near the end, scaled by
+    # this machine's own timings, so that imports and iterations of any speed (a loaded
+    # machine, a quiet one) still spread them over the run.
     command = [sys.executable, "-m", "apprenticeship.cli", *LEARN]
     environment = {**os.environ, "PYTHONPATH": SRC}
     start = time.perf_counter()
-    whole = subprocess.run([*command, "--out", str(tmp_path / "whole")], env=environment,
-                           stdout=subprocess.DEVNULL, check=False)  # fmt: skip
+    process = subprocess.Popen([*command, "--out", str(tmp_path / "whole")], env=environment,
+                               stdout=subprocess.DEVNULL)  # fmt: skip
+    first_checkpoint = None
+    while process.poll() is None:
+        if first_checkpoint is None and (tmp_path / "whole" / MANIFEST_NAME).exists():
+            first_checkpoint = time.perf_counter() - start
+        time.sleep(0.005)
     duration = time.perf_counter() - start
-    assert whole.returncode == 0
+    assert process.returncode == 0
+    first_checkpoint = duration if first_checkpoint is None else first_checkpoint
     reference = history(ap.ApprenticeshipResult.load(tmp_path / "whole"))
     rng = np.random.default_rng(0)
     outcomes = {"resumed": 0, "refused": 0}
     for index in range(24):
         folder = tmp_path / f"killed{index}"
-        killed_run([*command, "--out", str(folder)], float(rng.uniform(0.15, 0.95)) * duration)
+        delay = rng.uniform(
+            0.75 * first_checkpoint, first_checkpoint + 0.95 * (duration - first_checkpoint)
+        )
+        killed_run([*command, "--out", str(folder)], float(delay))
         try:
             code = main([*LEARN, "--out", str(folder), "--resume"])
         except SystemExit as stop:
