@@ -551,6 +551,14 @@ def run_projection(
         # known; mu_E's own error is not included: expert_standard_error is not passed)
         "margin_standard_errors": list(result.margin_standard_errors),
         "mu_episodes": [r.statistics.get("mu_episodes") for r in result.history],
+        # every policy's Monte Carlo mu with its per-feature standard error, and mu_E: what a
+        # different mixture over the same policies would give can be computed from the store
+        "feature_expectations": np.asarray(result.feature_expectations).tolist(),
+        "feature_expectation_standard_errors": [
+            None if r.feature_standard_error is None else r.feature_standard_error.tolist()
+            for r in result.history
+        ],
+        "expert_feature_expectations": np.asarray(mu_expert).tolist(),
         "seconds": seconds,
     }
 
@@ -658,11 +666,9 @@ DEFAULT_METHODS = (
 
 
 def applies(method: str, task: Task) -> bool:
-    """Whether ``method`` runs on ``task``: pretraining fits an actor, which DQN lacks, and
-    replayed demonstrations need a replay buffer, which PPO lacks."""
-    if "replayed demonstrations" in method:
-        return task.learner != "ppo"
-    return not ("pretraining" in method or "all levers" in method) or task.learner != "dqn"
+    """Whether ``method`` runs on ``task``: replayed demonstrations need a replay buffer,
+    which PPO lacks."""
+    return "replayed demonstrations" not in method or task.learner != "ppo"
 
 
 def run_key(method: str, n_demonstrations: int, seed: int) -> str:
@@ -974,7 +980,13 @@ def main(argv: Sequence[str] | None = None) -> None:
         "--methods", nargs="+", default=list(DEFAULT_METHODS), choices=list(METHODS)
     )
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--demonstrations", type=int, default=5, help="episodes (5)")
+    parser.add_argument(
+        "--demonstrations",
+        nargs="+",
+        type=int,
+        help="episodes for the learners other than BC (5, and each task's more_demonstrations "
+        "for projection warm); given, exactly these counts",
+    )
     parser.add_argument("--bc-demonstrations", nargs="+", type=int, default=[1, 5, 20])
     parser.add_argument("--evaluation-episodes", type=int, default=10)
     parser.add_argument("--return-episodes", type=int, default=10)
@@ -992,7 +1004,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     torch.set_num_threads(args.threads)
     out = args.out / "quick" if args.quick else args.out
     if args.quick:
-        args.seeds, args.demonstrations = args.seeds[:1], 2
+        args.seeds, args.demonstrations = args.seeds[:1], [2]
         args.bc_demonstrations = [2]
         args.evaluation_episodes = args.return_episodes = 3
         args.bc_epochs = 5
@@ -1008,9 +1020,11 @@ def main(argv: Sequence[str] | None = None) -> None:
                     out, name, "reference", str(seed), reference_returns(task, settings, seed)
                 )
             for method in [m for m in args.methods if applies(m, task)]:
-                counts = args.bc_demonstrations if method == "BC" else [args.demonstrations]
+                counts = args.bc_demonstrations if method == "BC" else args.demonstrations or [5]
                 more = task.more_demonstrations if method == "projection warm" else {}
-                if not args.quick:
+                if args.timesteps or args.iterations:
+                    more = {}  # an explicit budget is every cell's budget
+                if args.demonstrations is None and method != "BC":
                     counts = [*counts, *(c for c in more if c not in counts)]
                 for count in counts:
                     key = run_key(method, count, seed)

@@ -49,7 +49,7 @@ def main() -> None:
     parser.add_argument("--evaluation-episodes", type=int, default=10)
     parser.add_argument("--return-episodes", type=int, default=16)
     parser.add_argument("--learner", choices=("dqn", "ppo"), default="dqn")
-    parser.add_argument("--pretrain", action="store_true", help="PPO only: BC-pretrained actor")
+    parser.add_argument("--pretrain", action="store_true", help="BC-pretrained policy (pi_0)")
     parser.add_argument("--bc-epochs", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(

@@ -101,13 +101,14 @@ def test_learner_settings_build_sb3_models() -> None:
             assert (actual(1.0) if callable(actual) else actual) == value
 
 
-def test_pretraining_methods_are_skipped_where_the_learner_has_no_actor() -> None:
+def test_replayed_demonstrations_are_skipped_where_the_learner_has_no_replay_buffer() -> None:
     highway, cartpole = TASKS["highway"], TASKS["cartpole"]
     assert highway.learner == "dqn" and highway.inner_options["relabel_replay_buffer"]
-    assert not bench.applies("projection warm + BC pretraining", highway)
-    assert not bench.applies("projection warm, all levers", highway)
-    assert bench.applies("projection warm", highway) and bench.applies("BC", highway)
-    assert bench.applies("projection warm + BC pretraining", cartpole)
+    assert cartpole.learner == "ppo"
+    assert bench.applies("projection warm + replayed demonstrations", highway)
+    assert not bench.applies("projection warm + replayed demonstrations", cartpole)
+    for method in ("projection warm + BC pretraining", "projection warm, all levers", "BC"):
+        assert bench.applies(method, highway) and bench.applies(method, cartpole)
 
 
 def run(margins: list[float], steps: list[float], returns: list[float]) -> dict[str, Any]:

@@ -116,7 +116,34 @@ def action_log_likelihood(network: Any, observations: Any, actions: Any) -> Any:
     return distribution.log_prob(scaled)
 
 
-def fit_action_likelihood(
+#: DQfD's margin between a Q-network's value of the demonstrated action and of any other
+#: (Hester et al., 2018, "Deep Q-learning from demonstrations": 0.8).
+DEMONSTRATION_MARGIN = 0.8
+
+
+def action_margin_loss(
+    network: Any, observations: Any, actions: Any, margin: float = DEMONSTRATION_MARGIN
+) -> Any:
+    """DQfD's supervised large-margin loss of each (observation, action) pair under an SB3
+    ``DQNPolicy``: ``max_a [Q(o, a) + margin [a != a_E]] - Q(o, a_E)``, which is 0 exactly when
+    the demonstrated action's value exceeds every other's by ``margin``. Unlike a
+    log-likelihood it does not push the values apart without bound, so temporal-difference
+    learning can continue from them. Returns a tensor of one loss per pair.
+    """
+    import torch
+
+    q_network = getattr(network, "q_net", None)
+    if q_network is None:
+        raise TypeError(
+            f"{type(network).__name__} has no Q-network to fit a margin to: use a DQNPolicy"
+        )
+    q_values = q_network(observations)
+    chosen = actions.reshape(-1, 1).long()
+    penalties = torch.full_like(q_values, margin).scatter(1, chosen, 0.0)
+    return (q_values + penalties).max(dim=1).values - q_values.gather(1, chosen).squeeze(1)
+
+
+def fit_demonstrated_actions(
     network: Any,
     observations: np.ndarray,
     actions: np.ndarray,
@@ -126,19 +153,27 @@ def fit_action_likelihood(
     batch_size: int,
     rng: np.random.Generator,
 ) -> list[float]:
-    """Fit an SB3 policy's actor to (observation, action) pairs by maximum likelihood.
+    """Fit an SB3 policy to (observation, action) pairs so that it acts as demonstrated.
 
     The one fitting loop of network behavioural cloning
     (:func:`~apprenticeship.baselines.cloning.behavioral_cloning_network`) and of the deep inner
     loop's pretraining (``StableBaselinesInnerLoop(pretrain=...)``): ``epochs`` passes over the
     pairs in shuffled minibatches of ``batch_size``, each a step of ``optimizer`` on the mean
-    negative :func:`action_log_likelihood`. ``observations`` are the network's inputs (already
-    normalised where the network expects that); ``actions`` integer indices (discrete) or
-    vectors (continuous). Leaves the network in evaluation mode.
+    loss per pair: the negative :func:`action_log_likelihood` for an actor (PPO, SAC), the
+    :func:`action_margin_loss` for a Q-network (DQN, whose greedy action is then the
+    demonstrated one). ``observations`` are the network's inputs (already normalised where the
+    network expects that); ``actions`` integer indices (discrete) or vectors (continuous).
+    Leaves the network in evaluation mode.
 
     Returns:
-        The mean negative log-likelihood of the pairs during each epoch.
+        The mean loss of the pairs during each epoch.
     """
+
+    def loss_of(inputs: Any, targets: Any) -> Any:
+        if hasattr(network, "q_net"):
+            return action_margin_loss(network, inputs, targets)
+        return -action_log_likelihood(network, inputs, targets)
+
     import torch
 
     inputs = torch.as_tensor(np.asarray(observations, dtype=np.float32))
@@ -154,7 +189,7 @@ def fit_action_likelihood(
         total = 0.0
         for start in range(0, len(order), batch_size):
             batch = torch.as_tensor(order[start : start + batch_size])
-            loss = -action_log_likelihood(network, inputs[batch], targets[batch]).mean()
+            loss = loss_of(inputs[batch], targets[batch]).mean()
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()

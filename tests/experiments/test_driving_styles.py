@@ -70,8 +70,6 @@ def test_unknown_styles_are_refused(tmp_path: Path) -> None:
         reproduce_driving_styles(tmp_path, styles=("polite",))
     with pytest.raises(ValueError, match="learner must be one of ppo, dqn"):
         reproduce_driving_styles(tmp_path, learner="sac")
-    with pytest.raises(ValueError, match="DQN has no actor to pretrain"):
-        reproduce_driving_styles(tmp_path, learner="dqn", pretrain=True)
     with pytest.raises(ValueError, match="SB3 keyword names, got \\['gradient steps'\\]"):
         reproduce_driving_styles(tmp_path, learner_overrides={"gradient steps": 2})
     with pytest.raises(ValueError, match="PPO has none"):

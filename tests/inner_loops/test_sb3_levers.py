@@ -25,8 +25,9 @@ from apprenticeship.inner_loops.sb3 import (  # noqa: E402
     StableBaselinesInnerLoop,
     train_adaptively,
 )
-from apprenticeship.inner_loops.sb3_training import (  # noqa: E402
+from apprenticeship.inner_loops.sb3_replay import (  # noqa: E402
     add_demonstrations_to_replay_buffer,
+    relabel_replay_buffer,
 )
 from apprenticeship.network_policies import FrozenPolicy  # noqa: E402
 
@@ -108,11 +109,55 @@ def test_sac_pretraining_fits_the_actor_mean() -> None:
     assert error(fitted) < 0.5 * error(random_actor)
 
 
-def test_pretraining_refuses_dqn() -> None:
-    demos = record_demonstrations(gym.make("CartPole-v1"), cartpole_expert, 1, seed=0)
-    with pytest.raises(ValueError, match="DQN has none"):
-        StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
-                                 learner="dqn", pretrain=demos)  # fmt: skip
+def test_margin_loss_is_dqfds_closed_form() -> None:
+    from stable_baselines3 import PPO
+
+    from apprenticeship.network_policies import action_margin_loss
+
+    q_values = torch.tensor([[1.0, 0.5, 0.0], [1.0, 0.5, 0.0], [2.0, 0.0, 0.0]])
+
+    class Fixed:  # a DQNPolicy's q_net, reduced to fixed values
+        def q_net(self, observations: Any) -> Any:
+            return q_values
+
+    demonstrated = torch.tensor([0, 2, 0])
+    # max(1.0, 0.5 + 0.8, 0.0 + 0.8) - 1.0; max(1.8, 1.3, 0.0) - 0.0; every gap >= 0.8: 0
+    np.testing.assert_allclose(
+        action_margin_loss(Fixed(), None, demonstrated, 0.8).numpy(), [0.3, 1.8, 0.0], atol=1e-6
+    )
+    model = PPO("MlpPolicy", gym.make("CartPole-v1"), device="cpu")
+    with pytest.raises(TypeError, match="ActorCriticPolicy has no Q-network"):
+        action_margin_loss(model.policy, torch.zeros((1, 4)), demonstrated[:1])
+
+
+def test_dqn_pretraining_makes_the_demonstrated_actions_greedy() -> None:
+    torch.set_num_threads(1)
+    demos = record_demonstrations(gym.make("CartPole-v1"), cartpole_expert, 2, seed=0)
+    options: dict[str, Any] = dict(
+        learner="dqn", n_envs=1, timesteps=64, evaluation_episodes=1, horizon=20, seed=0,
+        learner_kwargs={"learning_starts": 16, "buffer_size": 500},
+    )  # fmt: skip
+    untrained = StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
+                                         **options)  # fmt: skip
+    inner = StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
+                                     pretrain=demos, pretrain_epochs=30, **options)  # fmt: skip
+    fitted = inner.initial_policy()
+    observations, actions = demos.acting_observations, demos.actions.reshape(-1)
+
+    def error(policy: Any) -> float:
+        return float(np.mean(policy(observations).reshape(-1) != actions))
+
+    assert error(fitted) < 0.5 * error(FrozenPolicy(untrained.new_model(0).policy))
+    assert inner.pretrain_losses[-1] < 0.5 * inner.pretrain_losses[0]
+    policy = inner.model.policy
+    online, target = policy.q_net.state_dict(), policy.q_net_target.state_dict()
+    for name in online:
+        assert torch.equal(online[name], target[name])  # TD targets start from the fitted values
+    # The values stay on the margin's scale (a likelihood would push logits apart unbounded).
+    with torch.no_grad():
+        q_values = policy.q_net(torch.as_tensor(observations, dtype=torch.float32)).numpy()
+    gaps = np.abs(q_values[:, 1] - q_values[:, 0])
+    assert np.median(gaps) < 5 * 0.8
 
 
 # ---------------------------------------------------------------------- Monte Carlo errors
@@ -446,3 +491,34 @@ def test_replay_demonstrations_refuse_ppo() -> None:
             learner="ppo",
             replay_demonstrations=cartpole_demonstrations(),
         )
+
+
+def test_buffers_without_next_observations_are_refused_by_name() -> None:
+    from stable_baselines3 import DQN
+
+    demos = cartpole_demonstrations()
+    for option in ({"relabel_replay_buffer": True}, {"replay_demonstrations": demos}):
+        name = next(iter(option))
+        with pytest.raises(ValueError, match=f"{name} needs the stored next observations"):
+            StableBaselinesInnerLoop(
+                lambda: gym.make("CartPole-v1"),
+                cartpole_features(),
+                learner="dqn",
+                learner_kwargs={"optimize_memory_usage": True},
+                **option,
+            )
+    env = gym.make("CartPole-v1")
+    buffer = DQN(
+        "MlpPolicy",
+        env,
+        buffer_size=10,
+        optimize_memory_usage=True,
+        replay_buffer_kwargs={"handle_timeout_termination": False},
+        device="cpu",
+    ).replay_buffer
+    assert not hasattr(buffer, "next_observations")  # SB3 reads them off the next row
+    with pytest.raises(ValueError, match="cannot relabel a ReplayBuffer"):
+        relabel_replay_buffer(buffer, cartpole_features(), np.ones(81), (4,), gamma=0.9)
+    with pytest.raises(ValueError, match="cannot store demonstrations in a ReplayBuffer"):
+        add_demonstrations_to_replay_buffer(buffer, demos, env.action_space)
+    env.close()

@@ -19,7 +19,7 @@ import numpy as np
 
 from apprenticeship._validation import check_positive_int
 from apprenticeship.demonstrations import Demonstrations
-from apprenticeship.network_policies import FrozenPolicy, fit_action_likelihood
+from apprenticeship.network_policies import FrozenPolicy, fit_demonstrated_actions
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,7 @@ def behavioral_cloning_network(
     network = ActorCriticPolicy(
         observation_space, action_space, lr_schedule=lambda _: learning_rate
     )
-    losses = fit_action_likelihood(
+    losses = fit_demonstrated_actions(
         network,
         demonstrations.acting_observations,
         demonstrations.actions,

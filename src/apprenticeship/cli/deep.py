@@ -89,8 +89,9 @@ def add_gymnasium_options(learn: argparse.ArgumentParser) -> None:
         "--pretrain-epochs",
         type=int,
         default=0,
-        help="fit the actor to the demonstrations (behavioural cloning) for N epochs before "
-        "the first w; pi_0 is then the fitted policy (ppo, sac; default 0: off)",
+        help="fit the policy to the demonstrations (behavioural cloning) for N epochs before "
+        "the first w; pi_0 is then the fitted policy (ppo, sac: the actor's likelihood; dqn: "
+        "a large margin for the demonstrated actions; default 0: off)",
     )
     deep.add_argument(
         "--relabel-replay-buffer",

@@ -240,7 +240,7 @@ def learn_gymnasium(
     """Run one deep apprenticeship experiment; ``eps`` is on the ``(1 - gamma)``-scaled axis.
 
     The levers of the inner loop (:class:`~apprenticeship.inner_loops.sb3.
-    StableBaselinesInnerLoop`): ``pretrain_epochs > 0`` fits the actor to the demonstrations
+    StableBaselinesInnerLoop`): ``pretrain_epochs > 0`` fits the policy to the demonstrations
     before the first ``w``; ``relabel_replay_buffer`` keeps SAC's or DQN's replay buffer
     across ``w``'s (its rewards recomputed) and ``replay_demonstrations`` puts the
     demonstrated transitions into it; ``max_timesteps`` lets an iteration still climbing go on past

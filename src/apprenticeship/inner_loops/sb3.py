@@ -33,9 +33,10 @@ The steps actually used are reported as the response's ``environment_steps``.
 Three levers for sample efficiency and for an outer loop that does not react to noise
 (issue 12; ``benchmarks/bench_deep.py`` measures each):
 
-* ``pretrain=demonstrations``: every new model's actor is first fitted to the demonstrated
-  (observation, action) pairs by maximum likelihood (the fitting loop of network behavioural
-  cloning), so ``pi_0`` is the cloned policy and warm starts continue from it;
+* ``pretrain=demonstrations``: every new model's policy is first fitted to the demonstrated
+  (observation, action) pairs (the fitting loop of network behavioural cloning: PPO's and
+  SAC's actor by maximum likelihood, DQN's Q-network by DQfD's large-margin loss), so
+  ``pi_0`` is the cloned policy and warm starts continue from it;
 * ``max_timesteps``: an iteration whose training reward under ``w`` is still climbing after
   ``timesteps`` steps goes on in chunks of ``check_every`` steps, up to the cap
   (:func:`train_adaptively`);
@@ -77,12 +78,11 @@ from apprenticeship.inner_loops.sb3_checkpoint import (
     restore_checkpoint,
     stage_checkpoint,
 )
+from apprenticeship.inner_loops.sb3_replay import ReplayBufferReuse, check_replay_options
 from apprenticeship.inner_loops.sb3_training import (
     RewardPlateau,
-    add_demonstrations_to_replay_buffer,
-    pretrain_actor,
+    pretrain_policy,
     reinitialise_critic,
-    relabel_replay_buffer,
     train_adaptively,
 )
 from apprenticeship.network_policies import (
@@ -133,20 +133,20 @@ class StableBaselinesInnerLoop:
             mean training reward under ``w`` by ``min_improvement``) goes on in chunks of
             ``check_every`` steps while it climbs, up to ``max_timesteps`` (see
             :func:`train_adaptively`); ``None`` (default): exactly ``timesteps``.
-        pretrain: demonstrations to fit the actor to before the first ``w`` (behavioural
-            cloning by maximum likelihood, :func:`~apprenticeship.network_policies.
-            fit_action_likelihood`): every new model starts from them, :meth:`initial_policy`
-            is the pretrained policy, and warm starts continue from it. PPO and SAC (DQN has no
-            actor to fit).
+        pretrain: demonstrations to fit the policy to before the first ``w``
+            (:func:`~apprenticeship.inner_loops.sb3_training.pretrain_policy`: PPO's and SAC's
+            actor by maximum likelihood, DQN's Q-network by a large margin for the
+            demonstrated actions): every new model starts from them, :meth:`initial_policy` is
+            the pretrained policy, and warm starts continue from it.
         pretrain_epochs, pretrain_learning_rate, pretrain_batch_size: that fit's passes over
-            the pairs, Adam's step size (a fresh optimiser over the actor, so the learner's
-            own optimiser state is untouched) and minibatch size.
+            the pairs, Adam's step size (a fresh optimiser over the fitted network, so the
+            learner's own optimiser state is untouched) and minibatch size.
         relabel_replay_buffer: on warm starts of SAC or DQN, keep the replay buffer and
             recompute its rewards for the new ``w`` instead of emptying it (see the module
             docstring); the buffer then also goes into checkpoints.
         replay_demonstrations: demonstrations whose transitions SAC or DQN find in every new
             replay buffer, beside their own steps (:func:`~apprenticeship.inner_loops.
-            sb3_training.add_demonstrations_to_replay_buffer`), with rewards ``w . phi`` for
+            sb3_replay.add_demonstrations_to_replay_buffer`), with rewards ``w . phi`` for
             each ``w``: off-policy learning from the expert's own state-action pairs from the
             first update on. They are stored again whenever the buffer is emptied; with
             ``relabel_replay_buffer`` they stay while the buffer holds them (give it a
@@ -191,36 +191,14 @@ class StableBaselinesInnerLoop:
     ) -> None:
         if learner not in ("ppo", "sac", "dqn"):
             raise ValueError(f"learner must be 'ppo', 'sac' or 'dqn', got {learner!r}")
-        if relabel_replay_buffer and learner == "ppo":
-            raise ValueError(
-                "relabel_replay_buffer keeps an off-policy learner's replay buffer and PPO has "
-                "none: use learner='sac' or 'dqn', or drop relabel_replay_buffer"
-            )
-        if relabel_replay_buffer and (learner_kwargs or {}).get("optimize_memory_usage"):
-            raise ValueError(
-                "relabel_replay_buffer needs the stored next observations: drop "
-                "optimize_memory_usage from learner_kwargs"
-            )
+        check_replay_options(
+            learner,
+            learner_kwargs,
+            relabel=relabel_replay_buffer,
+            demonstrations=replay_demonstrations,
+        )
         self.relabel_replay_buffer = bool(relabel_replay_buffer)
-        if replay_demonstrations is not None:
-            if learner == "ppo":
-                raise ValueError(
-                    "replay_demonstrations fills an off-policy learner's replay buffer and PPO "
-                    "has none: use learner='sac' or 'dqn', or pretrain= to fit PPO's actor"
-                )
-            if (learner_kwargs or {}).get("optimize_memory_usage"):
-                raise ValueError(
-                    "replay_demonstrations needs the stored next observations: drop "
-                    "optimize_memory_usage from learner_kwargs"
-                )
-            if replay_demonstrations.n_transitions == 0:
-                raise ValueError("replay_demonstrations needs at least one transition")
         self.replay_demonstrations = replay_demonstrations
-        if pretrain is not None and learner == "dqn":
-            raise ValueError(
-                "pretraining fits an actor's likelihood and DQN has none: use learner='ppo' or "
-                "'sac' with pretrain=, or drop pretrain"
-            )
         if pretrain is not None and pretrain.actions.shape[0] == 0:
             raise ValueError("pretrain needs demonstrations with at least one action")
         self.pretrain = pretrain
@@ -229,7 +207,8 @@ class StableBaselinesInnerLoop:
             pretrain_learning_rate, "pretrain_learning_rate", minimum=0, strict=True
         )
         self.pretrain_batch_size = check_positive_int(pretrain_batch_size, "pretrain_batch_size")
-        #: The mean negative log-likelihood per epoch of the latest pretraining.
+        #: The mean loss per epoch of the latest pretraining (negative log-likelihood, or
+        #: DQN's margin loss).
         self.pretrain_losses: list[float] = []
         self.env_fn = env_fn
         self.features = features
@@ -297,6 +276,14 @@ class StableBaselinesInnerLoop:
             self.training_envs = VecNormalize(
                 self.training_envs, norm_obs=self._normalize_observations, gamma=self._gamma
             )
+        self.replay_buffer_reuse = ReplayBufferReuse(
+            features,
+            self._gamma,
+            self.training_envs.observation_space.shape,
+            self.training_envs.action_space,
+            relabel=self.relabel_replay_buffer,
+            demonstrations=replay_demonstrations,
+        )
 
     @property
     def n_features(self) -> int:
@@ -368,7 +355,7 @@ class StableBaselinesInnerLoop:
         model = self.new_model(at_call)
         if self.pretrain is None:
             return model
-        self.pretrain_losses = pretrain_actor(
+        self.pretrain_losses = pretrain_policy(
             model,
             self.pretrain,
             learner=self.learner,
@@ -396,14 +383,10 @@ class StableBaselinesInnerLoop:
             self._reset_reward_statistics(observations_too=not continuing)
         if not continuing:
             self.model = self._start_model(self._calls)
-            self._store_demonstrations(weights)
-        else:
-            if getattr(self.model, "replay_buffer", None) is not None:
-                if self.relabel_replay_buffer:
-                    self.relabel_rewards(weights)
-                else:
-                    self.model.replay_buffer.reset()  # its rewards belong to the previous w
-                    self._store_demonstrations(weights)
+        self.replay_buffer_reuse.prepare(
+            getattr(self.model, "replay_buffer", None), weights, kept=continuing
+        )
+        if continuing:
             if self.reset_critic:
                 reinitialise_critic(self.model, self.learner)
             self.model._last_obs = self.training_envs.reset()
@@ -461,26 +444,8 @@ class StableBaselinesInnerLoop:
     def relabel_rewards(self, weights: np.ndarray) -> None:
         """Recompute every reward in the model's replay buffer as the training environments'
         :class:`~apprenticeship.envs.wrappers.FeatureRewardWrapper` would give it under
-        ``weights`` (:func:`~apprenticeship.inner_loops.sb3_training.relabel_replay_buffer`)."""
-        relabel_replay_buffer(
-            self.model.replay_buffer,
-            self.features,
-            np.asarray(weights, dtype=np.float64),
-            self.training_envs.observation_space.shape,
-            gamma=self._gamma,
-        )
-
-    def _store_demonstrations(self, weights: np.ndarray) -> None:
-        """Put ``replay_demonstrations`` into the model's (new or emptied) replay buffer, with
-        rewards under ``weights``."""
-        if self.replay_demonstrations is None:
-            return
-        add_demonstrations_to_replay_buffer(
-            self.model.replay_buffer,
-            self.replay_demonstrations,
-            self.training_envs.action_space,
-        )
-        self.relabel_rewards(weights)
+        ``weights`` (:func:`~apprenticeship.inner_loops.sb3_replay.relabel_replay_buffer`)."""
+        self.replay_buffer_reuse.relabel_rewards(self.model.replay_buffer, weights)
 
     def _reset_reward_statistics(self, observations_too: bool) -> None:
         """Forget ``VecNormalize``'s return statistics (and, for a new model, its observation

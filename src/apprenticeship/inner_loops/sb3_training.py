@@ -1,11 +1,10 @@
 """Training helpers over a stable-baselines3 model, for
 :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop`: the adaptive step budget
-(:class:`RewardPlateau`, :func:`train_adaptively`), a replay buffer relabelled for a new ``w``
-(:func:`relabel_replay_buffer`), demonstrated transitions stored in a replay buffer
-(:func:`add_demonstrations_to_replay_buffer`), a fresh critic for a warm-started actor
-(:func:`reinitialise_critic`) and an actor fitted to demonstrations (:func:`pretrain_actor`).
+(:class:`RewardPlateau`, :func:`train_adaptively`), a fresh critic for a warm-started actor
+(:func:`reinitialise_critic`) and a policy fitted to demonstrations (:func:`pretrain_policy`).
+The replay buffer's handling for a new ``w`` is in :mod:`~apprenticeship.inner_loops.sb3_replay`.
 
-Nothing here imports stable-baselines3, and torch only inside :func:`pretrain_actor`: the
+Nothing here imports stable-baselines3, and torch only inside :func:`pretrain_policy`: the
 functions work on the model objects they are given.
 """
 
@@ -17,9 +16,7 @@ from typing import Any
 import numpy as np
 
 from apprenticeship.demonstrations import Demonstrations
-from apprenticeship.envs.wrappers import feature_rewards
-from apprenticeship.features import FeatureMap
-from apprenticeship.network_policies import fit_action_likelihood
+from apprenticeship.network_policies import fit_demonstrated_actions
 
 
 class RewardPlateau:
@@ -103,118 +100,6 @@ def train_adaptively(
     return extensions
 
 
-def relabel_replay_buffer(
-    buffer: Any,
-    features: FeatureMap,
-    weights: np.ndarray,
-    observation_shape: tuple[int, ...],
-    *,
-    gamma: float,
-) -> None:
-    """Recompute every reward stored in an SB3 ``ReplayBuffer`` as ``w . phi`` under
-    ``weights``, as :class:`~apprenticeship.envs.wrappers.FeatureRewardWrapper` would give it
-    (:func:`~apprenticeship.envs.wrappers.feature_rewards` of the stored observations, next
-    observations and terminations; the buffer stores raw observations, also behind
-    ``VecNormalize``).
-
-    Raises:
-        ValueError: for a buffer without stored next observations (a dict observation space,
-            or ``optimize_memory_usage``).
-    """
-    if getattr(buffer, "next_observations", None) is None or isinstance(buffer.observations, dict):
-        raise ValueError(
-            f"cannot relabel a {type(buffer).__name__}: relabel_replay_buffer needs SB3's "
-            "ReplayBuffer with stored next observations (Box or Discrete observations, no "
-            "optimize_memory_usage)"
-        )
-    rows = buffer.size()
-    if rows == 0:
-        return
-    terminated = buffer.dones[:rows]
-    if buffer.handle_timeout_termination:  # ``dones`` counts truncations too
-        terminated = terminated * (1.0 - buffer.timeouts[:rows])
-    rewards = feature_rewards(
-        features,
-        weights,
-        buffer.observations[:rows].reshape(-1, *observation_shape),
-        buffer.next_observations[:rows].reshape(-1, *observation_shape),
-        terminated.reshape(-1) > 0.5,
-        gamma=gamma,
-    )
-    buffer.rewards[:rows] = rewards.reshape(rows, -1)
-
-
-def add_demonstrations_to_replay_buffer(
-    buffer: Any, demonstrations: Demonstrations, action_space: Any
-) -> int:
-    """Store every demonstrated transition ``(o_t, a_t, o_{t+1})`` in an SB3 ``ReplayBuffer``
-    as the learner's own steps would be stored (raw observations; Box actions rescaled to
-    [-1, 1] as SB3 stores them; an episode's last step done, and marked a time-out where the
-    episode was truncated rather than terminated), with zero rewards: call
-    :func:`relabel_replay_buffer` afterwards to give them ``w . phi``. Return the number of
-    buffer rows written.
-
-    A buffer of ``n_envs`` columns takes ``n_envs`` transitions per row; a last, partial row is
-    completed with the first transitions again, so that no slot holds stale data.
-
-    Raises:
-        ValueError: for a buffer without stored next observations, or one too small to hold
-            the demonstrations.
-    """
-    if getattr(buffer, "next_observations", None) is None or isinstance(buffer.observations, dict):
-        raise ValueError(
-            f"cannot store demonstrations in a {type(buffer).__name__}: it needs SB3's "
-            "ReplayBuffer with stored next observations (Box or Discrete observations, no "
-            "optimize_memory_usage)"
-        )
-    trajectory, time = demonstrations.observation_trajectory_index()
-    lengths = demonstrations.lengths
-    acting = time != lengths[trajectory]  # o_t with an action after it
-    rows_of_actions = np.flatnonzero(acting)
-    observations = demonstrations.observations[rows_of_actions]
-    next_observations = demonstrations.observations[rows_of_actions + 1]
-    last_step = time[acting] == lengths[trajectory[acting]] - 1
-    terminated = np.asarray(demonstrations.terminated, dtype=bool)[trajectory[acting]]
-    truncated = np.asarray(demonstrations.truncated, dtype=bool)[trajectory[acting]]
-    dones = last_step & (terminated | truncated)
-    timeouts = last_step & truncated & ~terminated
-    actions = np.asarray(demonstrations.actions, dtype=np.float64)
-    low, high = getattr(action_space, "low", None), getattr(action_space, "high", None)
-    if low is not None and high is not None:  # a Box: SB3 stores actions scaled to [-1, 1]
-        actions = (
-            2.0
-            * (actions.reshape(len(actions), -1) - low.reshape(-1))
-            / (high.reshape(-1) - low.reshape(-1))
-            - 1.0
-        )
-    n_transitions = len(actions)
-    n_envs = int(buffer.n_envs)
-    rows = -(-n_transitions // n_envs)
-    if rows > buffer.buffer_size:
-        raise ValueError(
-            f"the demonstrations' {n_transitions} transitions need {rows} rows of the replay "
-            f"buffer ({n_envs} per row), which has {buffer.buffer_size}: raise buffer_size"
-        )
-    order = np.arange(rows * n_envs) % n_transitions  # a partial last row repeats the first
-    positions = (buffer.pos + np.arange(rows)) % buffer.buffer_size
-
-    def table(values: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-        return values[order].reshape(rows, n_envs, *shape)
-
-    observation_shape = buffer.obs_shape
-    buffer.observations[positions] = table(observations, observation_shape)
-    buffer.next_observations[positions] = table(next_observations, observation_shape)
-    buffer.actions[positions] = table(actions.reshape(n_transitions, -1), (buffer.action_dim,))
-    buffer.rewards[positions] = 0.0
-    buffer.dones[positions] = table(dones.astype(np.float32), ())
-    if buffer.handle_timeout_termination:
-        buffer.timeouts[positions] = table(timeouts.astype(np.float32), ())
-    if buffer.pos + rows >= buffer.buffer_size:
-        buffer.full = True
-    buffer.pos = int((buffer.pos + rows) % buffer.buffer_size)
-    return rows
-
-
 def reinitialise_critic(model: Any, learner: str) -> None:
     """Fresh critic weights (from a new policy of the same constructor arguments) and a fresh
     optimiser for a PPO or SAC ``model``; the actor keeps its weights. DQN has no separate
@@ -235,7 +120,7 @@ def reinitialise_critic(model: Any, learner: str) -> None:
         )
 
 
-def pretrain_actor(
+def pretrain_policy(
     model: Any,
     demonstrations: Demonstrations,
     *,
@@ -246,13 +131,15 @@ def pretrain_actor(
     batch_size: int,
     rng: np.random.Generator,
 ) -> list[float]:
-    """Fit a PPO or SAC ``model``'s actor to the demonstrated (observation, action) pairs by
-    maximum likelihood (:func:`~apprenticeship.network_policies.fit_action_likelihood`, with a
-    fresh Adam optimiser, so the learner's own optimiser state is untouched); return the mean
-    negative log-likelihood per epoch.
+    """Fit a ``model``'s policy to the demonstrated (observation, action) pairs
+    (:func:`~apprenticeship.network_policies.fit_demonstrated_actions`, with a fresh Adam
+    optimiser, so the learner's own optimiser state is untouched) and return the mean loss per
+    epoch: PPO's and SAC's actor by maximum likelihood; DQN's Q-network by DQfD's large-margin
+    loss (:func:`~apprenticeship.network_policies.action_margin_loss`: the greedy action is the
+    demonstrated one), its target network then set equal to it.
 
     ``normalizer``, a ``VecNormalize`` or ``None``: its observation statistics are first
-    updated with the demonstrations' observations, which the actor then sees normalised, as
+    updated with the demonstrations' observations, which the policy then sees normalised, as
     training will give them.
     """
     import torch
@@ -264,9 +151,12 @@ def pretrain_actor(
         statistics.update(flat)
         observations = normalizer.normalize_obs(flat)
     policy = model.policy
-    parameters = policy.actor.parameters() if learner == "sac" else policy.parameters()
+    parameters = {
+        "sac": lambda: policy.actor.parameters(),
+        "dqn": lambda: policy.q_net.parameters(),
+    }.get(learner, policy.parameters)()
     optimizer = torch.optim.Adam(parameters, lr=learning_rate)
-    return fit_action_likelihood(
+    losses = fit_demonstrated_actions(
         policy,
         observations,
         demonstrations.actions,
@@ -275,3 +165,6 @@ def pretrain_actor(
         batch_size=batch_size,
         rng=rng,
     )
+    if learner == "dqn":
+        policy.q_net_target.load_state_dict(policy.q_net.state_dict())
+    return losses

@@ -279,8 +279,9 @@ def reproduce_driving_styles(
         return_episodes: the common evaluation episodes every policy's return is measured on.
         learner: ``"dqn"`` (its replay buffer relabelled for every ``w``) or ``"ppo"``
             (:data:`LEARNER_SETTINGS`).
-        pretrain: fit PPO's actor to the demonstrations before the first ``w`` (so ``pi_0``
-            is the cloned policy); DQN has no actor to fit.
+        pretrain: fit the learner's policy to the demonstrations before the first ``w`` (so
+            ``pi_0`` is the cloned policy: PPO's actor by maximum likelihood, DQN's Q-network by
+            DQfD's large-margin loss).
         bc_epochs: passes over the demonstrated pairs of that fit and of the cloning baseline.
         seed: demonstrations, learner and GIF drives.
         styles: a subset of the styles (default all).
@@ -299,8 +300,6 @@ def reproduce_driving_styles(
         raise ValueError(f"unknown styles {unknown}: use {', '.join(HIGHWAY_FAST_EXPERTS)}")
     if learner not in LEARNER_SETTINGS:
         raise ValueError(f"learner must be one of {', '.join(LEARNER_SETTINGS)}, got {learner!r}")
-    if pretrain and learner == "dqn":
-        raise ValueError("DQN has no actor to pretrain: use learner='ppo' or pretrain=False")
     if replay_demonstrations and learner != "dqn":
         raise ValueError(
             "replay_demonstrations fills DQN's replay buffer and PPO has none: use "
