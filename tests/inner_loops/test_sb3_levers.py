@@ -455,7 +455,9 @@ def test_demonstrated_box_actions_are_stored_scaled_as_sb3_stores_them() -> None
     env.close()
 
 
-def test_learn_command_replays_demonstrations_in_a_relabelled_buffer(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_learn_command_pretrains_dqn_and_replays_demonstrations_in_a_relabelled_buffer(
+    tmp_path, capsys
+) -> None:  # type: ignore[no-untyped-def]
     import json
 
     from apprenticeship.cli import main
@@ -469,12 +471,15 @@ def test_learn_command_replays_demonstrations_in_a_relabelled_buffer(tmp_path, c
     out = tmp_path / "run"
     arguments = ["learn", "--env", "CartPole-v1", "--demos", str(tmp_path / "expert.npz"),
                  "--features", "rbf:2", "--inner", "dqn", "--relabel-replay-buffer",
-                 "--replay-demonstrations", "--timesteps", "64", "--n-envs", "2",
-                 "--max-iterations", "1", "--mu-episodes", "1", "--scaled-eps", "0",
-                 "--out", str(out), "--no-plots", "--json"]  # fmt: skip
+                 "--replay-demonstrations", "--pretrain-epochs", "2", "--timesteps", "64",
+                 "--n-envs", "2", "--max-iterations", "1", "--mu-episodes", "1",
+                 "--scaled-eps", "0", "--out", str(out), "--no-plots", "--json"]  # fmt: skip
     assert main(arguments) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["relabel_replay_buffer"] and summary["replay_demonstrations"]
+    assert summary["pretrain_epochs"] == 2
+    pi_0 = ap.ApprenticeshipResult.load(out).policies[0]
+    assert pi_0 == "FrozenPolicy(DQNPolicy)"  # the Q-network fitted to the demonstrations
     stored = CommittedDirectory.open(out, RUN_KIND).read_npz("inner/replay_buffer.npz")
     # 50 demonstrated transitions in 25 rows of 2 columns, then the learner's 64 steps.
     assert stored["observations"].shape[:2] == (25 + 32, 2)

@@ -383,9 +383,7 @@ class StableBaselinesInnerLoop:
             self._reset_reward_statistics(observations_too=not continuing)
         if not continuing:
             self.model = self._start_model(self._calls)
-        self.replay_buffer_reuse.prepare(
-            getattr(self.model, "replay_buffer", None), weights, kept=continuing
-        )
+        self.replay_buffer_reuse.prepare(getattr(self.model, "replay_buffer", None), weights)
         if continuing:
             if self.reset_critic:
                 reinitialise_critic(self.model, self.learner)

@@ -229,17 +229,17 @@ class ReplayBufferReuse:
             gamma=self.gamma,
         )
 
-    def prepare(self, buffer: Any, weights: np.ndarray, *, kept: bool) -> None:
-        """Make ``buffer`` ready to train on ``weights``: a ``kept`` buffer (a warm start's) is
-        relabelled or emptied; an emptied or new one gets the demonstrations. ``buffer`` may be
-        ``None`` (an on-policy learner): nothing happens."""
+    def prepare(self, buffer: Any, weights: np.ndarray) -> None:
+        """Make ``buffer`` ready to train on ``weights``: one that holds transitions (of an
+        earlier ``w``) is relabelled, or emptied; an empty one (a new model's, also a
+        pretrained one's) or an emptied one gets the demonstrations. ``buffer`` may be ``None``
+        (an on-policy learner): nothing happens."""
         if buffer is None:
             return
-        if kept and self.relabel:
+        if buffer.size() > 0 and self.relabel:
             self.relabel_rewards(buffer, weights)
             return
-        if kept:
-            buffer.reset()  # its rewards belong to the previous w
+        buffer.reset()  # its rewards, if any, belong to the previous w
         if self.demonstrations is not None:
             add_demonstrations_to_replay_buffer(buffer, self.demonstrations, self.action_space)
             self.relabel_rewards(buffer, weights)
