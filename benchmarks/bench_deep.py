@@ -801,6 +801,60 @@ def warm_vs_cold(
     return sorted(pairs)
 
 
+#: The z of the noise stop replayed from the stored runs (``stop_within_noise``).
+NOISE_STOP_Z = 1.96
+
+
+def noise_stop(run: dict[str, Any], z: float = NOISE_STOP_Z) -> int | None:
+    """The iteration at which ``apprenticeship_learning(..., stop_within_noise=z)`` (``eps``
+    0) would have stopped this run: the first whose margin ``t <= z se(t)`` (the stored Monte
+    Carlo standard error); ``None`` if none. The responses are a deterministic function of the
+    call index, so a run with the stop repeats this run's first iterations exactly."""
+    errors = run.get("margin_standard_errors") or []
+    for index, (margin, error) in enumerate(zip(run["margins"], errors, strict=False)):
+        if error and margin - z * error <= 0.0:
+            return index
+    return None
+
+
+def noise_stop_lines(store: dict[str, dict[str, Any]]) -> list[str]:
+    """Per task, projection method and demonstrations (the task's own budget): where the
+    noise stop would have ended each seed's run, its steps and mixture against the full run's."""
+    lines = [
+        "| task | method | demos | seeds stopped | iteration | env steps, stopped / full "
+        "| mixture / expert, stopped | full run |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in TASK_NAMES:
+        task_store = store.get(name, {})
+        references = task_store.get("reference", {})
+        groups: dict[tuple[str, int], list[tuple[int | None, dict[str, Any], float, float]]] = {}
+        for key, run in task_store.get("runs", {}).items():
+            method, demos, seed = parse_key(key)
+            if "mixture_returns" not in run or str(seed) not in references:
+                continue
+            reference = references[str(seed)]
+            expert, random = reference["expert_return"], reference["random_return"]
+            groups.setdefault((method, demos), []).append((noise_stop(run), run, expert, random))
+        for (method, demos), runs in sorted(groups.items(), key=lambda item: _order(item[0])):
+            stopped = [(i, r, e, x) for i, r, e, x in runs if i is not None]
+            used = sum(r["environment_steps"][i] for i, r, _, _ in stopped)
+            full = sum(r["environment_steps"][-1] for _, r, _, _ in stopped)
+            at_stop = [normalised_return(r["mixture_returns"][i], e, x) for i, r, e, x in stopped]
+            at_end = [normalised_return(r["mixture_returns"][-1], e, x) for _, r, e, x in stopped]
+            iterations = ", ".join(str(i) for i, _, _, _ in stopped) or "-"
+            lines.append(
+                f"| {name} | {method} | {demos} | {len(stopped)}/{len(runs)} | {iterations} "
+                + (
+                    f"| {used:,.0f} / {full:,.0f} | {np.mean(at_stop):.2f} "
+                    f"| {np.mean(at_end):.2f} |"
+                    if stopped
+                    else "| - | - | - |"
+                )
+            )
+    return lines
+
+
 def shown_budget(budget: tuple[int, ...]) -> str:
     """``steps x iterations`` of a row's runs (``-`` for cloning, which uses no steps)."""
     return f"{budget[0]:,} x {budget[1]}" if len(budget) == 2 else "-"
@@ -874,6 +928,13 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
                 "Warm vs cold (target: <= 1/2 of cold's steps):",
                 "",
                 *notes,
+                "",
+                f"The noise stop (``stop_within_noise={NOISE_STOP_Z}``), replayed from the stored "
+                "runs: the first iteration whose margin is within 1.96 Monte Carlo standard "
+                "errors of 0; steps and mean mixture of the stopped seeds, at the stop and at "
+                "the end of the full run:",
+                "",
+                *noise_stop_lines(store),
                 "",
                 "References (mean over seeds of the evaluation episodes):",
                 "",

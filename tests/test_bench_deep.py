@@ -172,6 +172,26 @@ def test_summaries_steps_to_expert_level_and_warm_vs_cold() -> None:
     assert "| cartpole (PPO) | projection warm | 100 x 3 | 5 | 2 |" in text
 
 
+def test_the_noise_stop_is_replayed_at_the_first_margin_within_its_interval() -> None:
+    steps = [0.0, 100.0, 200.0, 300.0]
+    # t - 1.96 se: 5 - 1.96 = 3.04, 2 - 1.176 > 0, 1 - 1.176 <= 0 (stop at 2), 0.5 - 1.96 < 0
+    noisy = {
+        **run([5, 2, 1, 0.5], steps, [0, 6, 9, 9.9]),
+        "margin_standard_errors": [1, 0.6, 0.6, 1],
+    }
+    assert bench.noise_stop(noisy) == 2
+    assert bench.noise_stop(noisy, z=0.0) is None  # no margin is 0
+    assert bench.noise_stop(run([5, 2, 1, 0.5], steps, [0, 6, 9, 9.9])) is None  # exact mu
+    exact_start = {**noisy, "margin_standard_errors": [None, 0.6, 0.6, 1]}
+    assert bench.noise_stop(exact_start) == 2
+    store = {
+        "reference": {"0": {"expert_return": 10.0, "random_return": 0.0}},
+        "runs": {bench.run_key("projection warm", 5, 0): noisy},
+    }
+    lines = bench.noise_stop_lines({"cartpole": store})
+    assert "| cartpole | projection warm | 5 | 1/1 | 2 | 200 / 300 | 0.90 | 0.99 |" in lines
+
+
 def test_store_resumes_by_key(tmp_path: Path) -> None:
     bench.save_entry(tmp_path, "cartpole", "runs", "a", {"x": 1})
     bench.save_entry(tmp_path, "cartpole", "runs", "b", {"x": 2})

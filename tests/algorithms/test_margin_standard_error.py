@@ -164,3 +164,35 @@ def test_bad_standard_errors_are_refused() -> None:
             max_iterations=1,
             expert_standard_error=np.ones(3),
         )
+
+
+def test_a_margin_within_its_noise_of_eps_stops_the_run() -> None:
+    full = run()
+    assert full.stop_reason == "max_iterations" and len(full.history) == 3
+    z = 1.96
+    within = [r.margin - z * r.margin_standard_error <= 0.0 for r in full.history]  # type: ignore[operator]
+    assert within == [False, False, True]  # the last margin's interval reaches eps = 0
+    stopped = ap.apprenticeship_learning(
+        np.array([0.8, 0.6]), NoisyReplay(MUS, ERRORS), eps=0.0, max_iterations=10, seed=0,
+        expert_standard_error=EXPERT_ERROR, stop_within_noise=z,
+    )  # fmt: skip
+    assert stopped.stop_reason == "within noise" and not stopped.converged
+    assert stopped.margins == full.margins  # stopped at the first margin within the noise
+    # A z so large that pi_0's margin already reaches eps: no best response is asked for.
+    inner = NoisyReplay(MUS, ERRORS)
+    at_once = ap.projection(np.array([0.8, 0.6]), inner, eps=0.0, seed=0,
+                            expert_standard_error=EXPERT_ERROR, stop_within_noise=1e6)  # fmt: skip
+    assert (at_once.stop_reason, inner.calls, len(at_once.history)) == ("within noise", 0, 1)
+    # Exact responses carry no standard error: the option changes nothing.
+    exact = ap.projection(np.array([0.8, 0.6]), ap.ReplayInnerLoop([0.2, 0.2], MUS), eps=0.0,
+                          max_iterations=2, seed=0, stop_within_noise=z)  # fmt: skip
+    assert exact.stop_reason == "max_iterations"
+    with pytest.raises(ValueError, match="stop_within_noise must be a z-score >= 0"):
+        ap.projection(np.array([0.8, 0.6]), inner, eps=0.0, stop_within_noise=-1.0)
+
+
+def test_a_result_stopped_within_noise_saves_and_loads(tmp_path: Path) -> None:
+    stopped = ap.projection(np.array([0.8, 0.6]), NoisyReplay(MUS, ERRORS), eps=0.0, seed=0,
+                            expert_standard_error=EXPERT_ERROR, stop_within_noise=1.96)  # fmt: skip
+    loaded = ap.ApprenticeshipResult.load(stopped.save(tmp_path / "run"))
+    assert loaded.stop_reason == "within noise" and loaded == stopped

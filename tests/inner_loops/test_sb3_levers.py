@@ -455,6 +455,27 @@ def test_demonstrated_box_actions_are_stored_scaled_as_sb3_stores_them() -> None
     env.close()
 
 
+def test_learn_command_stops_within_the_margins_noise(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from apprenticeship.cli import main
+
+    env = gym.make("CartPole-v1")
+    record_demonstrations(env, cartpole_expert, 3, seed=0, max_steps=30).save(
+        tmp_path / "expert.npz"
+    )
+    common = ["learn", "--env", "CartPole-v1", "--demos", str(tmp_path / "expert.npz"),
+              "--features", "rbf:2", "--timesteps", "64", "--n-envs", "2", "--mu-episodes", "2",
+              "--max-iterations", "1", "--scaled-eps", "0", "--no-plots", "--json"]  # fmt: skip
+    # pi_0's margin is within 1e6 standard errors of eps: no best response is trained.
+    assert main([*common, "--stop-within-noise", "1e6", "--out", str(tmp_path / "a")]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert (summary["stop_reason"], summary["iterations"]) == ("within noise", 0)
+    assert summary["environment_steps"] == 0 and summary["margin_standard_error"] > 0
+    assert main([*common, "--stop-within-noise", "0", "--out", str(tmp_path / "b")]) == 0
+    assert json.loads(capsys.readouterr().out)["stop_reason"] == "max_iterations"
+
+
 def test_learn_command_pretrains_dqn_and_replays_demonstrations_in_a_relabelled_buffer(
     tmp_path, capsys
 ) -> None:  # type: ignore[no-untyped-def]

@@ -29,6 +29,9 @@ from apprenticeship._validation import as_float_vector, check_squarable
 from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
 
+#: The stop reason of a margin within ``z`` standard errors of ``eps`` (``stop_within_noise``).
+WITHIN_NOISE = "within noise"
+
 #: Called with every new :class:`IterationRecord` (for progress displays and logging).
 IterationCallback = Callable[[IterationRecord], None]
 
@@ -123,6 +126,7 @@ def run_outer_loop(
     resume: ApprenticeshipResult | None = None,
     checkpoint: Checkpoint | None = None,
     expert_standard_error: npt.ArrayLike | None = None,
+    stop_within_noise: float | None = None,
 ) -> ApprenticeshipResult:
     """Drive ``rule`` against ``inner_loop`` until it stops or reaches its last iteration.
 
@@ -139,6 +143,10 @@ def run_outer_loop(
         expert_standard_error: the standard error of each feature of ``mu_E`` where it was
             estimated from demonstrations (``None``: exact). With it, or with responses that
             carry a ``standard_error``, every record gets its ``margin_standard_error``.
+        stop_within_noise: ``z``: also stop (``stop_reason="within noise"``) once
+            ``t - z se(t) <= eps``, the margin's confidence interval reaching ``eps``: further
+            iterations would answer ``w``'s that the estimates' noise points. Only records
+            with a ``margin_standard_error`` can stop this way.
     """
     start = time.perf_counter()
     expert_error = None
@@ -193,7 +201,14 @@ def run_outer_loop(
             gamma=gamma,
         )
 
-    reason = rule.stop_reason()
+    def stop_reason() -> str | None:
+        reason = rule.stop_reason()
+        error = history[-1].margin_standard_error
+        if reason is not None or stop_within_noise is None or not error:
+            return reason
+        return WITHIN_NOISE if history[-1].margin - stop_within_noise * error <= rule.eps else None
+
+    reason = stop_reason()
     for iteration in range(len(history), rule.last_iteration + 1):
         if reason is not None:
             break
@@ -206,7 +221,7 @@ def run_outer_loop(
         history.append(with_error(record))
         if callback is not None:
             callback(history[-1])
-        reason = rule.stop_reason()
+        reason = stop_reason()
         if checkpoint is not None:
             last = iteration == rule.last_iteration
             so_far = rule.exhausted_reason if last else rule.in_progress_reason

@@ -67,6 +67,7 @@ def apprenticeship_learning(
     resume: ApprenticeshipResult | None = None,
     checkpoint: Checkpoint | None = None,
     expert_standard_error: npt.ArrayLike | None = None,
+    stop_within_noise: float | None = None,
 ) -> ApprenticeshipResult:
     """Run the projection or max-margin algorithm against any inner loop.
 
@@ -92,6 +93,11 @@ def apprenticeship_learning(
             estimate from ``m`` demonstrations (the per-trajectory sums' standard deviation over
             ``sqrt(m)``); with it, or with an inner loop that reports standard errors (Monte
             Carlo ``mu``), each record carries the margin's standard error.
+        stop_within_noise: ``z`` (e.g. 1.96): also stop once ``t - z se(t) <= eps``, when the
+            margin cannot be told from ``eps`` within its confidence interval
+            (``stop_reason="within noise"``, ``converged`` stays ``t <= eps``); later ``w``'s
+            would point along the noise of the estimated ``mu``'s. Needs margin standard
+            errors (above). ``None`` (default): stop on ``t <= eps`` only.
 
     The run also stops when the inner loop returns a ``mu`` it returned before and the margin
     did not shrink (``stop_reason="stalled"``).
@@ -101,6 +107,10 @@ def apprenticeship_learning(
     expert = check_mu_expert(mu_expert, inner_loop)
     eps = check_real(eps, "eps", minimum=0, wording="a non-negative number (e.g. eps=0.01)")
     max_iterations = check_positive_int(max_iterations, "max_iterations", minimum=0)
+    if stop_within_noise is not None:
+        stop_within_noise = check_real(
+            stop_within_noise, "stop_within_noise", minimum=0, wording="a z-score >= 0 (e.g. 1.96)"
+        )
     rule_type = ProjectionRule if algorithm == "projection" else MaxMarginRule
     return run_outer_loop(
         rule_type(expert, eps=eps, max_iterations=max_iterations),
@@ -112,6 +122,7 @@ def apprenticeship_learning(
         resume=resume,
         checkpoint=checkpoint,
         expert_standard_error=expert_standard_error,
+        stop_within_noise=stop_within_noise,
     )
 
 

@@ -99,9 +99,10 @@ class ApprenticeshipResult:
         projection_weights: projection's incrementally tracked ``lambda`` (``mu_bar = lambda @
             mu``), or ``None`` for max-margin.
         converged: whether the margin reached ``eps``.
-        stop_reason: ``"margin <= eps"``, ``"max_iterations"`` or ``"stalled"`` (the inner loop
-            returned a known ``mu`` and the margin stopped shrinking); MWAL: ``"completed"`` (all
-            ``T`` rounds) or ``"in progress"`` (a checkpoint).
+        stop_reason: ``"margin <= eps"``, ``"max_iterations"``, ``"stalled"`` (the inner loop
+            returned a known ``mu`` and the margin stopped shrinking) or ``"within noise"`` (the
+            margin's confidence interval reached ``eps``: ``stop_within_noise``); MWAL:
+            ``"completed"`` (all ``T`` rounds) or ``"in progress"`` (a checkpoint).
         gamma: the discount, if known, for the ``(1 - gamma)``-scaled figures the paper plots.
     """
 
@@ -367,7 +368,14 @@ def load_committed_result(
 
 #: The outer loops a saved result may come from, and the stop reasons they give.
 ALGORITHMS = ("projection", "max_margin", "mwal")
-STOP_REASONS = ("margin <= eps", "max_iterations", "stalled", "completed", "in progress")
+STOP_REASONS = (
+    "margin <= eps",
+    "max_iterations",
+    "stalled",
+    "within noise",
+    "completed",
+    "in progress",
+)
 _META_LISTS = ("margins", "betas", "repeated", "statistics", "wall_seconds")
 _ARRAY_KEYS = {"mu_expert", "feature_expectations", "weights", "mixture_weights"}
 _OPTIONAL_ARRAYS = {

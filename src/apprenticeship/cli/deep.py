@@ -127,6 +127,14 @@ def add_gymnasium_options(learn: argparse.ArgumentParser) -> None:
         help="that standard error on the (1 - gamma)-scaled axis, like --scaled-eps (default: "
         "half of --scaled-eps)",
     )
+    deep.add_argument(
+        "--stop-within-noise",
+        type=float,
+        default=None,
+        metavar="Z",
+        help="also stop once the margin is within Z standard errors of --scaled-eps (e.g. "
+        "1.96: its 95%% interval reaches eps; the errors of mu_E and of the Monte Carlo mu)",
+    )
 
 
 def run_learn_gymnasium(args: argparse.Namespace) -> int:
@@ -165,6 +173,7 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
             replay_demonstrations=args.replay_demonstrations,
             max_evaluation_episodes=args.mu_max_episodes,
             mu_target=args.mu_target,
+            stop_within_noise=args.stop_within_noise,
             **options,
         )
     return report_learn_run(

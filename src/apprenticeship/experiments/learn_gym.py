@@ -204,7 +204,7 @@ class GymLearnSummary(RunOutcome):
     replay_demonstrations: bool = False
 
 
-# Over 80 lines: its twenty-seven keyword options, spelled out; the body is some seventy lines.
+# Over 80 lines: its twenty-eight keyword options, spelled out; the body is some seventy lines.
 def learn_gymnasium(
     env_id: str,
     demonstrations_path: str | Path,
@@ -233,6 +233,7 @@ def learn_gymnasium(
     replay_demonstrations: bool = False,
     max_evaluation_episodes: int | None = None,
     mu_target: float | None = None,
+    stop_within_noise: float | None = None,
     callback: IterationCallback | None = None,
     out: Path | None = None,
     resume: bool = False,
@@ -247,7 +248,9 @@ def learn_gymnasium(
     ``timesteps``; ``max_evaluation_episodes`` runs more Monte Carlo episodes until the standard
     error of ``w . mu`` is at most ``mu_target`` (on the ``(1 - gamma)``-scaled axis like
     ``eps``; default ``eps / 2``). ``mu_E``'s standard error (from the per-demonstration sums)
-    and the inner loop's go into each record's ``margin_standard_error``.
+    and the inner loop's go into each record's ``margin_standard_error``; with
+    ``stop_within_noise`` (a z-score) the run also stops once the margin is within that many
+    standard errors of ``eps``.
 
     With ``out`` the result and the inner loop's checkpoint (``out/inner``: the model's arrays
     and counters, the call count; no pickle) are saved after every iteration as one commit;
@@ -310,6 +313,7 @@ def learn_gymnasium(
         directory=RunDirectory(out, holding=RUN_KIND, save=save, restore=restore),
         resume=resume,
         expert_standard_error=expert.standard_error if len(demonstrations) > 1 else None,
+        stop_within_noise=stop_within_noise,
     )
     summary = GymLearnSummary(
         environment=env_id,

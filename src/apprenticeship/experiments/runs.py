@@ -117,6 +117,7 @@ def learn_with_checkpoints(
     directory: RunDirectory,
     resume: bool,
     expert_standard_error: npt.ArrayLike | None = None,
+    stop_within_noise: float | None = None,
 ) -> ApprenticeshipResult:
     """Projection or max-margin from ``mu_expert``, checkpointed into ``directory`` after every
     iteration and, with ``resume=True``, continuing the run saved there.
@@ -134,6 +135,8 @@ def learn_with_checkpoints(
         resume: continue the run saved in ``directory``.
         expert_standard_error: the standard error of each feature of ``mu_expert`` where it is
             an estimate (the records then carry the margin's standard error).
+        stop_within_noise: ``z``: also stop once the margin is within ``z`` standard errors
+            of ``eps`` (:func:`~apprenticeship.apprenticeship_learning`).
     """
     previous = directory.resume() if resume else None
     return apprenticeship_learning(
@@ -147,4 +150,5 @@ def learn_with_checkpoints(
         resume=previous,
         checkpoint=directory.checkpoint,
         expert_standard_error=expert_standard_error,
+        stop_within_noise=stop_within_noise,
     )
