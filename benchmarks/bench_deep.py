@@ -138,7 +138,7 @@ from 20). What each lever showed:
   from 20 episodes 0.97, 0.93, 0.98 and 0.98, 0.99, 0.99 (after 10 responses on ``highway``:
   0.97, 0.97, 0.97). ``||mu_E - mu_true||`` falls from 0.48-0.81 to 0.20-0.34 on ``highway``.
   So ``projection warm`` also runs with 20 episodes on both highway tasks
-  (:attr:`Task.more_demonstrations`), with 10 responses on ``highway``; BC keeps its 1, 5 and
+  (:attr:`Task.warm_budgets`), with 10 responses on ``highway``; BC keeps its 1, 5 and
   20.
 * What 20 episodes gave with the DQN learner (load 3-4, three runs beside each): ``highway``
   with 6,000 x 10 steps: 0.95, 0.94, 0.96 on seeds 0-2 (1,427, 1,061, 1,035 s; best single
@@ -241,10 +241,11 @@ class Task:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     #: Options of :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop` for this task.
     inner_options: dict[str, Any] = field(default_factory=dict)
-    #: More demonstration counts ``projection warm`` also runs with (beside
-    #: ``--demonstrations``), each with its budget: the highway tasks' 20 episodes, where
-    #: ``mu_E`` from 5 caps even exact best responses (``benchmarks/demonstration_ceilings.py``).
-    more_demonstrations: dict[int, Budget] = field(default_factory=dict)
+    #: ``projection warm``'s budget per number of demonstrations where it is not the task's
+    #: :attr:`budget`; counts not among ``--demonstrations`` run too: the highway tasks' 20
+    #: episodes, where ``mu_E`` from 5 caps even exact best responses
+    #: (``benchmarks/demonstration_ceilings.py``), and 10 responses where 5 were too few.
+    warm_budgets: dict[int, Budget] = field(default_factory=dict)
 
     def make(self) -> Any:
         import gymnasium as gym
@@ -374,7 +375,7 @@ def make_tasks() -> dict[str, Task]:
         expert=expert_policy(STYLES["nice"]),
         gamma=0.95,
         horizon=200,
-        more_demonstrations={20: Budget(6_000, 10)},
+        warm_budgets={20: Budget(6_000, 10)},
         **settings("highway"),
     )
     tasks = [
@@ -423,7 +424,7 @@ def make_tasks() -> dict[str, Task]:
             gamma=0.99,
             horizon=1200,
             budget=BUDGETS["highway-long"],
-            more_demonstrations={20: BUDGETS["highway-long"]},
+            warm_budgets={5: Budget(6_000, 10), 20: Budget(6_000, 10)},
         ),
     ]
     return {task.name: task for task in tasks}
@@ -1045,7 +1046,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "--demonstrations",
         nargs="+",
         type=int,
-        help="episodes for the learners other than BC (5, and each task's more_demonstrations "
+        help="episodes for the learners other than BC (5, and each task's warm_budgets counts "
         "for projection warm); given, exactly these counts",
     )
     parser.add_argument("--bc-demonstrations", nargs="+", type=int, default=[1, 5, 20])
@@ -1082,7 +1083,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                 )
             for method in [m for m in args.methods if applies(m, task)]:
                 counts = args.bc_demonstrations if method == "BC" else args.demonstrations or [5]
-                more = task.more_demonstrations if method == "projection warm" else {}
+                more = task.warm_budgets if method == "projection warm" else {}
                 if args.timesteps or args.iterations:
                     more = {}  # an explicit budget is every cell's budget
                 if args.demonstrations is None and method != "BC":

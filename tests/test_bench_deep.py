@@ -36,11 +36,12 @@ def test_every_task_of_the_table_is_built_with_its_budget() -> None:
         assert task.budget.quick().total < task.budget.total
     assert TASKS["pendulum"].learner == "sac"
     # projection also learns from 20 highway episodes, where 5 cap even exact responses
-    assert TASKS["highway"].more_demonstrations == {20: bench.Budget(6_000, 10)}
-    assert TASKS["highway-long"].more_demonstrations == {20: bench.BUDGETS["highway-long"]}
-    assert TASKS["cartpole"].more_demonstrations == {}
+    assert TASKS["highway"].warm_budgets == {20: bench.Budget(6_000, 10)}
+    ten = bench.Budget(6_000, 10)
+    assert TASKS["highway-long"].warm_budgets == {5: ten, 20: ten}
+    assert TASKS["cartpole"].warm_budgets == {}
     for task in TASKS.values():
-        assert all(budget.total <= 100_000 for budget in task.more_demonstrations.values())
+        assert all(budget.total <= 100_000 for budget in task.warm_budgets.values())
 
 
 @pytest.mark.parametrize("name", [n for n in bench.TASK_NAMES if n != "highway-long"])
