@@ -96,13 +96,14 @@ from 20). What each lever showed:
 * DQN with the relabelled buffer (every transition of the run reused for every ``w``, as for
   Pendulum's SAC): each response within 0.0-0.4 of the exact optimum on its ``w`` (``w . mu``
   11.12 / 11.12, 3.34 / 3.74, 2.86 / 3.09, 3.87 / 3.91), the mixture at 0.63, 0.69, 0.74,
-  0.98 after 1-4 responses of 6,000 steps. DQN has no actor to pretrain, so the highway's
-  ``pi_0`` is random and the pretraining method does not apply (:func:`applies`).
+  0.98 after 1-4 responses of 6,000 steps. Here ``pi_0`` is random (DQN's pretraining, a
+  later lever, is measured below).
 * The result, 6,000 x 5 DQN steps (457-589 s per seed on one of two shared cores, load 3-3.5):
   mixture 0.98, 0.96, 0.89 on seeds 0-2 (best single policy 0.99, 0.99, 0.96; BC from the same
   5 episodes 0.73, 0.70, 0.72). Seed 2 is where ``mu_E`` from 5 episodes bounds projection:
   exact responses give 0.85 after 5 iterations and 0.92 after 30 there.
-* ``highway-long``, the same learner and budget (573-1,003 s per seed): mixture 0.92, 0.80,
+* ``highway-long``, the same learner and budget (573-1,003 s per seed; these runs are now in
+  ``results/deep/budget-6000x5/``, the table's are 10 iterations long): mixture 0.92, 0.80,
   0.97 on seeds 0-2 (best 0.92, 0.93, 0.99), below BC from the same 5 episodes, which are
   1,200 steps long here (0.98, 0.99, 0.98; from 1 episode 0.71). Diagnosed on seed 0 (the
   same run, 4 iterations): every response within 0-10% of the exact optimum on its ``w`` (``w . mu``
@@ -147,8 +148,31 @@ from 20). What each lever showed:
   the 5-iteration run exactly, and the later 5 responses moved it by at most 0.01: their
   returns (0.37-0.93) fall below the best earlier one (0.98-1.00). ``highway-long`` with
   6,000 x 5: 0.88, 0.94, 0.86 (611-964 s; 5 episodes: 0.92, 0.80, 0.97), where the exact
-  responses' ceiling is 0.98-0.99: its DQN responses (best single ones 0.94-0.98) are the
-  limit there, not ``mu_E``.
+  responses' ceiling is 0.98-0.99 (best single DQN responses 0.94-0.98): 5 iterations turned
+  out to be the limit there (next item), not ``mu_E``.
+* ``highway-long`` with 10 responses (6,000 x 10, :attr:`Task.warm_budgets`; the 5-response
+  runs are kept in ``results/deep/budget-6000x5/``): from 5 episodes 0.97, 0.97, 0.97 on seeds
+  0-2 (1,124-1,373 s per seed, load 3), against 0.92, 0.80, 0.97 after 5. The first 5
+  iterations repeat the 5-response runs exactly; on seed 1 the 8th response (0.99 of the
+  expert's return) took the margin from 4.34 to 1.86 and the mixture from 0.80 to 0.96. So
+  the 5 iterations, not the DQN responses, were the limit: the exact responses' ceiling after
+  10 is 0.95-0.98 (``ceilings_vector.json``). From 20 episodes: 0.97, 0.95, 0.97 (1,098-1,123 s;
+  after 5: 0.88, 0.94, 0.86).
+* DQN pretrained on the demonstrations (``projection warm + BC pretraining``; the Q-network
+  fitted by DQfD's large-margin loss, :func:`~apprenticeship.network_policies.
+  action_margin_loss`, 30 epochs, 6,000 x 5 steps): on ``highway-long`` the cloned ``pi_0``
+  is at 0.98 of the expert on all 3 seeds and the mixture ends at 0.97, 0.96, 0.96 (BC from
+  the same 5 episodes 0.98, 0.99, 0.98; 570-733 s per seed). After ``pi_0`` the ``w``'s point
+  along the residual ``mu_E - mu_0``, whose length (1.29-1.91) is 2.3-5.3 of its Monte Carlo
+  standard errors; the responses to them score -0.71 to 0.39 of the expert and the hull
+  keeps most of its weight on ``pi_0``. On ``highway``, where the cloned ``pi_0`` is at 0.70-0.73,
+  the mixture ends at 0.68, 0.70, 0.82 (plain warm: 0.98, 0.96, 0.89): the responses to the
+  residual ``w``'s (-0.74 to 0.88) leave the margin at 0.83-0.96, above cold's final 0.47
+  and 0.58 on seeds 0-1 and below cold's 1.19 on seed 2 only at the last iteration. So
+  pretraining DQN is a lever where cloning is already near the expert, not a default.
+* The noise stop (:func:`~apprenticeship.apprenticeship_learning`'s ``stop_within_noise``),
+  replayed from the stored runs (:func:`noise_stop`: the runs are deterministic per call, so
+  a run with the stop repeats their first iterations): see the table's last section.
 
 The ceilings above come from ``apprenticeship_learning(mu_E, TabularInnerLoop(highway_mdp(
 gamma=...)), algorithm="projection", eps=0.0, max_iterations=30)`` with each policy's
@@ -160,9 +184,10 @@ of each response from ``--evaluation-episodes`` Monte Carlo episodes):
 * ``projection warm`` / ``projection cold``: the inner loop continues one model across
   iterations, or trains a fresh one for each ``w``. Reported for the mixture (the guarantee's
   policy: ``sum_i lambda_i J(pi_i)`` with the hull weights of ``mu_E``) and the best policy.
-* ``projection warm + BC pretraining``: the same warm loop whose actor is first fitted to the
-  demonstrations (``StableBaselinesInnerLoop(pretrain=demos)``, ``--bc-epochs`` epochs), so
-  ``pi_0`` is the cloned policy and every ``w`` continues from it. No environment steps are
+* ``projection warm + BC pretraining``: the same warm loop whose policy is first fitted to
+  the demonstrations (``StableBaselinesInnerLoop(pretrain=demos)``, ``--bc-epochs`` epochs:
+  PPO's and SAC's actor by maximum likelihood, DQN's Q-network by DQfD's large-margin loss),
+  so ``pi_0`` is the cloned policy and every ``w`` continues from it. No environment steps are
   spent on the fit.
 * ``projection warm, adaptive mu`` / ``adaptive steps`` / ``all levers`` (only with
   ``--methods``): H5's other inner-loop levers (:data:`LEVER_OPTIONS`).
@@ -822,8 +847,8 @@ def noise_stop_lines(store: dict[str, dict[str, Any]]) -> list[str]:
     """Per task, projection method and demonstrations (the task's own budget): where the
     noise stop would have ended each seed's run, its steps and mixture against the full run's."""
     lines = [
-        "| task | method | demos | seeds stopped | iteration | env steps, stopped / full "
-        "| mixture / expert, stopped | full run |",
+        "| task | method | demos | seeds stopped | iteration | their env steps, stopped / full "
+        "| their mixture / expert, stopped | full run |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for name in TASK_NAMES:
