@@ -197,8 +197,6 @@ class StableBaselinesInnerLoop:
             relabel=relabel_replay_buffer,
             demonstrations=replay_demonstrations,
         )
-        self.relabel_replay_buffer = bool(relabel_replay_buffer)
-        self.replay_demonstrations = replay_demonstrations
         if pretrain is not None and pretrain.actions.shape[0] == 0:
             raise ValueError("pretrain needs demonstrations with at least one action")
         self.pretrain = pretrain
@@ -281,9 +279,19 @@ class StableBaselinesInnerLoop:
             self._gamma,
             self.training_envs.observation_space.shape,
             self.training_envs.action_space,
-            relabel=self.relabel_replay_buffer,
+            relabel=bool(relabel_replay_buffer),
             demonstrations=replay_demonstrations,
         )
+
+    @property
+    def relabel_replay_buffer(self) -> bool:
+        """Whether a warm start keeps the replay buffer, relabelled (the constructor's option)."""
+        return self.replay_buffer_reuse.relabel
+
+    @property
+    def replay_demonstrations(self) -> Demonstrations | None:
+        """The demonstrations stored in every new or emptied replay buffer (or ``None``)."""
+        return self.replay_buffer_reuse.demonstrations
 
     @property
     def n_features(self) -> int:
