@@ -836,9 +836,11 @@ def noise_stop(run: dict[str, Any], z: float = NOISE_STOP_Z) -> int | None:
     0) would have stopped this run: the first whose margin ``t <= z se(t)`` (the stored Monte
     Carlo standard error); ``None`` if none. The responses are a deterministic function of the
     call index, so a run with the stop repeats this run's first iterations exactly."""
+    from apprenticeship.algorithms.driver import margin_within_noise
+
     errors = run.get("margin_standard_errors") or []
     for index, (margin, error) in enumerate(zip(run["margins"], errors, strict=False)):
-        if error and margin - z * error <= 0.0:
+        if margin_within_noise(margin, error, 0.0, z):
             return index
     return None
 

@@ -203,10 +203,13 @@ def run_outer_loop(
 
     def stop_reason() -> str | None:
         reason = rule.stop_reason()
-        error = history[-1].margin_standard_error
-        if reason is not None or stop_within_noise is None or not error:
+        if reason is not None or stop_within_noise is None:
             return reason
-        return WITHIN_NOISE if history[-1].margin - stop_within_noise * error <= rule.eps else None
+        last = history[-1]
+        within = margin_within_noise(
+            last.margin, last.margin_standard_error, rule.eps, stop_within_noise
+        )
+        return WITHIN_NOISE if within else None
 
     reason = stop_reason()
     for iteration in range(len(history), rule.last_iteration + 1):
@@ -264,6 +267,19 @@ def _record(
         wall_seconds=time.perf_counter() - run_start,
         feature_standard_error=response.standard_error,
     )
+
+
+def margin_within_noise(margin: float, standard_error: float | None, eps: float, z: float) -> bool:
+    """Whether ``t - z se(t) <= eps``: the margin's confidence interval reaches ``eps`` (the
+    rule of ``stop_within_noise``). A margin without a standard error (exact, or 0) never is.
+
+    Example:
+        >>> margin_within_noise(1.0, 0.6, 0.0, 1.96), margin_within_noise(2.0, 0.6, 0.0, 1.96)
+        (True, False)
+    """
+    if not standard_error:
+        return False
+    return margin - z * standard_error <= eps
 
 
 def margin_standard_error(
