@@ -16,26 +16,44 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from apprenticeship.algorithms._result_checks import (
+    ARRAY_KEYS,
+    OPTIONAL_ARRAYS,
+    RESULT_FORMAT,
+    RESULT_VERSION,
+    ResultFormatError,
+    check_meta,
+    distribution,
+    fail,
+    finite_number,
+    float_array,
+    stored_policies,
+)
 from apprenticeship.policies import MixturePolicy, TabularPolicy
 from apprenticeship.storage import (
     MANIFEST_NAME,
     CommittedDirectory,
     DirectoryWriter,
-    StoredFileError,
     read_json,
     read_npz,
 )
 
-RESULT_FORMAT = "apprenticeship.result"
-RESULT_VERSION = 1
+__all__ = [
+    "MAX_RESULT_BYTES",
+    "RESULT_FILES",
+    "ApprenticeshipResult",
+    "IterationRecord",
+    "ResultFormatError",
+    "load_committed_result",
+    "load_result",
+    "result_from_storable",
+    "stage_result",
+]
+
 #: The files of a saved result.
 RESULT_FILES = ("result.json", "arrays.npz")
 #: The most bytes a result's ``arrays.npz`` may declare unless the caller allows more.
 MAX_RESULT_BYTES = 2**30
-
-
-class ResultFormatError(StoredFileError):
-    """A saved result is missing, damaged, too large or inconsistent (a ``ValueError``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -366,125 +384,6 @@ def load_committed_result(
     return result_from_storable(meta, arrays, str(committed.folder))
 
 
-#: The outer loops a saved result may come from, and the stop reasons they give.
-ALGORITHMS = ("projection", "max_margin", "mwal")
-STOP_REASONS = (
-    "margin <= eps",
-    "max_iterations",
-    "stalled",
-    "within noise",
-    "completed",
-    "in progress",
-)
-_META_LISTS = ("margins", "betas", "repeated", "statistics", "wall_seconds")
-_ARRAY_KEYS = {"mu_expert", "feature_expectations", "weights", "mixture_weights"}
-_OPTIONAL_ARRAYS = {
-    "projection_weights",
-    "mu_bar",
-    "policy_probabilities",
-    "feature_standard_errors",
-}
-
-
-def _fail(label: str, message: str) -> ResultFormatError:
-    return ResultFormatError(f"{label} is not a consistent saved result: {message}")
-
-
-def _number(value: Any, name: str, label: str, *, optional: bool = False) -> float | None:
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise _fail(label, f"{name} must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _float_array(
-    arrays: Mapping[str, np.ndarray], key: str, shape: tuple[int, ...], label: str
-) -> np.ndarray:
-    array = arrays[key]
-    if array.dtype.kind != "f" or array.shape != shape:
-        raise _fail(label, f"{key} must be a float array of shape {shape}, got "
-                           f"{array.dtype} {array.shape}")  # fmt: skip
-    if not np.isfinite(array).all():
-        raise _fail(label, f"{key} holds NaN or infinite values")
-    return array.astype(np.float64)
-
-
-def _distribution(array: np.ndarray, key: str, label: str) -> None:
-    if (array < -1e-9).any() or abs(float(array.sum()) - 1.0) > 1e-6:
-        raise _fail(label, f"{key} must be non-negative and sum to 1")
-
-
-def _check_meta(meta: Any, label: str, n_records: int) -> None:
-    """The scalars and per-iteration lists of ``result.json``."""
-    if not isinstance(meta, dict):
-        raise _fail(label, "result.json must hold a JSON object")
-    if meta.get("format") != RESULT_FORMAT or meta.get("version") != RESULT_VERSION:
-        raise _fail(label, f"result.json is not an {RESULT_FORMAT} of version {RESULT_VERSION}")
-    if meta.get("algorithm") not in ALGORITHMS:
-        raise _fail(label, f"unknown algorithm {meta.get('algorithm')!r}; known: {ALGORITHMS}")
-    if meta.get("stop_reason") not in STOP_REASONS:
-        raise _fail(label, f"unknown stop_reason {meta.get('stop_reason')!r}")
-    if not isinstance(meta.get("converged"), bool):
-        raise _fail(label, "converged must be true or false")
-    if _number(meta.get("eps"), "eps", label) < 0:  # type: ignore[operator]
-        raise _fail(label, "eps must be >= 0")
-    gamma = _number(meta.get("gamma"), "gamma", label, optional=True)
-    if gamma is not None and not 0.0 <= gamma < 1.0:
-        raise _fail(label, f"gamma must lie in [0, 1), got {gamma}")
-    for key in _META_LISTS:
-        if not isinstance(meta.get(key), list) or len(meta[key]) != n_records:
-            raise _fail(label, f"{key} must be a list of {n_records} entries, one per iteration")
-    for index in range(n_records):
-        _number(meta["margins"][index], f"margins[{index}]", label)
-        _number(meta["betas"][index], f"betas[{index}]", label, optional=True)
-        if _number(meta["wall_seconds"][index], "wall_seconds", label) < 0:  # type: ignore[operator]
-            raise _fail(label, "wall_seconds must be >= 0")
-        if not isinstance(meta["repeated"][index], bool):
-            raise _fail(label, f"repeated[{index}] must be true or false")
-        statistics = meta["statistics"][index]
-        if not isinstance(statistics, dict) or not all(
-            isinstance(value, (int, float)) and not isinstance(value, bool)
-            for value in statistics.values()
-        ):
-            raise _fail(label, f"statistics[{index}] must map names to numbers")
-    # Optional (results saved before standard errors were recorded have none).
-    errors = meta.get("margin_standard_errors")
-    if errors is not None:
-        if not isinstance(errors, list) or len(errors) != n_records:
-            raise _fail(label, f"margin_standard_errors must be a list of {n_records} entries")
-        for index, value in enumerate(errors):
-            number = _number(value, f"margin_standard_errors[{index}]", label, optional=True)
-            if number is not None and number < 0:
-                raise _fail(label, "margin_standard_errors must be >= 0")
-    if meta.get("policy_kind") not in ("tabular", "label"):
-        raise _fail(label, "policy_kind must be 'tabular' or 'label'")
-
-
-def _policies(
-    meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray], label: str, n_records: int
-) -> tuple[Any, ...]:
-    """Exactly one policy per iteration: tabular probabilities or stored labels."""
-    if meta["policy_kind"] == "label":
-        labels = meta.get("policy_labels")
-        if "policy_probabilities" in arrays or not isinstance(labels, list):
-            raise _fail(label, "a result of policy labels holds a policy_labels list only")
-        if len(labels) != n_records or not all(
-            isinstance(item, (int, float, str)) and not isinstance(item, bool) for item in labels
-        ):
-            raise _fail(label, f"policy_labels must hold {n_records} numbers or strings")
-        return tuple(labels)
-    probabilities = arrays.get("policy_probabilities")
-    if probabilities is None or probabilities.ndim != 3 or probabilities.shape[0] != n_records:
-        raise _fail(label, f"policy_probabilities must hold {n_records} tabular policies")
-    if probabilities.dtype.kind != "f":
-        raise _fail(label, "policy_probabilities must be a float array")
-    try:
-        return tuple(TabularPolicy(p) for p in probabilities)
-    except (ValueError, TypeError) as error:
-        raise _fail(label, f"a stored policy is invalid: {error}") from error
-
-
 def result_from_storable(
     meta: Any, arrays: Mapping[str, np.ndarray], label: str = "the result"
 ) -> ApprenticeshipResult:
@@ -494,33 +393,33 @@ def result_from_storable(
         ResultFormatError: naming the first field that is missing, of the wrong type or shape,
             not finite, or inconsistent with the others.
     """
-    missing, unknown = _ARRAY_KEYS - arrays.keys(), arrays.keys() - _ARRAY_KEYS - _OPTIONAL_ARRAYS
+    missing, unknown = ARRAY_KEYS - arrays.keys(), arrays.keys() - ARRAY_KEYS - OPTIONAL_ARRAYS
     if missing or unknown:
-        raise _fail(label, f"arrays.npz: missing {sorted(missing)}, unexpected {sorted(unknown)}")
+        raise fail(label, f"arrays.npz: missing {sorted(missing)}, unexpected {sorted(unknown)}")
     mus_raw, mu_raw = arrays["feature_expectations"], arrays["mu_expert"]
     if mu_raw.ndim != 1 or mu_raw.shape[0] < 1 or mus_raw.ndim != 2 or mus_raw.shape[0] < 1:
-        raise _fail(label, "mu_expert must be a vector and feature_expectations a matrix")
+        raise fail(label, "mu_expert must be a vector and feature_expectations a matrix")
     n_records, k = mus_raw.shape[0], mu_raw.shape[0]
-    _check_meta(meta, label, n_records)
-    mu_expert = _float_array(arrays, "mu_expert", (k,), label)
-    mus = _float_array(arrays, "feature_expectations", (n_records, k), label)
-    weights = _float_array(arrays, "weights", (n_records - 1, k), label)
-    mixture = _float_array(arrays, "mixture_weights", (n_records,), label)
-    _distribution(mixture, "mixture_weights", label)
+    check_meta(meta, label, n_records)
+    mu_expert = float_array(arrays, "mu_expert", (k,), label)
+    mus = float_array(arrays, "feature_expectations", (n_records, k), label)
+    weights = float_array(arrays, "weights", (n_records - 1, k), label)
+    mixture = float_array(arrays, "mixture_weights", (n_records,), label)
+    distribution(mixture, "mixture_weights", label)
     if ("projection_weights" in arrays) != ("mu_bar" in arrays):
-        raise _fail(label, "projection_weights and mu_bar come together")
+        raise fail(label, "projection_weights and mu_bar come together")
     projection = mu_bars = None
     if "projection_weights" in arrays:
-        projection = _float_array(arrays, "projection_weights", (n_records,), label)
-        _distribution(projection, "projection_weights", label)
-        mu_bars = _float_array(arrays, "mu_bar", (n_records, k), label)
+        projection = float_array(arrays, "projection_weights", (n_records,), label)
+        distribution(projection, "projection_weights", label)
+        mu_bars = float_array(arrays, "mu_bar", (n_records, k), label)
     feature_errors = None
     if "feature_standard_errors" in arrays:
-        feature_errors = _float_array(arrays, "feature_standard_errors", (n_records, k), label)
+        feature_errors = float_array(arrays, "feature_standard_errors", (n_records, k), label)
         if (feature_errors < 0).any():
-            raise _fail(label, "feature_standard_errors must be >= 0")
+            raise fail(label, "feature_standard_errors must be >= 0")
     margin_errors = meta.get("margin_standard_errors") or [None] * n_records
-    policies = _policies(meta, arrays, label, n_records)
+    policies = stored_policies(meta, arrays, label, n_records)
     history = tuple(
         IterationRecord(
             iteration=index,
@@ -551,7 +450,7 @@ def result_from_storable(
         stop_reason=meta["stop_reason"],
         gamma=None if meta["gamma"] is None else float(meta["gamma"]),
     )
-    stored = _number(meta.get("guarantee"), "guarantee", label)
+    stored = finite_number(meta.get("guarantee"), "guarantee", label)
     if not np.isclose(result.guarantee, stored, rtol=1e-6, atol=1e-12):  # type: ignore[arg-type]
-        raise _fail(label, f"its guarantee {stored} is not that of its arrays")
+        raise fail(label, f"its guarantee {stored} is not that of its arrays")
     return result

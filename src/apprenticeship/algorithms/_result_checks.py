@@ -1,0 +1,140 @@
+"""The checks of a saved result's fields (``result.json`` and ``arrays.npz``), for
+:func:`~apprenticeship.algorithms.result.result_from_storable`: each raises
+:class:`ResultFormatError` naming the first field that is missing, of the wrong type or shape,
+not finite, or inconsistent with the others."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from apprenticeship.policies import TabularPolicy
+from apprenticeship.storage import StoredFileError
+
+RESULT_FORMAT = "apprenticeship.result"
+RESULT_VERSION = 1
+
+
+class ResultFormatError(StoredFileError):
+    """A saved result is missing, damaged, too large or inconsistent (a ``ValueError``)."""
+
+
+#: The outer loops a saved result may come from, and the stop reasons they give.
+ALGORITHMS = ("projection", "max_margin", "mwal")
+STOP_REASONS = (
+    "margin <= eps",
+    "max_iterations",
+    "stalled",
+    "within noise",
+    "completed",
+    "in progress",
+)
+META_LISTS = ("margins", "betas", "repeated", "statistics", "wall_seconds")
+ARRAY_KEYS = {"mu_expert", "feature_expectations", "weights", "mixture_weights"}
+OPTIONAL_ARRAYS = {
+    "projection_weights",
+    "mu_bar",
+    "policy_probabilities",
+    "feature_standard_errors",
+}
+
+
+def fail(label: str, message: str) -> ResultFormatError:
+    return ResultFormatError(f"{label} is not a consistent saved result: {message}")
+
+
+def finite_number(value: Any, name: str, label: str, *, optional: bool = False) -> float | None:
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise fail(label, f"{name} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def float_array(
+    arrays: Mapping[str, np.ndarray], key: str, shape: tuple[int, ...], label: str
+) -> np.ndarray:
+    array = arrays[key]
+    if array.dtype.kind != "f" or array.shape != shape:
+        raise fail(label, f"{key} must be a float array of shape {shape}, got "
+                           f"{array.dtype} {array.shape}")  # fmt: skip
+    if not np.isfinite(array).all():
+        raise fail(label, f"{key} holds NaN or infinite values")
+    return array.astype(np.float64)
+
+
+def distribution(array: np.ndarray, key: str, label: str) -> None:
+    if (array < -1e-9).any() or abs(float(array.sum()) - 1.0) > 1e-6:
+        raise fail(label, f"{key} must be non-negative and sum to 1")
+
+
+def check_meta(meta: Any, label: str, n_records: int) -> None:
+    """The scalars and per-iteration lists of ``result.json``."""
+    if not isinstance(meta, dict):
+        raise fail(label, "result.json must hold a JSON object")
+    if meta.get("format") != RESULT_FORMAT or meta.get("version") != RESULT_VERSION:
+        raise fail(label, f"result.json is not an {RESULT_FORMAT} of version {RESULT_VERSION}")
+    if meta.get("algorithm") not in ALGORITHMS:
+        raise fail(label, f"unknown algorithm {meta.get('algorithm')!r}; known: {ALGORITHMS}")
+    if meta.get("stop_reason") not in STOP_REASONS:
+        raise fail(label, f"unknown stop_reason {meta.get('stop_reason')!r}")
+    if not isinstance(meta.get("converged"), bool):
+        raise fail(label, "converged must be true or false")
+    if finite_number(meta.get("eps"), "eps", label) < 0:  # type: ignore[operator]
+        raise fail(label, "eps must be >= 0")
+    gamma = finite_number(meta.get("gamma"), "gamma", label, optional=True)
+    if gamma is not None and not 0.0 <= gamma < 1.0:
+        raise fail(label, f"gamma must lie in [0, 1), got {gamma}")
+    for key in META_LISTS:
+        if not isinstance(meta.get(key), list) or len(meta[key]) != n_records:
+            raise fail(label, f"{key} must be a list of {n_records} entries, one per iteration")
+    for index in range(n_records):
+        finite_number(meta["margins"][index], f"margins[{index}]", label)
+        finite_number(meta["betas"][index], f"betas[{index}]", label, optional=True)
+        if finite_number(meta["wall_seconds"][index], "wall_seconds", label) < 0:  # type: ignore[operator]
+            raise fail(label, "wall_seconds must be >= 0")
+        if not isinstance(meta["repeated"][index], bool):
+            raise fail(label, f"repeated[{index}] must be true or false")
+        statistics = meta["statistics"][index]
+        if not isinstance(statistics, dict) or not all(
+            isinstance(value, (int, float)) and not isinstance(value, bool)
+            for value in statistics.values()
+        ):
+            raise fail(label, f"statistics[{index}] must map names to numbers")
+    # Optional (results saved before standard errors were recorded have none).
+    errors = meta.get("margin_standard_errors")
+    if errors is not None:
+        if not isinstance(errors, list) or len(errors) != n_records:
+            raise fail(label, f"margin_standard_errors must be a list of {n_records} entries")
+        for index, value in enumerate(errors):
+            number = finite_number(value, f"margin_standard_errors[{index}]", label, optional=True)
+            if number is not None and number < 0:
+                raise fail(label, "margin_standard_errors must be >= 0")
+    if meta.get("policy_kind") not in ("tabular", "label"):
+        raise fail(label, "policy_kind must be 'tabular' or 'label'")
+
+
+def stored_policies(
+    meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray], label: str, n_records: int
+) -> tuple[Any, ...]:
+    """Exactly one policy per iteration: tabular probabilities or stored labels."""
+    if meta["policy_kind"] == "label":
+        labels = meta.get("policy_labels")
+        if "policy_probabilities" in arrays or not isinstance(labels, list):
+            raise fail(label, "a result of policy labels holds a policy_labels list only")
+        if len(labels) != n_records or not all(
+            isinstance(item, (int, float, str)) and not isinstance(item, bool) for item in labels
+        ):
+            raise fail(label, f"policy_labels must hold {n_records} numbers or strings")
+        return tuple(labels)
+    probabilities = arrays.get("policy_probabilities")
+    if probabilities is None or probabilities.ndim != 3 or probabilities.shape[0] != n_records:
+        raise fail(label, f"policy_probabilities must hold {n_records} tabular policies")
+    if probabilities.dtype.kind != "f":
+        raise fail(label, "policy_probabilities must be a float array")
+    try:
+        return tuple(TabularPolicy(p) for p in probabilities)
+    except (ValueError, TypeError) as error:
+        raise fail(label, f"a stored policy is invalid: {error}") from error
