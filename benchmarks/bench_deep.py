@@ -170,6 +170,12 @@ from 20). What each lever showed:
   residual ``w``'s (-0.74 to 0.88) leave the margin at 0.83-0.96, above cold's final 0.47
   and 0.58 on seeds 0-1 and below cold's 1.19 on seed 2 only at the last iteration. So
   pretraining DQN is a lever where cloning is already near the expert, not a default.
+* ``highway-long`` cold (a new DQN for every ``w``, 6,000 x 5): 0.78, 0.76, 0.80 (311-518 s),
+  final margins 4.36-4.75. The plain warm start reaches them after 0.80, 0.80, 1.00 of cold's
+  steps; the DQN-pretrained one at ``pi_0`` (margins 1.29-1.91), so with no steps on all 3
+  seeds: there the warm-vs-cold target is met. GAIL at the 10-iteration run's 60,000 steps
+  (``--timesteps 6000 --iterations 10``; ``results/deep/gail-60000/``): 0.71, 0.71, 0.72
+  (445-689 s), as at 30,000 (0.71 +- 0.01): it is at 0.71 after 6,000 steps and stays there.
 * The noise stop (:func:`~apprenticeship.apprenticeship_learning`'s ``stop_within_noise``),
   replayed from the stored runs (:func:`noise_stop`: the runs are deterministic per call, so
   a run with the stop repeats their first iterations): see the table's last section.
