@@ -852,25 +852,32 @@ def noise_stop(run: dict[str, Any], z: float = NOISE_STOP_Z) -> int | None:
 
 
 def noise_stop_lines(store: dict[str, dict[str, Any]]) -> list[str]:
-    """Per task, projection method and demonstrations (the task's own budget): where the
-    noise stop would have ended each seed's run, its steps and mixture against the full run's."""
+    """Per task, projection method, demonstrations and budget (as :func:`summarise` groups
+    them): where the noise stop would have ended each seed's run, its steps and mixture
+    against the full run's."""
     lines = [
-        "| task | method | demos | seeds stopped | iteration | their env steps, stopped / full "
-        "| their mixture / expert, stopped | full run |",
-        "|---|---|---|---|---|---|---|---|",
+        "| task | method | steps x iterations | demos | seeds stopped | iteration "
+        "| their env steps, stopped / full | their mixture / expert, stopped | full run |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name in TASK_NAMES:
         task_store = store.get(name, {})
         references = task_store.get("reference", {})
-        groups: dict[tuple[str, int], list[tuple[int | None, dict[str, Any], float, float]]] = {}
+        Group = tuple[str, int, tuple[int, ...]]
+        groups: dict[Group, list[tuple[int | None, dict[str, Any], float, float]]] = {}
         for key, run in task_store.get("runs", {}).items():
             method, demos, seed = parse_key(key)
             if "mixture_returns" not in run or str(seed) not in references:
                 continue
             reference = references[str(seed)]
             expert, random = reference["expert_return"], reference["random_return"]
-            groups.setdefault((method, demos), []).append((noise_stop(run), run, expert, random))
-        for (method, demos), runs in sorted(groups.items(), key=lambda item: _order(item[0])):
+            budget = tuple(run.get("budget", ()))
+            groups.setdefault((method, demos, budget), []).append(
+                (noise_stop(run), run, expert, random)
+            )
+        for (method, demos, budget), runs in sorted(
+            groups.items(), key=lambda item: _order(item[0])
+        ):
             stopped = [(i, r, e, x) for i, r, e, x in runs if i is not None]
             used = sum(r["environment_steps"][i] for i, r, _, _ in stopped)
             full = sum(r["environment_steps"][-1] for _, r, _, _ in stopped)
@@ -878,7 +885,8 @@ def noise_stop_lines(store: dict[str, dict[str, Any]]) -> list[str]:
             at_end = [normalised_return(r["mixture_returns"][-1], e, x) for _, r, e, x in stopped]
             iterations = ", ".join(str(i) for i, _, _, _ in stopped) or "-"
             lines.append(
-                f"| {name} | {method} | {demos} | {len(stopped)}/{len(runs)} | {iterations} "
+                f"| {name} | {method} | {shown_budget(budget)} | {demos} "
+                f"| {len(stopped)}/{len(runs)} | {iterations} "
                 + (
                     f"| {used:,.0f} / {full:,.0f} | {np.mean(at_stop):.2f} "
                     f"| {np.mean(at_end):.2f} |"

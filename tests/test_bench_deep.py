@@ -190,7 +190,18 @@ def test_the_noise_stop_is_replayed_at_the_first_margin_within_its_interval() ->
         "runs": {bench.run_key("projection warm", 5, 0): noisy},
     }
     lines = bench.noise_stop_lines({"cartpole": store})
-    assert "| cartpole | projection warm | 5 | 1/1 | 2 | 200 / 300 | 0.90 | 0.99 |" in lines
+    stopped = "| cartpole | projection warm | 100 x 3 | 5 | 1/1 | 2 | 200 / 300 | 0.90 | 0.99 |"
+    assert stopped in lines
+    # a store that mixes budgets under one method and count keeps them apart, as summarise does
+    store["runs"][bench.run_key("projection warm", 5, 1)] = {
+        **run([5, 4, 3, 2], steps, [0, 1, 2, 3]),
+        "margin_standard_errors": [0.1, 0.1, 0.1, 0.1],
+        "budget": [100, 4],
+    }
+    store["reference"]["1"] = {"expert_return": 10.0, "random_return": 0.0}
+    lines = bench.noise_stop_lines({"cartpole": store})
+    assert stopped in lines
+    assert "| cartpole | projection warm | 100 x 4 | 5 | 0/1 | - | - | - | - |" in lines
 
 
 def test_store_resumes_by_key(tmp_path: Path) -> None:

@@ -195,7 +195,7 @@ class StableBaselinesInnerLoop:
             learner,
             learner_kwargs,
             relabel=relabel_replay_buffer,
-            demonstrations=replay_demonstrations,
+            replay_demonstrations=replay_demonstrations is not None,
         )
         if pretrain is not None and pretrain.actions.shape[0] == 0:
             raise ValueError("pretrain needs demonstrations with at least one action")

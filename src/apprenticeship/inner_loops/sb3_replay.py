@@ -37,11 +37,12 @@ def check_replay_options(
     learner_kwargs: Mapping[str, Any] | None,
     *,
     relabel: bool,
-    demonstrations: Demonstrations | None,
+    replay_demonstrations: bool,
 ) -> None:
     """Refuse, with the fix, the replay-buffer options a learner cannot honour: both need an
     off-policy learner's buffer (PPO has none) with stored next observations (no
-    ``optimize_memory_usage``).
+    ``optimize_memory_usage``). ``relabel`` and ``replay_demonstrations`` say whether each
+    option is asked for, so a caller can refuse before it records any demonstrations.
 
     Raises:
         ValueError: naming the option and what to change.
@@ -49,7 +50,7 @@ def check_replay_options(
     options = {
         "relabel_replay_buffer": (relabel, "keeps", "drop relabel_replay_buffer"),
         "replay_demonstrations": (
-            demonstrations is not None,
+            replay_demonstrations,
             "fills",
             "pretrain= to fit PPO's actor",
         ),

@@ -293,6 +293,7 @@ def reproduce_driving_styles(
         progress: show the sweep's progress bar on a terminal.
     """
     from apprenticeship.envs.highway_fast import HIGHWAY_FAST_EXPERTS, HighwayFastFeatures
+    from apprenticeship.inner_loops.sb3_replay import check_replay_options
 
     chosen = tuple(HIGHWAY_FAST_EXPERTS) if styles is None else styles
     unknown = [name for name in chosen if name not in HIGHWAY_FAST_EXPERTS]
@@ -300,15 +301,17 @@ def reproduce_driving_styles(
         raise ValueError(f"unknown styles {unknown}: use {', '.join(HIGHWAY_FAST_EXPERTS)}")
     if learner not in LEARNER_SETTINGS:
         raise ValueError(f"learner must be one of {', '.join(LEARNER_SETTINGS)}, got {learner!r}")
-    if replay_demonstrations and learner != "dqn":
-        raise ValueError(
-            "replay_demonstrations fills DQN's replay buffer and PPO has none: use "
-            "learner='dqn' or replay_demonstrations=False"
-        )
     overrides = dict(learner_overrides or {})
     bad = [key for key in overrides if not key.isidentifier()]
     if bad:
         raise ValueError(f"learner_overrides keys must be SB3 keyword names, got {bad}")
+    # the inner loop's own refusals, before any demonstrations are recorded
+    check_replay_options(
+        learner,
+        {**LEARNER_SETTINGS[learner], **overrides},
+        relabel=learner == "dqn",
+        replay_demonstrations=replay_demonstrations,
+    )
     run = ReproductionRun(out, SweepOptions("serial", None, None, progress))
     settings: dict[str, Any] = {
         "iterations": iterations,
