@@ -5,9 +5,10 @@
 
 Runs :func:`~apprenticeship.experiments.reproductions.driving_styles.reproduce_driving_styles`
 (one style at a time, resumable from ``--out/cells.jsonl``: a finished style is kept, a killed
-one restarts), writes ``--out/summary.json`` and ``--out/table.md`` (the Table-1-style
-comparison) and a GIF per learned style in ``--gifs``. Needs the ``highway``, ``deep`` and
-``plots`` extras. Run it niced on a shared machine; the learner uses one torch thread.
+one continues from its last finished iteration, saved in ``--out/checkpoints/``; one line per
+iteration on standard error), writes ``--out/summary.json`` and ``--out/table.md`` (the
+Table-1-style comparison) and a GIF per learned style in ``--gifs``. Needs the ``highway``,
+``deep`` and ``plots`` extras. Run it niced on a shared machine; the learner uses one torch thread.
 
 The defaults (issue 12): 5 demonstrations per style; DQN, warm, its replay buffer relabelled
 for every new ``w``, 4 x 6,000 steps per style (16-24 minutes per style on a shared 2-core
@@ -29,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from pathlib import Path
 
 from apprenticeship.experiments.reproductions.driving_styles import (
@@ -91,6 +93,7 @@ def main() -> None:
         learner_overrides=overrides,
         replay_demonstrations=args.replay_demonstrations,
         progress=False,
+        report=lambda line: print(line, file=sys.stderr, flush=True),
     )
     summary["load_average"] = list(os.getloadavg())
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")

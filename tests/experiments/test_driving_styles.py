@@ -1,5 +1,5 @@
 """The highway-fast-v0 driving-style experiment: its table (closed form), its input check, and
-one tiny run end to end (slow: highway-env and DQN)."""
+tiny runs end to end, one of them killed and continued (slow: highway-env and DQN)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from apprenticeship.envs.highway_fast import STYLE_WEIGHTS, HighwayFastFeatures
 from apprenticeship.experiments.reproductions.driving_styles import (
     format_table,
     reproduce_driving_styles,
+    style_cell,
     style_returns,
 )
 
@@ -119,3 +120,69 @@ def test_a_tiny_run_records_learns_and_draws(tmp_path: Path) -> None:
     # cell is not run again, so nothing is drawn there).
     resumed = reproduce_driving_styles(tmp_path, gif_dir=tmp_path / "elsewhere", **settings)
     assert resumed["styles"] == summary["styles"] and not (tmp_path / "elsewhere").exists()
+
+
+class KilledError(Exception):
+    """Stands for a kill between two iterations."""
+
+
+@pytest.mark.slow
+def test_a_killed_style_continues_from_its_last_finished_iteration(tmp_path: Path) -> None:
+    pytest.importorskip("highway_env")
+    pytest.importorskip("stable_baselines3")
+    parameters: dict[str, Any] = {
+        "style": "nice",
+        "iterations": 2,
+        "timesteps": 64,
+        "episodes": 2,
+        "evaluation_episodes": 1,
+        "return_episodes": 1,
+        "learner": "dqn",  # its replay buffer is relabelled, so the checkpoint holds it
+        "pretrain": False,
+        "bc_epochs": 2,
+        "seed": 3,
+        "learner_overrides": {"learning_starts": 16, "batch_size": 16},
+    }
+    whole_lines: list[str] = []
+    whole = style_cell(parameters, gif_dir=str(tmp_path / "a"), report=whole_lines.append)
+    assert [line.split(",")[0] for line in whole_lines] == [
+        f"nice: iteration {i}" for i in range(3)
+    ]
+    checkpoints = tmp_path / "checkpoints"
+
+    def killed_at_the_second_response(line: str) -> None:
+        if line.startswith("nice: iteration 2"):
+            raise KilledError
+
+    with pytest.raises(KilledError):
+        style_cell(
+            parameters,
+            gif_dir=str(tmp_path / "b"),
+            checkpoint_dir=str(checkpoints),
+            report=killed_at_the_second_response,
+        )
+    [folder] = checkpoints.iterdir()
+    assert folder.name.startswith("nice-") and len(folder.name) == len("nice-") + 16
+    lines: list[str] = []
+    resumed = style_cell(
+        parameters,
+        gif_dir=str(tmp_path / "b"),
+        checkpoint_dir=str(checkpoints),
+        report=lines.append,
+    )
+    # only the second response is learned again, and the run repeats the uninterrupted one
+    assert lines == ["nice: resumed after iteration 1", whole_lines[2]]
+    for key in ("margins", "mixture_weights", "mixture", "evaluated", "training_steps"):
+        assert resumed[key] == whole[key], key
+    # other parameters are another run: it starts afresh beside the first
+    style_cell(
+        {**parameters, "iterations": 1},
+        gif_dir=str(tmp_path / "c"),
+        checkpoint_dir=str(checkpoints),
+        report=lines.append,
+    )
+    assert lines[2].startswith("nice: iteration 0") and len(list(checkpoints.iterdir())) == 2
+    # a damaged checkpoint is refused with the fix, not resumed into garbage
+    (folder / "manifest.json").write_text("{}")
+    with pytest.raises(ValueError, match="delete that directory"):
+        style_cell(parameters, gif_dir=str(tmp_path / "d"), checkpoint_dir=str(checkpoints))

@@ -41,13 +41,18 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from apprenticeship.experiments.report import markdown_row, markdown_separator, total_time_line
 from apprenticeship.experiments.reproductions.common import ReproductionRun, SweepOptions
-from apprenticeship.experiments.sweep import Cell
+from apprenticeship.experiments.sweep import Cell, cell_digest
+
+if TYPE_CHECKING:
+    from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
+    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+    from apprenticeship.storage import CommittedDirectory, DirectoryWriter
 
 #: PPO settings for highway-fast-v0 (issue 12): SB3's defaults (a [64, 64] actor and critic,
 #: the network behavioural cloning fits; rollouts as long as the inner loop's budget allows)
@@ -82,15 +87,37 @@ EPISODE_STEPS = 30
 #: Reset seeds of the common evaluation episodes start here (the demonstrations use
 #: ``seed, seed + 1, ...``; the inner loop's Monte Carlo episodes their own seeds).
 RETURN_SEED = 50_000
+#: The folder of ``out`` where each style's learning is saved after every iteration.
+CHECKPOINTS = "checkpoints"
+#: The file of a style's checkpoint holding its responses' common-evaluation ``mu``.
+MEASURED_FILE = "measured.json"
 
 
-def style_cell(parameters: Mapping[str, Any], *, gif_dir: str) -> dict[str, Any]:
+def style_key(style: str) -> str:
+    """The sweep key of ``style``'s cell."""
+    return f"highway-fast/{style}"
+
+
+def style_cell(
+    parameters: Mapping[str, Any],
+    *,
+    gif_dir: str,
+    checkpoint_dir: str | None = None,
+    report: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
     """Demonstrate one style, learn it with projection over the deep inner loop, measure every
     policy on common evaluation episodes, write the GIFs into ``gif_dir`` (a sweep cell; where
     the GIFs go is not one of its parameters, so a store resumes wherever they are written, and
-    its ``gif`` is the learned GIF's file name, or None without pillow)."""
+    its ``gif`` is the learned GIF's file name, or None without pillow).
+
+    With ``checkpoint_dir`` the learning is saved there after every iteration (the result and
+    the inner loop's model and replay buffer, in ``STYLE-DIGEST/``, the digest of all of the
+    cell's parameters, as in the store), and a cell started again with the same parameters
+    continues from its last finished iteration, repeating the history an uninterrupted run
+    would have had. ``report`` is given one line per iteration (the margin with its interval,
+    the steps so far, the return on ``w``).
+    """
     from apprenticeship._extras import require_extra
-    from apprenticeship.algorithms.learner import apprenticeship_learning
     from apprenticeship.baselines.cloning import behavioral_cloning_network
     from apprenticeship.demonstrations import Demonstrations
     from apprenticeship.envs.highway_fast import (
@@ -139,13 +166,19 @@ def style_cell(parameters: Mapping[str, Any], *, gif_dir: str) -> dict[str, Any]
             demonstrations if parameters.get("replay_demonstrations", False) else None
         ),
     )
-    result = apprenticeship_learning(
+    folder = None
+    if checkpoint_dir is not None:
+        digest = cell_digest(Cell(style_key(name), dict(parameters)))[:16]
+        folder = Path(checkpoint_dir) / f"{name}-{digest}"
+    gifs = Path(gif_dir)
+    result, responses, gif = learn_style(
+        name,
         mu_expert,
         inner,
-        algorithm="projection",
-        eps=0.0,
-        max_iterations=parameters["iterations"],
-        seed=seed,
+        parameters,
+        folder=folder,
+        gif=gifs / f"{name}_learned.gif",
+        report=report,
     )
     learning_seconds = time.perf_counter() - start
     mus = result.feature_expectations
@@ -170,10 +203,7 @@ def style_cell(parameters: Mapping[str, Any], *, gif_dir: str) -> dict[str, Any]
     measured = {
         key: style_mu(policy, episodes, seed).tolist() for key, policy in references.items()
     }
-    responses = [style_mu(policy, episodes, seed).tolist() for policy in result.policies]
     evaluation_seconds = time.perf_counter() - start - learning_seconds  # with the cloning
-    gifs = Path(gif_dir)
-    gif = write_drive_gif(gifs / f"{name}_learned.gif", result.policies[nearest], seed)
     write_drive_gif(gifs / f"{name}_expert.gif", references["expert"], seed)
     return {
         "expert": mu_expert.tolist(),
@@ -195,10 +225,103 @@ def style_cell(parameters: Mapping[str, Any], *, gif_dir: str) -> dict[str, Any]
         "evaluation_seconds": evaluation_seconds,
         "demonstration_steps": int(sum(len(trajectory.actions) for trajectory in demonstrations)),
         "demonstration_crashes": int(sum(t.terminated for t in demonstrations)),
-        "gif": None if gif is None else Path(gif).name,
+        "gif": gif,
         "learning_seconds": learning_seconds,
         "seconds": time.perf_counter() - start,
     }
+
+
+def learn_style(
+    name: str,
+    mu_expert: np.ndarray,
+    inner: StableBaselinesInnerLoop,
+    parameters: Mapping[str, Any],
+    *,
+    folder: Path | None,
+    gif: Path,
+    report: Callable[[str], None] | None,
+) -> tuple[ApprenticeshipResult, list[list[float]], str | None]:
+    """Projection for style ``name`` (``eps = 0``, ``parameters["iterations"]`` responses) over
+    ``inner``; return the result, every response's ``mu`` on the common evaluation episodes
+    (:func:`style_mu`) and the file name of the nearest response's GIF (None without pillow).
+
+    Each response is measured, and the GIF redrawn when the nearest response changes, as the
+    iteration is saved into ``folder`` (with the result and ``inner``'s checkpoint, as one
+    commit), so a run continued from ``folder`` needs none of the earlier policies.
+    """
+    from apprenticeship.algorithms.result import stage_result
+    from apprenticeship.experiments.progress import iteration_status
+    from apprenticeship.experiments.runs import RunDirectory, learn_with_checkpoints
+    from apprenticeship.storage import MANIFEST_NAME
+
+    seed, episodes = int(parameters["seed"]), int(parameters["return_episodes"])
+    responses: list[list[float]] = []
+    drawn: int | None = None  # the response in the GIF
+    gif_name: str | None = None
+    steps_so_far = [0.0]  # iteration_status keeps the running total here
+
+    def measure(partial: ApprenticeshipResult) -> None:
+        nonlocal drawn, gif_name
+        for policy in partial.policies[len(responses) :]:
+            responses.append(style_mu(policy, episodes, seed).tolist())
+        distances = np.linalg.norm(partial.feature_expectations - mu_expert, axis=1)
+        nearest = int(np.argmin(distances))
+        if nearest != drawn and not isinstance(partial.policies[nearest], (int, float, str)):
+            written = write_drive_gif(gif, partial.policies[nearest], seed)
+            drawn, gif_name = nearest, None if written is None else Path(written).name
+
+    def save(writer: DirectoryWriter, partial: ApprenticeshipResult) -> None:
+        measure(partial)
+        inner.stage_checkpoint(writer, "inner/")
+        stage_result(writer, partial)
+        writer.add_json(MEASURED_FILE, {"responses": responses, "drawn": drawn, "gif": gif_name})
+
+    def restore(committed: CommittedDirectory, previous: ApprenticeshipResult) -> None:
+        nonlocal drawn, gif_name
+        inner.restore_checkpoint(committed, "inner/", calls=previous.iterations)
+        stored = committed.read_json(MEASURED_FILE)
+        measured = stored.get("responses") if isinstance(stored, dict) else None
+        if not (
+            isinstance(measured, list)
+            and len(measured) == len(previous.policies)
+            and np.isfinite(np.asarray(measured, dtype=float)).all()
+        ):
+            raise ValueError(
+                f"{MEASURED_FILE} must hold {len(previous.policies)} measured responses"
+            )
+        responses[:] = measured
+        drawn, gif_name = stored["drawn"], stored["gif"]
+        steps_so_far[0] = sum(r.statistics.get("environment_steps", 0.0) for r in previous.history)
+        if report is not None:
+            report(f"{name}: resumed after iteration {previous.iterations}")
+
+    def show(record: IterationRecord) -> None:
+        if report is not None:
+            report(f"{name}: {iteration_status(record, steps_so_far)}")
+
+    resume = folder is not None and (folder / MANIFEST_NAME).exists()
+    try:
+        result = learn_with_checkpoints(
+            mu_expert,
+            inner,
+            algorithm="projection",
+            scaled_eps=0.0,
+            gamma=GAMMA,
+            max_iterations=parameters["iterations"],
+            seed=seed,
+            callback=show,
+            directory=RunDirectory(folder, "driving-style run", save=save, restore=restore),
+            resume=resume,
+        )
+    except (ValueError, TypeError, KeyError, OSError) as error:
+        if not resume:
+            raise
+        raise ValueError(
+            f"{folder}: cannot continue the saved run ({error}); delete that directory to "
+            f"learn the {name} style from its start"
+        ) from error
+    measure(result)  # without a folder nothing was saved, so nothing was measured yet
+    return result, responses, gif_name
 
 
 def style_mu(policy: Any, episodes: int, seed: int) -> np.ndarray:
@@ -262,6 +385,7 @@ def reproduce_driving_styles(
     learner_overrides: Mapping[str, Any] | None = None,
     replay_demonstrations: bool = False,
     progress: bool = True,
+    report: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Learn each style (one cell each, one at a time); return the summary (``styles``: per
     style the expert's, the mixture's and the nearest response's ``mu``, the common
@@ -291,6 +415,11 @@ def reproduce_driving_styles(
             replay buffer, relabelled with every ``w`` like the learner's own
             (``StableBaselinesInnerLoop(replay_demonstrations=)``).
         progress: show the sweep's progress bar on a terminal.
+        report: given one line per projection iteration (:func:`style_cell`).
+
+    A style killed part way continues from its last finished iteration: each iteration is
+    saved under ``out/checkpoints/`` (:func:`style_cell`; a finished style's folder may be
+    deleted once ``cells.jsonl`` holds it).
     """
     from apprenticeship.envs.highway_fast import HIGHWAY_FAST_EXPERTS, HighwayFastFeatures
     from apprenticeship.inner_loops.sb3_replay import check_replay_options
@@ -328,8 +457,13 @@ def reproduce_driving_styles(
         settings["learner_overrides"] = overrides
     if replay_demonstrations:  # the same
         settings["replay_demonstrations"] = True
-    cells = [Cell(f"highway-fast/{name}", {"style": name, **settings}) for name in chosen]
-    cell_function = functools.partial(style_cell, gif_dir=str(out if gif_dir is None else gif_dir))
+    cells = [Cell(style_key(name), {"style": name, **settings}) for name in chosen]
+    cell_function = functools.partial(
+        style_cell,
+        gif_dir=str(out if gif_dir is None else gif_dir),
+        checkpoint_dir=str(out / CHECKPOINTS),
+        report=report,
+    )
     results = run.sweep(cell_function, cells, "driving styles on highway-fast-v0")
     return {
         "features": list(HighwayFastFeatures().names),
