@@ -15,6 +15,8 @@ from the store):
    warm: one model continued across the ``w``'s, ``mu`` by Monte Carlo): DQN whose replay
    buffer is kept and relabelled for every new ``w`` (the default), or PPO whose actor is
    first fitted to the demonstrations (``pretrain``: ``pi_0`` is then the cloned policy);
+   saved after every iteration (:func:`learn_style`), so a killed style continues from its
+   last finished one;
 3. behavioural cloning of the first demonstration and of all ``episodes`` (the floor to beat);
 4. every policy (the expert, uniformly random actions, the two clones, each response ``pi_i``)
    drives the same ``return_episodes`` evaluation episodes (:func:`style_mu`), so the
