@@ -33,10 +33,8 @@ import os
 import sys
 from pathlib import Path
 
-from apprenticeship.experiments.reproductions.driving_styles import (
-    format_table,
-    reproduce_driving_styles,
-)
+from apprenticeship.experiments.reproductions.driving_style_table import format_table
+from apprenticeship.experiments.reproductions.driving_styles import reproduce_driving_styles
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -10,11 +10,13 @@ import numpy as np
 import pytest
 
 from apprenticeship.envs.highway_fast import STYLE_WEIGHTS, HighwayFastFeatures
-from apprenticeship.experiments.reproductions.driving_styles import (
+from apprenticeship.experiments.reproductions.driving_style_table import (
     format_table,
+    style_returns,
+)
+from apprenticeship.experiments.reproductions.driving_styles import (
     reproduce_driving_styles,
     style_cell,
-    style_returns,
 )
 
 NAMES = list(HighwayFastFeatures().names)

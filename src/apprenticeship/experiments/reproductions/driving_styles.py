@@ -20,10 +20,11 @@ from the store):
 3. behavioural cloning of the first demonstration and of all ``episodes`` (the floor to beat);
 4. every policy (the expert, uniformly random actions, the two clones, each response ``pi_i``)
    drives the same ``return_episodes`` evaluation episodes (:func:`style_mu`), so the
-   normalised returns of :func:`style_returns` compare them on common starts: with
-   ``gamma = 0.8`` the first seconds of an episode weigh most, and the starting lane alone
-   moves a style's return a lot (right-lane's expert: 6.89 on the demonstrations' five starts,
-   5.50 on the evaluation's);
+   normalised returns of the report
+   (:func:`~apprenticeship.experiments.reproductions.driving_style_table.style_returns`)
+   compare them on common starts: with ``gamma = 0.8`` the first seconds of an episode
+   weigh most, and the starting lane alone moves a style's return a lot (right-lane's
+   expert: 6.89 on the demonstrations' five starts, 5.50 on the evaluation's);
 5. the response nearest to ``mu_E``, and the expert, each drive one episode into a GIF
    (``STYLE_learned.gif``, ``STYLE_expert.gif``; needs pillow).
 
@@ -39,7 +40,6 @@ style gets, feature by feature, and what each lever changed.
 from __future__ import annotations
 
 import functools
-import math
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -47,7 +47,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from apprenticeship.experiments.report import markdown_row, markdown_separator, total_time_line
 from apprenticeship.experiments.reproductions.common import ReproductionRun, SweepOptions
 from apprenticeship.experiments.sweep import Cell, cell_digest
 
@@ -173,7 +172,7 @@ def style_cell(
         digest = cell_digest(Cell(style_key(name), dict(parameters)))[:16]
         folder = Path(checkpoint_dir) / f"{name}-{digest}"
     gifs = Path(gif_dir)
-    result, responses, gif = learn_style(
+    result, responses, gif, earlier_seconds = learn_style(
         name,
         mu_expert,
         inner,
@@ -182,6 +181,7 @@ def style_cell(
         gif=gifs / f"{name}_learned.gif",
         report=report,
     )
+    start -= earlier_seconds  # a continued run counts the earlier processes' learning too
     learning_seconds = time.perf_counter() - start
     mus = result.feature_expectations
     nearest = int(np.argmin(np.linalg.norm(mus - mu_expert, axis=1)))
@@ -242,10 +242,11 @@ def learn_style(
     folder: Path | None,
     gif: Path,
     report: Callable[[str], None] | None,
-) -> tuple[ApprenticeshipResult, list[list[float]], str | None]:
+) -> tuple[ApprenticeshipResult, list[list[float]], str | None, float]:
     """Projection for style ``name`` (``eps = 0``, ``parameters["iterations"]`` responses) over
     ``inner``; return the result, every response's ``mu`` on the common evaluation episodes
-    (:func:`style_mu`) and the file name of the nearest response's GIF (None without pillow).
+    (:func:`style_mu`), the file name of the nearest response's GIF (None without pillow) and
+    the seconds earlier processes spent on the run continued from ``folder`` (0 for a new one).
 
     Each response is measured, and the GIF redrawn when the nearest response changes, as the
     iteration is saved into ``folder`` (with the result and ``inner``'s checkpoint, as one
@@ -261,6 +262,7 @@ def learn_style(
     drawn: int | None = None  # the response in the GIF
     gif_name: str | None = None
     steps_so_far = [0.0]  # iteration_status keeps the running total here
+    earlier_seconds = 0.0
 
     def measure(partial: ApprenticeshipResult) -> None:
         nonlocal drawn, gif_name
@@ -279,7 +281,7 @@ def learn_style(
         writer.add_json(MEASURED_FILE, {"responses": responses, "drawn": drawn, "gif": gif_name})
 
     def restore(committed: CommittedDirectory, previous: ApprenticeshipResult) -> None:
-        nonlocal drawn, gif_name
+        nonlocal drawn, gif_name, earlier_seconds
         inner.restore_checkpoint(committed, "inner/", calls=previous.iterations)
         stored = committed.read_json(MEASURED_FILE)
         measured = stored.get("responses") if isinstance(stored, dict) else None
@@ -293,6 +295,7 @@ def learn_style(
             )
         responses[:] = measured
         drawn, gif_name = stored["drawn"], stored["gif"]
+        earlier_seconds = previous.history[-1].wall_seconds
         steps_so_far[0] = sum(r.statistics.get("environment_steps", 0.0) for r in previous.history)
         if report is not None:
             report(f"{name}: resumed after iteration {previous.iterations}")
@@ -323,7 +326,7 @@ def learn_style(
             f"learn the {name} style from its start"
         ) from error
     measure(result)  # without a folder nothing was saved, so nothing was measured yet
-    return result, responses, gif_name
+    return result, responses, gif_name, earlier_seconds
 
 
 def style_mu(policy: Any, episodes: int, seed: int) -> np.ndarray:
@@ -474,81 +477,3 @@ def reproduce_driving_styles(
         "styles": {cell.parameters["style"]: results[cell.key] for cell in cells},
         "seconds": run.seconds(),
     }
-
-
-def style_returns(style: str, row: Mapping[str, Any]) -> dict[str, float]:
-    """The returns ``w . mu`` under the style's
-    :data:`~apprenticeship.envs.highway_fast.STYLE_WEIGHTS` of every policy measured on the
-    common evaluation episodes (``expert``, ``random``, ``bc N``; ``mixture``: the
-    ``lambda``-weighted sum of the responses' returns, ``nearest``: the response nearest to
-    ``mu_E``)."""
-    from apprenticeship.envs.highway_fast import STYLE_WEIGHTS
-
-    weights = np.asarray(STYLE_WEIGHTS[style])
-    evaluated = row["evaluated"]
-    returns = {
-        key: float(weights @ np.asarray(mu)) for key, mu in evaluated.items() if key != "responses"
-    }
-    responses = np.asarray(evaluated["responses"]) @ weights
-    returns["mixture"] = float(np.asarray(row["mixture_weights"]) @ responses)
-    returns["nearest"] = float(responses[row["nearest_iteration"]])
-    return returns
-
-
-def normalised(returns: Mapping[str, float], key: str) -> float:
-    """``(J - J_random) / (J_expert - J_random)``: 1 is the expert, 0 uniformly random actions."""
-    span = returns["expert"] - returns["random"]
-    return (returns[key] - returns["random"]) / span if span else math.nan
-
-
-def format_table(summary: Mapping[str, Any]) -> str:
-    """The Table-1-style comparison as Markdown: ``(1 - gamma) mu`` per feature (discounted
-    time fractions), expert (the demonstrations) against learned (the inner loop's Monte
-    Carlo ``mu``), then margins and the returns of :func:`style_returns` (also
-    :func:`normalised`), steps and seconds."""
-    scale = 1.0 - float(summary["gamma"])
-    names = summary["features"]
-    lines = [
-        f"(1 - gamma) feature expectations (discounted time fractions), gamma = {summary['gamma']}",
-        "",
-        "| style | policy | " + " | ".join(names) + " |",
-        markdown_separator(2 + len(names)),
-    ]
-    for style, row in summary["styles"].items():
-        for label, key in (
-            ("expert", "expert"),
-            ("mixture", "mixture"),
-            (f"nearest (pi_{row['nearest_iteration']})", "nearest"),
-        ):
-            values = [f"{scale * value:.3f}" for value in row[key]]
-            lines.append(markdown_row([style, label, *values]))
-    kinds = ("expert", "mixture", "nearest", *sorted(_cloned(summary)), "random")
-    normalised_kinds = ("mixture", "nearest", *sorted(_cloned(summary)))
-    lines += [
-        "",
-        "| style | margin t_0 -> t_n | return " + " / ".join(kinds) + " | normalised "
-        + " / ".join(normalised_kinds) + " | learner steps | seconds |",
-        markdown_separator(6),
-    ]  # fmt: skip
-    for style, row in summary["styles"].items():
-        margins = " -> ".join(f"{margin:.3f}" for margin in row["margins"])
-        returns = style_returns(style, row)
-        lines.append(
-            markdown_row([
-                style,
-                margins,
-                " / ".join(f"{returns[kind]:.3f}" for kind in kinds),
-                " / ".join(f"{normalised(returns, kind):.2f}" for kind in normalised_kinds),
-                f"{row['training_steps']:.0f}",
-                f"{row['seconds']:.0f}",
-            ])
-        )  # fmt: skip
-    # the cells' own seconds: a resumed run's wall time leaves out the stored cells
-    lines += ["", total_time_line(sum(row["seconds"] for row in summary["styles"].values()))]
-    return "\n".join(lines)
-
-
-def _cloned(summary: Mapping[str, Any]) -> set[str]:
-    """The cloning baselines measured (``bc N``: fitted to N demonstrations)."""
-    rows = summary["styles"].values()
-    return {key for row in rows for key in row["evaluated"] if key.startswith("bc ")}

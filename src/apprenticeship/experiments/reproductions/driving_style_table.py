@@ -1,0 +1,99 @@
+"""The driving-style experiment's report: the returns of every measured policy under each
+style's weights, normalised, and the Table-1-style comparison
+(:mod:`~apprenticeship.experiments.reproductions.driving_styles` runs it).
+
+Example:
+    >>> returns = {"expert": 3.0, "random": 1.0, "mixture": 2.5}
+    >>> normalised(returns, "mixture")
+    0.75
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from apprenticeship.experiments.report import markdown_row, markdown_separator, total_time_line
+
+__all__ = ["format_table", "normalised", "style_returns"]
+
+
+def style_returns(style: str, row: Mapping[str, Any]) -> dict[str, float]:
+    """The returns ``w . mu`` under the style's
+    :data:`~apprenticeship.envs.highway_fast.STYLE_WEIGHTS` of every policy measured on the
+    common evaluation episodes (``expert``, ``random``, ``bc N``; ``mixture``: the
+    ``lambda``-weighted sum of the responses' returns, ``nearest``: the response nearest to
+    ``mu_E``)."""
+    from apprenticeship.envs.highway_fast import STYLE_WEIGHTS
+
+    weights = np.asarray(STYLE_WEIGHTS[style])
+    evaluated = row["evaluated"]
+    returns = {
+        key: float(weights @ np.asarray(mu)) for key, mu in evaluated.items() if key != "responses"
+    }
+    responses = np.asarray(evaluated["responses"]) @ weights
+    returns["mixture"] = float(np.asarray(row["mixture_weights"]) @ responses)
+    returns["nearest"] = float(responses[row["nearest_iteration"]])
+    return returns
+
+
+def normalised(returns: Mapping[str, float], key: str) -> float:
+    """``(J - J_random) / (J_expert - J_random)``: 1 is the expert, 0 uniformly random actions."""
+    span = returns["expert"] - returns["random"]
+    return (returns[key] - returns["random"]) / span if span else math.nan
+
+
+def format_table(summary: Mapping[str, Any]) -> str:
+    """The Table-1-style comparison as Markdown: ``(1 - gamma) mu`` per feature (discounted
+    time fractions), expert (the demonstrations) against learned (the inner loop's Monte
+    Carlo ``mu``), then margins and the returns of :func:`style_returns` (also
+    :func:`normalised`), steps and seconds."""
+    scale = 1.0 - float(summary["gamma"])
+    names = summary["features"]
+    lines = [
+        f"(1 - gamma) feature expectations (discounted time fractions), gamma = {summary['gamma']}",
+        "",
+        "| style | policy | " + " | ".join(names) + " |",
+        markdown_separator(2 + len(names)),
+    ]
+    for style, row in summary["styles"].items():
+        for label, key in (
+            ("expert", "expert"),
+            ("mixture", "mixture"),
+            (f"nearest (pi_{row['nearest_iteration']})", "nearest"),
+        ):
+            values = [f"{scale * value:.3f}" for value in row[key]]
+            lines.append(markdown_row([style, label, *values]))
+    kinds = ("expert", "mixture", "nearest", *sorted(_cloned(summary)), "random")
+    normalised_kinds = ("mixture", "nearest", *sorted(_cloned(summary)))
+    lines += [
+        "",
+        "| style | margin t_0 -> t_n | return " + " / ".join(kinds) + " | normalised "
+        + " / ".join(normalised_kinds) + " | learner steps | seconds |",
+        markdown_separator(6),
+    ]  # fmt: skip
+    for style, row in summary["styles"].items():
+        margins = " -> ".join(f"{margin:.3f}" for margin in row["margins"])
+        returns = style_returns(style, row)
+        lines.append(
+            markdown_row([
+                style,
+                margins,
+                " / ".join(f"{returns[kind]:.3f}" for kind in kinds),
+                " / ".join(f"{normalised(returns, kind):.2f}" for kind in normalised_kinds),
+                f"{row['training_steps']:.0f}",
+                f"{row['seconds']:.0f}",
+            ])
+        )  # fmt: skip
+    # the cells' own seconds: a resumed run's wall time leaves out the stored cells
+    lines += ["", total_time_line(sum(row["seconds"] for row in summary["styles"].values()))]
+    return "\n".join(lines)
+
+
+def _cloned(summary: Mapping[str, Any]) -> set[str]:
+    """The cloning baselines measured (``bc N``: fitted to N demonstrations)."""
+    rows = summary["styles"].values()
+    return {key for row in rows for key in row["evaluated"] if key.startswith("bc ")}
