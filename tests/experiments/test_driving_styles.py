@@ -12,6 +12,7 @@ import pytest
 from apprenticeship.envs.highway_fast import STYLE_WEIGHTS, HighwayFastFeatures
 from apprenticeship.experiments.reproductions.driving_style_table import (
     format_table,
+    mixture_returns_by_iteration,
     style_returns,
 )
 from apprenticeship.experiments.reproductions.driving_styles import (
@@ -66,6 +67,15 @@ def test_table_shows_discounted_time_fractions_side_by_side() -> None:
         "| right-lane | 6.000 -> 3.250 | 8.000 / 4.000 / 8.000 / 1.500 / 6.500 / -5.000 "
         "| 0.69 / 1.00 / 0.50 / 0.88 | 3000 | 12 |" in lines
     )
+    assert not any(line.startswith("Normalised mixture after") for line in lines)  # no mus
+    # the mixture after k iterations: the hull of the learner's mu of pi_0 .. pi_k nearest to
+    # mu_E. pi_0 alone (6.5: 11.5 / 13); pi_0 and pi_1 at mu_E +- d give mu_E at 1/2 each
+    # ((6.5 - 5) / 2 = 0.75: 5.75 / 13); pi_2 at mu_E + d' (d' orthogonal to d) adds nothing
+    plus, minus, aside = (np.array(expert) for _ in range(3))
+    plus[2], minus[2], aside[0] = 6.0, 4.0, 1.0
+    row["feature_expectations"] = [plus.tolist(), minus.tolist(), aside.tolist()]
+    assert mixture_returns_by_iteration("right-lane", row) == pytest.approx([6.5, 0.75, 0.75])
+    assert "| right-lane | 0.88, 0.44, 0.44 |" in format_table(summary).splitlines()
 
 
 def test_unknown_styles_are_refused(tmp_path: Path) -> None:
@@ -174,7 +184,7 @@ def test_a_killed_style_continues_from_its_last_finished_iteration(tmp_path: Pat
     )
     # only the second response is learned again, and the run repeats the uninterrupted one
     assert lines == ["nice: resumed after iteration 1", whole_lines[2]]
-    for key in ("margins", "mixture_weights", "mixture", "evaluated", "training_steps"):
+    for key in ("margins", "feature_expectations", "mixture_weights", "evaluated", "training_steps"):
         assert resumed[key] == whole[key], key
     # other parameters are another run: it starts afresh beside the first
     style_cell(

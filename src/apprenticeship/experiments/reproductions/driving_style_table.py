@@ -18,7 +18,7 @@ import numpy as np
 
 from apprenticeship.experiments.report import markdown_row, markdown_separator, total_time_line
 
-__all__ = ["format_table", "normalised", "style_returns"]
+__all__ = ["format_table", "mixture_returns_by_iteration", "normalised", "style_returns"]
 
 
 def style_returns(style: str, row: Mapping[str, Any]) -> dict[str, float]:
@@ -38,6 +38,24 @@ def style_returns(style: str, row: Mapping[str, Any]) -> dict[str, float]:
     returns["mixture"] = float(np.asarray(row["mixture_weights"]) @ responses)
     returns["nearest"] = float(responses[row["nearest_iteration"]])
     return returns
+
+
+def mixture_returns_by_iteration(style: str, row: Mapping[str, Any]) -> list[float]:
+    """The mixture's return (:func:`style_returns`) after each iteration ``k``: the weights
+    of the point nearest to ``mu_E`` in the hull of the learner's ``mu`` of ``pi_0 .. pi_k``
+    (projection's mixture, had the run stopped there), applied to the responses' returns on
+    the common evaluation episodes. Empty for a row without ``feature_expectations``."""
+    from apprenticeship.algorithms.mixing import nearest_point_in_hull
+    from apprenticeship.envs.highway_fast import STYLE_WEIGHTS
+
+    if "feature_expectations" not in row:
+        return []
+    mus = np.asarray(row["feature_expectations"])
+    responses = np.asarray(row["evaluated"]["responses"]) @ np.asarray(STYLE_WEIGHTS[style])
+    return [
+        float(nearest_point_in_hull(row["expert"], mus[: k + 1]).weights @ responses[: k + 1])
+        for k in range(len(mus))
+    ]
 
 
 def normalised(returns: Mapping[str, float], key: str) -> float:
@@ -88,6 +106,24 @@ def format_table(summary: Mapping[str, Any]) -> str:
                 f"{row['seconds']:.0f}",
             ])
         )  # fmt: skip
+    by_iteration = []
+    for style, row in summary["styles"].items():
+        reference = style_returns(style, row)
+        after = [
+            normalised({**reference, "k": value}, "k")
+            for value in mixture_returns_by_iteration(style, row)
+        ]
+        if after:
+            by_iteration.append(markdown_row([style, ", ".join(f"{value:.2f}" for value in after)]))
+    if by_iteration:
+        lines += [
+            "",
+            "Normalised mixture after each iteration k (the hull of pi_0 .. pi_k):",
+            "",
+            "| style | k = 0, 1, ... |",
+            markdown_separator(2),
+            *by_iteration,
+        ]
     # the cells' own seconds: a resumed run's wall time leaves out the stored cells
     lines += ["", total_time_line(sum(row["seconds"] for row in summary["styles"].values()))]
     return "\n".join(lines)

@@ -214,6 +214,10 @@ def style_cell(
         "nearest_iteration": nearest,
         "mixture_weights": result.mixture_weights.tolist(),
         "margins": result.margins,
+        # every response's mu as the learner measured it, so the report can rebuild the
+        # mixture after each iteration (projection's hull of the first k + 1 responses)
+        "feature_expectations": mus.tolist(),
+        "margin_standard_errors": [record.margin_standard_error for record in result.history],
         "evaluated": {**measured, "responses": responses},
         "training_steps": float(steps),
         "iterations": [
