@@ -184,7 +184,8 @@ def test_a_killed_style_continues_from_its_last_finished_iteration(tmp_path: Pat
     )
     # only the second response is learned again, and the run repeats the uninterrupted one
     assert lines == ["nice: resumed after iteration 1", whole_lines[2]]
-    for key in ("margins", "feature_expectations", "mixture_weights", "evaluated", "training_steps"):
+    repeated = ("margins", "feature_expectations", "mixture_weights", "evaluated", "training_steps")
+    for key in repeated:
         assert resumed[key] == whole[key], key
     # other parameters are another run: it starts afresh beside the first
     style_cell(
