@@ -68,6 +68,11 @@ def test_table_shows_discounted_time_fractions_side_by_side() -> None:
         "| 0.69 / 1.00 / 0.50 / 0.88 | 3000 | 12 |" in lines
     )
     assert not any(line.startswith("Normalised mixture after") for line in lines)  # no mus
+    # a summary merged from runs cloned from different counts shows "-" where one is missing
+    other = {**row, "evaluated": {**row["evaluated"], "bc 20": right_slow_free}}
+    del other["evaluated"]["bc 5"]
+    merged = format_table({**summary, "styles": {"right-lane": row, "nice": other}})
+    assert "| 0.69 / 1.00 / 0.50 / 0.88 / - | 3000 | 12 |" in merged
     # the mixture after k iterations: the hull of the learner's mu of pi_0 .. pi_k nearest to
     # mu_E. pi_0 alone (6.5: 11.5 / 13); pi_0 and pi_1 at mu_E +- d give mu_E at 1/2 each
     # ((6.5 - 5) / 2 = 0.75: 5.75 / 13); pi_2 at mu_E + d' (d' orthogonal to d) adds nothing

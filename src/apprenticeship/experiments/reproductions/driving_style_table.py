@@ -85,8 +85,9 @@ def format_table(summary: Mapping[str, Any]) -> str:
         ):
             values = [f"{scale * value:.3f}" for value in row[key]]
             lines.append(markdown_row([style, label, *values]))
-    kinds = ("expert", "mixture", "nearest", *sorted(_cloned(summary)), "random")
-    normalised_kinds = ("mixture", "nearest", *sorted(_cloned(summary)))
+    cloned = sorted(_cloned(summary), key=lambda kind: int(kind.split()[1]))  # bc 5 before bc 20
+    kinds = ("expert", "mixture", "nearest", *cloned, "random")
+    normalised_kinds = ("mixture", "nearest", *cloned)
     lines += [
         "",
         "| style | margin t_0 -> t_n | return " + " / ".join(kinds) + " | normalised "
@@ -100,8 +101,12 @@ def format_table(summary: Mapping[str, Any]) -> str:
             markdown_row([
                 style,
                 margins,
-                " / ".join(f"{returns[kind]:.3f}" for kind in kinds),
-                " / ".join(f"{normalised(returns, kind):.2f}" for kind in normalised_kinds),
+                # "-" where a style was not cloned from that many (a merged summary)
+                " / ".join(f"{returns[kind]:.3f}" if kind in returns else "-" for kind in kinds),
+                " / ".join(
+                    f"{normalised(returns, kind):.2f}" if kind in returns else "-"
+                    for kind in normalised_kinds
+                ),
                 f"{row['training_steps']:.0f}",
                 f"{row['seconds']:.0f}",
             ])
