@@ -1,7 +1,8 @@
 """The driving-style experiment on highway-env's highway-fast-v0, learned with projection.
 
 ``python benchmarks/bench_highway_env.py [--iterations 4] [--timesteps 6000] [--styles nice ...]
-[--learner ppo --pretrain]``
+[--learner ppo --pretrain]``; ``--merge DIR ... --out OUT`` merges finished runs' summaries into
+one table.
 
 Runs :func:`~apprenticeship.experiments.reproductions.driving_styles.reproduce_driving_styles`
 (one style at a time, resumable from ``--out/cells.jsonl``: a finished style is kept, a killed
@@ -22,7 +23,10 @@ buffer and a fourth iteration lifted nice from 0.34 / 0.16 (DQN, buffer emptied 
 3 x 3,000); PPO with a BC-pretrained actor (``--learner ppo --pretrain``, 3 x 2,048) stayed
 at 0.28 / 0.25 (the clone generalises poorly from 5 episodes: 47% of held-out actions);
 highway-env's pandas observation, replaced by the same arithmetic in numpy, was 41% of a
-step (39.1 -> 22.5 ms of CPU).
+step (39.1 -> 22.5 ms of CPU). The longer runs (``--iterations 10 --evaluation-episodes 50
+--return-episodes 100``, about 70 minutes per style on one core): nice from 50
+demonstrations 1.00 (0.98 after 4 iterations), tailgating from 200 1.03 (0.95 after 6),
+above cloning from the same demonstrations (0.91, 1.00).
 """
 
 from __future__ import annotations
@@ -32,8 +36,12 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
-from apprenticeship.experiments.reproductions.driving_style_table import format_table
+from apprenticeship.experiments.reproductions.driving_style_table import (
+    format_table,
+    merge_summaries,
+)
 from apprenticeship.experiments.reproductions.driving_styles import reproduce_driving_styles
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,7 +73,24 @@ def main() -> None:
         metavar="KEY=JSON",
         help="replace one of the learner's settings, e.g. gradient_steps=2 (repeatable)",
     )
+    parser.add_argument(
+        "--merge",
+        nargs="+",
+        type=Path,
+        metavar="DIR",
+        help="run nothing: merge the summaries of these --out directories (each style once) "
+        "into --out/summary.json and --out/table.md",
+    )
     args = parser.parse_args()
+    if args.merge:
+        summaries = []
+        for directory in args.merge:
+            path = directory / "summary.json"
+            if not path.is_file():
+                parser.error(f"--merge {directory}: no summary.json there (run that --out first)")
+            summaries.append(json.loads(path.read_text()))
+        write_report(args.out, merge_summaries(summaries))
+        return
     overrides = {}
     for setting in args.learner_setting:
         key, sep, value = setting.partition("=")
@@ -94,9 +119,15 @@ def main() -> None:
         report=lambda line: print(line, file=sys.stderr, flush=True),
     )
     summary["load_average"] = list(os.getloadavg())
-    (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    write_report(args.out, summary)
+
+
+def write_report(out: Path, summary: dict[str, Any]) -> None:
+    """Write ``out/summary.json`` and ``out/table.md``, and print the table."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     table = format_table(summary)
-    (args.out / "table.md").write_text(table + "\n")
+    (out / "table.md").write_text(table + "\n")
     print(table)
 
 

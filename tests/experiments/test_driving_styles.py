@@ -12,6 +12,7 @@ import pytest
 from apprenticeship.envs.highway_fast import STYLE_WEIGHTS, HighwayFastFeatures
 from apprenticeship.experiments.reproductions.driving_style_table import (
     format_table,
+    merge_summaries,
     mixture_returns_by_iteration,
     style_returns,
 )
@@ -71,8 +72,15 @@ def test_table_shows_discounted_time_fractions_side_by_side() -> None:
     # a summary merged from runs cloned from different counts shows "-" where one is missing
     other = {**row, "evaluated": {**row["evaluated"], "bc 20": right_slow_free}}
     del other["evaluated"]["bc 5"]
-    merged = format_table({**summary, "styles": {"right-lane": row, "nice": other}})
-    assert "| 0.69 / 1.00 / 0.50 / 0.88 / - | 3000 | 12 |" in merged
+    second = {**summary, "styles": {"nice": other}, "settings": {"episodes": 20}}
+    merged = merge_summaries([{**summary, "settings": {"episodes": 5}}, second])
+    assert merged["settings"] == {"right-lane": {"episodes": 5}, "nice": {"episodes": 20}}
+    assert merged["seconds"] == 40.0 and list(merged["styles"]) == ["right-lane", "nice"]
+    assert "| 0.69 / 1.00 / 0.50 / 0.88 / - | 3000 | 12 |" in format_table(merged)
+    with pytest.raises(ValueError, match="'nice' is in two summaries"):
+        merge_summaries([second, second])
+    with pytest.raises(ValueError, match="share their features and gamma"):
+        merge_summaries([second, {**summary, "gamma": 0.9}])
     # the mixture after k iterations: the hull of the learner's mu of pi_0 .. pi_k nearest to
     # mu_E. pi_0 alone (6.5: 11.5 / 13); pi_0 and pi_1 at mu_E +- d give mu_E at 1/2 each
     # ((6.5 - 5) / 2 = 0.75: 5.75 / 13); pi_2 at mu_E + d' (d' orthogonal to d) adds nothing

@@ -11,14 +11,20 @@ Example:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from apprenticeship.experiments.report import markdown_row, markdown_separator, total_time_line
 
-__all__ = ["format_table", "mixture_returns_by_iteration", "normalised", "style_returns"]
+__all__ = [
+    "format_table",
+    "merge_summaries",
+    "mixture_returns_by_iteration",
+    "normalised",
+    "style_returns",
+]
 
 
 def style_returns(style: str, row: Mapping[str, Any]) -> dict[str, float]:
@@ -56,6 +62,36 @@ def mixture_returns_by_iteration(style: str, row: Mapping[str, Any]) -> list[flo
         float(nearest_point_in_hull(row["expert"], mus[: k + 1]).weights @ responses[: k + 1])
         for k in range(len(mus))
     ]
+
+
+def merge_summaries(summaries: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """One summary of the styles of several runs (each style from one run only), for one
+    :func:`format_table`; ``settings`` becomes each style's run settings, ``seconds`` the sum.
+
+    Raises:
+        ValueError: for no summaries, a style in two of them, or runs with other features or
+            discounts.
+    """
+    if not summaries:
+        raise ValueError("merge_summaries needs at least one summary")
+    first = summaries[0]
+    merged: dict[str, Any] = {
+        "features": first["features"],
+        "gamma": first["gamma"],
+        "settings": {},
+        "styles": {},
+        "seconds": 0.0,
+    }
+    for summary in summaries:
+        if summary["features"] != first["features"] or summary["gamma"] != first["gamma"]:
+            raise ValueError("the summaries must share their features and gamma to be merged")
+        for style, row in summary["styles"].items():
+            if style in merged["styles"]:
+                raise ValueError(f"style {style!r} is in two summaries: merge each style once")
+            merged["styles"][style] = row
+            merged["settings"][style] = summary["settings"]
+        merged["seconds"] += float(summary["seconds"])
+    return merged
 
 
 def normalised(returns: Mapping[str, float], key: str) -> float:
