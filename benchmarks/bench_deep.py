@@ -69,6 +69,15 @@ epochs: 120 Adam steps on 5 episodes) leaves ``pi_0`` about random (-1061); 200 
 tilts the first ``w`` towards the speed (unit ``w`` (-0.48, -0.88) against the truth's
 (-0.84, -0.54)), which slowed SAC: without pretraining (``projection warm``, seeds 0 and 1,
 buffer relabelled) the mixture was at 0.98 after 4,000 steps on both (0.03 and 0.99 with it).
+Pretraining for 200 epochs inside the benchmark (``--tasks pendulum --methods "projection warm
++ BC pretraining" --bc-epochs 200 --iterations 1``, seeds 0-2; stored in
+``results/deep/diagnostics/pendulum-pretrain-200/``) did not bring ``pi_0`` closer, nor
+did it repeat the -269 above: margins 44.4, 26.8, 18.3 (30 epochs: 18.3, 29.6, 35.5; random
+actions about 37), ``pi_0``'s returns -1186, -692, -731, and after 4,000 SAC steps 37.2,
+0.92, 7.85 against the cold run's final 0.22, 1.17, 0.47. The cold run is within 10% of its
+final margin after its first 4,000 of 12,000 steps (seeds 0 and 1), so halving its steps
+needs a warm start whose first response already beats cold's third: the warm-vs-cold target
+is not met here.
 
 The highway (issue 12), measured with ``benchmarks/diagnose_highway_responses.py``, which
 computes every response's exact ``mu`` and return on the tabular model the environment samples
