@@ -185,6 +185,15 @@ from 20). What each lever showed:
   seeds: there the warm-vs-cold target is met. GAIL at the 10-iteration run's 60,000 steps
   (``--timesteps 6000 --iterations 10``; ``results/deep/gail-60000/``): 0.71, 0.71, 0.72
   (445-689 s), as at 30,000 (0.71 +- 0.01): it is at 0.71 after 6,000 steps and stays there.
+* Why no warm start halves cold's steps on ``highway`` (and the plain one cannot on
+  ``highway-long``): halving means cold's final margin after 2 of 5 iterations, and even
+  EXACT best responses with exact ``mu`` (``demonstration_ceilings.py``, "margin after 2")
+  leave projection at 1.09, 1.18, 1.36 on seeds 0-2 (cold DQN's final: 0.47, 0.58, 1.19) and
+  at 5.21, 5.38, 5.35 on ``highway-long`` (cold's final: 4.36-4.75). Projection itself needs
+  4-8 exact responses to get there on ``highway`` (seed 0: 1.12, 1.09, 1.03, 0.55 after 1-4).
+  Only a ``pi_0`` already near ``mu_E`` skips those iterations: the DQN-pretrained start on
+  ``highway-long`` (margins 1.29-1.91 at ``pi_0``), not on ``highway`` (1.74-2.14), where
+  cloning 5 episodes reaches 0.70-0.73 of the expert.
 * The noise stop (:func:`~apprenticeship.apprenticeship_learning`'s ``stop_within_noise``),
   replayed from the stored runs (:func:`noise_stop`: the runs are deterministic per call, so
   a run with the stop repeats their first iterations): see the table's last section.

@@ -10,9 +10,11 @@ it perfectly. Two measurements of how much that costs, independent of any learne
   with EXACT best responses (:class:`~apprenticeship.inner_loops.tabular.TabularInnerLoop` on
   the tabular model the environment samples, random ``pi_0``) towards ``mu_E`` from the
   benchmark's own demonstrations (5 and 20 episodes, seeds 0-2), the mixture's return computed
-  exactly and normalised as the benchmark does (the exact expert and uniform actions), after 5,
-  10 and 30 responses; with ``||mu_E - mu_true||``, the estimate's distance from the expert's
-  exact ``mu``.
+  exactly and normalised as the benchmark does (the exact expert and uniform actions), after 2,
+  5, 10 and 30 responses, with projection's margin ``t`` there (the margin an inner loop with
+  exact answers and exact ``mu`` reaches after that many responses: no warm start can do
+  better at the same number of responses); with ``||mu_E - mu_true||``, the estimate's
+  distance from the expert's exact ``mu``.
 * ``styles`` (highway-env's ``highway-fast-v0``, the ``highway`` extra): each scripted style
   expert drives 100 episodes (reset seeds 0-99, the demonstrations' seeds); the style's return
   ``w_style . mu_E`` of the first 5, 20 and 100 of them, normalised on the common evaluation
@@ -55,11 +57,11 @@ def policy_return(
 
 
 def vector_ceiling(
-    task: bench_deep.Task, count: int, seed: int, responses: Sequence[int] = (5, 10, 30)
+    task: bench_deep.Task, count: int, seed: int, responses: Sequence[int] = (2, 5, 10, 30)
 ) -> dict[str, float]:
     """Projection's exact-response mixture on ``task`` towards ``mu_E`` from ``count``
-    demonstrations of seed ``seed``: its normalised return after each number of
-    ``responses``, and ``||mu_E - mu_true||``."""
+    demonstrations of seed ``seed``: its normalised return and projection's margin ``t``
+    after each number of ``responses``, and ``||mu_E - mu_true||``."""
     from apprenticeship.experiments.reproductions.highway import STYLES
     from apprenticeship.worlds import highway
 
@@ -87,6 +89,7 @@ def vector_ceiling(
         hull = ap.nearest_point_in_hull(mu_expert, result.feature_expectations[: k + 1])
         mixture = float(hull.weights @ returns[: k + 1])
         row[f"after {k}"] = bench_deep.normalised_return(mixture, expert_return, random_return)
+        row[f"margin after {k}"] = float(result.margins[k])
     row["mu_E error"] = float(np.linalg.norm(mu_expert - mu_true))
     return row
 

@@ -37,3 +37,15 @@ def test_the_ceiling_is_the_exact_mixture_towards_the_demonstrations_mu() -> Non
     # by more than mu_E's error allows
     assert 0.3 < row["after 2"] < 1.1
     assert 0.0 < row["mu_E error"] < 2.0
+    # projection's margin never grows: each mean is the nearest point to mu_E on a segment
+    # that starts at the previous mean
+    assert row["margin after 0"] >= row["margin after 2"] > 0.0
+    # t_0 is the distance from mu_E to uniform actions' exact mu (pi_0)
+    from apprenticeship.worlds import highway
+
+    mdp = highway.highway_mdp(gamma=TASK.gamma)
+    demos = ceilings.bench_deep.demonstrations(TASK, 2, seed=0)
+    mu_expert = ap.empirical_feature_expectations(demos, TASK.features, TASK.gamma)
+    uniform = ap.TabularPolicy.uniform(mdp.n_states, mdp.n_actions)
+    distance = np.linalg.norm(mu_expert - ap.feature_expectations(mdp, uniform))
+    assert row["margin after 0"] == pytest.approx(distance, rel=1e-6)
