@@ -100,7 +100,40 @@ def test_unknown_styles_are_refused(tmp_path: Path) -> None:
         reproduce_driving_styles(tmp_path, learner_overrides={"gradient steps": 2})
     with pytest.raises(ValueError, match="PPO has none"):
         reproduce_driving_styles(tmp_path, learner="ppo", replay_demonstrations=True)
+    with pytest.raises(ValueError, match=r"episodes must be between 1 and 1000 .*got 1001"):
+        reproduce_driving_styles(tmp_path, episodes=1001)
+    with pytest.raises(ValueError, match=r"episodes must be between 1 and 1000 .*got 0$"):
+        reproduce_driving_styles(tmp_path, episodes=0)
+    with pytest.raises(ValueError, match="seed must be >= 0, got -1"):
+        reproduce_driving_styles(tmp_path, seed=-1)
     assert not (tmp_path / "cells.jsonl").exists()
+
+
+class RecordedError(Exception):
+    """Stops a cell once its demonstrations' reset seed is known."""
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_each_seed_learns_from_its_own_demonstrations(
+    seed: int, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    pytest.importorskip("highway_env")
+    pytest.importorskip("torch")
+    import apprenticeship.envs.rollouts as rollouts
+
+    first_resets: list[int] = []
+
+    def record(env: Any, policy: Any, episodes: int, *, seed: int, **_: Any) -> None:
+        first_resets.append(seed)
+        raise RecordedError
+
+    monkeypatch.setattr(rollouts, "record_demonstrations", record)
+    parameters = {"style": "nice", "seed": seed, "learner": "dqn", "pretrain": False}
+    with pytest.raises(RecordedError):
+        style_cell({**parameters, "episodes": 1000}, gif_dir=str(tmp_path))
+    # seeds 0, 1, 2 drive the episodes reset with 0-999, 1000-1999, 2000-2999: no episode is
+    # shared (the evaluation episodes start at 50,000)
+    assert first_resets == [1000 * seed]
 
 
 @pytest.mark.slow

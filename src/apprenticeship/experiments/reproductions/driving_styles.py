@@ -6,7 +6,8 @@ literature uses, with the deep inner loop. Per style of
 :data:`~apprenticeship.envs.highway_fast.HIGHWAY_FAST_EXPERTS` (one sweep cell each, resumed
 from the store):
 
-1. the scripted expert drives ``episodes`` episodes (reset seeds ``seed, seed + 1, ...``),
+1. the scripted expert drives ``episodes`` episodes (reset seeds ``demonstration_seed(seed)``,
+   ``+ 1``, ...: another ``seed`` draws other demonstrations),
    recorded by :func:`~apprenticeship.envs.rollouts.record_demonstrations`; ``mu_E`` is their
    empirical feature expectations on
    :class:`~apprenticeship.envs.highway_fast.HighwayFastFeatures`;
@@ -86,12 +87,20 @@ GAMMA = 0.8
 #: Decisions per highway-fast-v0 episode (30 s at one decision per second).
 EPISODE_STEPS = 30
 #: Reset seeds of the common evaluation episodes start here (the demonstrations use
-#: ``seed, seed + 1, ...``; the inner loop's Monte Carlo episodes their own seeds).
+#: :func:`demonstration_seed` onwards; the inner loop's Monte Carlo episodes their own seeds).
 RETURN_SEED = 50_000
+#: Seed ``s``'s demonstrations are reset with seeds ``s * DEMONSTRATION_SEED_STRIDE + i``, so
+#: runs of different seeds learn from disjoint episodes (up to this many each).
+DEMONSTRATION_SEED_STRIDE = 1_000
 #: The folder of ``out`` where each style's learning is saved after every iteration.
 CHECKPOINTS = "checkpoints"
 #: The file of a style's checkpoint holding its responses' common-evaluation ``mu``.
 MEASURED_FILE = "measured.json"
+
+
+def demonstration_seed(seed: int) -> int:
+    """The reset seed of seed ``seed``'s first demonstration (0 for seed 0)."""
+    return seed * DEMONSTRATION_SEED_STRIDE
 
 
 def style_key(style: str) -> str:
@@ -142,7 +151,7 @@ def style_cell(
         env,
         HIGHWAY_FAST_EXPERTS[name],
         parameters["episodes"],
-        seed=seed,
+        seed=demonstration_seed(seed),
         metadata={"env": "highway-fast-v0", "expert": name},
     )
     mu_expert = empirical_feature_expectations(demonstrations, features, GAMMA)
@@ -439,6 +448,14 @@ def reproduce_driving_styles(
         raise ValueError(f"unknown styles {unknown}: use {', '.join(HIGHWAY_FAST_EXPERTS)}")
     if learner not in LEARNER_SETTINGS:
         raise ValueError(f"learner must be one of {', '.join(LEARNER_SETTINGS)}, got {learner!r}")
+    if not 1 <= episodes <= DEMONSTRATION_SEED_STRIDE:
+        raise ValueError(
+            f"episodes must be between 1 and {DEMONSTRATION_SEED_STRIDE} (each seed's "
+            f"demonstrations are reset seeds seed * {DEMONSTRATION_SEED_STRIDE} onwards), "
+            f"got {episodes}"
+        )
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
     overrides = dict(learner_overrides or {})
     bad = [key for key in overrides if not key.isidentifier()]
     if bad:
