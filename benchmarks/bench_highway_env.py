@@ -26,7 +26,8 @@ highway-env's pandas observation, replaced by the same arithmetic in numpy, was 
 step (39.1 -> 22.5 ms of CPU). The longer runs (``--iterations 10 --evaluation-episodes 50
 --return-episodes 100``, about 70 minutes per style on one core): nice from 50
 demonstrations 1.00 (0.98 after 4 iterations), tailgating from 200 1.03 (0.95 after 6),
-above cloning from the same demonstrations (0.91, 1.00).
+above cloning from the same demonstrations (0.91, 1.00); with ``--seed 1`` (other
+demonstrations) nice 1.04 and tailgating 0.92 (cloning 0.87, 0.93).
 """
 
 from __future__ import annotations
