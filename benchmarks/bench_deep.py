@@ -644,13 +644,25 @@ def run_gail(task: Task, demos: ap.Demonstrations, settings: Settings, seed: int
     }
 
 
-def run_bc(task: Task, demos: ap.Demonstrations, settings: Settings, seed: int) -> dict[str, Any]:
+def run_bc(
+    task: Task, demos: ap.Demonstrations, settings: Settings, seed: int, *, careful: bool = False
+) -> dict[str, Any]:
+    """Behavioural cloning from ``demos``: with ``careful``, as a careful user would run it
+    (standardised observations, the epochs, at most ``settings.bc_epochs``, chosen on held-out
+    demonstrations); otherwise raw observations for ``settings.bc_epochs`` epochs (the stored
+    ``BC`` rows)."""
     from apprenticeship.baselines.cloning import behavioral_cloning_network
 
     env = task.make()
     start = time.perf_counter()
     policy = behavioral_cloning_network(
-        demos, env.observation_space, env.action_space, epochs=settings.bc_epochs, seed=seed
+        demos,
+        env.observation_space,
+        env.action_space,
+        epochs=settings.bc_epochs,
+        standardize=careful,
+        validation_fraction=0.2 if careful and len(demos) > 1 else None,
+        seed=seed,
     ).policy
     env.close()
     seconds = time.perf_counter() - start
@@ -666,6 +678,7 @@ METHODS: dict[str, Callable[[Task, ap.Demonstrations, Settings, int], dict[str, 
     ),
     "projection cold": lambda t, d, s, seed: run_projection(t, d, s, seed, warm_start=False),
     "BC": run_bc,
+    "BC, standardised": lambda t, d, s, seed: run_bc(t, d, s, seed, careful=True),
     "GAIL": run_gail,
     "projection warm, critic reset": lambda t, d, s, seed: run_projection(
         t, d, s, seed, warm_start=True, reset_critic=True
@@ -711,8 +724,12 @@ DEFAULT_METHODS = (
     "projection warm + BC pretraining",
     "projection cold",
     "BC",
+    "BC, standardised",
     "GAIL",
 )
+
+#: The methods that clone the demonstrations (no environment steps, no budget).
+CLONING_METHODS = ("BC", "BC, standardised")
 
 
 def applies(method: str, task: Task) -> bool:
@@ -770,7 +787,7 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
     groups: dict[tuple[str, int, tuple[int, ...]], list[tuple[int, dict[str, Any]]]] = {}
     for key, run in task_store.get("runs", {}).items():
         method, demos, seed = parse_key(key)
-        budget = () if method == "BC" else tuple(run.get("budget", ()))
+        budget = () if method in CLONING_METHODS else tuple(run.get("budget", ()))
         if str(seed) in references:
             groups.setdefault((method, demos, budget), []).append((seed, run))
     rows = []
@@ -1044,7 +1061,7 @@ def plot(store: dict[str, dict[str, Any]], path: Path) -> None:
             )
         for (method, demos), runs in sorted(groups.items(), key=lambda item: _order(item[0])):
             label = f"{method} ({demos})"
-            if method == "BC":
+            if method in CLONING_METHODS:
                 mean, _ = confidence_interval([values[-1] for _, values in runs])
                 axis.axhline(mean, linestyle="--", linewidth=1, label=label, color="grey")
                 continue
@@ -1141,11 +1158,15 @@ def main(argv: Sequence[str] | None = None) -> None:
                     out, name, "reference", str(seed), reference_returns(task, settings, seed)
                 )
             for method in [m for m in args.methods if applies(m, task)]:
-                counts = args.bc_demonstrations if method == "BC" else args.demonstrations or [5]
+                counts = (
+                    args.bc_demonstrations
+                    if method in CLONING_METHODS
+                    else args.demonstrations or [5]
+                )
                 more = task.warm_budgets if method == "projection warm" else {}
                 if args.timesteps or args.iterations:
                     more = {}  # an explicit budget is every cell's budget
-                if args.demonstrations is None and method != "BC":
+                if args.demonstrations is None and method not in CLONING_METHODS:
                     counts = [*counts, *(c for c in more if c not in counts)]
                 for count in counts:
                     key = run_key(method, count, seed)

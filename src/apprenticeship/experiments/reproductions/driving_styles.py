@@ -201,6 +201,8 @@ def style_cell(
             env.observation_space,
             env.action_space,
             epochs=parameters["bc_epochs"],
+            standardize=False,  # the stored style tables' cloning: raw inputs, fixed epochs
+            validation_fraction=None,
             seed=seed,
         ).policy
         for count in sorted({1, int(parameters["episodes"])})
