@@ -970,7 +970,7 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
                 f"| {row['total_steps']:,.0f} | {cell(row['seconds'], 0)} "
                 f"| {cell(row['margin'], 3)} | {cell(row['margin_half_width'], 3)} "
                 f"| {cell(row['final'], 2)} | {cell(row['best'], 2)} "
-                f"| {row['reached']}/{row['seeds'] if row['method'] != 'BC' else '-'} "
+                f"| {row['reached']}/{'-' if row['method'] in CLONING_METHODS else row['seeds']} "
                 f"| {cell(row['steps_to_level'], 0)} | {cell(row['seconds_to_level'], 0)} |"
             )
         for method in WARM_STARTS:
