@@ -168,7 +168,7 @@ from 20). What each lever showed:
   10 is 0.95-0.98 (``ceilings_vector.json``). From 20 episodes: 0.97, 0.95, 0.97 (1,098-1,123 s;
   after 5: 0.88, 0.94, 0.86).
 * DQN pretrained on the demonstrations (``projection warm + BC pretraining``; the Q-network
-  fitted by DQfD's large-margin loss, :func:`~apprenticeship.network_policies.
+  fitted by DQfD's large-margin loss, :func:`~apprenticeship.envs.policies.
   action_margin_loss`, 30 epochs, 6,000 x 5 steps): on ``highway-long`` the cloned ``pi_0``
   is at 0.98 of the expert on all 3 seeds and the mixture ends at 0.97, 0.96, 0.96 (BC from
   the same 5 episodes 0.98, 0.99, 0.98; 570-733 s per seed). After ``pi_0`` the ``w``'s point
@@ -534,7 +534,7 @@ def demonstrations(task: Task, count: int, seed: int) -> ap.Demonstrations:
 
 def reference_returns(task: Task, settings: Settings, seed: int) -> dict[str, float]:
     """The expert's and uniformly random actions' returns on the evaluation episodes."""
-    from apprenticeship.network_policies import RandomPolicy
+    from apprenticeship.envs.policies import RandomPolicy
 
     env = task.make()
     random_policy = RandomPolicy(env.action_space, seed)
@@ -615,7 +615,7 @@ def run_projection(
 
 def run_gail(task: Task, demos: ap.Demonstrations, settings: Settings, seed: int) -> dict[str, Any]:
     from apprenticeship.baselines.gail import gail
-    from apprenticeship.network_policies import FrozenPolicy, frozen_network_copy
+    from apprenticeship.envs.policies import FrozenPolicy, frozen_network_copy
 
     rounds = 4 * settings.budget.iterations
     start = time.perf_counter()

@@ -106,9 +106,9 @@ def style_ceiling(
         batch_expert,
         make_highway_fast_env,
     )
+    from apprenticeship.envs.policies import RandomPolicy
     from apprenticeship.envs.rollouts import record_demonstrations
     from apprenticeship.experiments.reproductions.driving_styles import GAMMA, style_mu
-    from apprenticeship.network_policies import RandomPolicy
 
     weights = np.asarray(STYLE_WEIGHTS[style])
     features = HighwayFastFeatures()

@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 import apprenticeship as ap
-from apprenticeship.mdp import TabularMDP
+from apprenticeship.tabular.mdp import TabularMDP
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_deep

@@ -14,7 +14,7 @@ Then, from the repository with this library importable::
 What it checks:
 
 1. here: CartPole demonstrations from the scripted ``cartpole-balance`` expert, written with
-   :func:`apprenticeship.interop.save_imitation_npz`;
+   :func:`apprenticeship.data.interop.save_imitation_npz`;
 2. in imitation's virtualenv (this file run with ``--imitation-side``): ``serialize.load`` reads
    them as ``TrajectoryWithRew`` (same observations, actions, rewards, terminal flags; and it
    fails with ``KeyError: 'infos'`` on a file written with ``infos=False``, as every file of our
@@ -23,7 +23,7 @@ What it checks:
    trains on them for a few batches, and the trajectories are written back in imitation's
    ``.npz`` layout (``obs``, ``acts``, ``infos``, ``terminal``, ``indices``, ``rews``) and with
    ``serialize.save`` (a Hugging Face ``datasets`` directory);
-3. here: :func:`apprenticeship.interop.load_imitation_npz` reads imitation's ``.npz`` back (its
+3. here: :func:`apprenticeship.data.interop.load_imitation_npz` reads imitation's ``.npz`` back (its
    pickled ``infos`` skipped unread) equal to the original, and the ``datasets`` directory is
    refused with a clear message (reading it is not supported).
 
@@ -108,11 +108,11 @@ def our_side(python: str) -> int:
     """Write our file, run imitation's side, read imitation's files back."""
     import gymnasium
 
-    from apprenticeship.demonstrations import DemonstrationFormatError, save_demonstrations
+    from apprenticeship.data.demonstrations import DemonstrationFormatError, save_demonstrations
+    from apprenticeship.data.interop import load_imitation_npz, save_imitation_npz
     from apprenticeship.envs.experts import scripted_expert
     from apprenticeship.envs.rollouts import record_demonstrations
     from apprenticeship.experiments.learn_gym import load_demonstrations_file
-    from apprenticeship.interop import load_imitation_npz, save_imitation_npz
 
     demos = record_demonstrations(gymnasium.make("CartPole-v1"),
                                   scripted_expert("cartpole-balance"), 3, seed=0,

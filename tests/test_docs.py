@@ -19,8 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 #: The public subpackages whose ``__all__`` the reference must cover.
 SUBPACKAGES = (
-    "algorithms", "baselines", "cli", "envs", "experiments.compare", "inner_loops", "irl",
-    "planning", "playground", "worlds",
+    "algorithms", "baselines", "cli", "data", "envs", "experiments.compare", "inner_loops", "irl",
+    "planning", "playground", "tabular", "worlds",
 )  # fmt: skip
 
 

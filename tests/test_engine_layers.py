@@ -1,5 +1,5 @@
 """The engine's layers below the model: transitions, tabular features and rewards on plain arrays
-(rewards.py, tabular_features.py, transitions.py), against dense brute force."""
+(tabular/rewards.py, tabular/_features.py, tabular/transitions.py), against dense brute force."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import scipy.sparse as sp
 
 import apprenticeship as ap
 from apprenticeship.algorithms.linear_program import lpal_constraints
-from apprenticeship.rewards import (
+from apprenticeship.tabular._features import TabularFeatures
+from apprenticeship.tabular.rewards import (
     FeatureWeights,
     StateActionRewards,
     StateRewards,
@@ -19,8 +20,7 @@ from apprenticeship.rewards import (
     reward_table,
     state_action_rewards,
 )
-from apprenticeship.tabular_features import TabularFeatures
-from apprenticeship.transitions import (
+from apprenticeship.tabular.transitions import (
     ScaledPolicyMatrix,
     as_stacked_transitions,
     average_over_actions,

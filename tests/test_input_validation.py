@@ -13,7 +13,7 @@ import scipy.sparse as sp
 import apprenticeship as ap
 from apprenticeship.algorithms.multiplicative_weights import mwal_iterations
 from apprenticeship.planning.soft import soft_value_iteration
-from apprenticeship.transitions import as_stacked_transitions
+from apprenticeship.tabular.transitions import as_stacked_transitions
 
 
 def sparse_model_inputs() -> tuple[sp.csr_matrix, sp.csr_matrix]:

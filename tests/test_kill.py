@@ -16,7 +16,7 @@ import pytest
 
 import apprenticeship as ap
 from apprenticeship.cli import main
-from apprenticeship.storage import MANIFEST_NAME
+from apprenticeship.data.storage import MANIFEST_NAME
 
 SRC = str(Path(__file__).resolve().parent.parent / "src")
 LEARN = ["learn", "--size", "16", "--macrocell", "4", "--demonstrations", "5",

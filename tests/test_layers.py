@@ -175,30 +175,33 @@ def test_private_name_scanner_finds_both_spellings() -> None:
 from apprenticeship.experiments.plots import _pyplot, __doc__
 from apprenticeship import _validation
 from apprenticeship._validation import check_gamma
-from .planning import _relative
+from ..planning import _relative
 import apprenticeship.planning.soft as soft
 import apprenticeship
 
 
 def lazy():
     from apprenticeship.planning.soft import _lazy
-    soft._policy_matrix(apprenticeship.mdp._resolve_reward, apprenticeship._linear.solve)
+    soft._policy_matrix(apprenticeship.tabular.mdp._resolve_reward, apprenticeship._linear.solve)
     return soft.soft_value_iteration, _validation.check_finite
 """
-    uses = names_read("apprenticeship.mdp", ast.parse(source))
+    uses = names_read("apprenticeship.tabular.mdp", ast.parse(source))
     assert sorted({f"{use.module}.{use.name}" for use in uses if is_private(use.name)}) == [
         "apprenticeship.experiments.plots._pyplot",
-        "apprenticeship.mdp._resolve_reward",
         "apprenticeship.planning._relative",
         "apprenticeship.planning.soft._lazy",
         "apprenticeship.planning.soft._policy_matrix",
+        "apprenticeship.tabular.mdp._resolve_reward",
     ]
     member_source = "class Own:\n    def _mine(self): ...\n\ndef f(mdp, o):\n"
     member_source += "    return mdp._resolve_reward(1), o._mine(), self._resolve_reward\n"
-    members = {"_resolve_reward": "apprenticeship.mdp", "_mine": "apprenticeship.mdp"}
-    found = private_member_uses("apprenticeship.policies", ast.parse(member_source), members)
+    mdp_module = "apprenticeship.tabular.mdp"
+    members = {"_resolve_reward": mdp_module, "_mine": mdp_module}
+    found = private_member_uses(
+        "apprenticeship.tabular.policies", ast.parse(member_source), members
+    )
     assert [(use.module, use.name, use.line) for use in found] == [
-        ("apprenticeship.mdp", "_resolve_reward", 5)
+        ("apprenticeship.tabular.mdp", "_resolve_reward", 5)
     ]
 
 

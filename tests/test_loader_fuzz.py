@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import apprenticeship as ap
-from apprenticeship.interop import load_imitation_npz, save_imitation_npz
+from apprenticeship.data.interop import load_imitation_npz, save_imitation_npz
 
 
 def demonstrations() -> ap.Demonstrations:

@@ -20,7 +20,7 @@ import apprenticeship as ap
 minari = pytest.importorskip("minari")
 h5py = pytest.importorskip("h5py")
 
-from apprenticeship.interop import load_minari, save_minari  # noqa: E402
+from apprenticeship.data.interop import load_minari, save_minari  # noqa: E402
 
 DATASET = "fuzz/frozen-v0"
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import apprenticeship as ap
-from apprenticeship.storage import npz_bytes
+from apprenticeship.data.storage import npz_bytes
 
 
 @pytest.fixture(scope="module")

@@ -1,16 +1,21 @@
 """apprenticeship: apprenticeship learning via inverse reinforcement learning (Abbeel & Ng 2004).
 
 The public API is re-exported here; only ``__version__`` (read from the installed package's
-metadata) is defined in this module. Only numpy and scipy are imported on ``import apprenticeship``.
+metadata) is defined in this module, besides the deprecated old module paths
+(``apprenticeship.mdp`` is ``apprenticeship.tabular.mdp``, with a ``DeprecationWarning``). Only
+numpy and scipy are imported on ``import apprenticeship``.
 ``DIRECT_SOLVER_MAX_STATES`` and ``PROBABILITY_ATOL`` stay importable here as attributes but are
 tuning constants of the engine, not listed in ``__all__``.
 """
 
 from importlib.metadata import PackageNotFoundError as _PackageNotFoundError
 from importlib.metadata import version as _distribution_version
+from types import ModuleType as _ModuleType
 
 # Re-exported as attributes only (the ``as`` says so to ruff and mypy), not part of ``__all__``.
 from apprenticeship._linear import DIRECT_SOLVER_MAX_STATES as DIRECT_SOLVER_MAX_STATES
+from apprenticeship._moved_modules import moved_module as _moved_module
+from apprenticeship._moved_modules import register_moved_modules as _register_moved_modules
 from apprenticeship._registration import register_when_gymnasium_loads as _register_environments
 from apprenticeship._validation import PROBABILITY_ATOL as PROBABILITY_ATOL
 from apprenticeship.algorithms import (
@@ -39,7 +44,7 @@ from apprenticeship.baselines import (
     parameterized_stochastic,
 )
 from apprenticeship.bounds import Bounds, achieved_accuracy, bounds, iteration_bound, sample_bound
-from apprenticeship.demonstrations import (
+from apprenticeship.data.demonstrations import (
     DemonstrationFormatError,
     Demonstrations,
     Trajectory,
@@ -75,13 +80,6 @@ from apprenticeship.inner_loops import (
     TabularInnerLoop,
 )
 from apprenticeship.irl import MaxEntResult, maxent_dual, maxent_irl
-from apprenticeship.mdp import (
-    FeatureWeights,
-    StateActionRewards,
-    StateRewards,
-    TabularMDP,
-    normalize_features,
-)
 from apprenticeship.metrics import (
     expected_value_difference,
     expected_value_difference_of_reward,
@@ -94,7 +92,14 @@ from apprenticeship.planning.soft import (
     soft_policy_iteration,
     soft_value_iteration,
 )
-from apprenticeship.policies import MixturePolicy, TabularPolicy
+from apprenticeship.tabular.mdp import (
+    FeatureWeights,
+    StateActionRewards,
+    StateRewards,
+    TabularMDP,
+    normalize_features,
+)
+from apprenticeship.tabular.policies import MixturePolicy, TabularPolicy
 from apprenticeship.worlds import (
     Objectworld,
     from_gymnasium,
@@ -108,6 +113,13 @@ from apprenticeship.worlds import (
 )
 
 _register_environments()  # gym.make("apprenticeship/Highway-v0"), gymnasium imported or not
+_register_moved_modules()  # ``apprenticeship.mdp`` and the other old paths, with a warning
+
+
+def __getattr__(name: str) -> _ModuleType:
+    """``apprenticeship.mdp`` and the other old module paths as attributes (deprecated)."""
+    return _moved_module(name)
+
 
 try:
     __version__ = _distribution_version("apprenticeship")

@@ -41,10 +41,10 @@ import scipy.sparse as sp
 
 from apprenticeship._linear import SolveMethod, solve_discounted
 from apprenticeship._validation import check_gamma, check_positive_int
-from apprenticeship.demonstrations import Demonstrations, rollout
+from apprenticeship.data.demonstrations import Demonstrations, rollout
 from apprenticeship.features import FeatureFunction
-from apprenticeship.mdp import RewardLike, TabularMDP
-from apprenticeship.policies import MixturePolicy, Policy
+from apprenticeship.tabular.mdp import RewardLike, TabularMDP
+from apprenticeship.tabular.policies import MixturePolicy, Policy
 
 #: Default bound on the l1 error of the occupancy measure, hence on each component of ``mu``.
 DEFAULT_TOLERANCE = 1e-10

@@ -26,10 +26,10 @@ import numpy as np
 import numpy.typing as npt
 
 from apprenticeship._validation import as_distribution, check_real
-from apprenticeship.mdp import FeatureWeights, RewardLike, StateRewards, TabularMDP
 from apprenticeship.planning import PlanningResult, policy_iteration, policy_values
 from apprenticeship.planning.tolerance import value_scale
-from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
+from apprenticeship.tabular.mdp import FeatureWeights, RewardLike, StateRewards, TabularMDP
+from apprenticeship.tabular.policies import MixturePolicy, Policy, TabularPolicy
 
 #: Default relative tolerance of :func:`misprediction_rate`: an action is optimal when its
 #: ``Q*`` is within this many units of ``max|R| / (1 - gamma)`` of the state's best ``Q*``.

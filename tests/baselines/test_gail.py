@@ -90,7 +90,7 @@ def test_learn_command_runs_gail(tmp_path, capsys) -> None:  # type: ignore[no-u
     summary = json.loads(capsys.readouterr().out)
     assert summary["environment_steps"] == [128, 256] and len(summary["learner_return"]) == 2
     # The policy's parameters are plain arrays under a manifest; nothing needs pickle.
-    from apprenticeship.storage import CommittedDirectory
+    from apprenticeship.data.storage import CommittedDirectory
 
     committed = CommittedDirectory.open(tmp_path / "gail", "gail run")
     parameters = committed.read_npz("policy.npz")

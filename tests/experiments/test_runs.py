@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 
 from apprenticeship.algorithms.result import ApprenticeshipResult, stage_result
+from apprenticeship.data.storage import DirectoryWriter
 from apprenticeship.experiments.learn import TaskConfig, build_task, learn
 from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
 from apprenticeship.feature_expectations import feature_expectations
 from apprenticeship.inner_loops.tabular import TabularInnerLoop
 from apprenticeship.planning import policy_iteration
-from apprenticeship.storage import DirectoryWriter
 
 CONFIG = TaskConfig(size=8, macrocell=4)
 

@@ -273,7 +273,7 @@ def recommit(folder, change) -> None:  # type: ignore[no-untyped-def]
     """Re-commit ``folder`` with ``inner/inner_loop.json`` changed by ``change`` (or removed)."""
     import json
 
-    from apprenticeship.storage import CommittedDirectory, DirectoryWriter
+    from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
 
     committed = CommittedDirectory.open(folder, "run")
     writer = DirectoryWriter(folder, "deep learn run")

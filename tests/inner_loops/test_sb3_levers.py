@@ -16,6 +16,7 @@ pytest.importorskip("stable_baselines3")
 torch = pytest.importorskip("torch")
 
 from apprenticeship.envs import TabularEnv  # noqa: E402
+from apprenticeship.envs.policies import FrozenPolicy  # noqa: E402
 from apprenticeship.envs.rollouts import (  # noqa: E402
     monte_carlo_feature_expectations_env,
     record_demonstrations,
@@ -29,7 +30,6 @@ from apprenticeship.inner_loops.sb3_replay import (  # noqa: E402
     add_demonstrations_to_replay_buffer,
     relabel_replay_buffer,
 )
-from apprenticeship.network_policies import FrozenPolicy  # noqa: E402
 
 
 def cartpole_expert(observation: np.ndarray) -> int:
@@ -112,7 +112,7 @@ def test_sac_pretraining_fits_the_actor_mean() -> None:
 def test_margin_loss_is_dqfds_closed_form() -> None:
     from stable_baselines3 import PPO
 
-    from apprenticeship.network_policies import action_margin_loss
+    from apprenticeship.envs.policies import action_margin_loss
 
     q_values = torch.tensor([[1.0, 0.5, 0.0], [1.0, 0.5, 0.0], [2.0, 0.0, 0.0]])
 
@@ -482,8 +482,8 @@ def test_learn_command_pretrains_dqn_and_replays_demonstrations_in_a_relabelled_
     import json
 
     from apprenticeship.cli import main
+    from apprenticeship.data.storage import CommittedDirectory
     from apprenticeship.experiments.learn_gym import RUN_KIND
-    from apprenticeship.storage import CommittedDirectory
 
     torch.set_num_threads(1)
     env = gym.make("CartPole-v1")

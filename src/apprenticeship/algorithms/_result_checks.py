@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from apprenticeship.policies import TabularPolicy
-from apprenticeship.storage import StoredFileError
+from apprenticeship.data.storage import StoredFileError
+from apprenticeship.tabular.policies import TabularPolicy
 
 RESULT_FORMAT = "apprenticeship.result"
 RESULT_VERSION = 1

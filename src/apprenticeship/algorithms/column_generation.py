@@ -21,9 +21,9 @@ from scipy.optimize import linprog
 
 from apprenticeship._linear import DiscountedSystem, PardisoFactor
 from apprenticeship.feature_expectations import DEFAULT_TOLERANCE
-from apprenticeship.mdp import FeatureWeights, TabularMDP
 from apprenticeship.planning import policy_iteration
-from apprenticeship.policies import TabularPolicy
+from apprenticeship.tabular.mdp import FeatureWeights, TabularMDP
+from apprenticeship.tabular.policies import TabularPolicy
 
 __all__ = [
     "ColumnGenerationOutcome",

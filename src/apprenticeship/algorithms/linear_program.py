@@ -75,8 +75,8 @@ from apprenticeship.feature_expectations import (
     DEFAULT_TOLERANCE,
     feature_expectations,
 )
-from apprenticeship.mdp import TabularMDP
-from apprenticeship.policies import TabularPolicy
+from apprenticeship.tabular.mdp import TabularMDP
+from apprenticeship.tabular.policies import TabularPolicy
 
 #: The methods :func:`lpal` accepts: ``"auto"``, the full LP with HiGHS or Clarabel, or column
 #: generation.

@@ -29,14 +29,14 @@ from apprenticeship.algorithms._result_checks import (
     float_array,
     stored_policies,
 )
-from apprenticeship.policies import MixturePolicy, TabularPolicy
-from apprenticeship.storage import (
+from apprenticeship.data.storage import (
     MANIFEST_NAME,
     CommittedDirectory,
     DirectoryWriter,
     read_json,
     read_npz,
 )
+from apprenticeship.tabular.policies import MixturePolicy, TabularPolicy
 
 __all__ = [
     "MAX_RESULT_BYTES",
@@ -215,7 +215,7 @@ class ApprenticeshipResult:
     # ------------------------------------------------------------------ persistence
     def save(self, directory: str | os.PathLike[str]) -> Path:
         """Write ``result.json`` and ``arrays.npz`` into ``directory`` (created if needed),
-        committed together under ``manifest.json`` (see :mod:`apprenticeship.storage`): a
+        committed together under ``manifest.json`` (see :mod:`apprenticeship.data.storage`): a
         reader sees the previous result or this one, never a mix."""
         folder = Path(directory)
         writer = DirectoryWriter(folder, "result")

@@ -18,8 +18,8 @@ import gymnasium as gym
 import numpy as np
 
 from apprenticeship._validation import check_positive_int
-from apprenticeship.demonstrations import Demonstrations
-from apprenticeship.network_policies import FrozenPolicy, fit_demonstrated_actions
+from apprenticeship.data.demonstrations import Demonstrations
+from apprenticeship.envs.policies import FrozenPolicy, fit_demonstrated_actions
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ def behavioral_cloning_network(
 
     Returns:
         A :class:`CloningResult`: the trained network as a
-        :class:`~apprenticeship.network_policies.FrozenPolicy` (deterministic: the most likely
+        :class:`~apprenticeship.envs.policies.FrozenPolicy` (deterministic: the most likely
         action) and the per-epoch losses.
 
     Example:

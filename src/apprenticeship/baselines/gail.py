@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from apprenticeship.demonstrations import Demonstrations
+from apprenticeship.data.demonstrations import Demonstrations
 
 
 def encode(values: np.ndarray, space: gym.Space[Any]) -> np.ndarray:

@@ -21,8 +21,8 @@ import numpy as np
 import numpy.typing as npt
 
 from apprenticeship._validation import check_positive_int
-from apprenticeship.demonstrations import Demonstrations
-from apprenticeship.policies import TabularPolicy
+from apprenticeship.data.demonstrations import Demonstrations
+from apprenticeship.tabular.policies import TabularPolicy
 
 Rule = Literal["frequencies", "majority"]
 

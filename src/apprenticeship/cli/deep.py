@@ -257,7 +257,7 @@ def run_gail(args: argparse.Namespace) -> int:
         "learner_return": log.learner_return,
     }
     if args.out:
-        from apprenticeship.storage import DirectoryWriter
+        from apprenticeship.data.storage import DirectoryWriter
 
         # The policy's parameters as plain arrays (no SB3 zip: loading one unpickles), committed
         # with the summary under one manifest.

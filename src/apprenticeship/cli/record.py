@@ -1,7 +1,7 @@
 """``apprenticeship record ENV_ID --expert EXPERT``: demonstrations from a scripted or SB3 expert.
 
 Episodes are recorded with :func:`apprenticeship.envs.rollouts.record_demonstrations` and saved
-with :func:`apprenticeship.demonstrations.save_demonstrations` (one atomic write).
+with :func:`apprenticeship.data.demonstrations.save_demonstrations` (one atomic write).
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ def run_record(args: argparse.Namespace) -> int:
     import numpy as np
 
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
-    from apprenticeship.demonstrations import save_demonstrations
+    from apprenticeship.data.demonstrations import save_demonstrations
     from apprenticeship.envs.experts import SCRIPTED_EXPERTS, load_sb3_expert, scripted_expert
     from apprenticeship.envs.rollouts import record_demonstrations
 

@@ -69,7 +69,7 @@ def _add_gridworld(commands: Commands) -> None:
 
 def run_gridworld(args: argparse.Namespace) -> int:
     """``apprenticeship gridworld``: the expert report of :mod:`.experiments.expert_report`."""
-    from apprenticeship.demonstrations import save_demonstrations
+    from apprenticeship.data.demonstrations import save_demonstrations
     from apprenticeship.experiments.expert_report import expert_report, format_expert_report
     from apprenticeship.experiments.progress import progress_display
 

@@ -24,7 +24,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from apprenticeship._validation import check_gamma, check_positive_int
-from apprenticeship.demonstrations import Demonstrations, Trajectory
+from apprenticeship.data.demonstrations import Demonstrations, Trajectory
 from apprenticeship.feature_expectations import MonteCarloEstimate, truncation_error_bound
 from apprenticeship.features import FeatureFunction
 

@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from apprenticeship.mdp import TabularMDP
+from apprenticeship.tabular.mdp import TabularMDP
 
 
 class TabularEnv(gym.Env[np.int64, np.int64]):

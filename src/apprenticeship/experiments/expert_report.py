@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from apprenticeship.demonstrations import Demonstrations, rollout
+from apprenticeship.data.demonstrations import Demonstrations, rollout
 from apprenticeship.feature_expectations import (
     empirical_feature_expectations,
     expected_return,

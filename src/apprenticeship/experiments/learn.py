@@ -19,7 +19,15 @@ from apprenticeship._validation import check_gamma, check_positive_int
 from apprenticeship.algorithms.driver import IterationCallback
 from apprenticeship.algorithms.result import ApprenticeshipResult, load_result, stage_result
 from apprenticeship.bounds import achieved_accuracy, sample_bound
-from apprenticeship.demonstrations import rollout
+from apprenticeship.data.demonstrations import rollout
+from apprenticeship.data.storage import (
+    MANIFEST_NAME,
+    CommittedDirectory,
+    DirectoryWriter,
+    StoredFileError,
+    read_json,
+    read_npz,
+)
 from apprenticeship.experiments.plots import RunTables, log_occupancy, plot_run_figures, pyplot
 from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
 from apprenticeship.feature_expectations import (
@@ -30,17 +38,9 @@ from apprenticeship.feature_expectations import (
     truncation_horizon,
 )
 from apprenticeship.inner_loops.tabular import TabularInnerLoop
-from apprenticeship.mdp import TabularMDP
 from apprenticeship.planning import policy_iteration
-from apprenticeship.policies import TabularPolicy
-from apprenticeship.storage import (
-    MANIFEST_NAME,
-    CommittedDirectory,
-    DirectoryWriter,
-    StoredFileError,
-    read_json,
-    read_npz,
-)
+from apprenticeship.tabular.mdp import TabularMDP
+from apprenticeship.tabular.policies import TabularPolicy
 from apprenticeship.worlds.gridworld import gridworld, sample_sparse_weights
 from apprenticeship.worlds.random_mdp import random_mdp
 

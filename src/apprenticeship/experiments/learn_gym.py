@@ -30,11 +30,13 @@ import numpy as np
 from apprenticeship._validation import check_positive_int
 from apprenticeship.algorithms.driver import IterationCallback
 from apprenticeship.algorithms.result import ApprenticeshipResult, stage_result
-from apprenticeship.demonstrations import (
+from apprenticeship.data.demonstrations import (
     DemonstrationFormatError,
     Demonstrations,
     load_demonstrations,
 )
+from apprenticeship.data.interop import load_imitation_npz, load_minari
+from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
 from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
 from apprenticeship.feature_expectations import (
     MonteCarloEstimate,
@@ -49,8 +51,6 @@ from apprenticeship.features import (
     check_feature_map,
     range_from_data,
 )
-from apprenticeship.interop import load_imitation_npz, load_minari
-from apprenticeship.storage import CommittedDirectory, DirectoryWriter
 
 #: What a deep run's directory holds (its manifest's kind).
 RUN_KIND = "deep learn run"

@@ -23,8 +23,8 @@ from apprenticeship.algorithms.result import (
     ResultFormatError,
     load_committed_result,
 )
+from apprenticeship.data.storage import MANIFEST_NAME, CommittedDirectory, DirectoryWriter
 from apprenticeship.inner_loops.base import InnerLoop
-from apprenticeship.storage import MANIFEST_NAME, CommittedDirectory, DirectoryWriter
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ class RunOutcome:
 class RunDirectory:
     """Where a run is saved after every iteration, and how it is resumed.
 
-    Every checkpoint is one commit (:class:`~apprenticeship.storage.DirectoryWriter`): the
+    Every checkpoint is one commit (:class:`~apprenticeship.data.storage.DirectoryWriter`): the
     result and whatever else the run stages land together under one ``manifest.json``, so a
     run killed at any moment leaves the previous checkpoint or the new one, never a mix.
 

@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from apprenticeship.data.storage import StoredFileError, atomic_write, parse_json
 from apprenticeship.experiments.progress import progress_display
-from apprenticeship.storage import StoredFileError, atomic_write, parse_json
 
 Executor = Literal["process", "serial", "ray"]
 CellFunction = Callable[[Mapping[str, Any]], Mapping[str, Any]]
@@ -68,7 +68,7 @@ def load_store(store: Path) -> dict[str, dict[str, Any]]:
 
     A torn last line (an interrupted append) is ignored: that cell runs again. Any other line
     that is not an intact entry (damaged, deeper than the JSON depth cap, failing its
-    checksum) raises :class:`~apprenticeship.storage.StoredFileError`: the store was changed
+    checksum) raises :class:`~apprenticeship.data.storage.StoredFileError`: the store was changed
     after it was written, and mixing what is left with new cells would be unsafe.
     """
     finished: dict[str, dict[str, Any]] = {}

@@ -52,7 +52,7 @@ never spans two outer iterations). :meth:`~StableBaselinesInnerLoop.save_checkpo
 outer loop's ``resume=``, repeat the uninterrupted history exactly.
 
 The policies it returns are frozen copies
-(:class:`~apprenticeship.network_policies.FrozenPolicy`) of the model's network at that
+(:class:`~apprenticeship.envs.policies.FrozenPolicy`) of the model's network at that
 iteration, so later training does not change earlier responses.
 """
 
@@ -67,7 +67,14 @@ import gymnasium as gym
 import numpy as np
 
 from apprenticeship._validation import check_gamma, check_positive_int, check_real
-from apprenticeship.demonstrations import Demonstrations
+from apprenticeship.data.demonstrations import Demonstrations
+from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
+from apprenticeship.envs.policies import (
+    FrozenPolicy,
+    ObservationNormalizer,
+    RandomPolicy,
+    frozen_network_copy,
+)
 from apprenticeship.envs.rollouts import monte_carlo_feature_expectations_to_target
 from apprenticeship.envs.wrappers import FeatureRewardWrapper
 from apprenticeship.features import FeatureMap
@@ -85,13 +92,6 @@ from apprenticeship.inner_loops.sb3_training import (
     reinitialise_critic,
     train_adaptively,
 )
-from apprenticeship.network_policies import (
-    FrozenPolicy,
-    ObservationNormalizer,
-    RandomPolicy,
-    frozen_network_copy,
-)
-from apprenticeship.storage import CommittedDirectory, DirectoryWriter
 
 __all__ = [
     "CheckpointFormatError",

@@ -15,7 +15,8 @@ tampered ``model.zip`` runs arbitrary code. A checkpoint here holds instead:
 Loading rebuilds the model from the inner loop's own settings (never from the file) and copies
 the arrays into its networks and optimisers (SB3's ``set_parameters`` with tensors we built);
 anything that does not fit raises :class:`CheckpointFormatError`. The files are committed under
-one manifest (:mod:`apprenticeship.storage`), so a kill leaves the old checkpoint or the new one.
+one manifest (:mod:`apprenticeship.data.storage`), so a kill leaves the old checkpoint or the new
+one.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from apprenticeship.storage import CommittedDirectory, DirectoryWriter, StoredFileError
+from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter, StoredFileError
 
 CHECKPOINT_KIND = "sb3 checkpoint"
 CHECKPOINT_FORMAT = "apprenticeship.sb3_checkpoint"

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from apprenticeship._validation import check_gamma
-from apprenticeship.demonstrations import Demonstrations
+from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.envs.wrappers import feature_rewards
 from apprenticeship.features import FeatureMap
 

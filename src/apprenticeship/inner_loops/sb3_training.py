@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from apprenticeship.demonstrations import Demonstrations
-from apprenticeship.network_policies import fit_demonstrated_actions
+from apprenticeship.data.demonstrations import Demonstrations
+from apprenticeship.envs.policies import fit_demonstrated_actions
 
 
 class RewardPlateau:
@@ -132,10 +132,10 @@ def pretrain_policy(
     rng: np.random.Generator,
 ) -> list[float]:
     """Fit a ``model``'s policy to the demonstrated (observation, action) pairs
-    (:func:`~apprenticeship.network_policies.fit_demonstrated_actions`, with a fresh Adam
+    (:func:`~apprenticeship.envs.policies.fit_demonstrated_actions`, with a fresh Adam
     optimiser, so the learner's own optimiser state is untouched) and return the mean loss per
     epoch: PPO's and SAC's actor by maximum likelihood; DQN's Q-network by DQfD's large-margin
-    loss (:func:`~apprenticeship.network_policies.action_margin_loss`: the greedy action is the
+    loss (:func:`~apprenticeship.envs.policies.action_margin_loss`: the greedy action is the
     demonstrated one), its target network then set equal to it.
 
     ``normalizer``, a ``VecNormalize`` or ``None``: its observation statistics are first

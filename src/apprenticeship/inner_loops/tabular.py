@@ -15,11 +15,11 @@ import numpy as np
 from apprenticeship._linear import DiscountedSystem, PardisoFactor
 from apprenticeship._validation import check_positive_int
 from apprenticeship.inner_loops.base import InnerLoopResponse
-from apprenticeship.mdp import FeatureWeights, TabularMDP
 from apprenticeship.planning import policy_iteration, value_iteration
 from apprenticeship.planning.tolerance import DEFAULT_RELATIVE_TOLERANCE, value_scale
-from apprenticeship.policies import TabularPolicy
-from apprenticeship.rewards import explicit_reward
+from apprenticeship.tabular.mdp import FeatureWeights, TabularMDP
+from apprenticeship.tabular.policies import TabularPolicy
+from apprenticeship.tabular.rewards import explicit_reward
 
 #: Which exact planner computes the best response: ``"modified_policy_iteration"``,
 #: ``"policy_iteration"`` (Howard) or ``"value_iteration"``.

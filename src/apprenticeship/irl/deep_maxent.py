@@ -29,15 +29,15 @@ import numpy.typing as npt
 import scipy.sparse as sp
 
 from apprenticeship._validation import SeedLike, as_generator, check_positive_int, check_real
-from apprenticeship.demonstrations import Demonstrations
+from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.feature_expectations import empirical_feature_expectations
-from apprenticeship.mdp import StateRewards, TabularMDP
 from apprenticeship.planning.soft import (
     SoftPlanningResult,
     soft_occupancy_measure,
     soft_policy_iteration,
 )
-from apprenticeship.policies import TabularPolicy
+from apprenticeship.tabular.mdp import StateRewards, TabularMDP
+from apprenticeship.tabular.policies import TabularPolicy
 
 
 @dataclass(frozen=True, eq=False)

@@ -87,7 +87,7 @@ import numpy.typing as npt
 from scipy.optimize import OptimizeResult, minimize
 
 from apprenticeship._validation import as_float_vector, check_positive_int, check_real
-from apprenticeship.demonstrations import Demonstrations
+from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.irl.maxent_objective import (
     PLANNING_RELATIVE_TOLERANCE,
@@ -98,9 +98,9 @@ from apprenticeship.irl.maxent_objective import (
     soft_feature_expectations,
     start_values,
 )
-from apprenticeship.mdp import FeatureWeights, TabularMDP
 from apprenticeship.planning.soft import SoftPlanningResult
-from apprenticeship.policies import TabularPolicy
+from apprenticeship.tabular.mdp import FeatureWeights, TabularMDP
+from apprenticeship.tabular.policies import TabularPolicy
 
 #: The former name of :data:`~apprenticeship.irl.maxent_objective.SoftPlannerName`, kept
 #: importable.

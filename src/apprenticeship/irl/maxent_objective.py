@@ -9,8 +9,7 @@ from typing import Literal
 import numpy as np
 
 from apprenticeship._validation import check_finite
-from apprenticeship.demonstrations import Demonstrations
-from apprenticeship.mdp import FeatureWeights, TabularMDP
+from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.planning.soft import (
     SoftPlanningResult,
     SoftPolicyIterationSolver,
@@ -18,6 +17,7 @@ from apprenticeship.planning.soft import (
     soft_value_iteration,
 )
 from apprenticeship.planning.tolerance import soft_value_scale
+from apprenticeship.tabular.mdp import FeatureWeights, TabularMDP
 
 #: Which soft planner solves the infinite-horizon forward problem: ``"auto"`` (soft policy
 #: iteration), ``"policy_iteration"`` or ``"value_iteration"``.

@@ -1,4 +1,4 @@
-"""Forward planning on a :class:`~apprenticeship.mdp.TabularMDP`.
+"""Forward planning on a :class:`~apprenticeship.tabular.mdp.TabularMDP`.
 
 * :mod:`apprenticeship.planning.exact`: value iteration, (modified) policy iteration and exact
   policy evaluation for ``max`` Bellman backups.

@@ -38,8 +38,9 @@ error, negligible against ``tol``.
 **Cost per iteration.** A backup is one pass of the sparse kernel into a ``Q`` buffer that starts
 as the reward (``Q = R + P (gamma V)``), the row maximum, and ``T V - V`` for the span; value
 iteration adds nothing else. Modified policy iteration's sweeps ``V <- R_pi + gamma P_pi V`` are
-one kernel pass each over ``gamma P_pi`` (:class:`apprenticeship.transitions.ScaledPolicyMatrix`,
-rewritten only where the greedy step changed an action).
+one kernel pass each over ``gamma P_pi``
+(:class:`apprenticeship.tabular.transitions.ScaledPolicyMatrix`, rewritten only where the greedy
+step changed an action).
 
 **Warm starts.** When the reward changes a little, as between apprenticeship iterations, pass
 the previous solution's ``policy`` as ``initial_policy``: it is evaluated exactly under the *new*
@@ -60,7 +61,6 @@ import scipy.sparse as sp
 
 from apprenticeship._linear import SolveMethod, add_product, solve_discounted
 from apprenticeship._validation import as_float_vector, check_positive_int, check_real
-from apprenticeship.mdp import RewardLike, TabularMDP
 from apprenticeship.planning.tolerance import (
     DEFAULT_RELATIVE_TOLERANCE,
     EVALUATION_RELATIVE_TOLERANCE,
@@ -68,9 +68,10 @@ from apprenticeship.planning.tolerance import (
     default_tolerance,
     value_scale,
 )
-from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
-from apprenticeship.rewards import explicit_reward
-from apprenticeship.transitions import ScaledPolicyMatrix
+from apprenticeship.tabular.mdp import RewardLike, TabularMDP
+from apprenticeship.tabular.policies import MixturePolicy, Policy, TabularPolicy
+from apprenticeship.tabular.rewards import explicit_reward
+from apprenticeship.tabular.transitions import ScaledPolicyMatrix
 
 #: Progress callback: ``callback(iteration, suboptimality_bound)`` after every greedy step.
 PlanningCallback = Callable[[int, float], None]

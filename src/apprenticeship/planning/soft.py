@@ -57,7 +57,6 @@ import numpy.typing as npt
 
 from apprenticeship._linear import solve_discounted
 from apprenticeship._validation import check_positive_int
-from apprenticeship.mdp import RewardLike, TabularMDP
 from apprenticeship.planning.soft_backups import (
     compact_rewards,
     finite_horizon_occupancy,
@@ -86,6 +85,7 @@ from apprenticeship.planning.tolerance import (
     SOFT_DEFAULT_RELATIVE_TOLERANCE,
     default_tolerance,
 )
+from apprenticeship.tabular.mdp import RewardLike, TabularMDP
 
 __all__ = [
     "CHORD_CONTRACTION",

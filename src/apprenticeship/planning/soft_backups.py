@@ -18,9 +18,9 @@ import numpy.typing as npt
 import scipy.sparse as sp
 
 from apprenticeship._validation import as_float_vector
-from apprenticeship.mdp import RewardLike, TabularMDP
 from apprenticeship.planning.tolerance import soft_value_scale
-from apprenticeship.transitions import average_over_actions
+from apprenticeship.tabular.mdp import RewardLike, TabularMDP
+from apprenticeship.tabular.transitions import average_over_actions
 
 
 def softmax_rows(log_probabilities: np.ndarray) -> np.ndarray:

@@ -13,7 +13,6 @@ import scipy.sparse as sp
 
 from apprenticeship._linear import DiscountedSystem, PardisoFactor, SolveMethod, auto_method
 from apprenticeship._validation import check_positive_int
-from apprenticeship.mdp import RewardLike, TabularMDP
 from apprenticeship.planning.soft_backups import (
     compact_rewards,
     finite_horizon_occupancy,
@@ -34,6 +33,7 @@ from apprenticeship.planning.tolerance import (
     MacQueenBounds,
     default_tolerance,
 )
+from apprenticeship.tabular.mdp import RewardLike, TabularMDP
 
 #: A step with a reused LU factor (a chord step) is kept only if it shrinks the span of
 #: ``T V - V`` at least this much; otherwise it is undone and an exact Newton step is taken.

@@ -12,9 +12,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from apprenticeship._validation import check_finite, check_positive_int
-from apprenticeship.mdp import TabularMDP
 from apprenticeship.planning.soft_backups import soft_policy_transitions, softmax_rows
-from apprenticeship.policies import TabularPolicy
+from apprenticeship.tabular.mdp import TabularMDP
+from apprenticeship.tabular.policies import TabularPolicy
 
 SoftMethod = Literal["value_iteration", "policy_iteration", "backward_induction"]
 

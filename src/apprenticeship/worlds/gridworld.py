@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from apprenticeship._validation import check_positive_int
-from apprenticeship.mdp import TabularMDP
+from apprenticeship.tabular.mdp import TabularMDP
 from apprenticeship.worlds.grid import grid_transitions
 
 NORTH, EAST, SOUTH, WEST = 0, 1, 2, 3

@@ -33,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from apprenticeship.mdp import TabularMDP
+from apprenticeship.tabular.mdp import TabularMDP
 
 N_POSITIONS = 5
 N_LANES = 3

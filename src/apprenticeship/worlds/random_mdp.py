@@ -8,7 +8,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from apprenticeship._validation import SeedLike, as_generator, check_positive_int
-from apprenticeship.mdp import TabularMDP
+from apprenticeship.tabular.mdp import TabularMDP
 
 
 def random_mdp(

@@ -29,7 +29,7 @@ import numpy.typing as npt
 import scipy.sparse as sp
 
 from apprenticeship._validation import check_gamma
-from apprenticeship.mdp import TabularMDP
+from apprenticeship.tabular.mdp import TabularMDP
 
 TerminalMode = Literal["absorbing", "sink"]
 

@@ -24,16 +24,16 @@ from apprenticeship.baselines import (
     parameterized_majority,
     parameterized_stochastic,
 )
-from apprenticeship.demonstrations import Demonstrations
+from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.experiments.compare.settings import ALGORITHMS, SCALED_EPS, CompareSettings
 from apprenticeship.experiments.compare.tasks import Task
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.inner_loops.tabular import TabularInnerLoop
 from apprenticeship.irl.deep_maxent import deep_maxent_irl
 from apprenticeship.irl.maxent import maxent_irl
-from apprenticeship.mdp import StateRewards, TabularMDP
 from apprenticeship.planning import policy_iteration
-from apprenticeship.policies import Policy, TabularPolicy
+from apprenticeship.tabular.mdp import StateRewards, TabularMDP
+from apprenticeship.tabular.policies import Policy, TabularPolicy
 
 
 @dataclass(frozen=True, eq=False)

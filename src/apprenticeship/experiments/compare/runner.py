@@ -13,6 +13,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from apprenticeship.data.storage import atomic_write
 from apprenticeship.experiments.compare.learners import applies, learner
 from apprenticeship.experiments.compare.settings import (
     BASELINES,
@@ -31,9 +32,8 @@ from apprenticeship.experiments.plots import plot_compare
 from apprenticeship.experiments.report import write_csv
 from apprenticeship.experiments.sweep import Cell, Executor, cell_digest, load_store, run_sweep
 from apprenticeship.feature_expectations import expected_return
-from apprenticeship.mdp import StateRewards
 from apprenticeship.metrics import expected_value_difference, misprediction_rate
-from apprenticeship.storage import atomic_write
+from apprenticeship.tabular.mdp import StateRewards
 
 
 def compare_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:

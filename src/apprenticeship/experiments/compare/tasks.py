@@ -13,12 +13,12 @@ import scipy.sparse as sp
 
 from apprenticeship._validation import check_positive_int
 from apprenticeship.algorithms.multiplicative_weights import Fold
-from apprenticeship.demonstrations import Demonstrations, rollout
+from apprenticeship.data.demonstrations import Demonstrations, rollout
 from apprenticeship.experiments.compare.settings import TASKS, TRUNCATION_EPS
 from apprenticeship.feature_expectations import expected_return, truncation_horizon
-from apprenticeship.mdp import StateRewards, TabularMDP
 from apprenticeship.planning import policy_iteration
-from apprenticeship.policies import TabularPolicy
+from apprenticeship.tabular.mdp import StateRewards, TabularMDP
+from apprenticeship.tabular.policies import TabularPolicy
 from apprenticeship.worlds.gridworld import gridworld, sample_sparse_weights
 
 

@@ -53,8 +53,8 @@ from apprenticeship.experiments.sweep import Cell, cell_digest
 
 if TYPE_CHECKING:
     from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
+    from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
-    from apprenticeship.storage import CommittedDirectory, DirectoryWriter
 
 #: PPO settings for highway-fast-v0 (issue 12): SB3's defaults (a [64, 64] actor and critic,
 #: the network behavioural cloning fits; rollouts as long as the inner loop's budget allows)
@@ -129,17 +129,17 @@ def style_cell(
     """
     from apprenticeship._extras import require_extra
     from apprenticeship.baselines.cloning import behavioral_cloning_network
-    from apprenticeship.demonstrations import Demonstrations
+    from apprenticeship.data.demonstrations import Demonstrations
     from apprenticeship.envs.highway_fast import (
         HIGHWAY_FAST_EXPERTS,
         HighwayFastFeatures,
         batch_expert,
         make_highway_fast_env,
     )
+    from apprenticeship.envs.policies import RandomPolicy
     from apprenticeship.envs.rollouts import record_demonstrations
     from apprenticeship.feature_expectations import empirical_feature_expectations
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
-    from apprenticeship.network_policies import RandomPolicy
 
     require_extra("torch", "the driving-style experiment", "deep").set_num_threads(1)
     start = time.perf_counter()
@@ -266,9 +266,9 @@ def learn_style(
     commit), so a run continued from ``folder`` needs none of the earlier policies.
     """
     from apprenticeship.algorithms.result import stage_result
+    from apprenticeship.data.storage import MANIFEST_NAME
     from apprenticeship.experiments.progress import iteration_status
     from apprenticeship.experiments.runs import RunDirectory, learn_with_checkpoints
-    from apprenticeship.storage import MANIFEST_NAME
 
     seed, episodes = int(parameters["seed"]), int(parameters["return_episodes"])
     responses: list[list[float]] = []

@@ -35,7 +35,7 @@ from apprenticeship.baselines import (
     parameterized_majority,
     parameterized_stochastic,
 )
-from apprenticeship.demonstrations import Demonstrations, rollout
+from apprenticeship.data.demonstrations import Demonstrations, rollout
 from apprenticeship.experiments.plots import plot_margin_curves, plot_performance_against_m
 from apprenticeship.experiments.report import (
     markdown_header,
@@ -53,9 +53,9 @@ from apprenticeship.feature_expectations import (
     truncation_horizon,
 )
 from apprenticeship.inner_loops.tabular import TabularInnerLoop
-from apprenticeship.mdp import TabularMDP
 from apprenticeship.planning import policy_iteration
-from apprenticeship.policies import TabularPolicy
+from apprenticeship.tabular.mdp import TabularMDP
+from apprenticeship.tabular.policies import TabularPolicy
 from apprenticeship.worlds.gridworld import gridworld, macrocell_of_states, sample_sparse_weights
 
 #: Absolute planning tolerance of the inner loop: unit reward weights and features of norm <= 1

@@ -25,14 +25,14 @@ from typing import Any
 import numpy as np
 
 from apprenticeship.algorithms.learner import apprenticeship_learning
-from apprenticeship.demonstrations import rollout
+from apprenticeship.data.demonstrations import rollout
 from apprenticeship.experiments.report import markdown_row, markdown_separator, total_time_line
 from apprenticeship.experiments.reproductions.common import ReproductionRun, SweepOptions
 from apprenticeship.experiments.sweep import Cell, Executor
 from apprenticeship.feature_expectations import feature_expectations
 from apprenticeship.inner_loops.tabular import TabularInnerLoop
 from apprenticeship.planning import policy_iteration
-from apprenticeship.policies import MixturePolicy, Policy
+from apprenticeship.tabular.policies import MixturePolicy, Policy
 from apprenticeship.worlds import highway
 
 COLUMNS = ("collision", "off-road left", "left", "middle", "right", "off-road right")
@@ -179,7 +179,7 @@ def _write_gifs(
     except ImportError:  # pillow comes with the plots extra (matplotlib)
         return
     from apprenticeship.envs.highway import render_state
-    from apprenticeship.policies import TabularPolicy
+    from apprenticeship.tabular.policies import TabularPolicy
 
     slug = name.replace(" ", "_")
     policies = [

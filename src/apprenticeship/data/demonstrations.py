@@ -39,9 +39,15 @@ from typing import Any
 import numpy as np
 
 from apprenticeship._validation import check_positive_int
-from apprenticeship.mdp import TabularMDP
-from apprenticeship.policies import MixturePolicy, Policy, TabularPolicy
-from apprenticeship.storage import StoredFileError, atomic_write, npz_bytes, parse_json, read_npz
+from apprenticeship.data.storage import (
+    StoredFileError,
+    atomic_write,
+    npz_bytes,
+    parse_json,
+    read_npz,
+)
+from apprenticeship.tabular.mdp import TabularMDP
+from apprenticeship.tabular.policies import MixturePolicy, Policy, TabularPolicy
 
 FORMAT_NAME = "apprenticeship.demonstrations"
 FORMAT_VERSION = 1
@@ -427,9 +433,9 @@ def read_npz_arrays(
     Never unpickles. The members' headers are read first: object or structured dtypes are
     refused, and the arrays' declared sizes together must fit ``budget`` bytes (default
     :data:`MAX_BYTES`) before any is allocated; each member is then read once (see
-    :func:`apprenticeship.storage.read_npz`). Members named in ``skip`` (without ``.npy``) are
+    :func:`apprenticeship.data.storage.read_npz`). Members named in ``skip`` (without ``.npy``) are
     passed over unread. Shared by :func:`load_demonstrations` and
-    :func:`apprenticeship.interop.load_imitation_npz`.
+    :func:`apprenticeship.data.interop.load_imitation_npz`.
 
     Raises:
         DemonstrationFormatError: if the file is missing, not a zip of ``.npy`` members, too

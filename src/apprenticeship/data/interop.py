@@ -31,13 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from apprenticeship.demonstrations import (
+from apprenticeship.data.demonstrations import (
     MAX_BYTES,
     DemonstrationFormatError,
     Demonstrations,
     read_npz_arrays,
 )
-from apprenticeship.storage import atomic_write, npz_bytes, read_json
+from apprenticeship.data.storage import atomic_write, npz_bytes, read_json
 
 
 def save_imitation_npz(
@@ -77,7 +77,7 @@ def load_imitation_npz(
     """Read imitation's ``.npz`` layout; raises :class:`DemonstrationFormatError` if malformed.
 
     ``max_bytes`` caps the arrays' declared total size, checked before reading (as for
-    :func:`~apprenticeship.demonstrations.load_demonstrations`).
+    :func:`~apprenticeship.data.demonstrations.load_demonstrations`).
     """
     arrays = read_npz_arrays(path, skip=("infos",), budget=max_bytes)
     missing = {"obs", "acts", "terminal", "indices"} - arrays.keys()

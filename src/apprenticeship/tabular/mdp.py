@@ -3,19 +3,19 @@
 Transitions are stored once, as a single ``(S * A) x S`` CSR matrix whose row ``s * A + a`` is
 ``P(. | s, a)`` (state-major). That layout makes a Bellman backup one sparse mat-vec followed by a
 ``reshape(S, A)``, and the transition matrix of a policy a cheap row selection or product
-(:func:`apprenticeship.transitions.average_over_actions`). Nothing anywhere builds an ``S x S``
-dense array. The conversion and validation of the transitions live in
-:mod:`apprenticeship.transitions`.
+(:func:`apprenticeship.tabular.transitions.average_over_actions`). Nothing anywhere builds an
+``S x S`` dense array. The conversion and validation of the transitions live in
+:mod:`apprenticeship.tabular.transitions`.
 
 This module holds the model. Its features live in
-:mod:`apprenticeship.tabular_features` (state features ``phi(s)`` or state-action features
+:mod:`apprenticeship.tabular._features` (state features ``phi(s)`` or state-action features
 ``phi(s, a)``, see :attr:`TabularMDP.state_action_features`) and its rewards in
-:mod:`apprenticeship.rewards`; the model's methods delegate to them.
+:mod:`apprenticeship.tabular.rewards`; the model's methods delegate to them.
 
-**Rewards** enter through one resolver (:func:`apprenticeship.rewards.resolve_reward`, the method
-:meth:`TabularMDP.resolve_reward`): :meth:`TabularMDP.reward_table` gives ``R(s, a)`` as an
-``(S, A)`` table for any accepted reward (state rewards, state-action rewards or feature weights,
-optionally wrapped in :class:`StateRewards`, :class:`StateActionRewards` or
+**Rewards** enter through one resolver (:func:`apprenticeship.tabular.rewards.resolve_reward`,
+the method :meth:`TabularMDP.resolve_reward`): :meth:`TabularMDP.reward_table` gives ``R(s, a)``
+as an ``(S, A)`` table for any accepted reward (state rewards, state-action rewards or feature
+weights, optionally wrapped in :class:`StateRewards`, :class:`StateActionRewards` or
 :class:`FeatureWeights`), :meth:`TabularMDP.state_rewards` the ``(S,)`` vector of a reward that
 does not depend on the action, and :meth:`TabularMDP.policy_rewards` ``R_pi(s) = sum_a pi(a|s)
 R(s, a)``.
@@ -31,19 +31,24 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from apprenticeship import rewards as _rewards
 from apprenticeship._validation import (
     as_distribution,
     as_index_array,
     check_gamma,
     check_positive_int,
 )
-from apprenticeship.rewards import FeatureWeights, RewardLike, StateActionRewards, StateRewards
-from apprenticeship.tabular_features import Features, TabularFeatures, normalize_features
-from apprenticeship.transitions import as_stacked_transitions, average_over_actions
+from apprenticeship.tabular import rewards as _rewards
+from apprenticeship.tabular._features import Features, TabularFeatures, normalize_features
+from apprenticeship.tabular.rewards import (
+    FeatureWeights,
+    RewardLike,
+    StateActionRewards,
+    StateRewards,
+)
+from apprenticeship.tabular.transitions import as_stacked_transitions, average_over_actions
 
 if TYPE_CHECKING:
-    from apprenticeship.policies import MixturePolicy, TabularPolicy
+    from apprenticeship.tabular.policies import MixturePolicy, TabularPolicy
 
 # The reward forms, Features and normalize_features are re-exported: they were defined here before.
 __all__ = [
@@ -140,7 +145,7 @@ class TabularMDP:
 
     @property
     def feature_table(self) -> TabularFeatures:
-        """The validated features (:class:`~apprenticeship.tabular_features.TabularFeatures`)."""
+        """The validated features (:class:`~apprenticeship.tabular._features.TabularFeatures`)."""
         return self._feature_table
 
     @property
@@ -286,11 +291,11 @@ class TabularMDP:
 
     def resolve_reward(self, reward: RewardLike) -> np.ndarray:
         """Any accepted reward in compact form: ``(S,)`` if it depends on the state only, else
-        ``(S, A)`` (:func:`apprenticeship.rewards.resolve_reward`; the forms are those of
+        ``(S, A)`` (:func:`apprenticeship.tabular.rewards.resolve_reward`; the forms are those of
         :meth:`reward_table`).
 
         The planners keep their ``(S,)`` fast path with it; wrap the result with
-        :func:`apprenticeship.rewards.explicit_reward` to pass it on unambiguously.
+        :func:`apprenticeship.tabular.rewards.explicit_reward` to pass it on unambiguously.
 
         Example:
             >>> import numpy as np
@@ -306,7 +311,7 @@ class TabularMDP:
     ) -> np.ndarray:
         """Dense feature rows for arrays of state (and action) indices, shape ``(n, k)``.
 
-        See :meth:`apprenticeship.tabular_features.TabularFeatures.rows` for the arguments.
+        See :meth:`apprenticeship.tabular._features.TabularFeatures.rows` for the arguments.
 
         Example:
             >>> import numpy as np
@@ -323,7 +328,7 @@ class TabularMDP:
         """Features weighted by an occupancy measure, ``sum phi * occupancy``, shape ``(k,)``.
 
         A state occupancy ``(S,)`` (state features only) or a state-action occupancy ``(S, A)``
-        (either kind); see :meth:`apprenticeship.tabular_features.TabularFeatures.expected`.
+        (either kind); see :meth:`apprenticeship.tabular._features.TabularFeatures.expected`.
 
         Example:
             >>> import numpy as np

@@ -14,7 +14,8 @@ questions the rest of the engine asks of it:
   occupancy and a stationary policy);
 * :meth:`TabularFeatures.weighted`: ``Phi w``, the reward of feature weights ``w``.
 
-Nothing here imports the MDP: :class:`apprenticeship.mdp.TabularMDP` builds one and delegates.
+Nothing here imports the MDP: :class:`apprenticeship.tabular.mdp.TabularMDP` builds one and
+delegates.
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ class TabularFeatures:
 
     Example:
         >>> import numpy as np
-        >>> from apprenticeship.tabular_features import TabularFeatures
+        >>> from apprenticeship.tabular._features import TabularFeatures
         >>> by_action = TabularFeatures(np.eye(2)[None].repeat(3, 0), n_states=3, n_actions=2)
         >>> by_action.state_action, by_action.matrix.shape, by_action.n_features
         (True, (6, 2), 2)
@@ -196,7 +197,7 @@ class TabularFeatures:
 
         Example:
             >>> import numpy as np
-            >>> from apprenticeship.tabular_features import TabularFeatures
+            >>> from apprenticeship.tabular._features import TabularFeatures
             >>> TabularFeatures(np.eye(2), n_states=2, n_actions=2).state_action_matrix().toarray()
             array([[1., 0.],
                    [1., 0.],

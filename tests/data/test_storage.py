@@ -1,4 +1,4 @@
-"""Atomic, manifest-committed files and budgeted reading (:mod:`apprenticeship.storage`)."""
+"""Atomic, manifest-committed files and budgeted reading (:mod:`apprenticeship.data.storage`)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from apprenticeship import storage
-from apprenticeship.storage import (
+from apprenticeship.data import storage
+from apprenticeship.data.storage import (
     CommittedDirectory,
     DirectoryWriter,
     StoredFileError,

@@ -9,9 +9,9 @@ one form, the wrappers :class:`StateRewards`, :class:`StateActionRewards` and
 :func:`resolve_reward` turns any of them into the compact form the planners compute with: an
 ``(S,)`` vector when the reward depends on the state only, else an ``(S, A)`` table.
 :func:`reward_table`, :func:`policy_rewards` and :func:`explicit_reward` work on that compact
-form. :class:`~apprenticeship.mdp.TabularMDP` exposes them as methods
+form. :class:`~apprenticeship.tabular.mdp.TabularMDP` exposes them as methods
 (``mdp.resolve_reward``, ``mdp.reward_table``, ``mdp.state_rewards``, ``mdp.policy_rewards``).
-This module needs only the features (:class:`~apprenticeship.tabular_features.TabularFeatures`),
+This module needs only the features (:class:`~apprenticeship.tabular._features.TabularFeatures`),
 not the model.
 """
 
@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from apprenticeship._validation import as_float_vector, as_real_array, check_finite
-from apprenticeship.tabular_features import TabularFeatures
+from apprenticeship.tabular._features import TabularFeatures
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,7 @@ def resolve_reward(reward: RewardLike, features: TabularFeatures) -> np.ndarray:
     """The single reward resolver: ``(S,)`` if ``R`` depends on the state only, else ``(S, A)``.
 
     The accepted forms and the ambiguity rule are documented at
-    :meth:`apprenticeship.mdp.TabularMDP.reward_table`.
+    :meth:`apprenticeship.tabular.mdp.TabularMDP.reward_table`.
 
     Args:
         reward: state rewards, state-action rewards or feature weights, bare or wrapped.
@@ -92,8 +92,8 @@ def resolve_reward(reward: RewardLike, features: TabularFeatures) -> np.ndarray:
 
     Example:
         >>> import numpy as np
-        >>> from apprenticeship.rewards import FeatureWeights, resolve_reward
-        >>> from apprenticeship.tabular_features import TabularFeatures
+        >>> from apprenticeship.tabular.rewards import FeatureWeights, resolve_reward
+        >>> from apprenticeship.tabular._features import TabularFeatures
         >>> phi = TabularFeatures(np.array([[1.0, 0.0], [0.5, 0.5]]), n_states=2, n_actions=3)
         >>> resolve_reward(FeatureWeights([1.0, 2.0]), phi)
         array([1. , 1.5])
@@ -154,7 +154,7 @@ def state_action_rewards(values: npt.ArrayLike, n_states: int, n_actions: int) -
     """Validate ``(S, A)`` or flat ``(S * A,)`` state-action rewards; ``(S,)`` if ``A == 1``.
 
     Example:
-        >>> from apprenticeship.rewards import state_action_rewards
+        >>> from apprenticeship.tabular.rewards import state_action_rewards
         >>> state_action_rewards([1.0, 2.0, 3.0, 4.0], n_states=2, n_actions=2)
         array([[1., 2.],
                [3., 4.]])
@@ -204,7 +204,7 @@ def explicit_reward(rewards: np.ndarray) -> StateRewards | StateActionRewards:
 
     Example:
         >>> import numpy as np
-        >>> from apprenticeship.rewards import explicit_reward
+        >>> from apprenticeship.tabular.rewards import explicit_reward
         >>> explicit_reward(np.zeros(2))
         StateRewards(values=array([0., 0.]))
     """

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import apprenticeship as ap
-from apprenticeship.interop import load_imitation_npz, save_imitation_npz
+from apprenticeship.data.interop import load_imitation_npz, save_imitation_npz
 
 
 def sample_dataset() -> ap.Demonstrations:
@@ -55,8 +55,8 @@ def test_imitation_npz_round_trip_and_layout(tmp_path: Path) -> None:
 def test_minari_round_trip(tmp_path: Path, environment: str) -> None:
     pytest.importorskip("minari")
     gymnasium = pytest.importorskip("gymnasium")
+    from apprenticeship.data.interop import load_minari, save_minari
     from apprenticeship.envs.rollouts import record_demonstrations
-    from apprenticeship.interop import load_minari, save_minari
 
     env = gymnasium.make(environment)
     rng = np.random.default_rng(0)
@@ -74,7 +74,7 @@ def test_minari_round_trip(tmp_path: Path, environment: str) -> None:
 
 def test_minari_missing_dataset_is_a_clear_error(tmp_path: Path) -> None:
     pytest.importorskip("minari")
-    from apprenticeship.interop import load_minari
+    from apprenticeship.data.interop import load_minari
 
     with pytest.raises(ap.DemonstrationFormatError, match="no local Minari dataset"):
         load_minari("nothing/here-v0", root=tmp_path)
@@ -200,8 +200,8 @@ def test_demonstration_files_are_told_apart(tmp_path: Path) -> None:
 
 def test_a_minari_directory_is_detected(tmp_path: Path) -> None:
     pytest.importorskip("minari")
+    from apprenticeship.data.interop import load_minari, save_minari
     from apprenticeship.experiments.learn_gym import load_demonstrations_file
-    from apprenticeship.interop import load_minari, save_minari
 
     dataset = sample_dataset()
     demos = ap.Demonstrations.from_trajectories([t for t in dataset if len(t.actions)])

@@ -43,7 +43,7 @@ def state_action_selector(weights: np.ndarray) -> sp.csr_matrix:
 
     Example:
         >>> import numpy as np
-        >>> from apprenticeship.transitions import state_action_selector
+        >>> from apprenticeship.tabular.transitions import state_action_selector
         >>> state_action_selector(np.array([[0.25, 0.75], [1.0, 0.0]])).toarray()
         array([[0.25, 0.75, 0.  , 0.  ],
                [0.  , 0.  , 1.  , 0.  ]])
@@ -64,7 +64,7 @@ def average_over_actions(stacked: sp.csr_matrix, probabilities: np.ndarray) -> s
     """``M_pi(s, s2) = sum_a pi(a | s) M(s2 | s, a)`` for a state-major ``(S * A) x S`` ``M``.
 
     The one home of the policy transition matrix: with the model's transitions it is ``P_pi``
-    (:meth:`apprenticeship.mdp.TabularMDP.policy_transition_matrix`); the soft planners also
+    (:meth:`apprenticeship.tabular.mdp.TabularMDP.policy_transition_matrix`); the soft planners also
     apply it to tilted transitions. Explicit zeros are dropped.
 
     Args:
@@ -89,12 +89,12 @@ class ScaledPolicyMatrix:
     ``s``, so :meth:`set_actions` rewrites the changed states' slots only: O(their entries)
     instead of an O(nnz) row gather per policy. :attr:`matrix` is the CSR view of the slots,
     for mat-vecs (its explicit zeros make it unfit for factorising: use
-    :meth:`apprenticeship.mdp.TabularMDP.transitions_for_actions` for that).
+    :meth:`apprenticeship.tabular.mdp.TabularMDP.transitions_for_actions` for that).
 
     Example:
         >>> import numpy as np
         >>> import apprenticeship as ap
-        >>> from apprenticeship.transitions import ScaledPolicyMatrix
+        >>> from apprenticeship.tabular.transitions import ScaledPolicyMatrix
         >>> mdp = ap.random_mdp(4, 2, 2, seed=0)
         >>> held = ScaledPolicyMatrix(mdp.transitions, 2, np.zeros(4, dtype=int), scale=0.5)
         >>> held.set_actions(np.array([1, 0, 1, 0]))
@@ -187,7 +187,7 @@ def as_stacked_transitions(
 
     Example:
         >>> import numpy as np
-        >>> from apprenticeship.transitions import as_stacked_transitions
+        >>> from apprenticeship.tabular.transitions import as_stacked_transitions
         >>> stacked, n_actions = as_stacked_transitions(np.full((2, 3, 3), 1 / 3))
         >>> stacked.shape, n_actions
         ((6, 3), 2)

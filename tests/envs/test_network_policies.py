@@ -9,7 +9,7 @@ import pytest
 
 gymnasium = pytest.importorskip("gymnasium")
 
-from apprenticeship.network_policies import (  # noqa: E402
+from apprenticeship.envs.policies import (  # noqa: E402
     FrozenPolicy,
     ObservationNormalizer,
     RandomPolicy,

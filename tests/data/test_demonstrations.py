@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import apprenticeship as ap
-from apprenticeship.demonstrations import OPTIONAL_KEYS, REQUIRED_KEYS
+from apprenticeship.data.demonstrations import OPTIONAL_KEYS, REQUIRED_KEYS
 
 MEMBERS = REQUIRED_KEYS | OPTIONAL_KEYS
 
