@@ -23,8 +23,8 @@ import gymnasium as gym
 import numpy as np
 
 from apprenticeship._validation import check_positive_int
-from apprenticeship.demonstrations import Demonstrations
-from apprenticeship.network_policies import (
+from apprenticeship.data.demonstrations import Demonstrations
+from apprenticeship.envs.policies import (
     FrozenPolicy,
     ObservationNormalizer,
     action_log_likelihood,
@@ -147,7 +147,7 @@ def behavioral_cloning_network(
 
     Returns:
         A :class:`CloningResult`: the trained network as a
-        :class:`~apprenticeship.network_policies.FrozenPolicy` (deterministic: the most likely
+        :class:`~apprenticeship.envs.policies.FrozenPolicy` (deterministic: the most likely
         action; standardising its inputs itself) and the losses.
 
     Example:
