@@ -793,7 +793,7 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
     rows = []
     for (method, demos, budget), runs in sorted(groups.items(), key=lambda item: _order(item[0])):
         final, best, margins, steps, seconds, reached = [], [], [], [], [], 0
-        half_widths = []
+        half_widths, initial, gains = [], [], []
         for seed, run in runs:
             reference = references[str(seed)]
 
@@ -805,6 +805,10 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
             values = curve(run)
             final.append(norm(run["final_return"] if "final_return" in run else values[-1]))
             if "mixture_returns" in run:
+                # pi_0 is iteration 0 (random actions, or the clone when pretrained): what the
+                # iterations add is the final mixture's return over it
+                initial.append(norm(values[0]))
+                gains.append(final[-1] - initial[-1])
                 best.append(norm(max(run["returns"])))
                 margins.append(run["margins"][-1])
                 error = run.get("margin_standard_errors", [None])[-1]
@@ -812,7 +816,10 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
                     half_widths.append(1.96 * error)
             if "environment_steps" in run:
                 normalised = [norm(v) if math.isfinite(v) else -math.inf for v in values]
-                index = first_reaching(normalised, EXPERT_LEVEL)
+                # only the iterations after pi_0 count: a cloned pi_0 at the expert's level is
+                # cloning's result, not the apprentice's
+                after = first_reaching(normalised[1:], EXPERT_LEVEL)
+                index = None if after is None else after + 1
                 if index is not None:
                     reached += 1
                     steps.append(run["environment_steps"][index])
@@ -829,6 +836,8 @@ def summarise(task_store: dict[str, Any]) -> list[dict[str, Any]]:
                 "seeds": len(runs),
                 "final": confidence_interval(final),
                 "best": confidence_interval(best) if best else None,
+                "initial": confidence_interval(initial) if initial else None,
+                "gain": confidence_interval(gains) if gains else None,
                 "margin": confidence_interval(margins) if margins else None,
                 "margin_half_width": float(np.mean(half_widths)) if half_widths else None,
                 "total_steps": max(r.get("environment_steps", [0.0])[-1] for _, r in runs),
@@ -943,9 +952,9 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
 
     lines = [
         "| task | method | steps x iterations | demos | seeds | env steps | wall s | margin t "
-        "| t's MC +- | mixture or final / expert | best / expert | reached 0.95 | steps to 0.95 "
-        "| wall s to 0.95 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| t's MC +- | pi_0 / expert | mixture or final / expert | mixture - pi_0 "
+        "| best / expert | reached 0.95 after pi_0 | steps to 0.95 | wall s to 0.95 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     notes = []
     for name in TASK_NAMES:
@@ -955,7 +964,7 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
         rows = summarise(store.get(name, {}))
         if not rows:
             planned = f"{budget.timesteps:,} x {budget.iterations}"
-            lines.append(f"| {label} | not run | {planned} | | | | | | | | | | | |")
+            lines.append(f"| {label} | not run | {planned} | | | | | | | | | | | | | |")
             continue
         for row in rows:
 
@@ -969,7 +978,8 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
                 f"| {row['demonstrations']} | {row['seeds']} "
                 f"| {row['total_steps']:,.0f} | {cell(row['seconds'], 0)} "
                 f"| {cell(row['margin'], 3)} | {cell(row['margin_half_width'], 3)} "
-                f"| {cell(row['final'], 2)} | {cell(row['best'], 2)} "
+                f"| {cell(row['initial'], 2)} | {cell(row['final'], 2)} "
+                f"| {cell(row['gain'], 2)} | {cell(row['best'], 2)} "
                 f"| {row['reached']}/{'-' if row['method'] in CLONING_METHODS else row['seeds']} "
                 f"| {cell(row['steps_to_level'], 0)} | {cell(row['seconds_to_level'], 0)} |"
             )

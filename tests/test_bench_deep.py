@@ -144,10 +144,14 @@ def test_summaries_steps_to_expert_level_and_warm_vs_cold() -> None:
     warm = rows[("projection warm", 5)]
     assert warm["final"][0] == pytest.approx((0.99 + 1.0) / 2)
     assert warm["reached"] == 2  # seed 0 at 100 steps (0.96), seed 1 at 300 steps (1.0)
+    assert warm["initial"][0] == pytest.approx((0.0 + 0.0) / 2)  # pi_0: 0 and 10 (random)
+    assert warm["gain"][0] == pytest.approx((0.99 + 1.0) / 2)
     assert warm["steps_to_level"][0] == pytest.approx(200.0)
     assert warm["seconds_to_level"][0] == pytest.approx(2.0)
     assert rows[("projection cold", 5)]["reached"] == 0
     assert rows[("BC", 1)]["final"][0] == pytest.approx((0.5 + 0.6) / 2)
+    assert rows[("BC", 1)]["initial"] is None
+
     # warm reaches cold's final margin 2 after 100 of cold's 300 steps (seed 0), never (seed 1)
     fractions = bench.warm_vs_cold(store)
     assert fractions[0] == (0, 5, pytest.approx(1 / 3))
@@ -209,3 +213,20 @@ def test_store_resumes_by_key(tmp_path: Path) -> None:
     bench.save_entry(tmp_path, "cartpole", "runs", "b", {"x": 2})
     assert bench.load_store(tmp_path, "cartpole")["runs"] == {"a": {"x": 1}, "b": {"x": 2}}
     assert bench.parse_key(bench.run_key("projection warm", 5, 2)) == ("projection warm", 5, 2)
+
+
+def test_a_cloned_pi_0_at_the_expert_level_does_not_count_as_reaching_it() -> None:
+    store = {
+        "reference": {"0": {"expert_return": 10.0, "random_return": 0.0}},
+        "runs": {
+            # pi_0 (the clone) at 1.0, the mixture falls to 0.9 and recovers to 0.96 at 200 steps
+            bench.run_key("projection warm + BC pretraining", 5, 0): run(
+                [1, 2, 1, 0.5], [0.0, 100.0, 200.0, 300.0], [10, 9.0, 9.6, 9.7]
+            ),
+        },
+    }
+    (row,) = bench.summarise(store)
+    assert row["initial"][0] == pytest.approx(1.0)
+    assert row["gain"][0] == pytest.approx(-0.03)
+    assert row["reached"] == 1
+    assert row["steps_to_level"][0] == pytest.approx(200.0)
