@@ -26,7 +26,6 @@ from apprenticeship.algorithms import (
     MaxMarginStep,
     MWALGuarantee,
     ProjectionStep,
-    ResultFormatError,
     apprenticeship_learning,
     lpal,
     max_margin,
@@ -45,12 +44,22 @@ from apprenticeship.baselines import (
 )
 from apprenticeship.bounds import Bounds, achieved_accuracy, bounds, iteration_bound, sample_bound
 from apprenticeship.data.demonstrations import (
-    DemonstrationFormatError,
     Demonstrations,
     Trajectory,
     load_demonstrations,
     rollout,
     save_demonstrations,
+)
+from apprenticeship.errors import (
+    ApprenticeshipError,
+    ApprenticeshipWarning,
+    CheckpointFormatError,
+    DemonstrationFormatError,
+    MaxEntDivergenceWarning,
+    MissingExtraError,
+    ResultFormatError,
+    SolverConvergenceError,
+    StoredFileError,
 )
 from apprenticeship.feature_expectations import (
     MonteCarloEstimate,
@@ -127,9 +136,12 @@ except _PackageNotFoundError:  # run from a source tree that was never installed
     __version__ = "0+unknown"
 
 __all__ = [
+    "ApprenticeshipError",
     "ApprenticeshipResult",
+    "ApprenticeshipWarning",
     "Bounds",
     "CallableFeatures",
+    "CheckpointFormatError",
     "DemonstrationFormatError",
     "Demonstrations",
     "FeatureMap",
@@ -140,8 +152,10 @@ __all__ = [
     "IterationRecord",
     "LPALResult",
     "MWALGuarantee",
+    "MaxEntDivergenceWarning",
     "MaxEntResult",
     "MaxMarginStep",
+    "MissingExtraError",
     "MixturePolicy",
     "MonteCarloEstimate",
     "Objectworld",
@@ -152,8 +166,10 @@ __all__ = [
     "ReplayInnerLoop",
     "ResultFormatError",
     "SoftPlanningResult",
+    "SolverConvergenceError",
     "StateActionRewards",
     "StateRewards",
+    "StoredFileError",
     "TabularInnerLoop",
     "TabularMDP",
     "TabularPolicy",

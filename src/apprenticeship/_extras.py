@@ -14,6 +14,8 @@ import importlib.util
 import sys
 from types import ModuleType
 
+from apprenticeship.errors import MissingExtraError
+
 __all__ = ["EXTRAS", "MissingExtraError", "extra_available", "missing_extra", "require_extra"]
 
 #: The extra that provides each optional top-level module (``pip install 'apprenticeship[X]'``).
@@ -31,10 +33,6 @@ EXTRAS = {
     "highway_env": "highway",
     "clarabel": "lp",
 }
-
-
-class MissingExtraError(ImportError):
-    """An optional dependency is not installed; the message says which extra to install."""
 
 
 def _message(module: str, extra: str, purpose: str, reason: str = "") -> str:

@@ -58,6 +58,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from apprenticeship._floating_point import subnormals_flushed
+from apprenticeship.errors import SolverConvergenceError
 
 try:  # scipy's compiled CSR kernel: ``y += A x`` in one pass, without ``A @ x``'s dispatch
     from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
@@ -114,10 +115,6 @@ PARDISO_TWO_LEVEL = 1
 SolveMethod = Literal["auto", "direct", "iterative", "pardiso"]
 
 _METHODS = ("direct", "iterative", "pardiso")
-
-
-class SolverConvergenceError(RuntimeError):
-    """The fixed-point solver could not reach the requested tolerance (round-off floor)."""
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+# Defined in type_aliases; importable from here as before.
+from apprenticeship.type_aliases import SeedLike as SeedLike
+
 #: Absolute tolerance on ``sum(row) - 1`` for probability vectors (transition rows, policy rows,
 #: initial distributions, mixture weights). Inputs within it are rescaled to sum to 1 exactly.
 PROBABILITY_ATOL = 1e-6
@@ -23,8 +26,6 @@ SQUARE_SAFE_MAGNITUDE = 1e150
 
 #: Slack allowed on feature bounds (``0 <= phi <= 1`` and ``||phi(s)||_2 <= 1``) for round-off.
 FEATURE_ATOL = 1e-9
-
-SeedLike = int | np.random.Generator | None
 
 
 def as_generator(seed: object) -> np.random.Generator:

@@ -42,9 +42,9 @@ import scipy.sparse as sp
 from apprenticeship._linear import SolveMethod, solve_discounted
 from apprenticeship._validation import check_gamma, check_positive_int
 from apprenticeship.data.demonstrations import Demonstrations, rollout
-from apprenticeship.features import FeatureFunction
 from apprenticeship.tabular.mdp import RewardLike, TabularMDP
 from apprenticeship.tabular.policies import MixturePolicy, Policy
+from apprenticeship.type_aliases import FeatureFunction
 
 #: Default bound on the l1 error of the occupancy measure, hence on each component of ``mu``.
 DEFAULT_TOLERANCE = 1e-10

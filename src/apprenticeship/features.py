@@ -28,8 +28,8 @@ import numpy.typing as npt
 
 from apprenticeship._validation import FEATURE_ATOL, check_positive_int
 
-#: Any function from ``(n, ...)`` observations to ``(n, k)`` features (e.g. a FeatureMap).
-FeatureFunction = Callable[[np.ndarray], npt.ArrayLike]
+# Defined in type_aliases; importable from here as before.
+from apprenticeship.type_aliases import FeatureFunction as FeatureFunction
 
 
 @runtime_checkable

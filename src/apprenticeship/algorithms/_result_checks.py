@@ -10,15 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from apprenticeship.data.storage import StoredFileError
+from apprenticeship.errors import ResultFormatError as ResultFormatError
 from apprenticeship.tabular.policies import TabularPolicy
 
 RESULT_FORMAT = "apprenticeship.result"
 RESULT_VERSION = 1
-
-
-class ResultFormatError(StoredFileError):
-    """A saved result is missing, damaged, too large or inconsistent (a ``ValueError``)."""
 
 
 #: The outer loops a saved result may come from, and the stop reasons they give.

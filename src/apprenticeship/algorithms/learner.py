@@ -22,7 +22,6 @@ import numpy as np
 import numpy.typing as npt
 
 from apprenticeship._validation import (
-    SeedLike,
     as_generator,
     check_gamma,
     check_positive_int,
@@ -39,6 +38,7 @@ from apprenticeship.algorithms.mixing import nearest_point_in_hull
 from apprenticeship.algorithms.result import ApprenticeshipResult
 from apprenticeship.algorithms.steps import max_margin_step, projection_step
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
+from apprenticeship.type_aliases import SeedLike
 
 __all__ = [
     "Algorithm",

@@ -62,7 +62,6 @@ import numpy as np
 import numpy.typing as npt
 
 from apprenticeship._validation import (
-    SeedLike,
     as_generator,
     check_gamma,
     check_positive_int,
@@ -77,6 +76,7 @@ from apprenticeship.algorithms.driver import (
 )
 from apprenticeship.algorithms.result import ApprenticeshipResult
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
+from apprenticeship.type_aliases import SeedLike
 
 #: How features of unknown sign are folded: ``[phi, 1 - phi]`` or ``[phi, -phi]``.
 Fold = Literal["complement", "negate"]

@@ -40,12 +40,12 @@ import numpy as np
 
 from apprenticeship._validation import check_positive_int
 from apprenticeship.data.storage import (
-    StoredFileError,
     atomic_write,
     npz_bytes,
     parse_json,
     read_npz,
 )
+from apprenticeship.errors import DemonstrationFormatError as DemonstrationFormatError
 from apprenticeship.tabular.mdp import TabularMDP
 from apprenticeship.tabular.policies import MixturePolicy, Policy, TabularPolicy
 
@@ -64,10 +64,6 @@ OPTIONAL_KEYS = {"rewards", "metadata"}
 #: The most bytes a demonstrations file's arrays may declare together (uncompressed) unless
 #: the caller passes a larger ``max_bytes``: checked from the headers, before reading.
 MAX_BYTES = 2**30
-
-
-class DemonstrationFormatError(StoredFileError):
-    """A demonstration file or array set does not follow the documented format."""
 
 
 def _check_values(array: np.ndarray, name: str, *, allow_float: bool = True) -> None:

@@ -36,6 +36,8 @@ from typing import Any
 
 import numpy as np
 
+from apprenticeship.errors import StoredFileError
+
 __all__ = [
     "MANIFEST_NAME",
     "CommittedDirectory",
@@ -62,10 +64,6 @@ MAX_DEFLATE_RATIO = 1100
 _ALLOWED_KINDS = "biuf"
 _MAX_STRING_CHARS = 2**24
 _CHUNK = 16 * 2**20
-
-
-class StoredFileError(ValueError):
-    """A file the library reads is missing, damaged, too large or not in its format."""
 
 
 # ---------------------------------------------------------------------- writing

@@ -26,7 +26,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from apprenticeship._validation import check_gamma, check_positive_int
 from apprenticeship.data.demonstrations import Demonstrations, Trajectory
 from apprenticeship.feature_expectations import MonteCarloEstimate, truncation_error_bound
-from apprenticeship.features import FeatureFunction
+from apprenticeship.type_aliases import FeatureFunction
 
 #: A batch policy: observations of shape ``(n_envs, ...)`` to actions ``(n_envs, ...)``.
 BatchPolicy = Callable[[np.ndarray], np.ndarray]

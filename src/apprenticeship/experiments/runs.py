@@ -15,7 +15,6 @@ from typing import Any, Literal
 
 import numpy.typing as npt
 
-from apprenticeship._validation import SeedLike
 from apprenticeship.algorithms.driver import IterationCallback
 from apprenticeship.algorithms.learner import apprenticeship_learning
 from apprenticeship.algorithms.result import (
@@ -25,6 +24,7 @@ from apprenticeship.algorithms.result import (
 )
 from apprenticeship.data.storage import MANIFEST_NAME, CommittedDirectory, DirectoryWriter
 from apprenticeship.inner_loops.base import InnerLoop
+from apprenticeship.type_aliases import SeedLike
 
 
 @dataclass(frozen=True)

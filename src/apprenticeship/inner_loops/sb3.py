@@ -61,7 +61,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -92,19 +92,22 @@ from apprenticeship.inner_loops.sb3_training import (
     reinitialise_critic,
     train_adaptively,
 )
+from apprenticeship.type_aliases import SB3Algorithm
 
 __all__ = [
     "CheckpointFormatError",
     "FrozenPolicy",
-    "Learner",
     "ObservationNormalizer",
     "RandomPolicy",
     "RewardPlateau",
+    "SB3Algorithm",
     "StableBaselinesInnerLoop",
     "train_adaptively",
 ]
 
-Learner = Literal["ppo", "sac", "dqn"]
+#: Deprecated alias of :data:`~apprenticeship.type_aliases.SB3Algorithm` (removed in the next
+#: release).
+Learner = SB3Algorithm
 
 
 class StableBaselinesInnerLoop:
@@ -165,7 +168,7 @@ class StableBaselinesInnerLoop:
         env_fn: Callable[[], gym.Env[Any, Any]],
         features: FeatureMap,
         *,
-        learner: Learner = "ppo",
+        learner: SB3Algorithm = "ppo",
         gamma: float = 0.99,
         n_envs: int = 4,
         timesteps: int = 10_000,

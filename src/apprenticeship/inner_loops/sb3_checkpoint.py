@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter, StoredFileError
+from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
+from apprenticeship.errors import CheckpointFormatError as CheckpointFormatError
 
 CHECKPOINT_KIND = "sb3 checkpoint"
 CHECKPOINT_FORMAT = "apprenticeship.sb3_checkpoint"
@@ -43,10 +44,6 @@ MODEL_COUNTERS = (
 _MAX_PARAMETER_BYTES = 2**30
 #: The replay buffer's arrays a checkpoint keeps (SB3's ``ReplayBuffer`` attributes).
 BUFFER_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
-
-
-class CheckpointFormatError(StoredFileError):
-    """An inner-loop checkpoint is missing, damaged or does not fit the inner loop."""
 
 
 # ---------------------------------------------------------------------- saving

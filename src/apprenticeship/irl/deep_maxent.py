@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from apprenticeship._validation import SeedLike, as_generator, check_positive_int, check_real
+from apprenticeship._validation import as_generator, check_positive_int, check_real
 from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.planning.soft import (
@@ -38,6 +38,7 @@ from apprenticeship.planning.soft import (
 )
 from apprenticeship.tabular.mdp import StateRewards, TabularMDP
 from apprenticeship.tabular.policies import TabularPolicy
+from apprenticeship.type_aliases import SeedLike
 
 
 @dataclass(frozen=True, eq=False)

@@ -88,6 +88,7 @@ from scipy.optimize import OptimizeResult, minimize
 
 from apprenticeship._validation import as_float_vector, check_positive_int, check_real
 from apprenticeship.data.demonstrations import Demonstrations
+from apprenticeship.errors import MaxEntDivergenceWarning
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.irl.maxent_objective import (
     PLANNING_RELATIVE_TOLERANCE,
@@ -135,11 +136,6 @@ LBFGS_MEMORY = 64
 #: A run has diverged when its soft policy gives an action a log-probability below this:
 #: ``2 log(float64 eps)``, about ``-72`` (probability ``5e-32``); see the module docstring.
 DIVERGENCE_LOG_PROBABILITY = 2.0 * float(np.log(np.finfo(np.float64).eps))
-
-
-class MaxEntDivergenceWarning(RuntimeWarning):
-    """``theta`` grew without bound: ``mu_E`` is (within round-off) on the boundary of the
-    achievable feature expectations, so ``g`` has no maximiser; pass ``l2 > 0``."""
 
 
 @dataclass(frozen=True, eq=False, repr=False)

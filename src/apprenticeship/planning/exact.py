@@ -52,7 +52,6 @@ only shrink geometrically, at rate ``gamma``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -72,9 +71,7 @@ from apprenticeship.tabular.mdp import RewardLike, TabularMDP
 from apprenticeship.tabular.policies import MixturePolicy, Policy, TabularPolicy
 from apprenticeship.tabular.rewards import explicit_reward
 from apprenticeship.tabular.transitions import ScaledPolicyMatrix
-
-#: Progress callback: ``callback(iteration, suboptimality_bound)`` after every greedy step.
-PlanningCallback = Callable[[int, float], None]
+from apprenticeship.type_aliases import PlanningCallback
 
 __all__ = [
     "DEFAULT_RELATIVE_TOLERANCE",

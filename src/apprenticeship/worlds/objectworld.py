@@ -43,8 +43,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy import ndimage
 
-from apprenticeship._validation import SeedLike, as_generator, check_positive_int, check_real
+from apprenticeship._validation import as_generator, check_positive_int, check_real
 from apprenticeship.tabular.mdp import TabularMDP
+from apprenticeship.type_aliases import SeedLike
 from apprenticeship.worlds.grid import grid_transitions
 
 STAY, UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3, 4

@@ -7,8 +7,9 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
-from apprenticeship._validation import SeedLike, as_generator, check_positive_int
+from apprenticeship._validation import as_generator, check_positive_int
 from apprenticeship.tabular.mdp import TabularMDP
+from apprenticeship.type_aliases import SeedLike
 
 
 def random_mdp(

@@ -102,10 +102,13 @@ and the figures from :mod:`apprenticeship.experiments.plots`.
 
 from __future__ import annotations
 
+import warnings
+from typing import Any
+
 from apprenticeship.experiments.compare.learners import (
     LEARNER_REGISTRY,
+    ComparedAlgorithm,
     Learned,
-    Learner,
     LearnFunction,
     applies,
     folded_mdp,
@@ -151,9 +154,9 @@ __all__ = [
     "TRUNCATION_EPS",
     "CompareSettings",
     "CompareSummary",
+    "ComparedAlgorithm",
     "LearnFunction",
     "Learned",
-    "Learner",
     "Task",
     "TaskSpec",
     "applies",
@@ -171,3 +174,15 @@ __all__ = [
     "target_check",
     "task_demonstrations",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """``Learner``, the old name of :class:`ComparedAlgorithm` (deprecated)."""
+    if name == "Learner":
+        warnings.warn(
+            "Learner is deprecated: use ComparedAlgorithm (the same class)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return ComparedAlgorithm
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

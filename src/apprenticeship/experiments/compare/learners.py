@@ -9,6 +9,7 @@ parameters) -> Learned`` and register it in :data:`LEARNER_REGISTRY`.
 from __future__ import annotations
 
 import functools
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
@@ -54,7 +55,7 @@ class Learned:
 
 class LearnFunction(Protocol):
     """How one algorithm learns: from the task's model and the demonstrations, with its cell
-    parameters (those :attr:`Learner.settings` names)."""
+    parameters (those :attr:`ComparedAlgorithm.settings` names)."""
 
     def __call__(
         self, task: Task, demonstrations: Demonstrations, parameters: Mapping[str, Any]
@@ -62,7 +63,7 @@ class LearnFunction(Protocol):
 
 
 @dataclass(frozen=True, eq=False)
-class Learner:
+class ComparedAlgorithm:
     """One algorithm of the comparison.
 
     Attributes:
@@ -202,38 +203,50 @@ def folded_mdp(mdp: TabularMDP) -> tuple[TabularMDP, float, float]:
 _GROUPED_SKIPS = frozenset({"frozenlake"})  # one-hot features: every state is its own group
 
 #: Every algorithm of :data:`ALGORITHMS` by name.
-LEARNER_REGISTRY: Mapping[str, Learner] = {
-    "expert": Learner(_learn_expert),
-    "projection": Learner(
+LEARNER_REGISTRY: Mapping[str, ComparedAlgorithm] = {
+    "expert": ComparedAlgorithm(_learn_expert),
+    "projection": ComparedAlgorithm(
         functools.partial(_learn_abbeel_ng, algorithm="projection"),
         {"iterations": "iterations"},
     ),
-    "max_margin": Learner(
+    "max_margin": ComparedAlgorithm(
         functools.partial(_learn_abbeel_ng, algorithm="max_margin"),
         {"iterations": "iterations"},
     ),
-    "mwal": Learner(_learn_mwal, {"iterations": "mwal_iterations"}),
-    "lpal": Learner(_learn_lpal),
-    "maxent": Learner(
+    "mwal": ComparedAlgorithm(_learn_mwal, {"iterations": "mwal_iterations"}),
+    "lpal": ComparedAlgorithm(_learn_lpal),
+    "maxent": ComparedAlgorithm(
         functools.partial(_learn_maxent, causal=False),
         {"l2": "maxent_l2", "max_iterations": "maxent_iterations"},
     ),
-    "mce": Learner(
+    "mce": ComparedAlgorithm(
         functools.partial(_learn_maxent, causal=True),
         {"l2": "maxent_l2", "max_iterations": "maxent_iterations"},
     ),
-    "deep_maxent": Learner(_learn_deep_maxent, {"iterations": "deep_maxent_iterations"}),
-    "mimic": Learner(_learn_mimic),
-    "param_stochastic": Learner(
+    "deep_maxent": ComparedAlgorithm(_learn_deep_maxent, {"iterations": "deep_maxent_iterations"}),
+    "mimic": ComparedAlgorithm(_learn_mimic),
+    "param_stochastic": ComparedAlgorithm(
         functools.partial(_learn_grouped, cloner=parameterized_stochastic), skips=_GROUPED_SKIPS
     ),
-    "param_majority": Learner(
+    "param_majority": ComparedAlgorithm(
         functools.partial(_learn_grouped, cloner=parameterized_majority), skips=_GROUPED_SKIPS
     ),
 }
 
 
-def learner(algorithm: str) -> Learner:
+def __getattr__(name: str) -> Any:
+    """``Learner``, the old name of :class:`ComparedAlgorithm` (deprecated)."""
+    if name == "Learner":
+        warnings.warn(
+            "Learner is deprecated: use ComparedAlgorithm (the same class)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return ComparedAlgorithm
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def learner(algorithm: str) -> ComparedAlgorithm:
     """The registry entry of ``algorithm``.
 
     Raises:

@@ -1,0 +1,77 @@
+"""Every error and warning the library raises on purpose, in one place.
+
+One base, :class:`ApprenticeshipError`, catches them all (``except ap.ApprenticeshipError``);
+each failure has its own class beneath it. Each also keeps the builtin base it had before, so
+handlers written for those keep working: a bad file is still a ``ValueError``, a missing
+optional dependency an ``ImportError``, a solve that cannot reach its tolerance a
+``RuntimeError``. Warnings derive from :class:`ApprenticeshipWarning` (and keep their builtin
+category) so that one filter can silence or escalate them all.
+
+* :class:`StoredFileError` (``ValueError``): a file the library reads is missing, damaged, too
+  large or not in its format; beneath it :class:`DemonstrationFormatError` (demonstrations),
+  :class:`ResultFormatError` (a saved result) and :class:`CheckpointFormatError` (an inner-loop
+  checkpoint);
+* :class:`SolverConvergenceError` (``RuntimeError``): a discounted linear solve stalls at its
+  round-off floor above the requested tolerance;
+* :class:`MissingExtraError` (``ImportError``): an optional dependency is not installed (the
+  message names the extra to install);
+* :class:`MaxEntDivergenceWarning` (``RuntimeWarning``): MaxEnt IRL's weights grow without
+  bound (``mu_E`` on the boundary of the achievable feature expectations).
+
+Bad arguments (a wrong shape, a negative count) raise a plain ``ValueError`` naming the problem
+and the fix. This module imports nothing, so every other module may import it.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ApprenticeshipError",
+    "ApprenticeshipWarning",
+    "CheckpointFormatError",
+    "DemonstrationFormatError",
+    "MaxEntDivergenceWarning",
+    "MissingExtraError",
+    "ResultFormatError",
+    "SolverConvergenceError",
+    "StoredFileError",
+]
+
+
+class ApprenticeshipError(Exception):
+    """The base of every error the library raises on purpose."""
+
+
+class ApprenticeshipWarning(Warning):
+    """The base of every warning the library issues."""
+
+
+# ---------------------------------------------------------------------- files
+class StoredFileError(ApprenticeshipError, ValueError):
+    """A file the library reads is missing, damaged, too large or not in its format."""
+
+
+class DemonstrationFormatError(StoredFileError):
+    """A demonstration file or array set does not follow the documented format."""
+
+
+class ResultFormatError(StoredFileError):
+    """A saved result is missing, damaged, too large or inconsistent (a ``ValueError``)."""
+
+
+class CheckpointFormatError(StoredFileError):
+    """An inner-loop checkpoint is missing, damaged or does not fit the inner loop."""
+
+
+# ---------------------------------------------------------------------- computation
+class SolverConvergenceError(ApprenticeshipError, RuntimeError):
+    """The fixed-point solver could not reach the requested tolerance (round-off floor)."""
+
+
+class MaxEntDivergenceWarning(ApprenticeshipWarning, RuntimeWarning):
+    """``theta`` grew without bound: ``mu_E`` is (within round-off) on the boundary of the
+    achievable feature expectations, so ``g`` has no maximiser; pass ``l2 > 0``."""
+
+
+# ---------------------------------------------------------------------- environment
+class MissingExtraError(ApprenticeshipError, ImportError):
+    """An optional dependency is not installed; the message says which extra to install."""
