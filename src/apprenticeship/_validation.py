@@ -234,3 +234,16 @@ def as_distribution(values: npt.ArrayLike, name: str, length: int) -> np.ndarray
             f"divide it by its sum"
         )
     return array / total
+
+
+def callback_stops(answer: object) -> bool:
+    """Whether a learner's callback asked it to stop: the one convention of every callback in
+    the package is that returning ``True`` (or numpy's ``True``) stops the learner after the
+    step it was shown, and that anything else (``None``, ``False``, a count that ``list.append``
+    or ``file.write`` happens to return) lets it go on.
+
+    Example:
+        >>> callback_stops(True), callback_stops(None), callback_stops(1)
+        (True, False, False)
+    """
+    return answer is True or (isinstance(answer, np.bool_) and bool(answer))

@@ -1,21 +1,26 @@
 """Apprenticeship-learning algorithms: the outer loops (projection, max-margin, MWAL) over one
-driver (:mod:`.driver`; projection and max-margin in :mod:`.learner`, MWAL in
-:mod:`.multiplicative_weights`), their pure update steps (:mod:`.steps`), the mixture (nearest
-point of the hull, :mod:`.mixing`), LPAL (:mod:`.linear_program`) and the result types.
+driver (:mod:`.driver`, which also steps them one iteration at a time; projection and
+max-margin in :mod:`.learner`, MWAL in :mod:`.multiplicative_weights`), their pure update steps
+(:mod:`.steps`), the mixture (nearest point of the hull, :mod:`.mixing`), LPAL
+(:mod:`.linear_program`) and the result types.
 
 No submodule shares its name with a function, so ``apprenticeship.algorithms.<module>`` is
 always the module."""
 
 from apprenticeship.algorithms.driver import (
     IterationCallback,
+    IterationStep,
+    OuterLoopSteps,
     RuleUpdate,
     UpdateRule,
+    iterate_outer_loop,
     run_outer_loop,
 )
 from apprenticeship.algorithms.learner import (
     MaxMarginRule,
     ProjectionRule,
     apprenticeship_learning,
+    apprenticeship_learning_steps,
     max_margin,
     projection,
 )
@@ -28,6 +33,7 @@ from apprenticeship.algorithms.multiplicative_weights import (
     mwal_guarantee,
     mwal_iterations,
     mwal_regret,
+    mwal_steps,
 )
 from apprenticeship.algorithms.result import (
     ApprenticeshipResult,
@@ -46,17 +52,21 @@ __all__ = [
     "HullProjection",
     "IterationCallback",
     "IterationRecord",
+    "IterationStep",
     "LPALResult",
     "MWALGuarantee",
     "MWALRule",
     "MaxMarginRule",
     "MaxMarginStep",
+    "OuterLoopSteps",
     "ProjectionRule",
     "ProjectionStep",
     "ResultFormatError",
     "RuleUpdate",
     "UpdateRule",
     "apprenticeship_learning",
+    "apprenticeship_learning_steps",
+    "iterate_outer_loop",
     "lpal",
     "lpal_constraints",
     "max_margin",
@@ -65,6 +75,7 @@ __all__ = [
     "mwal_guarantee",
     "mwal_iterations",
     "mwal_regret",
+    "mwal_steps",
     "nearest_point_in_hull",
     "projection",
     "projection_step",

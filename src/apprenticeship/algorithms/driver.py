@@ -8,6 +8,13 @@ algorithm's state. What differs between algorithms is that choice and that fold,
 earlier result, checkpoints, the stop reason and the final
 :class:`~apprenticeship.ApprenticeshipResult`.
 
+The loop itself is :func:`iterate_outer_loop`: an iterator whose every ``next()`` computes one
+iteration and returns an :class:`IterationStep` (the record and the policy it belongs to), so a
+caller can pace, inspect or abandon a run between iterations, and take the result so far at any
+time. :func:`run_outer_loop` drains it; its ``callback`` and ``checkpoint`` are adapters over
+the steps. A callback that returns ``True`` stops the run (the convention of every learner's
+callback in the package: ``None`` or ``False`` go on).
+
 A new outer loop is one class with the members of :class:`UpdateRule` and a public function
 that validates its arguments, builds the rule and returns ``run_outer_loop(rule, ...)``
 (:mod:`.learner` and :mod:`.multiplicative_weights` are the examples).
@@ -18,22 +25,24 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import as_float_vector, check_squarable
+from apprenticeship._validation import as_float_vector, callback_stops, check_squarable
 from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
 
 #: The stop reason of a margin within ``z`` standard errors of ``eps`` (``stop_within_noise``).
 WITHIN_NOISE = "within noise"
 
-#: Called with every new :class:`IterationRecord` (for progress displays and logging).
-IterationCallback = Callable[[IterationRecord], None]
+#: Called with every new :class:`IterationRecord` (for progress displays and logging);
+#: returning ``True`` stops the run after that iteration, ``None`` or ``False`` lets it go on
+#: (the convention of every learner's callback in the package).
+IterationCallback = Callable[[IterationRecord], bool | None]
 
 #: Called after every iteration with the result so far (e.g. to save it).
 Checkpoint = Callable[[ApprenticeshipResult], None]
@@ -115,6 +124,255 @@ def check_mu_expert(mu_expert: npt.ArrayLike, inner_loop: InnerLoop[Any]) -> np.
     return expert
 
 
+def iterate_outer_loop(
+    rule: UpdateRule,
+    inner_loop: InnerLoop[Any],
+    *,
+    rng: np.random.Generator,
+    gamma: float | None,
+    initial_policy: Any = None,
+    resume: ApprenticeshipResult | None = None,
+    expert_standard_error: npt.ArrayLike | None = None,
+    stop_within_noise: float | None = None,
+) -> OuterLoopSteps:
+    """The outer loop of ``rule`` against ``inner_loop`` as an iterator of its iterations.
+
+    Each ``next()`` computes one iteration (the first: iteration 0, the evaluation of
+    ``pi_0``; after ``resume``: the first new one) and returns its :class:`IterationStep`;
+    the iterator ends after the step whose ``stop_reason`` is set. Nothing runs until the
+    first ``next()``; the arguments are checked at once. Stepping, pausing or dropping the
+    iterator half way is safe: :meth:`OuterLoopSteps.result` is the result so far, and it
+    resumes like a checkpoint.
+
+    Args:
+        rule: the algorithm (see :class:`UpdateRule`).
+        inner_loop: any :class:`~apprenticeship.InnerLoop`.
+        rng: passed on to the inner loop.
+        gamma: recorded in the result (for its ``(1 - gamma)``-scaled figures).
+        initial_policy: ``pi_0``; default the inner loop's.
+        resume: an earlier result to continue (``rule.restore`` checks it); its iterations are
+            kept (not yielded again) and its wall time carries on.
+        expert_standard_error: the standard error of each feature of ``mu_E`` where it was
+            estimated from demonstrations (``None``: exact). With it, or with responses that
+            carry a ``standard_error``, every record gets its ``margin_standard_error``.
+        stop_within_noise: ``z``: also stop (``stop_reason="within noise"``) once
+            ``t - z se(t) <= eps``, the margin's confidence interval reaching ``eps``: further
+            iterations would answer ``w``'s that the estimates' noise points. Only records
+            with a ``margin_standard_error`` can stop this way.
+
+    Example:
+        >>> import numpy as np
+        >>> import apprenticeship as ap
+        >>> from apprenticeship.algorithms.driver import iterate_outer_loop
+        >>> inner = ap.ReplayInnerLoop([0.2, 0.2], [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]])
+        >>> rule = ap.algorithms.ProjectionRule(np.array([0.8, 0.6]), eps=0.1, max_iterations=9)
+        >>> steps = iterate_outer_loop(rule, inner, rng=np.random.default_rng(0), gamma=None)
+        >>> first = next(steps)  # iteration 0: pi_0 (here the replay's index 0) and its mu
+        >>> first.record.iteration, first.policy, first.stop_reason
+        (0, 0, None)
+        >>> steps.result().stop_reason  # so far: what a checkpoint would hold
+        'max_iterations'
+        >>> [(s.record.iteration, round(s.record.margin, 4), s.stop_reason) for s in steps]
+        [(1, 0.3536, None), (2, 0.0943, 'margin <= eps')]
+        >>> steps.finished, steps.result().stop_reason
+        (True, 'margin <= eps')
+    """
+    return OuterLoopSteps(
+        rule,
+        inner_loop,
+        rng=rng,
+        gamma=gamma,
+        initial_policy=initial_policy,
+        resume=resume,
+        expert_standard_error=expert_standard_error,
+        stop_within_noise=stop_within_noise,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class IterationStep:
+    """One iteration of an outer loop, as :func:`iterate_outer_loop` yields it.
+
+    Attributes:
+        record: the iteration's :class:`~apprenticeship.IterationRecord` (as the result keeps
+            it).
+        policy: ``pi_i``, the policy the record's ``mu_i`` belongs to (``result.policies[i]``).
+        stop_reason: why the loop stops after this iteration (the result's ``stop_reason``),
+            or ``None`` while it goes on: set exactly on the last step.
+    """
+
+    record: IterationRecord
+    policy: Any
+    stop_reason: str | None = None
+
+    @property
+    def last(self) -> bool:
+        """Whether the loop stops after this step."""
+        return self.stop_reason is not None
+
+
+class OuterLoopSteps(Iterator[IterationStep]):
+    """The iterator :func:`iterate_outer_loop` returns: one :class:`IterationStep` per
+    ``next()``, and the result so far at any time (:meth:`result`)."""
+
+    def __init__(
+        self,
+        rule: UpdateRule,
+        inner_loop: InnerLoop[Any],
+        *,
+        rng: np.random.Generator,
+        gamma: float | None,
+        initial_policy: Any = None,
+        resume: ApprenticeshipResult | None = None,
+        expert_standard_error: npt.ArrayLike | None = None,
+        stop_within_noise: float | None = None,
+    ) -> None:
+        self._start = time.perf_counter()
+        self._expert_error: np.ndarray | None = None
+        if expert_standard_error is not None:
+            error = as_float_vector(expert_standard_error, "expert_standard_error")
+            if error.shape != rule.mu_expert.shape or (error < 0).any():
+                raise ValueError(
+                    f"expert_standard_error must hold {rule.mu_expert.shape[0]} values >= 0 "
+                    f"(one per feature of mu_expert), got {error.shape[0]}"
+                )
+            self._expert_error = error
+        self._rule = rule
+        self._inner_loop = inner_loop
+        self._rng = rng
+        self._gamma = gamma
+        self._initial_policy = initial_policy
+        self._stop_within_noise = stop_within_noise
+        self._history: list[IterationRecord] = []
+        self._policies: list[Any] = []
+        self._reason: str | None = None
+        if resume is not None:
+            rule.restore(resume)
+            self._policies = list(resume.policies)
+            self._history = list(resume.history)
+            self._start -= self._history[-1].wall_seconds
+            self._reason = self._stop_reason()
+
+    @property
+    def rule(self) -> UpdateRule:
+        """The algorithm's rule (its state moves with the steps)."""
+        return self._rule
+
+    @property
+    def history(self) -> tuple[IterationRecord, ...]:
+        """The records so far (a resumed run's included)."""
+        return tuple(self._history)
+
+    @property
+    def finished(self) -> bool:
+        """Whether the loop has stopped (the next ``next()`` raises ``StopIteration``)."""
+        if not self._history:
+            return False
+        return self._reason is not None or len(self._history) > self._rule.last_iteration
+
+    def result(self) -> ApprenticeshipResult:
+        """The result so far: the final one once :attr:`finished`, else what a checkpoint
+        holds (the rule's in-progress stop reason, or its exhausted one at its last iteration).
+
+        Raises:
+            RuntimeError: before the first step (there is no iteration 0 yet).
+        """
+        if not self._history:
+            raise RuntimeError("the outer loop has no iteration yet: call next() on it first")
+        rule = self._rule
+        reason = self._reason
+        if reason is None:
+            exhausted = len(self._history) > rule.last_iteration
+            reason = rule.exhausted_reason if exhausted else rule.in_progress_reason
+        mixture_weights, projection_weights = rule.mixture()
+        return ApprenticeshipResult(
+            algorithm=rule.algorithm,
+            mu_expert=rule.mu_expert,
+            eps=float(rule.eps),
+            history=tuple(self._history),
+            policies=tuple(self._policies),
+            mixture_weights=mixture_weights,
+            projection_weights=projection_weights,
+            converged=self._history[-1].margin <= rule.eps,
+            stop_reason=reason,
+            gamma=self._gamma,
+        )
+
+    def run(
+        self, *, callback: IterationCallback | None = None, checkpoint: Checkpoint | None = None
+    ) -> ApprenticeshipResult:
+        """Take the remaining steps and return the final result (:func:`run_outer_loop`).
+
+        Args:
+            callback: called with each new record; returning ``True`` stops the run there
+                (the result is then the one a checkpoint of that iteration holds, and resumes
+                like one).
+            checkpoint: called after every iteration but iteration 0 with the result so far.
+        """
+        for step in self:
+            stop = callback is not None and callback_stops(callback(step.record))
+            if checkpoint is not None and step.record.iteration > 0:
+                checkpoint(self.result())
+            if stop:
+                break
+        return self.result()
+
+    def __next__(self) -> IterationStep:
+        rule, inner_loop = self._rule, self._inner_loop
+        if not self._history:
+            policy = (
+                inner_loop.initial_policy()
+                if self._initial_policy is None
+                else self._initial_policy
+            )
+            response = check_response(inner_loop.evaluate(policy, self._rng), inner_loop.n_features)
+            step_start = time.perf_counter()
+            update = rule.start(response)
+            iteration, recorded = 0, None
+        elif self.finished:
+            raise StopIteration
+        else:
+            iteration = len(self._history)
+            recorded, asked = rule.next_weights()
+            response = check_response(
+                inner_loop.best_response(asked, self._rng), inner_loop.n_features
+            )
+            step_start = time.perf_counter()
+            update = rule.update(iteration, response)
+        record = _record(iteration, recorded, update, response, step_start, self._start)
+        self._history.append(self._with_error(record))
+        self._policies.append(update.policy)
+        self._reason = self._stop_reason()
+        reason = self._reason
+        if reason is None and iteration >= rule.last_iteration:
+            reason = rule.exhausted_reason
+        return IterationStep(self._history[-1], update.policy, reason)
+
+    def _with_error(self, record: IterationRecord) -> IterationRecord:
+        """``record`` with its margin's standard error, where one is known."""
+        history = self._history
+        errors = [r.feature_standard_error for r in history] + [record.feature_standard_error]
+        if self._expert_error is None and all(error is None for error in errors):
+            return record
+        mus = np.array([r.feature_expectations for r in history] + [record.feature_expectations])
+        mixture_weights, projection_weights = self._rule.mixture()
+        combination = mixture_weights if projection_weights is None else projection_weights
+        se = margin_standard_error(
+            self._rule.mu_expert, mus, combination, record.margin, self._expert_error, errors
+        )
+        return dataclasses.replace(record, margin_standard_error=se)
+
+    def _stop_reason(self) -> str | None:
+        reason = self._rule.stop_reason()
+        if reason is not None or self._stop_within_noise is None:
+            return reason
+        last = self._history[-1]
+        within = margin_within_noise(
+            last.margin, last.margin_standard_error, self._rule.eps, self._stop_within_noise
+        )
+        return WITHIN_NOISE if within else None
+
+
 def run_outer_loop(
     rule: UpdateRule,
     inner_loop: InnerLoop[Any],
@@ -130,106 +388,34 @@ def run_outer_loop(
 ) -> ApprenticeshipResult:
     """Drive ``rule`` against ``inner_loop`` until it stops or reaches its last iteration.
 
+    :func:`iterate_outer_loop` (the same arguments) drained by :meth:`OuterLoopSteps.run`:
+    ``callback`` and ``checkpoint`` are adapters over its steps.
+
     Args:
         rule: the algorithm (see :class:`UpdateRule`).
         inner_loop: any :class:`~apprenticeship.InnerLoop`.
         rng: passed on to the inner loop.
         gamma: recorded in the result (for its ``(1 - gamma)``-scaled figures).
         initial_policy: ``pi_0``; default the inner loop's.
-        callback: called with each iteration's record.
+        callback: called with each iteration's record; returning ``True`` stops the run after
+            that iteration (the result a checkpoint of it would hold).
         resume: an earlier result to continue (``rule.restore`` checks it); its iterations are
             kept and its wall time carries on.
         checkpoint: called after every iteration with the result so far.
-        expert_standard_error: the standard error of each feature of ``mu_E`` where it was
-            estimated from demonstrations (``None``: exact). With it, or with responses that
-            carry a ``standard_error``, every record gets its ``margin_standard_error``.
-        stop_within_noise: ``z``: also stop (``stop_reason="within noise"``) once
-            ``t - z se(t) <= eps``, the margin's confidence interval reaching ``eps``: further
-            iterations would answer ``w``'s that the estimates' noise points. Only records
-            with a ``margin_standard_error`` can stop this way.
+        expert_standard_error: as for :func:`iterate_outer_loop`.
+        stop_within_noise: as for :func:`iterate_outer_loop`.
     """
-    start = time.perf_counter()
-    expert_error = None
-    if expert_standard_error is not None:
-        expert_error = as_float_vector(expert_standard_error, "expert_standard_error")
-        if expert_error.shape != rule.mu_expert.shape or (expert_error < 0).any():
-            raise ValueError(
-                f"expert_standard_error must hold {rule.mu_expert.shape[0]} values >= 0 (one per "
-                f"feature of mu_expert), got {expert_error.shape[0]}"
-            )
-
-    def with_error(record: IterationRecord) -> IterationRecord:
-        errors = [r.feature_standard_error for r in history] + [record.feature_standard_error]
-        if expert_error is None and all(error is None for error in errors):
-            return record
-        mus = np.array([r.feature_expectations for r in history] + [record.feature_expectations])
-        mixture_weights, projection_weights = rule.mixture()
-        combination = mixture_weights if projection_weights is None else projection_weights
-        se = margin_standard_error(
-            rule.mu_expert, mus, combination, record.margin, expert_error, errors
-        )
-        return dataclasses.replace(record, margin_standard_error=se)
-
-    if resume is None:
-        policy = inner_loop.initial_policy() if initial_policy is None else initial_policy
-        first = check_response(inner_loop.evaluate(policy, rng), inner_loop.n_features)
-        step_start = time.perf_counter()
-        update = rule.start(first)
-        history = []
-        history.append(with_error(_record(0, None, update, first, step_start, start)))
-        policies: list[Any] = [update.policy]
-        if callback is not None:
-            callback(history[0])
-    else:
-        rule.restore(resume)
-        policies = list(resume.policies)
-        history = list(resume.history)
-        start -= history[-1].wall_seconds
-
-    def finish(reason: str) -> ApprenticeshipResult:
-        mixture_weights, projection_weights = rule.mixture()
-        return ApprenticeshipResult(
-            algorithm=rule.algorithm,
-            mu_expert=rule.mu_expert,
-            eps=float(rule.eps),
-            history=tuple(history),
-            policies=tuple(policies),
-            mixture_weights=mixture_weights,
-            projection_weights=projection_weights,
-            converged=history[-1].margin <= rule.eps,
-            stop_reason=reason,
-            gamma=gamma,
-        )
-
-    def stop_reason() -> str | None:
-        reason = rule.stop_reason()
-        if reason is not None or stop_within_noise is None:
-            return reason
-        last = history[-1]
-        within = margin_within_noise(
-            last.margin, last.margin_standard_error, rule.eps, stop_within_noise
-        )
-        return WITHIN_NOISE if within else None
-
-    reason = stop_reason()
-    for iteration in range(len(history), rule.last_iteration + 1):
-        if reason is not None:
-            break
-        recorded, asked = rule.next_weights()
-        response = check_response(inner_loop.best_response(asked, rng), inner_loop.n_features)
-        step_start = time.perf_counter()
-        update = rule.update(iteration, response)
-        policies.append(update.policy)
-        record = _record(iteration, recorded, update, response, step_start, start)
-        history.append(with_error(record))
-        if callback is not None:
-            callback(history[-1])
-        reason = stop_reason()
-        if checkpoint is not None:
-            last = iteration == rule.last_iteration
-            so_far = rule.exhausted_reason if last else rule.in_progress_reason
-            checkpoint(finish(so_far if reason is None else reason))
-    return finish(rule.exhausted_reason if reason is None else reason)
+    steps = iterate_outer_loop(
+        rule,
+        inner_loop,
+        rng=rng,
+        gamma=gamma,
+        initial_policy=initial_policy,
+        resume=resume,
+        expert_standard_error=expert_standard_error,
+        stop_within_noise=stop_within_noise,
+    )
+    return steps.run(callback=callback, checkpoint=checkpoint)
 
 
 def check_response(response: InnerLoopResponse[Any], n_features: int) -> InnerLoopResponse[Any]:

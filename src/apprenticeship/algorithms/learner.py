@@ -10,7 +10,8 @@ distance from ``mu_E`` to their convex hull). The outer loop never looks inside 
 Each is an :class:`~apprenticeship.algorithms.driver.UpdateRule` (:class:`ProjectionRule`,
 :class:`MaxMarginRule`, over the pure steps of :mod:`~apprenticeship.algorithms.steps`) that
 :func:`~apprenticeship.algorithms.driver.run_outer_loop` drives; :func:`projection` and
-:func:`max_margin` are :func:`apprenticeship_learning` with the algorithm fixed.
+:func:`max_margin` are :func:`apprenticeship_learning` with the algorithm fixed, and
+:func:`apprenticeship_learning_steps` is the same run one iteration at a time.
 """
 
 from __future__ import annotations
@@ -30,9 +31,10 @@ from apprenticeship._validation import (
 from apprenticeship.algorithms.driver import (
     Checkpoint,
     IterationCallback,
+    OuterLoopSteps,
     RuleUpdate,
     check_mu_expert,
-    run_outer_loop,
+    iterate_outer_loop,
 )
 from apprenticeship.algorithms.mixing import nearest_point_in_hull
 from apprenticeship.algorithms.result import ApprenticeshipResult
@@ -46,6 +48,7 @@ __all__ = [
     "MaxMarginRule",
     "ProjectionRule",
     "apprenticeship_learning",
+    "apprenticeship_learning_steps",
     "max_margin",
     "projection",
 ]
@@ -81,7 +84,8 @@ def apprenticeship_learning(
         initial_policy: ``pi_0``; default the inner loop's (uniformly random, as in the seed).
         seed: int or ``numpy.random.Generator`` passed on to inner loops that sample.
         gamma: the discount, for the scaled guarantee; default the inner loop's ``gamma``.
-        callback: called with each iteration's record.
+        callback: called with each iteration's record; returning ``True`` stops the run
+            after that iteration (the result a checkpoint of it would hold).
         resume: a (possibly interrupted) earlier result of the same algorithm and ``mu_E`` to
             continue: its iterations are kept and the loop carries on from its last state, up
             to ``max_iterations`` in total. Inner loops restart cold (no warm start carries over),
@@ -102,6 +106,51 @@ def apprenticeship_learning(
     The run also stops when the inner loop returns a ``mu`` it returned before and the margin
     did not shrink (``stop_reason="stalled"``).
     """
+    steps = apprenticeship_learning_steps(
+        mu_expert,
+        inner_loop,
+        algorithm=algorithm,
+        eps=eps,
+        max_iterations=max_iterations,
+        initial_policy=initial_policy,
+        seed=seed,
+        gamma=gamma,
+        resume=resume,
+        expert_standard_error=expert_standard_error,
+        stop_within_noise=stop_within_noise,
+    )
+    return steps.run(callback=callback, checkpoint=checkpoint)
+
+
+def apprenticeship_learning_steps(
+    mu_expert: npt.ArrayLike,
+    inner_loop: InnerLoop[Any],
+    *,
+    algorithm: Algorithm = "projection",
+    eps: float,
+    max_iterations: int = 100,
+    initial_policy: Any = None,
+    seed: SeedLike = None,
+    gamma: float | None = None,
+    resume: ApprenticeshipResult | None = None,
+    expert_standard_error: npt.ArrayLike | None = None,
+    stop_within_noise: float | None = None,
+) -> OuterLoopSteps:
+    """:func:`apprenticeship_learning` one iteration at a time: the same arguments (checked at
+    once) but ``callback`` and ``checkpoint``, and an iterator of its
+    :class:`~apprenticeship.algorithms.driver.IterationStep` s
+    (:func:`~apprenticeship.algorithms.driver.iterate_outer_loop`).
+
+    Example:
+        >>> import apprenticeship as ap
+        >>> inner = ap.ReplayInnerLoop([0.2, 0.2], [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]])
+        >>> steps = ap.apprenticeship_learning_steps([0.8, 0.6], inner, eps=0.1)
+        >>> [round(step.record.margin, 4) for step in steps]
+        [0.7211, 0.3536, 0.0943]
+        >>> steps.result().margins == ap.projection([0.8, 0.6], ap.ReplayInnerLoop(
+        ...     [0.2, 0.2], [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]]), eps=0.1).margins
+        True
+    """
     if algorithm not in ("projection", "max_margin"):
         raise ValueError(f"algorithm must be 'projection' or 'max_margin', got {algorithm!r}")
     expert = check_mu_expert(mu_expert, inner_loop)
@@ -112,15 +161,13 @@ def apprenticeship_learning(
             stop_within_noise, "stop_within_noise", minimum=0, wording="a z-score >= 0 (e.g. 1.96)"
         )
     rule_type = ProjectionRule if algorithm == "projection" else MaxMarginRule
-    return run_outer_loop(
+    return iterate_outer_loop(
         rule_type(expert, eps=eps, max_iterations=max_iterations),
         inner_loop,
         rng=as_generator(seed),
         gamma=inner_loop.gamma if gamma is None else check_gamma(gamma),
         initial_policy=initial_policy,
-        callback=callback,
         resume=resume,
-        checkpoint=checkpoint,
         expert_standard_error=expert_standard_error,
         stop_within_noise=stop_within_noise,
     )

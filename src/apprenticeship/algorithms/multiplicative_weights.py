@@ -70,9 +70,10 @@ from apprenticeship._validation import (
 from apprenticeship.algorithms.driver import (
     Checkpoint,
     IterationCallback,
+    OuterLoopSteps,
     RuleUpdate,
     check_mu_expert,
-    run_outer_loop,
+    iterate_outer_loop,
 )
 from apprenticeship.algorithms.result import ApprenticeshipResult
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
@@ -275,7 +276,8 @@ def mwal(
         initial_policy: ``pi_0``, evaluated for ``history[0]`` only (mixture weight 0); default
             the inner loop's.
         seed: int or ``numpy.random.Generator`` passed on to inner loops that sample.
-        callback: called with each iteration's record.
+        callback: called with each iteration's record; returning ``True`` stops the run
+            after that iteration (the result a checkpoint of it would hold).
         resume: an interrupted earlier ``mwal`` result on the same ``mu_E`` and fold, continued
             to the same ``T`` (its weights are rebuilt from its ``mu_t``).
         checkpoint: called after every iteration with the result so far (stop reason
@@ -299,6 +301,52 @@ def mwal(
         >>> bool(result.margins[-1] < 0.05 * result.margins[0])
         True
     """
+    steps = mwal_steps(
+        mu_expert,
+        inner_loop,
+        eps=eps,
+        n_iterations=n_iterations,
+        fold=fold,
+        gamma=gamma,
+        initial_policy=initial_policy,
+        seed=seed,
+        resume=resume,
+    )
+    result = steps.run(callback=callback, checkpoint=checkpoint)
+    if (
+        checkpoint is not None
+        and resume is not None
+        and resume.iterations == steps.rule.last_iteration
+    ):
+        checkpoint(result)  # nothing was left to run: the last checkpoint is still the result
+    return result
+
+
+def mwal_steps(
+    mu_expert: npt.ArrayLike,
+    inner_loop: InnerLoop[Any],
+    *,
+    eps: float | None = None,
+    n_iterations: int | None = None,
+    fold: Fold | None = None,
+    gamma: float | None = None,
+    initial_policy: Any = None,
+    seed: SeedLike = None,
+    resume: ApprenticeshipResult | None = None,
+) -> OuterLoopSteps:
+    """:func:`mwal` one iteration at a time: the same arguments (checked at once) but
+    ``callback`` and ``checkpoint``, and an iterator of its
+    :class:`~apprenticeship.algorithms.driver.IterationStep` s
+    (:func:`~apprenticeship.algorithms.driver.iterate_outer_loop`; ``T`` is
+    ``steps.rule.last_iteration``).
+
+    Example:
+        >>> import apprenticeship as ap
+        >>> inner = ap.ReplayInnerLoop([0.5, 0.5], [[2.0, 1.0]] * 3, gamma=0.5)
+        >>> steps = mwal_steps([1.0, 1.0], inner, n_iterations=3)
+        >>> steps.rule.last_iteration, [step.stop_reason for step in steps]
+        (3, [None, None, None, 'completed'])
+    """
     expert_raw = check_mu_expert(mu_expert, inner_loop)
     if fold not in (None, "complement", "negate"):
         raise ValueError(f"fold must be None, 'complement' or 'negate', got {fold!r}")
@@ -310,19 +358,14 @@ def mwal(
     _check_range(expert_raw, gamma, "mu_expert")
     n_game = expert_raw.shape[0] * (1 if fold is None else 2)
     T, eps = _rounds_and_eps(n_game, gamma, n_iterations, eps)
-    result = run_outer_loop(
+    return iterate_outer_loop(
         MWALRule(expert_raw, gamma=gamma, fold=fold, n_iterations=T, eps=eps),
         inner_loop,
         rng=as_generator(seed),
         gamma=gamma,
         initial_policy=initial_policy,
-        callback=callback,
         resume=resume,
-        checkpoint=checkpoint,
     )
-    if checkpoint is not None and resume is not None and resume.iterations == T:
-        checkpoint(result)  # nothing was left to run: the last checkpoint is still the result
-    return result
 
 
 class MWALRule:
