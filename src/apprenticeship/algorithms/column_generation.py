@@ -14,19 +14,23 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linprog
 
 from apprenticeship._linear import DiscountedSystem, PardisoFactor
+from apprenticeship._validation import callback_stops
 from apprenticeship.feature_expectations import DEFAULT_TOLERANCE
 from apprenticeship.planning import policy_iteration
 from apprenticeship.tabular.mdp import FeatureWeights, TabularMDP
 from apprenticeship.tabular.policies import TabularPolicy
 
 __all__ = [
+    "ColumnGenerationCallback",
     "ColumnGenerationOutcome",
+    "ColumnGenerationStep",
     "PolicyColumns",
     "column_index",
     "generate_columns",
@@ -53,6 +57,31 @@ class ColumnGenerationOutcome:
     message: str
     n_columns: int
     solve_seconds: float
+
+
+@dataclass(frozen=True)
+class ColumnGenerationStep:
+    """One pricing step of column generation, as LPAL's ``callback`` sees it.
+
+    Attributes:
+        iteration: the step's number (1 for the first).
+        n_columns: the deterministic policies generated so far.
+        margin: the master LP's value ``min_i (lambda @ mus - mu_E)_i`` after this step.
+        upper_bound: the certified upper bound on LPAL's value so far.
+        weights: the master's mixture weights ``lambda`` over the columns.
+        prices: its dual prices ``w`` (the next step's reward weights).
+    """
+
+    iteration: int
+    n_columns: int
+    margin: float
+    upper_bound: float
+    weights: np.ndarray
+    prices: np.ndarray
+
+
+#: Called after every pricing step; returning ``True`` stops column generation there.
+ColumnGenerationCallback = Callable[[ColumnGenerationStep], bool | None]
 
 
 @dataclass
@@ -136,8 +165,10 @@ def generate_columns(
     max_columns: int,
     tol: float,
     time_limit: float | None,
+    callback: ColumnGenerationCallback | None = None,
 ) -> ColumnGenerationOutcome:
-    """Column generation to a certified gap of ``gap_tol`` (see the module docstring)."""
+    """Column generation to a certified gap of ``gap_tol`` (see the module docstring);
+    ``callback`` sees each pricing step that did not end the run, and ``True`` stops it."""
     start = time.perf_counter()
     # Plan to a quarter of the gap: the planner's bound enters the certified upper bound.
     planning_tol = 0.25 * gap_tol
@@ -148,7 +179,7 @@ def generate_columns(
     margin = -math.inf
     weights = np.ones(1)
     status, message = 1, f"stopped after max_columns={max_columns} pricing steps"
-    for _ in range(max_columns):
+    for step in range(1, max_columns + 1):
         plan = policy_iteration(
             mdp,
             FeatureWeights(prices),
@@ -182,6 +213,11 @@ def generate_columns(
         if time_limit is not None and time.perf_counter() - start > time_limit:
             message = f"stopped by time_limit={time_limit:g} s"
             break
+        if callback is not None:
+            shown = ColumnGenerationStep(step, len(columns.mus), margin, upper, weights, prices)
+            if callback_stops(callback(shown)):
+                message = f"stopped by the callback after {step} pricing steps"
+                break
     return ColumnGenerationOutcome(
         occupancy=columns.mixture(weights, mdp.n_actions),
         upper_bound=upper,

@@ -69,7 +69,10 @@ import scipy.sparse as sp
 
 from apprenticeship._extras import extra_available
 from apprenticeship._validation import as_float_vector, check_gamma, check_positive_int
-from apprenticeship.algorithms.column_generation import generate_columns
+from apprenticeship.algorithms.column_generation import (
+    ColumnGenerationCallback,
+    generate_columns,
+)
 from apprenticeship.algorithms.lp_solvers import FullProgram, solve_with_clarabel, solve_with_highs
 from apprenticeship.feature_expectations import (
     DEFAULT_TOLERANCE,
@@ -254,6 +257,7 @@ def lpal(
     time_limit: float | None = None,
     gap_tol: float | None = None,
     max_columns: int = DEFAULT_MAX_COLUMNS,
+    callback: ColumnGenerationCallback | None = None,
 ) -> LPALResult:
     """Solve LPAL's linear program on ``mdp`` for ``mu_E`` (see the module docstring).
 
@@ -279,6 +283,9 @@ def lpal(
         gap_tol: column generation stops once ``upper_bound - margin <= gap_tol`` (default
             :data:`DEFAULT_RELATIVE_GAP` ``/ (1 - gamma)``); ignored by the full LP.
         max_columns: column generation's cap on pricing steps.
+        callback: column generation only: called after every pricing step with its
+            :class:`~apprenticeship.algorithms.column_generation.ColumnGenerationStep`;
+            returning ``True`` stops there (``status`` 1, as ``max_columns`` would).
 
     Returns:
         An :class:`LPALResult`.
@@ -306,14 +313,18 @@ def lpal(
     expert = _check_arguments(mdp, mu_expert, method, tol, time_limit)
     if method == "auto":
         method = _auto_method(mdp.n_states * mdp.n_actions)
+    if callback is not None and method != "column_generation":
+        raise ValueError(
+            f"callback follows column generation's pricing steps; method {method!r} solves "
+            "the LP in one call: pass method='column_generation' or no callback"
+        )
     if method == "column_generation":
         if gap_tol is None:
             gap_tol = DEFAULT_RELATIVE_GAP / (1.0 - mdp.gamma)
         if not (math.isfinite(gap_tol) and gap_tol > 0):
             raise ValueError(f"gap_tol must be a positive number or None, got {gap_tol}")
-        return _column_generation(
-            mdp, expert, gap_tol, check_positive_int(max_columns, "max_columns"), tol, time_limit
-        )
+        max_columns = check_positive_int(max_columns, "max_columns")
+        return _column_generation(mdp, expert, gap_tol, max_columns, tol, time_limit, callback)
     return _full_lp(mdp, expert, method, tol, crossover, time_limit)
 
 
@@ -372,12 +383,13 @@ def _column_generation(
     max_columns: int,
     tol: float,
     time_limit: float | None,
+    callback: ColumnGenerationCallback | None,
 ) -> LPALResult:
     """LPAL by column generation (:mod:`~apprenticeship.algorithms.column_generation`)."""
     start = time.perf_counter()
     flow, feature_block = lpal_constraints(mdp)
     build_seconds = time.perf_counter() - start
-    outcome = generate_columns(mdp, expert, gap_tol, max_columns, tol, time_limit)
+    outcome = generate_columns(mdp, expert, gap_tol, max_columns, tol, time_limit, callback)
     table = outcome.occupancy
     occupancy = table.ravel()
     mu = np.asarray(feature_block @ occupancy, dtype=np.float64).ravel()

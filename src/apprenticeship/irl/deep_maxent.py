@@ -21,14 +21,19 @@ from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from apprenticeship._validation import as_generator, check_positive_int, check_real
+from apprenticeship._validation import (
+    as_generator,
+    callback_stops,
+    check_positive_int,
+    check_real,
+)
 from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.planning.soft import (
@@ -65,6 +70,29 @@ class DeepMaxEntResult:
     def policy(self) -> TabularPolicy:
         """The soft-optimal policy for the learned reward."""
         return self.planning.policy
+
+
+@dataclass(frozen=True, eq=False)
+class DeepMaxEntStep:
+    """One Adam step of :func:`deep_maxent_irl`, as its ``callback`` sees it.
+
+    Attributes:
+        iteration: the step's number (1 for the first).
+        rewards: the network's rewards ``r(s)`` the step started from (those planned for).
+        planning: the soft planning result for ``rewards``.
+        objective: ``g(r)`` at ``rewards`` (``result.objective[iteration - 1]``).
+        gradient_norm: ``||rho_E - d_r||_1`` at ``rewards``.
+    """
+
+    iteration: int
+    rewards: np.ndarray
+    planning: SoftPlanningResult
+    objective: float
+    gradient_norm: float
+
+
+#: Called after every Adam step of :func:`deep_maxent_irl`; returning ``True`` stops it.
+DeepMaxEntCallback = Callable[[DeepMaxEntStep], bool | None]
 
 
 class _Network:
@@ -135,6 +163,7 @@ def deep_maxent_irl(
     learning_rate: float = 3e-3,
     weight_decay: float = 1e-3,
     seed: SeedLike = None,
+    callback: DeepMaxEntCallback | None = None,
 ) -> DeepMaxEntResult:
     """Learn a nonlinear state reward ``r = f(phi(s))`` by deep maximum causal entropy IRL.
 
@@ -148,6 +177,9 @@ def deep_maxent_irl(
         iterations: Adam steps (each one soft policy iteration and one occupancy solve).
         learning_rate, weight_decay: Adam's step size and the L2 penalty on weight matrices.
         seed: initialises the network.
+        callback: called after every Adam step with its :class:`DeepMaxEntStep`; returning
+            ``True`` stops the run after that step (the result is then that of a run with
+            ``iterations`` equal to the steps taken).
 
     Example:
         >>> import numpy as np
@@ -184,7 +216,7 @@ def deep_maxent_irl(
     values: np.ndarray | None = None
     objective: list[float] = []
     gradient_norms: list[float] = []
-    for _ in range(iterations):
+    for step in range(1, iterations + 1):
         rewards, layers = network.forward(inputs)
         planning = soft_policy_iteration(mdp, StateRewards(rewards), initial_values=values)
         values = np.asarray(planning.values)
@@ -193,6 +225,11 @@ def deep_maxent_irl(
         objective.append(float(rewards @ visitation - mdp.initial @ values))
         gradient_norms.append(float(np.abs(gradient).sum()))
         network.ascend(network.backward(layers, gradient), learning_rate, weight_decay)
+        if callback is None:
+            continue
+        shown = DeepMaxEntStep(step, rewards, planning, objective[-1], gradient_norms[-1])
+        if callback_stops(callback(shown)):
+            break
     rewards, _ = network.forward(inputs)
     planning = soft_policy_iteration(mdp, StateRewards(rewards), initial_values=values)
     return DeepMaxEntResult(
@@ -200,6 +237,6 @@ def deep_maxent_irl(
         planning=planning,
         objective=objective,
         gradient_norms=gradient_norms,
-        iterations=iterations,
+        iterations=len(objective),
         seconds=time.perf_counter() - start,
     )

@@ -77,16 +77,20 @@ would move their answers by ``l2 theta``; pass e.g. ``l2=1e-3`` for optimal expe
 
 from __future__ import annotations
 
-import functools
 import time
 import warnings
-from dataclasses import dataclass
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import OptimizeResult, minimize
 
-from apprenticeship._validation import as_float_vector, check_positive_int, check_real
+from apprenticeship._validation import (
+    as_float_vector,
+    callback_stops,
+    check_positive_int,
+    check_real,
+)
 from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.errors import MaxEntDivergenceWarning
 from apprenticeship.feature_expectations import empirical_feature_expectations
@@ -99,9 +103,9 @@ from apprenticeship.irl.maxent_objective import (
     soft_feature_expectations,
     start_values,
 )
+from apprenticeship.irl.maxent_result import MaxEntIterate, MaxEntResult
 from apprenticeship.planning.soft import SoftPlanningResult
 from apprenticeship.tabular.mdp import FeatureWeights, TabularMDP
-from apprenticeship.tabular.policies import TabularPolicy
 
 #: The former name of :data:`~apprenticeship.irl.maxent_objective.SoftPlannerName`, kept
 #: importable.
@@ -113,7 +117,9 @@ __all__ = [
     "GRADIENT_RELATIVE_TOLERANCE",
     "LBFGS_MEMORY",
     "PLANNING_RELATIVE_TOLERANCE",
+    "MaxEntCallback",
     "MaxEntDivergenceWarning",
+    "MaxEntIterate",
     "MaxEntResult",
     "Planner",
     "SoftPlannerName",
@@ -127,6 +133,9 @@ GRADIENT_RELATIVE_TOLERANCE = 1e-8
 #: L-BFGS-B's relative function-decrease tolerance: tiny, so ``gtol`` decides convergence.
 FTOL = 1e-15
 
+#: Called after every L-BFGS iteration of :func:`maxent_irl`; ``True`` stops the run.
+MaxEntCallback = Callable[[MaxEntIterate], bool | None]
+
 #: L-BFGS-B's memory (``maxcor``, curvature pairs kept): the dual has as many dimensions as
 #: features, and a memory that covers the gridworlds' 64 macrocells lets the inverse-Hessian
 #: model span them. scipy's default of 10 takes 70 % more evaluations to the same optimum on
@@ -136,105 +145,6 @@ LBFGS_MEMORY = 64
 #: A run has diverged when its soft policy gives an action a log-probability below this:
 #: ``2 log(float64 eps)``, about ``-72`` (probability ``5e-32``); see the module docstring.
 DIVERGENCE_LOG_PROBABILITY = 2.0 * float(np.log(np.finfo(np.float64).eps))
-
-
-@dataclass(frozen=True, eq=False, repr=False)
-class MaxEntResult:
-    """The outcome of :func:`maxent_irl`.
-
-    Attributes:
-        weights: the learned ``theta``, shape ``(k,)``.
-        rewards: ``r = Phi theta``, shape ``(S,)`` (``(S, A)`` with state-action features).
-        planning: the soft planning result for ``theta`` (values, Q-values, policies).
-        expert_feature_expectations: ``mu_E`` as used (finite-horizon for ``horizon=H``).
-        feature_expectations: ``mu(pi_theta)`` of the learned soft policy under the true
-            dynamics, over the same steps as ``mu_E``.
-        feature_gap: ``mu_E - mu(pi_theta)``: the dual's gradient for the causal model and
-            ``l2 = 0``, ~0 at its maximum.
-        dual_objective: ``g(theta) = theta . mu_E - E_D[V_theta(s_0)]`` without the regulariser
-            (the expected discounted log-likelihood for the causal model; module docstring).
-        log_likelihood: the demonstrations' mean discounted log-likelihood ``(1/m) sum_i
-            sum_t gamma^t log pi(a_t|s_t)`` (``t < H`` for a horizon), or ``None`` when
-            ``mu_E`` was given directly.
-        iterations: L-BFGS iterations.
-        evaluations: objective evaluations (one soft planning and one occupancy each).
-        converged: every component of the gradient at ``weights`` is at most ``gtol`` (or
-            L-BFGS-B reported success), and the run did not diverge.
-        message: L-BFGS-B's message.
-        seconds: wall-clock time of the whole run.
-        causal: the maximum causal entropy (True) or the non-causal MaxEnt 2008 model.
-        horizon: ``H``, or ``None`` for the discounted infinite horizon.
-        l2: the regularisation strength.
-        objective_history: the maximised (regularised) objective at every evaluation.
-        gradient_norm_history: the Euclidean norm of its gradient at every evaluation; the
-            last entry is at the returned ``weights``.
-        diverged: ``theta`` grew without bound (the dual has no maximiser: ``mu_E`` on the
-            boundary of the achievable set, e.g. an optimal deterministic expert, with
-            ``l2 = 0``); detected by the policy's smallest log-probability falling below
-            :data:`DIVERGENCE_LOG_PROBABILITY`. ``converged`` is then False.
-    """
-
-    weights: np.ndarray
-    rewards: np.ndarray
-    planning: SoftPlanningResult
-    expert_feature_expectations: np.ndarray
-    feature_expectations: np.ndarray
-    feature_gap: np.ndarray
-    dual_objective: float
-    log_likelihood: float | None
-    iterations: int
-    evaluations: int
-    converged: bool
-    message: str
-    seconds: float
-    causal: bool
-    horizon: int | None
-    l2: float
-    objective_history: np.ndarray
-    gradient_norm_history: np.ndarray
-    diverged: bool = False
-
-    def __post_init__(self) -> None:
-        k = np.asarray(self.weights).shape
-        for name in ("expert_feature_expectations", "feature_expectations", "feature_gap"):
-            if np.asarray(getattr(self, name)).shape != k:
-                raise ValueError(f"{name} must have the weights' shape {k}")
-        if np.asarray(self.objective_history).shape != np.asarray(self.gradient_norm_history).shape:
-            raise ValueError("objective_history and gradient_norm_history must align")
-        if self.iterations < 0 or self.evaluations < 0 or self.seconds < 0:
-            raise ValueError("iterations, evaluations and seconds must be non-negative")
-        if self.diverged and self.converged:
-            raise ValueError("a diverged run cannot be converged")
-        for name in (
-            "weights",
-            "rewards",
-            "expert_feature_expectations",
-            "feature_expectations",
-            "feature_gap",
-            "objective_history",
-            "gradient_norm_history",
-        ):
-            array = np.array(getattr(self, name), dtype=np.float64)
-            array.setflags(write=False)
-            object.__setattr__(self, name, array)
-
-    @property
-    def policy(self) -> TabularPolicy:
-        """The learned stationary soft policy (infinite horizon; else use ``policies``)."""
-        return self.planning.policy
-
-    @property
-    def policies(self) -> tuple[TabularPolicy, ...]:
-        """The learned soft policies: one stationary, or ``pi_0 .. pi_{H-1}``."""
-        return self.planning.policies
-
-    def __repr__(self) -> str:
-        return (
-            f"MaxEntResult(causal={self.causal}, horizon={self.horizon}, "
-            f"iterations={self.iterations}, converged={self.converged}, "
-            f"{'diverged=True, ' if self.diverged else ''}"
-            f"gap={float(np.linalg.norm(self.feature_gap)):.3g}, seconds={self.seconds:.3g})"
-        )
 
 
 # Over 80 lines: its docstring is some fifty (the model, every option); the body is under fifty.
@@ -250,6 +160,7 @@ def maxent_irl(
     gtol: float | None = None,
     planner: SoftPlannerName = "auto",
     planning_tol: float | None = None,
+    callback: MaxEntCallback | None = None,
 ) -> MaxEntResult:
     """Maximum (causal) entropy IRL: maximise the concave dual ``g`` by L-BFGS-B.
 
@@ -277,6 +188,10 @@ def maxent_irl(
             (Newton also from its last LU factor).
         planning_tol: the soft planner's ``tol`` (default: ``1e-12`` times the largest soft
             value, so the gradient is exact to far below ``gtol``).
+        callback: called after every L-BFGS iteration with its :class:`MaxEntIterate`;
+            returning ``True`` stops the run there (the result then holds that iterate's
+            ``theta``, ``converged`` only if its gradient meets ``gtol``). It observes without
+            changing the run: the iterates are those of a run without it.
 
     Example:
         >>> import numpy as np
@@ -296,13 +211,14 @@ def maxent_irl(
     )
     demonstrations, mu_expert, theta0 = _expert_and_start(mdp, expert, horizon, initial_weights)
     dual = MaxEntDual(mdp, mu_expert, causal, horizon, l2, planner, planning_tol)
+    watcher = _IterationWatcher(dual, callback, start)
     optimum = minimize(
         dual.negative,
         theta0,
         jac=True,
         method="L-BFGS-B",
         options={"maxiter": max_iterations, "gtol": gtol, "ftol": FTOL, "maxcor": LBFGS_MEMORY},
-        callback=functools.partial(_stop_if_diverging, dual),
+        callback=watcher,
     )
     theta = np.asarray(optimum.x, dtype=np.float64)
     planning, _, gradient = dual.evaluate(theta)
@@ -326,7 +242,11 @@ def maxent_irl(
         evaluations=len(dual.objectives),
         # A line search may stop on round-off at a point that meets the criterion anyway.
         converged=not diverged and (bool(optimum.success) or float(np.abs(gradient).max()) <= gtol),
-        message=str(optimum.message),
+        message=(
+            f"stopped by the callback at iteration {watcher.iterations}"
+            if watcher.stopped
+            else str(optimum.message)
+        ),
         seconds=time.perf_counter() - start,
         causal=causal,
         horizon=horizon,
@@ -384,12 +304,37 @@ def maxent_dual(
 
 
 # ---------------------------------------------------------------------- internals
-def _stop_if_diverging(dual: MaxEntDual, intermediate_result: OptimizeResult) -> None:
-    """L-BFGS-B's callback: stop once the policy shows divergence (no point in going on, and
-    ``theta`` would otherwise grow until the planners overflow)."""
-    planning, _, _ = dual.evaluate(np.asarray(intermediate_result.x, dtype=np.float64))
-    if float(planning.log_probabilities.min()) < DIVERGENCE_LOG_PROBABILITY:
-        raise StopIteration
+class _IterationWatcher:
+    """L-BFGS-B's callback: shows each iterate to the caller's callback, and stops (by scipy's
+    ``StopIteration``) when that asks to or once the policy shows divergence (no point in
+    going on, and ``theta`` would otherwise grow until the planners overflow)."""
+
+    def __init__(self, dual: MaxEntDual, callback: MaxEntCallback | None, start: float) -> None:
+        self.dual = dual
+        self.callback = callback
+        self.start = start
+        self.iterations = 0
+        self.stopped = False
+
+    def __call__(self, intermediate_result: OptimizeResult) -> None:
+        theta = np.asarray(intermediate_result.x, dtype=np.float64)
+        planning, value, gradient = self.dual.evaluate(theta)  # the cached last evaluation
+        self.iterations += 1
+        if self.callback is not None:
+            iterate = MaxEntIterate(
+                iteration=self.iterations,
+                weights=theta,
+                objective=value,
+                gradient=gradient,
+                planning=planning,
+                evaluations=len(self.dual.objectives),
+                seconds=time.perf_counter() - self.start,
+            )
+            if callback_stops(self.callback(iterate)):
+                self.stopped = True
+                raise StopIteration
+        if float(planning.log_probabilities.min()) < DIVERGENCE_LOG_PROBABILITY:
+            raise StopIteration
 
 
 def _diverged(planning: SoftPlanningResult, theta: np.ndarray, l2: float) -> bool:
