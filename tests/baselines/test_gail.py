@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -100,3 +102,31 @@ def test_learn_command_runs_gail(tmp_path, capsys) -> None:  # type: ignore[no-u
     with pytest.raises(SystemExit):
         main(["learn", "--algorithm", "gail"])
     assert "needs a Gymnasium environment" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_gail_stopped_after_one_round_is_the_run_of_one_round() -> None:
+    import torch
+
+    mdp, expert = toy()
+    demos = ap.rollout(mdp, expert, 10, 20, np.random.default_rng(1))
+    options = {
+        "steps": 64, "n_envs": 2, "discriminator_steps": 2, "batch_size": 32, "gamma": 0.9,
+        "seed": 0, "ppo_kwargs": {"batch_size": 32, "n_epochs": 1},
+    }  # fmt: skip
+    seen: list[Any] = []
+
+    def stop_at_first(round_: Any) -> bool:
+        seen.append(round_)
+        return True
+
+    env = lambda: TabularEnv(mdp, max_episode_steps=20)  # noqa: E731
+    stopped = gail(env, demos, rounds=3, callback=stop_at_first, **options)
+    one = gail(env, demos, rounds=1, **options)
+    assert len(seen) == 1 and seen[0].round == 1 and seen[0].model is stopped.model
+    assert stopped.log == one.log and stopped.model.num_timesteps == 64
+    assert seen[0].learner_return == one.log.learner_return[0]
+    for mine, theirs in zip(
+        stopped.model.policy.parameters(), one.model.policy.parameters(), strict=True
+    ):
+        assert torch.equal(mine, theirs)

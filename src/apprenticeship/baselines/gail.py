@@ -25,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
+from apprenticeship._validation import callback_stops
 from apprenticeship.data.demonstrations import Demonstrations
 
 
@@ -123,6 +124,29 @@ class GailLog:
 
 
 @dataclass(frozen=True, eq=False)
+class GailRound:
+    """One round of :func:`gail`, as its ``callback`` sees it.
+
+    Attributes:
+        round: the round's number (1 for the first).
+        discriminator_accuracy: the discriminator's accuracy on its last batch.
+        learner_return: the learner's mean environment return after the round.
+        environment_steps: PPO's environment steps so far.
+        model: the PPO model (trained through this round).
+    """
+
+    round: int
+    discriminator_accuracy: float
+    learner_return: float
+    environment_steps: int
+    model: Any
+
+
+#: Called after every round of :func:`gail`; returning ``True`` stops the training there.
+GailCallback = Callable[[GailRound], bool | None]
+
+
+@dataclass(frozen=True, eq=False)
 class GailResult:
     """What :func:`gail` returns: the trained PPO model (``model.policy`` acts; ``model.save``
     stores it), the discriminator and the per-round log."""
@@ -191,11 +215,14 @@ def gail(
     gamma: float = 0.99,
     seed: int = 0,
     ppo_kwargs: dict[str, Any] | None = None,
+    callback: GailCallback | None = None,
 ) -> GailResult:
     """Train a PPO learner by GAIL; returns the PPO model, the discriminator and the log.
 
     ``entropy_bonus`` is PPO's entropy coefficient; ``gradient_penalty`` weights the
-    discriminator's gradient penalty.
+    discriminator's gradient penalty. ``callback`` is called after every round with its
+    :class:`GailRound`; returning ``True`` stops the training there (the result is then that
+    of a run of as many ``rounds``).
     """
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
@@ -215,7 +242,7 @@ def gail(
     options = {"n_steps": max(steps // n_envs, 8), "ent_coef": entropy_bonus, **(ppo_kwargs or {})}
     model = PPO("MlpPolicy", envs, gamma=gamma, seed=seed, verbose=0, device="cpu", **options)
     log = GailLog()
-    for _ in range(rounds):
+    for number in range(1, rounds + 1):
         model.learn(total_timesteps=steps, reset_num_timesteps=False)
         buffer = model.rollout_buffer
         count = buffer.buffer_size * buffer.n_envs  # (flattened after training)
@@ -234,6 +261,16 @@ def gail(
         log.discriminator_accuracy.append(result.get("accuracy", float("nan")))
         log.learner_return.append(_mean_return(model, env_fn, seed))
         log.environment_steps.append(int(model.num_timesteps))
+        if callback is not None:
+            shown = GailRound(
+                number,
+                log.discriminator_accuracy[-1],
+                log.learner_return[-1],
+                log.environment_steps[-1],
+                model,
+            )
+            if callback_stops(callback(shown)):
+                break
     return GailResult(model, discriminator, log)
 
 
