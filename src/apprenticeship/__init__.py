@@ -91,7 +91,7 @@ from apprenticeship.inner_loops import (
     ReplayInnerLoop,
     TabularInnerLoop,
 )
-from apprenticeship.irl import MaxEntResult, maxent_dual, maxent_irl
+from apprenticeship.irl import MaxEntIterate, MaxEntResult, maxent_dual, maxent_irl
 from apprenticeship.metrics import (
     expected_value_difference,
     expected_value_difference_of_reward,
@@ -157,6 +157,7 @@ __all__ = [
     "LPALResult",
     "MWALGuarantee",
     "MaxEntDivergenceWarning",
+    "MaxEntIterate",
     "MaxEntResult",
     "MaxMarginStep",
     "MissingExtraError",

@@ -6,6 +6,7 @@ import io
 import itertools
 import json
 import time
+import warnings
 import zipfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -291,18 +292,52 @@ def test_runs_to_the_end_equal_the_library(tab: Tab, tmp_path: Path, algorithm: 
 
 def test_maxent_steps_are_the_library_s(tab: Tab, tmp_path: Path) -> None:
     grid_tab(tab)
-    tab.post("/api/run/start", {"algorithm": "maxent", "max_iterations": 2})
+    tab.post("/api/run/start", {"algorithm": "maxent", "max_iterations": 20})
     tab.post("/api/run/step")
-    run = tab.get("/api/run")
-    first = run["events"][-1]
-    mdp, _, _ = library_world(GRID)
-    demos = exported_demonstrations(tab, tmp_path)
-    fitted = ap.maxent_irl(mdp, demos, initial_weights=np.zeros(16), max_iterations=3)
-    assert first["iteration"] == 1 and first["weights"] == fitted.weights.tolist()
-    assert first["margin"] == float(np.linalg.norm(fitted.feature_gap))
+    tab.post("/api/run/step")
+    stepped = [event for event in tab.get("/api/run")["events"] if event["type"] == "iteration"]
+    assert [event["iteration"] for event in stepped] == [0, 1, 2]
     tab.post("/api/run/resume")
-    assert tab.wait_done()["state"] == "done"
+    run = tab.wait_done()
+    assert run["state"] == "done"
+    iterations = [event for event in run["events"] if event["type"] == "iteration"]
+    # One plain maxent_irl call, L-BFGS never restarted: the page shows its every iterate.
+    mdp, _, weights = library_world(GRID)
+    demos = exported_demonstrations(tab, tmp_path)
+    iterates: list[ap.MaxEntIterate] = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ap.irl.maxent.MaxEntDivergenceWarning)
+        fitted = ap.maxent_irl(mdp, demos, max_iterations=20, callback=iterates.append)
+    assert len(iterates) == fitted.iterations > 3
+    assert [event["iteration"] for event in iterations] == list(range(fitted.iterations + 1))
+    assert [event["weights"] for event in iterations[1:]] == [
+        it.weights.tolist() for it in iterates
+    ]
+    assert iterations[-1]["weights"] == fitted.weights.tolist()
+    assert iterations[1]["margin"] == pytest.approx(
+        float(
+            np.linalg.norm(demos_mu(mdp, demos) - ap.feature_expectations(mdp, iterates[0].policy))
+        ),
+        rel=1e-9,
+    )
+    done = run["events"][-1]
+    assert done["iterations"] == fitted.iterations and done["converged"] == fitted.converged
+    true = ap.FeatureWeights(weights)
+    assert done["mixture_value"] == pytest.approx(ap.expected_return(mdp, fitted.policy, true))
     tab.get("/api/export/result", status=409)
+
+
+def demos_mu(mdp: ap.TabularMDP, demos: ap.Demonstrations) -> np.ndarray:
+    return ap.empirical_feature_expectations(demos, mdp, mdp.gamma)
+
+
+def test_cancel_stops_maxent_between_iterates(tab: Tab) -> None:
+    grid_tab(tab)
+    tab.post("/api/run/start", {"algorithm": "maxent", "max_iterations": 20})
+    tab.wait_for(("waiting",))
+    assert tab.post("/api/run/cancel")["state"] == "cancelled"
+    events = tab.get("/api/run")["events"]
+    assert [event["type"] for event in events] == ["start", "iteration", "cancelled"]
 
 
 def test_cancel_stops_a_long_run(tab: Tab) -> None:

@@ -1,7 +1,15 @@
 """Successor inverse RL on tabular models: MaxEnt / maximum causal entropy IRL (linear rewards)
 and deep MaxEnt IRL (a numpy network reward)."""
 
-from apprenticeship.irl.deep_maxent import DeepMaxEntResult, deep_maxent_irl
-from apprenticeship.irl.maxent import MaxEntResult, maxent_dual, maxent_irl
+from apprenticeship.irl.deep_maxent import DeepMaxEntResult, DeepMaxEntStep, deep_maxent_irl
+from apprenticeship.irl.maxent import MaxEntIterate, MaxEntResult, maxent_dual, maxent_irl
 
-__all__ = ["DeepMaxEntResult", "MaxEntResult", "deep_maxent_irl", "maxent_dual", "maxent_irl"]
+__all__ = [
+    "DeepMaxEntResult",
+    "DeepMaxEntStep",
+    "MaxEntIterate",
+    "MaxEntResult",
+    "deep_maxent_irl",
+    "maxent_dual",
+    "maxent_irl",
+]

@@ -123,7 +123,7 @@ def _run(session: Session) -> Run:
 
 
 def run_step(session: Session, body: Body) -> dict[str, Any]:
-    """Allow one more iteration; with ``wait`` (default), answer once it is computed.
+    """Ask for one more iteration; with ``wait`` (default), answer once it is computed.
 
     Called without the session lock (see :data:`UNLOCKED`): the wait must not block the tab's
     other requests, such as a cancel.

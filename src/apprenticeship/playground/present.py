@@ -149,23 +149,24 @@ class Presenter:
         event.update(self._mixture_view(np.ones(1)))
         return event
 
-    def maxent_iteration(
-        self, iteration: int, fitted: ap.MaxEntResult, seconds: float
-    ) -> dict[str, Any]:
-        """MaxEnt after ``iteration`` L-BFGS iterations; its margin is ``||mu_E - mu(pi)||``."""
-        occupancy = ap.soft_occupancy_measure(self.mdp, fitted.planning)
+    def maxent_iteration(self, iterate: ap.MaxEntIterate, seconds: float) -> dict[str, Any]:
+        """MaxEnt after ``iterate.iteration`` L-BFGS iterations; its margin is
+        ``||mu_E - mu(pi)||`` with ``mu`` of the soft policy under the true dynamics."""
+        occupancy = ap.soft_occupancy_measure(self.mdp, iterate.planning)
         value = float(occupancy @ self.true_rewards)
+        mu = self.mdp.expected_features(occupancy)
         self.values = [value]
         self.occupancies = [occupancy]
-        self.snapshot = ((fitted.policy,), np.ones(1))
+        self.snapshot = ((iterate.policy,), np.ones(1))
+        rewards = self.mdp.resolve_reward(ap.FeatureWeights(iterate.weights))
         return {
             "type": "iteration",
-            "iteration": iteration,
-            "margin": float(np.linalg.norm(fitted.feature_gap)),
-            "weights": fitted.weights.tolist(),
-            "learned_rewards": as_map(fitted.rewards),
-            "policy_actions": fitted.policy.probabilities.argmax(axis=1).tolist(),
-            "mu": fitted.feature_expectations.tolist(),
+            "iteration": iterate.iteration,
+            "margin": float(np.linalg.norm(self.mu_expert - mu)),
+            "weights": iterate.weights.tolist(),
+            "learned_rewards": as_map(rewards),
+            "policy_actions": iterate.policy.probabilities.argmax(axis=1).tolist(),
+            "mu": mu.tolist(),
             "value": value,
             "beta": None,
             "seconds": seconds,
@@ -181,7 +182,7 @@ class Presenter:
         )
         return {
             "type": "done",
-            "stop_reason": "gradient <= gtol" if fitted.converged else "max_iterations",
+            "stop_reason": _maxent_stop_reason(fitted),
             "lbfgs_message": fitted.message,
             "converged": fitted.converged,
             "iterations": fitted.iterations,
@@ -192,3 +193,10 @@ class Presenter:
             "best_value": value,
             "expert_value": self.expert_value,
         }
+
+
+def _maxent_stop_reason(fitted: ap.MaxEntResult) -> str:
+    """Why MaxEnt's L-BFGS stopped, in the page's words."""
+    if fitted.converged:
+        return "gradient <= gtol"
+    return "diverged" if fitted.diverged else "max_iterations"

@@ -1,74 +1,35 @@
-"""A live learning run: the library's algorithm in a worker thread, paced by its callback.
+"""A live learning run: the library's algorithm taken one step at a time with ``next()``.
 
-Projection, max-margin and MWAL are the library's own single calls (:func:`apprenticeship.
-projection`, :func:`apprenticeship.max_margin`, :func:`apprenticeship.mwal`) over an
-:class:`apprenticeship.TabularInnerLoop`; their ``callback`` publishes each iteration and, in step
-mode, waits for the next "step" before the loop goes on, so what the page shows is exactly what
-one uninterrupted call computes. Cancelling raises inside the callback and ends the call. MaxEnt
-(:func:`apprenticeship.maxent_irl`, whose L-BFGS has no callback) advances by calls of
-``maxent_irl(..., initial_weights=theta, max_iterations=MAXENT_CHUNK)`` warm-started from the
-previous step's ``theta``: the same concave objective and optimum as one call, though L-BFGS's
-curvature memory restarts at every step.
+Projection, max-margin and MWAL are the library's own step iterators
+(:func:`apprenticeship.apprenticeship_learning_steps`, :func:`apprenticeship.mwal_steps`) over an
+:class:`apprenticeship.TabularInnerLoop`: each ``next()`` computes one iteration, whose step
+carries its record and its policy, so what the page shows is exactly what one uninterrupted
+:func:`apprenticeship.projection` (or ``max_margin``, ``mwal``) call computes. MaxEnt is one
+plain :func:`apprenticeship.maxent_irl` call whose ``callback`` collects every L-BFGS iterate
+(L-BFGS keeps its curvature memory and the planners their warm starts); the page then shows
+those iterates one per step, the same trajectory as the call without the page.
+
+A run is a generator of event batches, advanced by a worker thread only between steps: a
+"step" asks for one more batch, "run to the end" for all of them, and "cancel" raises a flag
+that the worker reads before each step (and MaxEnt's callback answers with ``True``, which
+stops L-BFGS). Nothing waits inside the library.
 """
 
 from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Iterator
 from typing import Any
-
-import numpy as np
 
 import apprenticeship as ap
 from apprenticeship.playground.present import Presenter
 from apprenticeship.playground.world import GridWorld
 
 ALGORITHMS = ("projection", "max_margin", "mwal", "maxent")
-#: L-BFGS iterations of :func:`apprenticeship.maxent_irl` per MaxEnt step of the page.
-MAXENT_CHUNK = 3
 
-
-class RunCancelledError(Exception):
-    """Raised inside the library's callback to end a cancelled run."""
-
-
-class RecordingInnerLoop:
-    """A :class:`apprenticeship.TabularInnerLoop` that remembers the policies it returned."""
-
-    def __init__(self, inner: ap.TabularInnerLoop) -> None:
-        self.inner = inner
-        self.policies: list[ap.TabularPolicy] = []
-
-    @property
-    def n_features(self) -> int:
-        """``k``."""
-        return self.inner.n_features
-
-    @property
-    def gamma(self) -> float:
-        """The discount."""
-        return self.inner.gamma
-
-    def initial_policy(self) -> ap.TabularPolicy:
-        """The uniformly random ``pi_0``."""
-        return self.inner.initial_policy()
-
-    def evaluate(
-        self, policy: ap.TabularPolicy, rng: np.random.Generator
-    ) -> ap.InnerLoopResponse[ap.TabularPolicy]:
-        """Evaluate ``policy`` exactly, and remember it."""
-        response = self.inner.evaluate(policy, rng)
-        self.policies.append(response.policy)
-        return response
-
-    def best_response(
-        self, weights: np.ndarray, rng: np.random.Generator
-    ) -> ap.InnerLoopResponse[ap.TabularPolicy]:
-        """Plan for ``w . phi``, and remember the policy."""
-        response = self.inner.best_response(weights, rng)
-        self.policies.append(response.policy)
-        return response
+#: The events of one step: an iteration's, and after the last iteration also the "done" event.
+Batch = list[dict[str, Any]]
 
 
 class Run:
@@ -94,161 +55,169 @@ class Run:
         self.state = "running"
         self.result: ap.ApprenticeshipResult | None = None
         self.mixture: ap.MixturePolicy | ap.TabularPolicy | None = None
-        self._condition = threading.Condition()
-        #: Iterations (0, 1, ...) the person has allowed so far; ``None``: no pacing.
-        self._allowed: int | None = 1 if step_mode else None
         self.published = 0  # iteration events so far
+        self._batches = self._maxent_batches() if algorithm == "maxent" else self._outer_batches()
+        #: Guards the bookkeeping below (never held while a step computes).
+        self._lock = threading.Lock()
+        #: Steps asked for and not yet taken; ``None``: run to the end.
+        self._pending: int | None = 1 if step_mode else None
+        self._requested = 1  # steps asked for in all (step mode)
+        self._taken = 0  # steps taken
         self._cancelled = False
-        self._iteration_start = time.perf_counter()
-        self._thread = threading.Thread(target=self._main, name="playground-run", daemon=True)
+        self._worker: threading.Thread | None = None
 
     def start(self) -> None:
-        """Start the worker thread."""
-        self._thread.start()
+        """Take the first step (iteration 0), or every step in run mode, in a worker thread."""
+        with self._lock:
+            self._wake()
 
     # ------------------------------------------------------------------ control
     def step(self) -> int:
-        """Allow one more iteration (step mode); returns how many iterations are then allowed
-        (the iteration count to wait for)."""
-        with self._condition:
-            if self._allowed is not None:
-                self._allowed = max(self._allowed, self.published) + 1
-            self._condition.notify_all()
-            return self.published + 1 if self._allowed is None else self._allowed
+        """Ask for one more step; returns how many steps are then asked for in all (the count
+        :meth:`wait_for` waits for)."""
+        with self._lock:
+            if self._pending is not None and not self.finished:
+                self._pending += 1
+                self._requested += 1
+                self._wake()
+            return self._requested
 
     def resume(self) -> None:
-        """Run on to convergence without pausing."""
-        with self._condition:
-            self._allowed = None
-            self._condition.notify_all()
+        """Run on to the end without pausing."""
+        with self._lock:
+            if not self.finished:
+                self._pending = None
+                self._wake()
 
     def cancel(self) -> None:
-        """Stop the run at the next iteration boundary."""
-        with self._condition:
+        """Stop the run before its next step (MaxEnt: also at L-BFGS's next iteration)."""
+        with self._lock:
+            if self.finished:
+                return
             self._cancelled = True
-            self._condition.notify_all()
+            if self._worker is None:
+                self._finish("cancelled", {"type": "cancelled"})
 
     @property
     def finished(self) -> bool:
         """Whether the run is over (done, cancelled or failed)."""
         return self.state in ("done", "cancelled", "error")
 
-    def events_since(self, index: int, timeout: float) -> list[dict[str, Any]]:
-        """Events from ``index`` on, waiting up to ``timeout`` seconds for one to appear."""
-        with self._condition:
-            if len(self.events) <= index and not self.finished:
-                self._condition.wait(timeout)
-            return self.events[index:]
-
-    def wait_for(self, iterations: int, timeout: float) -> bool:
-        """Wait until ``iterations`` iteration events exist or the run is over (or stopped
-        pacing); whether that happened in time."""
+    def wait_for(self, steps: int, timeout: float) -> bool:
+        """Wait until ``steps`` steps are taken, the run is over or nothing computes any more;
+        whether that happened in time."""
         deadline = time.monotonic() + timeout
-        with self._condition:
-            while self.published < iterations and not self.finished:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0:
-                    return False
-                self._condition.wait(remaining)
-            return True
+        while self._taken < steps and not self.finished:
+            worker = self._worker
+            remaining = deadline - time.monotonic()
+            if worker is None:
+                return True
+            if remaining <= 0:
+                return False
+            worker.join(min(remaining, 0.05))
+        return True
 
     def join(self, timeout: float) -> None:
-        """Wait for the worker thread."""
-        self._thread.join(timeout)
+        """Wait for the worker thread, if one is computing."""
+        worker = self._worker
+        if worker is not None:
+            worker.join(timeout)
 
     # ------------------------------------------------------------------ worker
+    def _wake(self) -> None:
+        """Start a worker if steps are wanted and none is computing (under the lock)."""
+        if self._worker is None and not self.finished and self._pending != 0:
+            self._worker = threading.Thread(target=self._work, name="playground-run", daemon=True)
+            self._worker.start()
+
+    def _work(self) -> None:
+        """Take the steps asked for, one ``next()`` at a time, checking for a cancel between."""
+        while True:
+            with self._lock:
+                if self._cancelled and not self.finished:
+                    self._finish("cancelled", {"type": "cancelled"})
+                if self.finished or self._pending == 0:
+                    if not self.finished:
+                        self.state = "waiting"
+                    self._worker = None
+                    return
+                if self._pending is not None:
+                    self._pending -= 1
+                self.state = "running"
+            try:
+                batch = next(self._batches)
+            except Exception as error:  # the library refused the inputs: report, don't crash
+                batch = [{"type": "error", "message": f"{type(error).__name__}: {error}"}]
+            with self._lock:
+                self._taken += 1
+                if self._cancelled:
+                    continue
+                for event in batch:
+                    if event["type"] in ("done", "error"):
+                        self._finish(event["type"], event)
+                    else:
+                        self._publish(event)
+
     def _publish(self, event: dict[str, Any]) -> None:
-        with self._condition:
-            event["index"] = len(self.events)
-            self.events.append(event)
-            if event["type"] == "iteration":
-                self.published += 1
-            self._condition.notify_all()
-
-    def _gate(self) -> None:
-        """Wait for permission to compute the next iteration; raise when cancelled."""
-        with self._condition:
-            while (
-                self._allowed is not None
-                and self.published >= self._allowed
-                and not self._cancelled
-            ):
-                self.state = "waiting"
-                self._condition.notify_all()
-                self._condition.wait()
-            if self._cancelled:
-                raise RunCancelledError
-            self.state = "running"
-        self._iteration_start = time.perf_counter()
-
-    def _main(self) -> None:
-        try:
-            if self.algorithm == "maxent":
-                self._run_maxent()
-            else:
-                self._run_outer()
-        except RunCancelledError:
-            self._finish("cancelled", {"type": "cancelled"})
-        except Exception as error:  # the library refused the inputs: report, don't crash
-            self._finish("error", {"type": "error", "message": f"{type(error).__name__}: {error}"})
+        event["index"] = len(self.events)
+        self.events.append(event)
+        if event["type"] == "iteration":
+            self.published += 1
 
     def _finish(self, state: str, event: dict[str, Any]) -> None:
-        with self._condition:
-            self.state = state
-            event["index"] = len(self.events)
-            self.events.append(event)
-            self._condition.notify_all()
+        self.state = state
+        event["index"] = len(self.events)
+        self.events.append(event)
 
-    def _callback(self, recorder: RecordingInnerLoop) -> Callable[[ap.IterationRecord], None]:
-        def callback(record: ap.IterationRecord) -> None:
-            seconds = time.perf_counter() - self._iteration_start
-            policy = recorder.policies[record.iteration]
-            event = self.presenter.outer_iteration(record, policy, seconds)
-            self._publish(event)
-            self._gate()
-
-        return callback
-
-    def _run_outer(self) -> None:
-        recorder = RecordingInnerLoop(ap.TabularInnerLoop(self.world.mdp))
-        callback = self._callback(recorder)
-        common: dict[str, Any] = {"seed": 0, "callback": callback}
+    # ------------------------------------------------------------------ the algorithms
+    def _outer_batches(self) -> Iterator[Batch]:
+        inner = ap.TabularInnerLoop(self.world.mdp)
         if self.algorithm == "mwal":
-            result = ap.mwal(
-                self.mu_expert, recorder, eps=self.eps, n_iterations=self.max_iterations, **common
+            steps = ap.mwal_steps(
+                self.mu_expert, inner, eps=self.eps, n_iterations=self.max_iterations, seed=0
             )
         else:
-            run = ap.projection if self.algorithm == "projection" else ap.max_margin
-            result = run(
-                self.mu_expert, recorder, eps=self.eps, max_iterations=self.max_iterations, **common
+            steps = ap.apprenticeship_learning_steps(
+                self.mu_expert,
+                inner,
+                algorithm="projection" if self.algorithm == "projection" else "max_margin",
+                eps=self.eps,
+                max_iterations=self.max_iterations,
+                seed=0,
             )
-        self.result = result
-        self.mixture = result.mixture_policy()
-        self._finish("done", self.presenter.outer_done(result, self.mixture))
+        previous = 0.0
+        for step in steps:
+            record = step.record
+            seconds, previous = record.wall_seconds - previous, record.wall_seconds
+            event = self.presenter.outer_iteration(record, step.policy, seconds)
+            if not step.last:
+                yield [event]
+                continue
+            result = steps.result()
+            self.result = result
+            self.mixture = result.mixture_policy()
+            yield [event, self.presenter.outer_done(result, self.mixture)]
 
-    def _run_maxent(self) -> None:
+    def _maxent_batches(self) -> Iterator[Batch]:
         mdp = self.world.mdp
+        started = time.perf_counter()
         uniform = ap.TabularPolicy.uniform(mdp.n_states, mdp.n_actions)
-        self._publish(
-            self.presenter.maxent_start(uniform, time.perf_counter() - self._iteration_start)
+        yield [self.presenter.maxent_start(uniform, time.perf_counter() - started)]
+        iterates: list[ap.MaxEntIterate] = []
+
+        def collect(iterate: ap.MaxEntIterate) -> bool:
+            iterates.append(iterate)
+            return self._cancelled  # True stops L-BFGS: the run was cancelled
+
+        fitted = ap.maxent_irl(
+            mdp, self.demonstrations, max_iterations=self.max_iterations, callback=collect
         )
-        self._gate()
-        fitted: ap.MaxEntResult | None = None
-        theta = np.zeros(mdp.n_features)
-        lbfgs_iterations = 0
-        for iteration in range(1, self.max_iterations + 1):
-            fitted = ap.maxent_irl(
-                mdp, self.demonstrations, initial_weights=theta, max_iterations=MAXENT_CHUNK
-            )
-            theta = fitted.weights
-            lbfgs_iterations += fitted.iterations
-            seconds = time.perf_counter() - self._iteration_start
-            event = self.presenter.maxent_iteration(iteration, fitted, seconds)
-            event["lbfgs_iterations"] = lbfgs_iterations
-            self._publish(event)
-            if fitted.converged or fitted.diverged:
-                break
-            self._gate()
-        assert fitted is not None
         self.mixture = fitted.policy
-        self._finish("done", self.presenter.maxent_done(fitted))
+        done = self.presenter.maxent_done(fitted)
+        previous = 0.0
+        for iterate in iterates:
+            seconds, previous = iterate.seconds - previous, iterate.seconds
+            event = self.presenter.maxent_iteration(iterate, seconds)
+            yield [event, done] if iterate is iterates[-1] else [event]
+        if not iterates:
+            yield [done]
