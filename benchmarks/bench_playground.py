@@ -76,6 +76,8 @@ def bench(client: Any, algorithm: str, size: int, iterations: int) -> dict[str, 
         time.sleep(0.01)
     times, server, sizes = [], [], []
     for _ in range(iterations):
+        if client.get("/api/run", headers=headers).json()["state"] == "done":
+            break  # MaxEnt's L-BFGS may stop (converge or diverge) within the iterations
         start = time.perf_counter()
         answer = client.post("/api/run/step", json={}, headers=headers)
         times.append(time.perf_counter() - start)

@@ -185,13 +185,14 @@ class Run:
                 max_iterations=self.max_iterations,
                 seed=0,
             )
-        previous = 0.0
+        clock = time.perf_counter()  # each step's time: from the resuming next() to its event
         for step in steps:
-            record = step.record
-            seconds, previous = record.wall_seconds - previous, record.wall_seconds
-            event = self.presenter.outer_iteration(record, step.policy, seconds)
+            event = self.presenter.outer_iteration(
+                step.record, step.policy, time.perf_counter() - clock
+            )
             if not step.last:
                 yield [event]
+                clock = time.perf_counter()
                 continue
             result = steps.result()
             self.result = result
