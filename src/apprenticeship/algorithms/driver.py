@@ -320,6 +320,7 @@ class OuterLoopSteps(Iterator[IterationStep]):
     def __next__(self) -> IterationStep:
         rule, inner_loop = self._rule, self._inner_loop
         if not self._history:
+            self._start = time.perf_counter()  # a fresh run's clock starts with iteration 0
             policy = (
                 inner_loop.initial_policy()
                 if self._initial_policy is None
