@@ -306,7 +306,7 @@ def test_maxent_steps_are_the_library_s(tab: Tab, tmp_path: Path) -> None:
     demos = exported_demonstrations(tab, tmp_path)
     iterates: list[ap.MaxEntIterate] = []
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ap.irl.maxent.MaxEntDivergenceWarning)
+        warnings.simplefilter("ignore", ap.MaxEntDivergenceWarning)
         fitted = ap.maxent_irl(mdp, demos, max_iterations=20, callback=iterates.append)
     assert len(iterates) == fitted.iterations > 3
     assert [event["iteration"] for event in iterations] == list(range(fitted.iterations + 1))
