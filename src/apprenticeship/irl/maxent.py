@@ -204,6 +204,11 @@ def maxent_irl(
         >>> result = maxent_irl(mdp, mu_expert)
         >>> result.converged, bool(np.abs(result.feature_gap).max() < 1e-6)
         (True, True)
+        >>> seen = []  # a callback that keeps every iterate and stops after the third
+        >>> stop_at_3 = lambda iterate: seen.append(iterate) or len(seen) == 3
+        >>> stopped = maxent_irl(mdp, mu_expert, callback=stop_at_3)
+        >>> stopped.iterations, bool((stopped.weights == seen[-1].weights).all())
+        (3, True)
     """
     start = time.perf_counter()
     causal, horizon, l2, max_iterations, gtol, planning_tol = _checked_options(
