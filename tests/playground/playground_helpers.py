@@ -22,6 +22,7 @@ __all__ = [
     "TestClient",
     "exported_demonstrations",
     "grid_tab",
+    "learner_model",
     "library_world",
 ]
 
@@ -88,3 +89,18 @@ def exported_demonstrations(tab: Tab, tmp_path: Path) -> ap.Demonstrations:
     path = tmp_path / "demos.npz"
     path.write_bytes(answer.content)
     return ap.load_demonstrations(path)
+
+
+def learner_model(mdp: ap.TabularMDP, demos: ap.Demonstrations) -> ap.TabularMDP:
+    """The grid a run scores its apprentice on: ``mdp`` started from the demonstrations' first
+    states (their empirical start distribution), built here independently of the app."""
+    starts = np.zeros(mdp.n_states)
+    for trajectory in demos:
+        starts[int(trajectory.observations[0])] += 1.0 / len(demos)
+    return ap.TabularMDP(mdp.transitions, mdp.features, starts, mdp.gamma)
+
+
+def expert_error(mdp: ap.TabularMDP, demos: ap.Demonstrations) -> np.ndarray:
+    """The standard error of ``mu_E`` per feature: per-trajectory sums' sd over ``sqrt(m)``."""
+    sums = ap.discounted_feature_sums(demos, mdp, mdp.gamma)
+    return np.asarray(sums.std(axis=0, ddof=1) / np.sqrt(len(demos)))

@@ -23,8 +23,10 @@ from playground_helpers import (
     SEED,
     Tab,
     TestClient,
+    expert_error,
     exported_demonstrations,
     grid_tab,
+    learner_model,
     library_world,
 )
 
@@ -67,7 +69,8 @@ def test_least_recently_used_idle_session_is_dropped() -> None:
         first, second = Tab(client), Tab(client)
         second.get("/api/grid")
         Tab(client)
-        first.get("/api/grid", status=404)
+        closed = first.get("/api/grid", status=410)["error"]
+        assert "closed to make room" in closed and "at most 2" in closed and "reload" in closed
         second.get("/api/grid")
 
 
@@ -87,7 +90,7 @@ def test_stale_busy_sessions_can_be_dropped(monkeypatch: pytest.MonkeyPatch) -> 
         assert client.post("/api/session").status_code == 503
         monkeypatch.setattr(sessions, "STALE_SESSION_SECONDS", 0.0)
         assert client.post("/api/session").status_code == 200
-        tab.get("/api/grid", status=404)
+        assert "closed to make room" in tab.get("/api/grid", status=410)["error"]
 
 
 def test_rate_limit_answers_429(tab: Tab, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -230,18 +233,25 @@ def test_expert_demonstrations_and_their_caps(tab: Tab, tmp_path: Path) -> None:
 def test_projection_steps_equal_the_library_run(tab: Tab, tmp_path: Path) -> None:
     grid_tab(tab)
     tab.post("/api/run/step", status=409)
-    tab.post("/api/run/start", {"algorithm": "projection", "eps": 0.05, "max_iterations": 20})
+    body = {"algorithm": "projection", "eps": 0.05, "max_iterations": 20}
+    tab.post("/api/run/start", {**body, "stop_within_noise": False})
     events = []
     for _ in range(5):
         events += tab.post("/api/run/step")["events"]
     run = tab.get("/api/run")
     iterations = [event for event in run["events"] if event["type"] == "iteration"]
     assert [event["iteration"] for event in iterations] == list(range(6))
-    mdp, _, weights = library_world(GRID)
+    grid, _, weights = library_world(GRID)
     demos = exported_demonstrations(tab, tmp_path)
+    mdp = learner_model(grid, demos)
     mu_expert = ap.empirical_feature_expectations(demos, mdp, mdp.gamma)
     assert run["events"][0]["mu_expert"] == mu_expert.tolist()
-    result = ap.projection(mu_expert, ap.TabularInnerLoop(mdp), eps=0.05, max_iterations=5, seed=0)
+    se = expert_error(mdp, demos)
+    result = ap.projection(
+        mu_expert, ap.TabularInnerLoop(mdp), eps=0.05, max_iterations=5, seed=0,
+        expert_standard_error=se,
+    )  # fmt: skip
+    assert [event["margin_se"] for event in iterations] == result.margin_standard_errors
     assert [event["margin"] for event in iterations] == result.margins
     assert [event["mu"] for event in iterations] == result.feature_expectations.tolist()
     assert [event["weights"] for event in iterations[1:]] == [w.tolist() for w in result.weights]
@@ -264,14 +274,17 @@ def test_runs_to_the_end_equal_the_library(tab: Tab, tmp_path: Path, algorithm: 
     run = tab.wait_done()
     assert run["state"] == "done"
     done = run["events"][-1]
-    mdp, _, weights = library_world(GRID)
-    mu_expert = ap.empirical_feature_expectations(exported_demonstrations(tab, tmp_path), mdp, 0.9)
+    grid, _, weights = library_world(GRID)
+    demos = exported_demonstrations(tab, tmp_path)
+    mdp = learner_model(grid, demos)
+    mu_expert = ap.empirical_feature_expectations(demos, mdp, 0.9)
     inner = ap.TabularInnerLoop(mdp)
     if algorithm == "mwal":
         result = ap.mwal(mu_expert, inner, eps=0.5, n_iterations=8, seed=0)
     else:
         run_library = ap.projection if algorithm == "projection" else ap.max_margin
-        result = run_library(mu_expert, inner, eps=0.5, max_iterations=8, seed=0)
+        noise = {"expert_standard_error": expert_error(mdp, demos), "stop_within_noise": 1.96}
+        result = run_library(mu_expert, inner, eps=0.5, max_iterations=8, seed=0, **noise)
     assert done["margins"] == result.margins
     assert done["stop_reason"] == result.stop_reason
     assert done["mixture_weights"] == result.mixture_weights.tolist()
@@ -302,8 +315,9 @@ def test_maxent_steps_are_the_library_s(tab: Tab, tmp_path: Path) -> None:
     assert run["state"] == "done"
     iterations = [event for event in run["events"] if event["type"] == "iteration"]
     # One plain maxent_irl call, L-BFGS never restarted: the page shows its every iterate.
-    mdp, _, weights = library_world(GRID)
+    grid, _, weights = library_world(GRID)
     demos = exported_demonstrations(tab, tmp_path)
+    mdp = learner_model(grid, demos)
     iterates: list[ap.MaxEntIterate] = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ap.MaxEntDivergenceWarning)
@@ -342,7 +356,8 @@ def test_cancel_stops_maxent_between_iterates(tab: Tab) -> None:
 
 def test_cancel_stops_a_long_run(tab: Tab) -> None:
     grid_tab(tab, size=32, macrocell=4)
-    tab.post("/api/run/start", {"algorithm": "projection", "eps": 0.0, "max_iterations": 300})
+    long = {"algorithm": "projection", "eps": 0.0, "max_iterations": 300}
+    tab.post("/api/run/start", {**long, "stop_within_noise": False})
     tab.post("/api/grid/config", GRID, status=409)
     tab.post("/api/run/start", {"algorithm": "projection"}, status=409)
     tab.post("/api/grid/demo/expert", {"m": 1}, status=409)
@@ -386,7 +401,8 @@ def test_two_tabs_do_not_share_anything(client: TestClient) -> None:
     assert second.get("/api/grid")["n_trajectories"] == 0
     mdp, rng, _ = library_world({**GRID, "size": 16, "macrocell": 4})
     state = second.post("/api/grid/demo/start", {"state": 0})["state"]
-    first.post("/api/run/start", {"algorithm": "projection", "max_iterations": 5})
+    five = {"algorithm": "projection", "max_iterations": 5, "stop_within_noise": False}
+    first.post("/api/run/start", five)
     for _ in range(3):
         first.post("/api/run/step")
         following = int(mdp.sample_next_states(np.array([state]), np.array([2]), rng)[0])

@@ -22,7 +22,7 @@ from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
 import apprenticeship as ap
-from apprenticeship.playground import handlers
+from apprenticeship.playground import handlers, highway_handlers
 from apprenticeship.playground.limits import MAX_JSON_BYTES, MAX_UPLOAD_BYTES, BadRequestError
 from apprenticeship.playground.sessions import Session, SessionStore
 from apprenticeship.playground.worked import SEED_EXAMPLE, worked_example
@@ -260,6 +260,7 @@ def routes() -> list[Route | Mount]:
             methods=["POST"],
         ),
         Route("/api/import/result", upload_endpoint(h.import_result), methods=["POST"]),
+        *highway_handlers.routes(json_endpoint),
         Mount("/static", StaticFiles(directory=static_folder()), name="static"),
     ]
 

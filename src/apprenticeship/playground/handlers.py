@@ -22,7 +22,7 @@ from apprenticeship.playground.limits import (
     get_float,
     get_int,
 )
-from apprenticeship.playground.runs import ALGORITHMS, Run
+from apprenticeship.playground.runs import ALGORITHMS, NOISE_Z, Run
 from apprenticeship.playground.sessions import Session
 from apprenticeship.playground.world import GridConfig, GridWorld
 
@@ -96,7 +96,9 @@ def demo_clear(session: Session, body: Body) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------- runs
 def run_start(session: Session, body: Body) -> dict[str, Any]:
-    """Start a run: ``algorithm``, ``eps``, ``max_iterations``, ``mode`` (step or run)."""
+    """Start a run: ``algorithm``, ``eps``, ``max_iterations``, ``mode`` (step or run) and
+    ``stop_within_noise`` (default true: projection and max-margin also stop once the margin
+    is within ``mu_E``'s noise)."""
     session.require_idle()
     algorithm = get_choice(body, "algorithm", "projection", ALGORITHMS)
     cap = MAX_MAXENT_ITERATIONS if algorithm == "maxent" else MAX_ITERATIONS
@@ -107,9 +109,17 @@ def run_start(session: Session, body: Body) -> dict[str, Any]:
     eps = get_float(body, "eps", default_eps, 0.0, 1e6)
     if algorithm == "mwal" and eps == 0.0:
         raise BadRequestError("MWAL needs eps > 0")
+    noise = body.get("stop_within_noise", True)
+    if not isinstance(noise, bool):
+        raise BadRequestError("stop_within_noise must be true or false")
     world.finish()
     session.run = Run(
-        world, algorithm, eps=eps, max_iterations=max_iterations, step_mode=mode == "step"
+        world,
+        algorithm,
+        eps=eps,
+        max_iterations=max_iterations,
+        step_mode=mode == "step",
+        stop_within_noise=noise,
     )
     session.loaded_result = None
     session.run.start()
@@ -174,6 +184,8 @@ def run_status(session: Session) -> dict[str, Any]:
         "n_events": len(run.events),
         "eps": run.eps,
         "max_iterations": run.max_iterations,
+        "noise_z": NOISE_Z if run.expert_error is not None and run.algorithm != "mwal" else None,
+        "stop_within_noise": run.stop_within_noise,
     }
 
 
@@ -193,6 +205,15 @@ def _mixture(session: Session) -> ap.MixturePolicy | ap.TabularPolicy:
     return ap.MixturePolicy(list(policies), weights)
 
 
+def scoring_mdp(session: Session) -> ap.TabularMDP:
+    """The grid the apprentice is scored on: started from the demonstrations' own starts (the
+    run's, else the current demonstrations'), or from the grid's uniform ``D`` without any."""
+    if session.run is not None:
+        return session.run.mdp
+    world = session.world
+    return world.learner_mdp(world.demonstrations()) if world.trajectories else world.mdp
+
+
 def rollout(session: Session, body: Body) -> dict[str, Any]:
     """One episode of the mixture policy (a component drawn at ``t = 0``), for the animation."""
     steps = get_int(body, "steps", 200, 1, MAX_ANIMATION_STEPS)
@@ -200,7 +221,8 @@ def rollout(session: Session, body: Body) -> dict[str, Any]:
     mixture = _mixture(session)
     if mixture.n_states != world.mdp.n_states:
         raise BadRequestError("the policy belongs to a grid of another size", 409)
-    demos = ap.rollout(world.mdp, mixture, 1, steps, world.rng)
+    mdp = scoring_mdp(session)
+    demos = ap.rollout(mdp, mixture, 1, steps, world.rng)
     states = demos.observations
     discounts = world.mdp.gamma ** np.arange(states.shape[0])
     true = ap.FeatureWeights(world.true_weights)
@@ -209,8 +231,8 @@ def rollout(session: Session, body: Body) -> dict[str, Any]:
         "actions": demos.actions.tolist(),
         "component": demos.metadata.get("components", [0])[0],
         "episode_return": float(discounts @ world.true_state_rewards[states]),
-        "mixture_value": float(ap.expected_return(world.mdp, mixture, true)),
-        "expert_value": float(ap.expected_return(world.mdp, world.expert.policy, true)),
+        "mixture_value": float(ap.expected_return(mdp, mixture, true)),
+        "expert_value": float(ap.expected_return(mdp, world.expert.policy, true)),
     }
 
 
@@ -258,6 +280,7 @@ def import_result(session: Session, payload: bytes) -> dict[str, Any]:
         raise BadRequestError("the result's policies do not belong to this grid's size")
     session.loaded_result = result
     true = ap.FeatureWeights(session.world.true_weights)
+    mdp = scoring_mdp(session)
     return {
         "algorithm": result.algorithm,
         "margins": result.margins,

@@ -28,13 +28,15 @@ class Presenter:
     def __init__(
         self,
         world: GridWorld,
+        mdp: ap.TabularMDP,
         demonstrations: ap.Demonstrations,
         mu_expert: np.ndarray,
         algorithm: str,
         eps: float,
+        expert_error: np.ndarray | None = None,
     ) -> None:
         self.world = world
-        self.mdp = world.mdp
+        self.mdp = mdp
         self.algorithm = algorithm
         self.eps = eps
         self.mu_expert = mu_expert
@@ -58,6 +60,8 @@ class Presenter:
             "expert_value": self.expert_value,
             "demonstrator_value": float(world.true_weights @ mu_expert),
             "n_trajectories": len(demonstrations),
+            "start_cells": int(np.count_nonzero(mdp.initial)),
+            "expert_error_norm": None if expert_error is None else float(np.linalg.norm(expert_error)),
         }
 
     # ------------------------------------------------------------------ helpers
@@ -106,6 +110,7 @@ class Presenter:
             "mu": record.feature_expectations.tolist(),
             "value": self.values[-1],
             "beta": record.beta,
+            "margin_se": record.margin_standard_error,
             "seconds": seconds,
         }
         event.update(self._mixture_view(self.mixture_so_far()))

@@ -27,6 +27,8 @@ from apprenticeship.playground.present import Presenter
 from apprenticeship.playground.world import GridWorld
 
 ALGORITHMS = ("projection", "max_margin", "mwal", "maxent")
+#: z of the noise floor: projection and max-margin stop once ``t - z se(t) <= eps``.
+NOISE_Z = 1.96
 
 #: The events of one step: an iteration's, and after the last iteration also the "done" event.
 Batch = list[dict[str, Any]]
@@ -43,14 +45,21 @@ class Run:
         eps: float,
         max_iterations: int,
         step_mode: bool,
+        stop_within_noise: bool = True,
     ) -> None:
         self.world = world
         self.algorithm = algorithm
         self.eps = eps
         self.max_iterations = max_iterations
         self.demonstrations = world.demonstrations()
+        #: The grid started from the demonstrations' own start distribution.
+        self.mdp = world.learner_mdp(self.demonstrations)
         self.mu_expert = world.mu_expert(self.demonstrations)
-        self.presenter = Presenter(world, self.demonstrations, self.mu_expert, algorithm, eps)
+        self.expert_error = world.expert_standard_error(self.demonstrations)
+        self.stop_within_noise = stop_within_noise
+        self.presenter = Presenter(
+            world, self.mdp, self.demonstrations, self.mu_expert, algorithm, eps, self.expert_error
+        )
         self.events: list[dict[str, Any]] = [{**self.presenter.header, "index": 0}]
         self.state = "running"
         self.result: ap.ApprenticeshipResult | None = None
@@ -171,7 +180,12 @@ class Run:
 
     # ------------------------------------------------------------------ the algorithms
     def _outer_batches(self) -> Iterator[Batch]:
-        inner = ap.TabularInnerLoop(self.world.mdp)
+        inner = ap.TabularInnerLoop(self.mdp)
+        noise: dict[str, Any] = {}
+        if self.expert_error is not None:  # each margin's standard error, from mu_E's
+            noise["expert_standard_error"] = self.expert_error
+            if self.stop_within_noise:  # stop once the margin is within mu_E's noise
+                noise["stop_within_noise"] = NOISE_Z
         if self.algorithm == "mwal":
             steps = ap.mwal_steps(
                 self.mu_expert, inner, eps=self.eps, n_iterations=self.max_iterations, seed=0
@@ -184,6 +198,7 @@ class Run:
                 eps=self.eps,
                 max_iterations=self.max_iterations,
                 seed=0,
+                **noise,
             )
         clock = time.perf_counter()  # each step's time: from the resuming next() to its event
         for step in steps:
@@ -200,7 +215,7 @@ class Run:
             yield [event, self.presenter.outer_done(result, self.mixture)]
 
     def _maxent_batches(self) -> Iterator[Batch]:
-        mdp = self.world.mdp
+        mdp = self.mdp
         started = time.perf_counter()
         uniform = ap.TabularPolicy.uniform(mdp.n_states, mdp.n_actions)
         yield [self.presenter.maxent_start(uniform, time.perf_counter() - started)]

@@ -21,8 +21,17 @@ from apprenticeship.playground.limits import (
     STALE_SESSION_SECONDS,
     BadRequestError,
 )
+from apprenticeship.playground.highway import HighwayWorld
 from apprenticeship.playground.runs import Run
 from apprenticeship.playground.world import GridConfig, GridWorld
+
+
+#: How many dropped session ids are remembered (to answer their tabs with a 410).
+EVICTED_MEMORY = 1024
+EVICTED_MESSAGE = (
+    "this tab was idle and its session was closed to make room for newer tabs (at most {} at "
+    "once): its demonstrations and runs are gone; reload the page to start again"
+)
 
 
 class Session:
@@ -32,6 +41,7 @@ class Session:
         self.id = session_id
         self.lock = threading.RLock()
         self._world: GridWorld | None = None
+        self._highway: HighwayWorld | None = None
         self.run: Run | None = None
         self.loaded_result: object | None = None
         self._tokens = float(RATE_BURST)
@@ -48,6 +58,13 @@ class Session:
     @world.setter
     def world(self, world: GridWorld) -> None:
         self._world = world
+
+    @property
+    def highway(self) -> HighwayWorld:
+        """The session's highway (built on first use)."""
+        if self._highway is None:
+            self._highway = HighwayWorld()
+        return self._highway
 
     def charge(self) -> None:
         """Take one request from the token bucket, or refuse with a 429."""
@@ -86,6 +103,8 @@ class SessionStore:
     def __init__(self, capacity: int = MAX_SESSIONS) -> None:
         self.capacity = capacity
         self._sessions: OrderedDict[str, Session] = OrderedDict()
+        #: Ids of the sessions dropped to make room (the most recent ones), to tell their tabs.
+        self._evicted: OrderedDict[str, None] = OrderedDict()
         self._lock = threading.Lock()
         self._tokens = float(SESSION_CREATION_BURST)
         self._refilled = time.monotonic()
@@ -107,6 +126,9 @@ class SessionStore:
                 if not idle:
                     raise BadRequestError("too many sessions with runs in progress; try later", 503)
                 self._sessions.pop(idle[0]).close()
+                self._evicted[idle[0]] = None
+                while len(self._evicted) > EVICTED_MEMORY:
+                    self._evicted.popitem(last=False)
             session = Session(secrets.token_urlsafe(16))
             self._sessions[session.id] = session
             return session
@@ -117,6 +139,8 @@ class SessionStore:
             raise BadRequestError("no session: send the X-Session header from POST /api/session")
         with self._lock:
             session = self._sessions.get(session_id)
+            if session is None and session_id in self._evicted:
+                raise BadRequestError(EVICTED_MESSAGE.format(self.capacity), 410)
             if session is None:
                 raise BadRequestError("unknown or expired session: reload the page", 404)
             self._sessions.move_to_end(session_id)

@@ -215,6 +215,23 @@ class GridWorld:
         c = self.config
         return {"size": c.size, "macrocell": c.macrocell, "gamma": c.gamma, "slip": c.slip}
 
+    def learner_mdp(self, demos: ap.Demonstrations) -> ap.TabularMDP:
+        """The model the apprentice is scored on: this grid's dynamics started from the
+        demonstrations' own start distribution (the empirical law of their first states), so
+        that ``mu_E`` and the apprentice's ``mu`` count the same starts wherever a person
+        clicked."""
+        firsts = np.array([int(trajectory.observations[0]) for trajectory in demos])
+        starts = np.bincount(firsts, minlength=self.mdp.n_states) / firsts.size
+        return ap.TabularMDP(self.mdp.transitions, self.mdp.features, starts, self.mdp.gamma)
+
+    def expert_standard_error(self, demos: ap.Demonstrations) -> np.ndarray | None:
+        """The standard error of each feature of ``mu_E`` (the per-trajectory discounted sums'
+        standard deviation over ``sqrt(m)``); ``None`` for a single trajectory."""
+        if len(demos) < 2:
+            return None
+        sums = ap.discounted_feature_sums(demos, self.mdp, self.mdp.gamma)
+        return np.asarray(sums.std(axis=0, ddof=1) / np.sqrt(len(demos)))
+
     def mu_expert(self, demos: ap.Demonstrations) -> np.ndarray:
         """``mu_E`` of the demonstrations (the library's estimator)."""
         return ap.empirical_feature_expectations(demos, self.mdp, self.mdp.gamma)

@@ -21,6 +21,19 @@ export function status(message, isError = false) {
   element.classList.toggle("error", isError);
 }
 
+/** The session was dropped by the server (too many tabs): say so over the whole page. */
+function closed(message) {
+  if (document.getElementById("closed-banner")) return;
+  const banner = document.createElement("div");
+  banner.id = "closed-banner";
+  banner.setAttribute("role", "alert");
+  banner.innerHTML = "<b>This tab's session was closed.</b> <span></span> <button>reload</button>";
+  banner.querySelector("span").textContent = message;
+  banner.querySelector("button").addEventListener("click", () => location.reload());
+  document.body.prepend(banner);
+  if (window.playground) window.playground.closed = message;
+}
+
 /** A JSON request on this session; refusals (4xx) raise with the server's message. */
 export async function api(path, body = undefined, method = undefined) {
   const options = { method: method || (body === undefined ? "GET" : "POST"), headers: { "X-Session": session } };
@@ -40,6 +53,7 @@ export async function api(path, body = undefined, method = undefined) {
   if (!response.ok) {
     const message = (data && data.error) || response.statusText;
     status(message, true);
+    if (response.status === 410) closed(message);
     throw new Error(message);
   }
   return data;

@@ -41,7 +41,7 @@ function drawWorld() {
     const s = w.current.states.at(-1);
     drawAgent(context, w.size, canvas.width, s % w.size, Math.floor(s / w.size), "#16a34a");
   }
-  drawColorbar($("bar-world"), scale, "reward per step");
+  drawColorbar($("bar-world"), scale, "reward");
   g.base = null;
 }
 
@@ -104,6 +104,20 @@ function onClick(event) {
 }
 
 // ------------------------------------------------------------------ runs
+const MARGIN_CAPTIONS = {
+  projection: "<b>Margin per iteration</b> <span class=\"muted\">t\u1d62 = \u2016\u03bc_E \u2212 \u03bc\u0304\u1d62\u2016: stops at \u03b5, or inside the noise floor</span>",
+  max_margin: "<b>Margin per iteration</b> <span class=\"muted\">t\u1d62 = max over \u2016w\u2016 \u2264 1 of min\u2c7c w\u00b7(\u03bc_E \u2212 \u03bc\u2c7c): stops at \u03b5, or inside the noise floor</span>",
+  mwal: "<b>MWAL's largest shortfall</b> <span class=\"muted\">max\u2c7c (\u03bc_E \u2212 mean \u03bc)\u2c7c, another quantity: MWAL runs all its iterations; \u03b5 only decides 'converged'</span>",
+  maxent: "<b>MaxEnt's feature gap</b> <span class=\"muted\">\u2016\u03bc_E \u2212 \u03bc(\u03c0_\u03b8)\u2016: MaxEnt stops on its gradient and ignores \u03b5</span>",
+};
+
+function drawMargins() {
+  const run = g.run;
+  const eps = run.algorithm === "maxent" ? null : run.eps;
+  const axis = { mwal: "largest shortfall", maxent: "feature gap" }[run.algorithm] || "margin t\u1d62";
+  drawMarginChart($("chart-margin"), run.margins, eps, Math.min(run.max, Math.max(10, run.margins.length - 1)), { band: run.bands, axis, bandLabel: `noise floor: \u03b5 + ${run.z}\u00b7se(t)` });
+}
+
 function controls() {
   const active = g.run && !["done", "cancelled", "error"].includes(g.run.state);
   $("run-step").disabled = !active;
@@ -122,13 +136,16 @@ function runText() {
 
 async function startRun() {
   stopAnimation();
-  const body = { algorithm: $("run-algorithm").value, eps: Number($("run-eps").value), max_iterations: Number($("run-max").value), mode: "step" };
+  const body = { algorithm: $("run-algorithm").value, eps: Number($("run-eps").value), max_iterations: Number($("run-max").value), mode: "step", stop_within_noise: $("run-noise").checked };
   let answer;
   try { answer = await api("/api/run/start", body); } catch { return; }
-  g.run = { algorithm: body.algorithm, state: answer.state, max: body.max_iterations, eps: body.eps, iterations: [], margins: [], header: null };
+  g.run = { algorithm: body.algorithm, state: answer.state, max: body.max_iterations, eps: body.eps, z: answer.noise_z, iterations: [], margins: [], bands: [], header: null };
   $("iter-table").tBodies[0].innerHTML = "";
   for (const id of ["perf-mixture", "perf-ratio", "perf-best"]) $(id).textContent = "\u2013";
-  drawMarginChart($("chart-margin"), [], body.eps, body.max_iterations);
+  $("episode").textContent = "";
+  $("fps").textContent = "";
+  $("margin-caption").innerHTML = MARGIN_CAPTIONS[body.algorithm];
+  drawMargins();
   drawMixtureChart($("chart-mixture"), []);
   listen();
   controls();
@@ -151,14 +168,16 @@ function onEvent(event) {
     const scale = scaleFor(event.expert_occupancy, "occupancy");
     drawHeat($("map-expert"), g.world.size, event.expert_occupancy, scale);
     drawMacrocells($("map-expert"), g.world.size, g.world.macrocell);
-    drawColorbar($("bar-expert"), scale, "\u00d7 the busiest cell");
+    drawColorbar($("bar-expert"), scale, "\u00d7 busiest");
     $("perf-expert").textContent = fmt(event.expert_value);
     $("perf-demos").textContent = fmt(event.demonstrator_value);
     const total = 1 / (1 - g.world.gamma);
-    $("margin-note").textContent = `The margin is in units of \u03bc (each \u03bc sums to 1/(1\u2212\u03b3) = ${total.toFixed(0)} here; the paper plots (1\u2212\u03b3)\u00b7t). ${event.n_trajectories} trajectories give \u03bc_E.`;
+    const noise = event.expert_error_norm === null ? "one trajectory: no noise estimate" : `\u2016se(\u03bc_E)\u2016 = ${fmt(event.expert_error_norm, 3)}`;
+    $("margin-note").textContent = `Units of \u03bc (sums to 1/(1\u2212\u03b3) = ${total.toFixed(0)}). \u03bc_E: ${event.n_trajectories} trajectories, ${noise}; the apprentice starts where they did (${event.start_cells} cells).`;
   } else if (event.type === "iteration") {
     run.iterations[event.iteration] = event;
     run.margins[event.iteration] = event.margin;
+    run.bands[event.iteration] = run.z && event.margin_se !== null && event.margin_se !== undefined ? run.eps + run.z * event.margin_se : null;
     run.state = run.resumed ? "running" : "waiting";
     showIteration(event);
   } else if (event.type === "done") {
@@ -197,12 +216,12 @@ function showIteration(event) {
   }
   drawMacrocells($("map-learned"), w.size, w.macrocell);
   drawArrows($("map-learned"), w.size, event.policy_actions);
-  $("learned-iter").textContent = `(iteration ${event.iteration}, the reward \u03c0${event.iteration} is optimal for)`;
+  $("learned-iter").textContent = `(iteration ${event.iteration}: \u03c0${event.iteration} is optimal for it)`;
   const scale = scaleFor(event.occupancy, "occupancy");
   drawHeat($("map-apprentice"), w.size, event.occupancy, scale);
   drawMacrocells($("map-apprentice"), w.size, w.macrocell);
-  drawColorbar($("bar-apprentice"), scale, "\u00d7 the busiest cell");
-  drawMarginChart($("chart-margin"), g.run.margins, g.run.eps, g.run.max);
+  drawColorbar($("bar-apprentice"), scale, "\u00d7 busiest");
+  drawMargins();
   drawMixtureChart($("chart-mixture"), event.mixture_weights);
   showPerformance(event.mixture_value);
   $("perf-best").textContent = fmt(Math.max(...g.run.iterations.filter(Boolean).map((e) => e.value)));
@@ -285,6 +304,7 @@ export async function initGrid() {
     status("the optimal expert demonstrated");
   }));
   $("run-start").addEventListener("click", () => enqueue(startRun));
+  $("run-algorithm").addEventListener("change", () => { $("run-eps").disabled = $("run-algorithm").value === "maxent"; });
   $("run-step").addEventListener("click", () => command("/api/run/step"));
   $("run-resume").addEventListener("click", () => { if (g.run) g.run.resumed = true; command("/api/run/resume"); });
   $("run-cancel").addEventListener("click", () => command("/api/run/cancel"));
@@ -294,8 +314,8 @@ export async function initGrid() {
   $("export-result").addEventListener("click", () => download("/api/export/result", "result.zip"));
   $("import-demos").addEventListener("change", (e) => upload(e.target, "/api/import/demonstrations", (w) => { setWorld(w); status("demonstrations loaded"); }));
   $("import-result").addEventListener("change", (e) => upload(e.target, "/api/import/result", (r) => {
-    g.run = { algorithm: r.algorithm, state: "done", max: r.margins.length - 1, eps: r.eps, iterations: [{}], margins: r.margins, header: g.run && g.run.header };
-    drawMarginChart($("chart-margin"), r.margins, r.eps, r.margins.length - 1);
+    g.run = { algorithm: r.algorithm, state: "done", max: r.margins.length - 1, eps: r.eps, iterations: [{}], margins: r.margins, bands: [], z: null, header: g.run && g.run.header };
+    drawMargins();
     drawMixtureChart($("chart-mixture"), r.mixture_weights);
     $("perf-mixture").textContent = fmt(r.mixture_value);
     status(`result loaded: ${r.algorithm}, ${r.margins.length - 1} iterations, ${r.stop_reason}`);
