@@ -3,17 +3,14 @@
 The test demonstrates a trajectory by key presses, runs five projection iterations, checks the
 page's margins against the library's (to the four decimals shown) and that they decrease,
 measures the animation's frame rate and takes the screenshots the README shows
-(``PLAYGROUND_UPDATE_FIGURES=1`` writes them to docs/figures). Without
-``/usr/bin/chromium`` or Playwright it is skipped locally and fails on CI (``CI=true``), where
-``.ci/run`` installs both.
+(``PLAYGROUND_UPDATE_FIGURES=1`` writes them to docs/figures), all on a 1,280 x 800 screen.
+Without ``/usr/bin/chromium`` or Playwright it is skipped locally and fails on CI
+(``CI=true``), where ``.ci/run`` installs both (see ``browser_support``).
 """
 
 from __future__ import annotations
 
 import itertools
-import os
-import socket
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -21,85 +18,29 @@ from typing import Any
 
 import numpy as np
 import pytest
+from browser_support import figures as _figures
+from browser_support import fits_the_screen, open_page, require_browser, serve
+from playground_helpers import learner_model
 
 import apprenticeship as ap
 
-CHROMIUM = Path(os.environ.get("PLAYGROUND_CHROMIUM", "/usr/bin/chromium"))
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
-#: The README's screenshots are refreshed only on request (``PLAYGROUND_UPDATE_FIGURES=1``), so
-#: that a test run leaves the checkout as it was; otherwise they go to pytest's temporary folder.
-DOC_FIGURES = Path(__file__).resolve().parents[2] / "docs" / "figures"
-UPDATE_FIGURES = os.environ.get("PLAYGROUND_UPDATE_FIGURES") == "1"
-ON_CI = os.environ.get("CI", "").lower() == "true"
+require_browser()
 
-
-def _figures(tmp_path: Path) -> Path:
-    return DOC_FIGURES if UPDATE_FIGURES else tmp_path
-
-
-def _missing(reason: str) -> None:
-    if ON_CI:
-        pytest.fail(f"CI=true but {reason}; .ci/run must install it", pytrace=False)
-    pytest.skip(reason, allow_module_level=True)
-
-
-try:
-    import uvicorn
-    from playwright.sync_api import Page, sync_playwright
-except ImportError as error:  # pragma: no cover - depends on the environment
-    _missing(f"the browser test needs playwright and uvicorn ({error})")
-
-if not CHROMIUM.exists():  # pragma: no cover - depends on the environment
-    _missing(f"no Chromium at {CHROMIUM} (apt-get install chromium)")
+from playwright.sync_api import Page  # noqa: E402
 
 from apprenticeship.playground import create_app  # noqa: E402
 
 
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
-
-
 @pytest.fixture(scope="module")
 def server() -> Iterator[str]:
-    port = _free_port()
-    config = uvicorn.Config(create_app(), host="127.0.0.1", port=port, log_level="warning")
-    instance = uvicorn.Server(config)
-    thread = threading.Thread(target=instance.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not instance.started:
-        if time.monotonic() > deadline:
-            raise RuntimeError("the playground server did not start")
-        time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}/"
-    instance.should_exit = True
-    thread.join(timeout=10)
+    with serve(create_app()) as url:
+        yield url
 
 
 @pytest.fixture(scope="module")
 def page(server: str) -> Iterator[Page]:
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        context = browser.new_context(viewport={"width": 1720, "height": 1120})
-        tab = context.new_page()
-        errors: list[str] = []
-        tab.on("pageerror", lambda error: errors.append(str(error)))
-        tab.goto(server)
-        tab.wait_for_function("window.playground && window.playground.ready", timeout=20_000)
+    with open_page(server) as tab:
         yield tab
-        assert not errors, errors
-        browser.close()
 
 
 def _table_margins(page: Page) -> list[str]:
@@ -146,6 +87,7 @@ def test_demonstrate_learn_and_animate(page: Page, server: str, tmp_path: Path) 
     page.select_option("#run-algorithm", "projection")
     page.fill("#run-eps", "0.05")
     page.fill("#run-max", "30")
+    page.uncheck("#run-noise")  # five full steps, not a stop inside the noise floor
     page.click("#run-start")
     page.wait_for_function("document.querySelectorAll('#iter-table tbody tr').length === 1")
     for k in range(5):
@@ -155,7 +97,7 @@ def test_demonstrate_learn_and_animate(page: Page, server: str, tmp_path: Path) 
         )
 
     demos = _demonstrations(page, server, tmp_path)
-    mdp = ap.gridworld(16, 4, slip=0.3, gamma=0.95)
+    mdp = learner_model(ap.gridworld(16, 4, slip=0.3, gamma=0.95), demos)
     mu_expert = ap.empirical_feature_expectations(demos, mdp, mdp.gamma)
     result = ap.projection(mu_expert, ap.TabularInnerLoop(mdp), eps=0.05, max_iterations=5, seed=0)
     shown = _table_margins(page)
@@ -171,7 +113,7 @@ def test_demonstrate_learn_and_animate(page: Page, server: str, tmp_path: Path) 
     stats = page.evaluate("window.playground.animation")
     print(f"animation: {stats['fps']:.1f} frames per second over {stats['frames']} frames")
     assert stats["fps"] >= 20
-    _figures(tmp_path).mkdir(parents=True, exist_ok=True)
+    fits_the_screen(page, "#play", "#chart-margin", "#perf-table", "#try-grid")
     page.screenshot(path=str(_figures(tmp_path) / "playground.png"))
 
 

@@ -9,23 +9,27 @@ from pathlib import Path
 
 import pytest
 
-BROWSER_TEST = Path(__file__).with_name("test_playground_browser.py")
+BROWSER_TESTS = [
+    Path(__file__).with_name(name)
+    for name in ("test_playground_browser.py", "test_playground_highway_browser.py")
+]
 
 
-def run_browser_test(ci: bool) -> subprocess.CompletedProcess[str]:
+def run_browser_test(ci: bool, test: Path) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "PLAYGROUND_CHROMIUM": "/nonexistent/chromium"}
     env.pop("CI", None)
     if ci:
         env["CI"] = "true"
     command = [sys.executable, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider"]
     return subprocess.run(
-        [*command, str(BROWSER_TEST)], env=env, capture_output=True, text=True, timeout=120
+        [*command, str(test)], env=env, capture_output=True, text=True, timeout=120
     )
 
 
+@pytest.mark.parametrize("test", BROWSER_TESTS, ids=lambda path: path.stem)
 @pytest.mark.parametrize("ci", [False, True])
-def test_missing_chromium_skips_locally_and_fails_on_ci(ci: bool) -> None:
-    outcome = run_browser_test(ci)
+def test_missing_chromium_skips_locally_and_fails_on_ci(ci: bool, test: Path) -> None:
+    outcome = run_browser_test(ci, test)
     if ci:
         assert outcome.returncode != 0
         assert "CI=true but no Chromium" in outcome.stdout + outcome.stderr

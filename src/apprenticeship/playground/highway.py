@@ -75,6 +75,10 @@ def state_view(state: int) -> dict[str, Any]:
     return {"state": int(state), "position": int(position[0]), "cars": rel}
 
 
+class PausedError(Exception):
+    """Raised by MWAL's checkpoint to end one step of a run (its result is kept)."""
+
+
 @cache
 def _model() -> ap.TabularMDP:
     return highway.highway_mdp()
@@ -156,13 +160,10 @@ class HighwayLearning:
     def _mwal(self, iterations: int | None) -> ap.ApprenticeshipResult:
         paused: list[ap.ApprenticeshipResult] = []
 
-        class Pause(Exception):
-            pass
-
         def checkpoint(result: ap.ApprenticeshipResult) -> None:
             if iterations is not None and result.iterations >= iterations:
                 paused.append(result)
-                raise Pause
+                raise PausedError
 
         try:
             return ap.mwal(
@@ -175,7 +176,7 @@ class HighwayLearning:
                 resume=self.result,
                 checkpoint=checkpoint,
             )
-        except Pause:
+        except PausedError:
             return paused[-1]
 
     def advance(self, to_end: bool) -> list[dict[str, Any]]:
@@ -280,7 +281,9 @@ class HighwayWorld:
         states, actions = self.current
         self.current = None
         count = sum(drive.name.startswith("your drive") for drive in self.drives)
-        return self._add(Drive(name or f"your drive {count + 1}", np.array(states), np.array(actions)))
+        return self._add(
+            Drive(name or f"your drive {count + 1}", np.array(states), np.array(actions))
+        )
 
     def discard(self) -> None:
         """Drop the drive in progress."""
@@ -314,7 +317,9 @@ class HighwayWorld:
     def learn(self, body: Mapping[str, Any]) -> HighwayLearning:
         """Start a run on a kept drive: ``drive`` (index), ``algorithm``, ``eps``,
         ``max_iterations``."""
-        index = get_int(body, "drive", len(self.drives) - 1, -len(self.drives), len(self.drives) - 1)
+        self.drive(None)  # a 409 without any drive
+        count = len(self.drives)
+        index = get_int(body, "drive", count - 1, -count, count - 1)
         algorithm = get_choice(body, "algorithm", "projection", HIGHWAY_ALGORITHMS)
         eps = get_float(body, "eps", 0.5, 0.0, 1e3)
         if algorithm == "mwal" and eps == 0.0:

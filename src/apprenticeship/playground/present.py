@@ -61,7 +61,12 @@ class Presenter:
             "demonstrator_value": float(world.true_weights @ mu_expert),
             "n_trajectories": len(demonstrations),
             "start_cells": int(np.count_nonzero(mdp.initial)),
-            "expert_error_norm": None if expert_error is None else float(np.linalg.norm(expert_error)),
+            # Macrocell features sum to 1 in every state: every policy's mu sums to 1/(1-gamma).
+            "mu_expert_fraction": float(mu_expert.sum() * (1.0 - mdp.gamma)),
+            "steps_for_95": int(np.ceil(np.log(0.05) / np.log(mdp.gamma))) if mdp.gamma > 0 else 1,
+            "expert_error_norm": None
+            if expert_error is None
+            else float(np.linalg.norm(expert_error)),
         }
 
     # ------------------------------------------------------------------ helpers

@@ -12,6 +12,7 @@ import threading
 import time
 from collections import OrderedDict
 
+from apprenticeship.playground.highway import HighwayWorld
 from apprenticeship.playground.limits import (
     MAX_SESSIONS,
     RATE_BURST,
@@ -21,10 +22,8 @@ from apprenticeship.playground.limits import (
     STALE_SESSION_SECONDS,
     BadRequestError,
 )
-from apprenticeship.playground.highway import HighwayWorld
 from apprenticeship.playground.runs import Run
 from apprenticeship.playground.world import GridConfig, GridWorld
-
 
 #: How many dropped session ids are remembered (to answer their tabs with a 410).
 EVICTED_MEMORY = 1024

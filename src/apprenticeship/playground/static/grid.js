@@ -174,6 +174,9 @@ function onEvent(event) {
     const total = 1 / (1 - g.world.gamma);
     const noise = event.expert_error_norm === null ? "one trajectory: no noise estimate" : `\u2016se(\u03bc_E)\u2016 = ${fmt(event.expert_error_norm, 3)}`;
     $("margin-note").textContent = `Units of \u03bc (sums to 1/(1\u2212\u03b3) = ${total.toFixed(0)}). \u03bc_E: ${event.n_trajectories} trajectories, ${noise}; the apprentice starts where they did (${event.start_cells} cells).`;
+    const short = event.mu_expert_fraction < 0.95;
+    $("margin-note").classList.toggle("warn", short);
+    if (short) $("margin-note").textContent += ` Warning: the demonstrations are short, \u03bc_E holds ${(100 * event.mu_expert_fraction).toFixed(0)}% of the discounted time every policy has, so no policy can match it: demonstrate at least ${event.steps_for_95} steps each (or let the expert).`;
   } else if (event.type === "iteration") {
     run.iterations[event.iteration] = event;
     run.margins[event.iteration] = event.margin;

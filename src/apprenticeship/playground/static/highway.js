@@ -52,12 +52,18 @@ function clock(steps) {
 // ------------------------------------------------------------------ the animation loop
 function frameLoop(now) {
   h.fpsFrames += 1;
-  if (now - h.fpsStart > 1000) { h.fps = (h.fpsFrames * 1000) / (now - h.fpsStart); h.fpsStart = now; h.fpsFrames = 0; }
+  if (now - h.fpsStart > 1000) {
+    h.fps = (h.fpsFrames * 1000) / (now - h.fpsStart); h.fpsStart = now; h.fpsFrames = 0;
+    $("hw-fps").textContent = `${h.fps.toFixed(0)} frames/s`;
+  }
   window.playground.highway.fps = h.fps;
   const period = 1000 / h.pace;
   const d = h.drive;
   if (d && d.running && !d.pending && now - d.tickStart >= period) tick(now);
   if (d) {
+    if (d.running) { d.frames += 1; d.drawn += now - (d.lastFrame || now); }
+    d.lastFrame = d.running ? now : null;
+    window.playground.highway.driveFps = d.drawn > 0 ? (1000 * d.frames) / d.drawn : 0;
     const f = Math.min(1, (now - d.tickStart) / period);
     drawRoad($("hw-road"), d.prev, d.cur, d.running ? f : 1, `you \u2014 ${clock(d.cur.t)} / ${clock(h.length)}`);
   }
@@ -68,7 +74,6 @@ function frameLoop(now) {
     drawRoad($(id), a, b, f, `${view.label} \u2014 ${clock(k)}`);
     if (k >= view.frames.length - 1) delete h.views[id];
   }
-  $("hw-fps").textContent = `${h.fps.toFixed(0)} frames/s`;
   requestAnimationFrame(frameLoop);
 }
 
@@ -108,7 +113,7 @@ async function startDrive() {
   h.pace = Number($("hw-pace").value);
   h.length = Math.round(Number($("hw-length").value) * h.pace);
   const first = await api("/api/highway/drive/start", {});
-  h.drive = { prev: null, cur: first, running: true, pending: false, tickStart: performance.now(), collisions: 0, positions: [0, 0, 1, 0, 0] };
+  h.drive = { prev: null, cur: first, running: true, pending: false, tickStart: performance.now(), collisions: 0, positions: [0, 0, 1, 0, 0], frames: 0, drawn: 0, lastFrame: null };
   window.playground.highway.state = { ...first, target: 2 };
   setTarget(2);
   $("hw-road").focus();
@@ -201,7 +206,7 @@ function drawTable() {
       body.appendChild(rowCells(th, learned.mixture_row, null, "learned"));
       if (learned.episode) {
         const ep = document.createElement("th");
-        ep.innerHTML = `&#8627; its drive below <span class="muted">(one episode)</span>`;
+        ep.innerHTML = `&#8627; the episode shown <span class="muted">(one draw)</span>`;
         body.appendChild(rowCells(ep, learned.episode.row, null, "episode"));
       }
     }
@@ -249,8 +254,12 @@ async function learnStart() {
   const body = { drive: h.selected, algorithm: $("hw-algorithm").value, eps: Number($("hw-eps").value), max_iterations: Number($("hw-max").value) };
   const started = performance.now();
   const answer = await api("/api/highway/learn/start", body);
+  h.views = {};
+  if (!h.drive) drawRoad($("hw-road"), null, null, 0);
+  drawRoad($("hw-learned"), null, null, 0);
   h.learn = { events: [], episode: null };
   showLearning(answer);
+  window.playground.highway.runs += 1;
   window.playground.highway.learnSeconds = (performance.now() - started) / 1000;
   status("iteration 0 (the uniformly random policy): step, or run to the end");
 }
@@ -279,7 +288,7 @@ function controls() {
   const driving = !!h.drive;
   $("hw-start").disabled = driving;
   $("hw-pause").disabled = !driving || h.drive.cur.t >= h.length;
-  $("hw-pause").textContent = driving && !h.drive.running ? "\u25b6 go on" : "\u23f8 pause";
+  $("hw-pause").textContent = driving && !h.drive.running ? "\u25b6 go on" : "pause";
   $("hw-keep").disabled = !driving;
   $("hw-discard").disabled = !driving;
   const has = h.info && h.info.drives.length > 0;
@@ -292,7 +301,7 @@ function controls() {
 
 /** Wire the highway controls. */
 export async function initHighway() {
-  window.playground.highway = { state: null, fps: 0 };
+  window.playground.highway = { state: null, fps: 0, runs: 0 };
   for (const [position, name] of ["off L", "left", "middle", "right", "off R"].entries()) {
     const button = document.createElement("button");
     button.className = "hw-action";
