@@ -1,8 +1,10 @@
 """The apprenticeship playground: demonstrate in the browser, watch the apprentice learn.
 
 A small local web app (the ``playground`` extra: Starlette and uvicorn) over the library's public
-API: the seed's worked example in 2-D, and a gridworld where a person demonstrates with the
-keyboard and watches projection, max-margin, MWAL or MaxEnt learn, iteration by iteration.
+API: the tutorial's worked example in 2-D; a gridworld where a person demonstrates with the
+keyboard and watches projection, max-margin, MWAL or MaxEnt learn, iteration by iteration; and
+the paper's highway, driven by a person (or by one of its five styles) and learned from that
+one drive.
 Start it with ``apprenticeship playground``; :func:`create_app` builds the ASGI app.
 Nothing here is imported by ``import apprenticeship``.
 """
