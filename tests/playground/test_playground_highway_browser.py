@@ -78,10 +78,10 @@ def drive(page: Page, driver: Driver) -> float:
         target = driver(state)
         for _ in range(abs(target - state["target"])):
             page.keyboard.press("ArrowRight" if target > state["target"] else "ArrowLeft")
+    page.wait_for_function("window.playground.highway.driveFps !== undefined")
     fps = page.evaluate("window.playground.highway.driveFps")  # averaged over the drive
     print(f"drive: {fps:.1f} frames per second")
-    # The display's rate (60) on an idle machine; the floor leaves room for a loaded CI runner.
-    assert fps >= 20
+    assert fps >= 30  # the display's rate is 60
     page.click("#hw-keep")
     return time.monotonic() - started
 

@@ -61,9 +61,7 @@ function frameLoop(now) {
   const d = h.drive;
   if (d && d.running && !d.pending && now - d.tickStart >= period) tick(now);
   if (d) {
-    if (d.running) { d.frames += 1; d.drawn += now - (d.lastFrame || now); }
-    d.lastFrame = d.running ? now : null;
-    window.playground.highway.driveFps = d.drawn > 0 ? (1000 * d.frames) / d.drawn : 0;
+    if (d.running) d.frames += 1;
     const f = Math.min(1, (now - d.tickStart) / period);
     drawRoad($("hw-road"), d.prev, d.cur, d.running ? f : 1, `you \u2014 ${clock(d.cur.t)} / ${clock(h.length)}`);
   }
@@ -88,8 +86,8 @@ async function tick(now) {
     d.positions[next.position] += 1;
     showDriveStats();
     window.playground.highway.state = { ...next, target: h.target };
-    if (next.t >= h.length) { d.running = false; status("time is up: keep the drive (or discard it)"); controls(); }
-  } catch { d.running = false; controls(); }
+    if (next.t >= h.length) { stopClock(d); status("time is up: keep the drive (or discard it)"); controls(); }
+  } catch { stopClock(d); controls(); }
   d.pending = false;
 }
 
@@ -108,12 +106,20 @@ function setTarget(position) {
   if (window.playground.highway.state) window.playground.highway.state.target = h.target;
 }
 
+/** Stop a drive's clock, and record the frames per second drawn while it ran. */
+function stopClock(d) {
+  if (d.running) d.ran += performance.now() - d.resumed;
+  d.running = false;
+  window.playground.highway.driveFps = d.ran > 0 ? (1000 * d.frames) / d.ran : 0;
+}
+
 async function startDrive() {
   delete h.views["hw-road"];
+  window.playground.highway.driveFps = undefined;
   h.pace = Number($("hw-pace").value);
   h.length = Math.round(Number($("hw-length").value) * h.pace);
   const first = await api("/api/highway/drive/start", {});
-  h.drive = { prev: null, cur: first, running: true, pending: false, tickStart: performance.now(), collisions: 0, positions: [0, 0, 1, 0, 0], frames: 0, drawn: 0, lastFrame: null };
+  h.drive = { prev: null, cur: first, running: true, pending: false, tickStart: performance.now(), collisions: 0, positions: [0, 0, 1, 0, 0], frames: 0, ran: 0, resumed: performance.now() };
   window.playground.highway.state = { ...first, target: 2 };
   setTarget(2);
   $("hw-road").focus();
@@ -124,14 +130,15 @@ async function startDrive() {
 function togglePause() {
   const d = h.drive;
   if (!d || d.cur.t >= h.length) return;
-  d.running = !d.running;
+  if (d.running) stopClock(d);
+  else { d.running = true; d.resumed = performance.now(); }
   d.tickStart = performance.now();
   status(d.running ? "driving" : "paused: Space (or \u25b6) to go on; keep or discard");
   controls();
 }
 
 async function settle() {
-  if (h.drive) h.drive.running = false;
+  if (h.drive) stopClock(h.drive);
   while (h.drive && h.drive.pending) await new Promise((resolve) => setTimeout(resolve, 5));
 }
 
