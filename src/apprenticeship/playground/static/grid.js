@@ -293,7 +293,7 @@ export async function initGrid() {
   $("cfg-apply").addEventListener("click", () => enqueue(async () => {
     const body = { size: Number($("cfg-size").value), macrocell: Number($("cfg-macro").value), gamma: Number($("cfg-gamma").value), slip: Number($("cfg-slip").value), seed: Number($("cfg-seed").value) };
     setWorld(await api("/api/grid/config", body));
-    g.run = null; controls(); status(`new ${body.size} \u00d7 ${body.size} world`);
+    g.run = null; controls(); $("episode").textContent = ""; status(`new ${body.size} \u00d7 ${body.size} world`);
   }));
   $("reward-random").addEventListener("click", () => enqueue(async () => setWorld(await api("/api/grid/reward", { mode: "random" }))));
   $("demo-start").addEventListener("click", () => startAt(null));
