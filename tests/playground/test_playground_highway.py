@@ -142,10 +142,11 @@ def test_stepping_equals_the_library_run(tab: Tab, algorithm: str) -> None:
 def test_mwal_steps_to_its_last_iteration(tab: Tab) -> None:
     tab.post("/api/highway/preset", {"style": "middle lane", "steps": 600})
     answer = tab.post("/api/highway/learn/start", {"algorithm": "mwal", "max_iterations": 6})
-    assert [event["iteration"] for event in answer["events"]] == [0, 1]
+    assert [event["iteration"] for event in answer["events"]] == [0]
     answer = tab.post("/api/highway/learn/step")
-    assert [event["iteration"] for event in answer["events"]] == [2]
+    assert [event["iteration"] for event in answer["events"]] == [1]
     answer = tab.post("/api/highway/learn/step", {"to_end": True})
+    assert [event["iteration"] for event in answer["events"]] == [2, 3, 4, 5, 6]
     assert answer["finished"] and answer["stop_reason"] == "completed"
     assert answer["iterations"] == 6 and answer["mixture_weights"][0] == 0.0
     assert answer["mixture_weights"][1:] == pytest.approx([1 / 6] * 6)

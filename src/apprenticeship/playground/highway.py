@@ -13,9 +13,10 @@ Learning follows the library's reproduction of Table 1
 scored from that same ``D`` (the drive's own start distribution), so a stationary driver's
 ``mu_E`` is exactly reachable. Its standard error comes from batch means (the drive cut into
 :data:`BATCHES` consecutive blocks); the run also stops once the margin is within that noise
-(``stop_within_noise``). Each step is one call of the library's algorithm resumed from the
-previous step's result (projection and max-margin: one more iteration; MWAL: up to its next
-checkpoint), with exact planning (:class:`~apprenticeship.TabularInnerLoop`).
+(``stop_within_noise``). A run is the library's step iterator
+(:func:`~apprenticeship.apprenticeship_learning_steps`, :func:`~apprenticeship.mwal_steps`)
+with exact planning (:class:`~apprenticeship.TabularInnerLoop`), advanced by ``next()`` in the
+request: one iteration per step, so stepping and one uninterrupted call agree.
 """
 
 from __future__ import annotations
@@ -75,10 +76,6 @@ def state_view(state: int) -> dict[str, Any]:
     return {"state": int(state), "position": int(position[0]), "cars": rel}
 
 
-class PausedError(Exception):
-    """Raised by MWAL's checkpoint to end one step of a run (its result is kept)."""
-
-
 @cache
 def _model() -> ap.TabularMDP:
     return highway.highway_mdp()
@@ -136,64 +133,37 @@ class HighwayLearning:
         self.mdp = highway.highway_mdp(initial=drive.distribution)
         self.mu_expert = drive.mu_expert(base)
         self.expert_error = drive.standard_error(base)
-        self.inner = ap.TabularInnerLoop(self.mdp)
+        inner = ap.TabularInnerLoop(self.mdp)
+        if algorithm == "mwal":  # signs unknown: the folded game on [phi, -phi]
+            self.steps = ap.mwal_steps(
+                self.mu_expert, inner, eps=eps, n_iterations=max_iterations, fold="negate", seed=0
+            )
+        else:
+            self.steps = ap.apprenticeship_learning_steps(
+                self.mu_expert,
+                inner,
+                algorithm="projection" if algorithm == "projection" else "max_margin",
+                eps=eps,
+                max_iterations=max_iterations,
+                seed=0,
+                expert_standard_error=self.expert_error,
+                stop_within_noise=NOISE_Z,
+            )
         self.result: ap.ApprenticeshipResult | None = None
         self.finished = False
 
-    def _call(self, iterations: int | None) -> ap.ApprenticeshipResult:
-        """The library's algorithm resumed from the last result, up to ``iterations`` in all
-        (``None``: to the end)."""
-        if self.algorithm == "mwal":
-            return self._mwal(iterations)
-        run = ap.projection if self.algorithm == "projection" else ap.max_margin
-        return run(
-            self.mu_expert,
-            self.inner,
-            eps=self.eps,
-            max_iterations=self.max_iterations if iterations is None else iterations,
-            seed=0,
-            resume=self.result,
-            expert_standard_error=self.expert_error,
-            stop_within_noise=NOISE_Z,
-        )
-
-    def _mwal(self, iterations: int | None) -> ap.ApprenticeshipResult:
-        paused: list[ap.ApprenticeshipResult] = []
-
-        def checkpoint(result: ap.ApprenticeshipResult) -> None:
-            if iterations is not None and result.iterations >= iterations:
-                paused.append(result)
-                raise PausedError
-
-        try:
-            return ap.mwal(
-                self.mu_expert,
-                self.inner,
-                eps=self.eps,
-                n_iterations=self.max_iterations,
-                fold="negate",
-                seed=0,
-                resume=self.result,
-                checkpoint=checkpoint,
-            )
-        except PausedError:
-            return paused[-1]
-
     def advance(self, to_end: bool) -> list[dict[str, Any]]:
-        """Compute the next iteration (or all of them); the new iterations' events."""
+        """Take the next iteration (or all the rest) with ``next()``; their events."""
         if self.finished:
             raise BadRequestError("the run is over: start another", 409)
-        before = 0 if self.result is None else len(self.result.history)
-        target = None if to_end else (0 if self.result is None else before)
-        if self.algorithm == "mwal" and target == 0:
-            target = 1  # MWAL's first checkpoint comes after its first response
-        self.result = self._call(target)
-        last = self.result.iterations
-        if to_end or self.result.stop_reason not in ("max_iterations", "in progress"):
-            self.finished = True
-        if last >= self.max_iterations:
-            self.finished = True
-        return [self._event(record) for record in self.result.history[before:]]
+        events = []
+        for step in self.steps:
+            events.append(self._event(step.record))
+            if step.last or not to_end:
+                break
+        self.finished = self.steps.finished
+        self.result = self.steps.result()
+        return events
 
     def _event(self, record: ap.IterationRecord) -> dict[str, Any]:
         k = highway.N_FEATURES
