@@ -194,9 +194,26 @@ def test_gridworld_first_visit(page: Page, tmp_path: Path) -> None:
     page.wait_for_function(
         "document.getElementById('demo-count').textContent.startsWith('3 trajectories')"
     )
+    page.uncheck("#run-noise")  # three very different demonstrations: a wide noise floor
     page.click("#run-start")
     page.wait_for_function("document.querySelectorAll('#iter-table tbody tr').length === 1")
     assert "(3 cells)" in page.inner_text("#margin-note")
+    page.click("#run-resume")
+    page.wait_for_function("document.getElementById('run-state').textContent.includes('done')")
+    margins = [float(text) for text in page.locator("#iter-table td.margin").all_inner_texts()]
+    assert min(margins) < 0.1 * max(margins)  # scored from their starts, they can be matched
+    # The defaults with the optimal expert's 20 demonstrations stop inside the noise floor.
+    page.click("#demo-clear")
+    page.fill("#expert-m", "20")
+    page.fill("#expert-h", "")
+    page.click("#demo-expert")
+    page.wait_for_function(
+        "document.getElementById('demo-count').textContent.startsWith('20 trajectories')"
+    )
+    page.check("#run-noise")
+    page.fill("#run-eps", "0.2")
+    page.click("#run-start")
+    page.wait_for_function("document.querySelectorAll('#iter-table tbody tr').length === 1")
     page.click("#run-resume")
     page.wait_for_function("document.getElementById('run-state').textContent.includes('done')")
     state = page.inner_text("#run-state")
