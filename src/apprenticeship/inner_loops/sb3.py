@@ -1,6 +1,9 @@
 """A deep-RL inner loop: stable-baselines3 on a Gymnasium environment with reward ``w . phi``.
 
 Needs the ``deep`` extra (torch, stable-baselines3), imported only when this module is used.
+What it trains and measures with is one
+:class:`~apprenticeship.inner_loops.sb3_settings.StableBaselinesSettings` (the names below are
+its fields).
 
 Each :meth:`~StableBaselinesInnerLoop.best_response` sets the new weights in every
 sub-environment's :class:`~apprenticeship.envs.wrappers.FeatureRewardWrapper`, trains for
@@ -33,10 +36,10 @@ The steps actually used are reported as the response's ``environment_steps``.
 Three levers for sample efficiency and for an outer loop that does not react to noise
 (issue 12; ``benchmarks/bench_deep.py`` measures each):
 
-* ``pretrain=demonstrations``: every new model's policy is first fitted to the demonstrated
-  (observation, action) pairs (the fitting loop of network behavioural cloning: PPO's and
-  SAC's actor by maximum likelihood, DQN's Q-network by DQfD's large-margin loss), so
-  ``pi_0`` is the cloned policy and warm starts continue from it;
+* ``pretrain_epochs > 0`` (with ``demonstrations=``): every new model's policy is first
+  fitted to the demonstrated (observation, action) pairs (the fitting loop of network
+  behavioural cloning: PPO's and SAC's actor by maximum likelihood, DQN's Q-network by DQfD's
+  large-margin loss), so ``pi_0`` is the cloned policy and warm starts continue from it;
 * ``max_timesteps``: an iteration whose training reward under ``w`` is still climbing after
   ``timesteps`` steps goes on in chunks of ``check_every`` steps, up to the cap
   (:func:`train_adaptively`);
@@ -59,14 +62,16 @@ iteration, so later training does not change earlier responses.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+import warnings
+from collections.abc import Callable, Mapping
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 
-from apprenticeship._validation import check_gamma, check_positive_int, check_real
+from apprenticeship._validation import check_gamma, check_positive_int
 from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
 from apprenticeship.envs.policies import (
@@ -85,7 +90,8 @@ from apprenticeship.inner_loops.sb3_checkpoint import (
     restore_checkpoint,
     stage_checkpoint,
 )
-from apprenticeship.inner_loops.sb3_replay import ReplayBufferReuse, check_replay_options
+from apprenticeship.inner_loops.sb3_replay import ReplayBufferReuse
+from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
 from apprenticeship.inner_loops.sb3_training import (
     RewardPlateau,
     pretrain_policy,
@@ -102,12 +108,72 @@ __all__ = [
     "RewardPlateau",
     "SB3Algorithm",
     "StableBaselinesInnerLoop",
+    "StableBaselinesSettings",
+    "settings_from_keywords",
     "train_adaptively",
 ]
 
 #: Deprecated alias of :data:`~apprenticeship.type_aliases.SB3Algorithm` (removed in the next
 #: release).
 Learner = SB3Algorithm
+
+#: The settings still readable (and writable) as attributes of the loop, deprecated.
+_DELEGATED = frozenset(StableBaselinesSettings.field_names()) - {
+    "relabel_replay_buffer",
+    "replay_demonstrations",
+}
+#: How many pretraining epochs ``pretrain=`` meant when ``pretrain_epochs`` was not given.
+_KEYWORD_PRETRAIN_EPOCHS = 30
+
+
+def _warn_attribute(name: str) -> None:
+    warnings.warn(
+        f"StableBaselinesInnerLoop.{name} is deprecated: use .settings.{name} (and "
+        f"dataclasses.replace(inner.settings, {name}=...) to change it)",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+
+
+def settings_from_keywords(
+    keywords: Mapping[str, Any],
+) -> tuple[StableBaselinesSettings, Demonstrations | None]:
+    """The settings and demonstrations that the deprecated keyword form of
+    :class:`StableBaselinesInnerLoop` meant.
+
+    There, ``pretrain=`` and ``replay_demonstrations=`` took the demonstrations themselves,
+    ``pretrain_epochs`` (default 30) counted only with ``pretrain``, and
+    ``learner_kwargs=None`` meant none.
+
+    Raises:
+        TypeError: for a keyword that is no setting.
+        ValueError: for pretraining and replayed demonstrations that differ.
+    """
+    options = dict(keywords)
+    pretrain = options.pop("pretrain", None)
+    replayed = options.pop("replay_demonstrations", None)
+    if isinstance(replayed, bool):
+        raise TypeError("replay_demonstrations= took the demonstrations themselves")
+    if pretrain is not None and replayed is not None and pretrain is not replayed:
+        raise ValueError(
+            "pretrain= and replay_demonstrations= give different demonstrations; the settings "
+            "take one set: pass settings=StableBaselinesSettings(...) and demonstrations="
+        )
+    if pretrain is None:
+        epochs = options.pop("pretrain_epochs", None)
+        if epochs is not None:
+            check_positive_int(epochs, "pretrain_epochs")
+    else:
+        options["pretrain_epochs"] = check_positive_int(
+            options.get("pretrain_epochs", _KEYWORD_PRETRAIN_EPOCHS), "pretrain_epochs"
+        )
+    if options.get("learner_kwargs", {}) is None:
+        options["learner_kwargs"] = {}
+    unknown = sorted(set(options) - set(StableBaselinesSettings.field_names()))
+    if unknown:
+        raise TypeError(f"StableBaselinesInnerLoop got unexpected keyword arguments {unknown}")
+    settings = StableBaselinesSettings(**options, replay_demonstrations=replayed is not None)
+    return settings, pretrain if pretrain is not None else replayed
 
 
 class StableBaselinesInnerLoop:
@@ -116,147 +182,72 @@ class StableBaselinesInnerLoop:
     Args:
         env_fn: makes one environment (its reward is replaced by ``w . phi``).
         features: the feature map ``phi`` of observations.
-        learner: ``"ppo"`` (discrete or continuous actions), ``"sac"`` (continuous), ``"dqn"``.
-        gamma: the discount of both the learner and ``mu``.
-        n_envs: parallel environments for training (a ``DummyVecEnv``).
-        timesteps: environment steps of training per outer iteration (PPO's rollout length
-            ``n_steps`` defaults to the largest length of at most 2,048 such that whole
-            rollouts fill ``timesteps // n_envs`` steps per environment).
-        warm_start: continue the previous model (see the module docstring).
-        evaluation_episodes, horizon: the Monte Carlo estimate of ``mu``.
+        settings: how to train and measure (:class:`~apprenticeship.inner_loops.sb3_settings.
+            StableBaselinesSettings`; default: its defaults).
+        gamma: the discount of both the learner and ``mu`` (the run's, shared with the outer
+            loop).
         seed: seeds the learner and the evaluation environments.
-        learner_kwargs: passed to the SB3 constructor (e.g. ``n_steps``, ``learning_rate``).
-        reset_critic: on warm starts, re-initialise the critic (see the module docstring).
-        normalize: wrap the training environments in ``VecNormalize`` (see the module
-            docstring: reward statistics are reset for every new ``w``).
-        patience, check_every, min_improvement: early stopping within an iteration (off when
-            ``patience`` is None; see the module docstring).
-        max_timesteps: with a value above ``timesteps``, an iteration that is still climbing
-            after ``timesteps`` steps (its last window of ``check_every`` steps improved the
-            mean training reward under ``w`` by ``min_improvement``) goes on in chunks of
-            ``check_every`` steps while it climbs, up to ``max_timesteps`` (see
-            :func:`train_adaptively`); ``None`` (default): exactly ``timesteps``.
-        pretrain: demonstrations to fit the policy to before the first ``w``
-            (:func:`~apprenticeship.inner_loops.sb3_training.pretrain_policy`: PPO's and SAC's
-            actor by maximum likelihood, DQN's Q-network by a large margin for the
-            demonstrated actions): every new model starts from them, :meth:`initial_policy` is
-            the pretrained policy, and warm starts continue from it.
-        pretrain_epochs, pretrain_learning_rate, pretrain_batch_size: that fit's passes over
-            the pairs, Adam's step size (a fresh optimiser over the fitted network, so the
-            learner's own optimiser state is untouched) and minibatch size.
-        relabel_replay_buffer: on warm starts of SAC or DQN, keep the replay buffer and
-            recompute its rewards for the new ``w`` instead of emptying it (see the module
-            docstring); the buffer then also goes into checkpoints.
-        replay_demonstrations: demonstrations whose transitions SAC or DQN find in every new
-            replay buffer, beside their own steps (:func:`~apprenticeship.inner_loops.
-            sb3_replay.add_demonstrations_to_replay_buffer`), with rewards ``w . phi`` for
-            each ``w``: off-policy learning from the expert's own state-action pairs from the
-            first update on. They are stored again whenever the buffer is emptied; with
-            ``relabel_replay_buffer`` they stay while the buffer holds them (give it a
+        demonstrations: the expert's (observation, action) pairs, for
+            ``settings.pretrain_epochs > 0`` (every new model's policy is first fitted to them:
+            :meth:`initial_policy` is the fitted policy, and warm starts continue from it) and
+            ``settings.replay_demonstrations`` (SAC or DQN find their transitions in every new
+            replay buffer, rewarded ``w . phi`` for each ``w``; with
+            ``relabel_replay_buffer`` they stay while the buffer holds them, so give it a
             ``buffer_size`` above the run's steps plus the demonstrated transitions).
-        max_evaluation_episodes, mu_standard_error_target: as many Monte Carlo episodes as the
-            margin needs: after ``evaluation_episodes``, more are run until the standard error
-            of the return ``w . mu`` (exact, from the per-episode returns; for ``pi_0``, which
-            answers no ``w``, the Euclidean norm of the per-feature standard errors, a bound
-            for every unit ``w``) is at most ``mu_standard_error_target`` (in the units of
-            ``mu``), or ``max_evaluation_episodes`` episodes have run. ``None`` (default):
-            exactly ``evaluation_episodes``.
+        **keywords: deprecated: the settings as keywords (``learner=``, ``timesteps=``, ...;
+            ``pretrain=`` and ``replay_demonstrations=`` as demonstrations), as before the
+            settings had a class.
     """
 
     def __init__(
         self,
         env_fn: Callable[[], gym.Env[Any, Any]],
         features: FeatureMap,
+        settings: StableBaselinesSettings | None = None,
         *,
-        learner: SB3Algorithm = "ppo",
         gamma: float = 0.99,
-        n_envs: int = 4,
-        timesteps: int = 10_000,
-        warm_start: bool = True,
-        evaluation_episodes: int = 20,
-        horizon: int = 500,
         seed: int = 0,
-        learner_kwargs: dict[str, Any] | None = None,
-        reset_critic: bool = False,
-        normalize: bool = False,
-        patience: int | None = None,
-        check_every: int = 2_048,
-        min_improvement: float = 0.01,
-        max_timesteps: int | None = None,
-        pretrain: Demonstrations | None = None,
-        pretrain_epochs: int = 30,
-        pretrain_learning_rate: float = 3e-3,
-        pretrain_batch_size: int = 256,
-        max_evaluation_episodes: int | None = None,
-        mu_standard_error_target: float | None = None,
-        relabel_replay_buffer: bool = False,
-        replay_demonstrations: Demonstrations | None = None,
+        demonstrations: Demonstrations | None = None,
+        **keywords: Any,
     ) -> None:
-        if learner not in ("ppo", "sac", "dqn"):
-            raise ValueError(f"learner must be 'ppo', 'sac' or 'dqn', got {learner!r}")
-        check_replay_options(
-            learner,
-            learner_kwargs,
-            relabel=relabel_replay_buffer,
-            replay_demonstrations=replay_demonstrations is not None,
-        )
-        if pretrain is not None and pretrain.actions.shape[0] == 0:
+        if keywords:
+            if settings is not None or demonstrations is not None:
+                raise TypeError(
+                    "give settings= (and demonstrations=) or the deprecated keyword settings "
+                    f"({', '.join(sorted(keywords))}), not both"
+                )
+            warnings.warn(
+                "StableBaselinesInnerLoop's keyword settings are deprecated: pass "
+                "settings=StableBaselinesSettings(...) (and demonstrations= to pretrain or "
+                "replay them)",
+                DeprecationWarning,
+                stacklevel=2,
+            )
+            settings, demonstrations = settings_from_keywords(keywords)
+        settings = StableBaselinesSettings() if settings is None else settings
+        if not isinstance(settings, StableBaselinesSettings):
+            raise TypeError(
+                f"settings must be a StableBaselinesSettings, got {type(settings).__name__}"
+            )
+        if settings.uses_demonstrations and demonstrations is None:
+            raise ValueError(
+                "pretrain_epochs > 0 and replay_demonstrations need the demonstrations: pass "
+                "demonstrations="
+            )
+        fitted = demonstrations if settings.pretrain else None
+        if fitted is not None and fitted.actions.shape[0] == 0:
             raise ValueError("pretrain needs demonstrations with at least one action")
-        self.pretrain = pretrain
-        self.pretrain_epochs = check_positive_int(pretrain_epochs, "pretrain_epochs")
-        self.pretrain_learning_rate = check_real(
-            pretrain_learning_rate, "pretrain_learning_rate", minimum=0, strict=True
-        )
-        self.pretrain_batch_size = check_positive_int(pretrain_batch_size, "pretrain_batch_size")
+        #: What this loop trains and measures with (replace it, validated, to change a setting).
+        self.settings = settings
+        #: The demonstrations every new model is fitted to first (or ``None``).
+        self.pretrain_demonstrations = fitted
         #: The mean loss per epoch of the latest pretraining (negative log-likelihood, or
         #: DQN's margin loss).
         self.pretrain_losses: list[float] = []
         self.env_fn = env_fn
         self.features = features
-        self.learner = learner
         self._gamma = check_gamma(gamma)
-        self.n_envs = check_positive_int(n_envs, "n_envs")
-        self.timesteps = check_positive_int(timesteps, "timesteps")
-        self.warm_start = warm_start
-        self.evaluation_episodes = check_positive_int(evaluation_episodes, "evaluation_episodes")
-        self.horizon = check_positive_int(horizon, "horizon")
         self.seed = seed
-        self.learner_kwargs = dict(learner_kwargs or {})
-        self.reset_critic = reset_critic
-        self.normalize = normalize
-        self.patience = None if patience is None else check_positive_int(patience, "patience")
-        self.check_every = check_positive_int(check_every, "check_every")
-        if not np.isfinite(min_improvement) or min_improvement < 0:
-            raise ValueError(f"min_improvement must be >= 0, got {min_improvement}")
-        self.min_improvement = float(min_improvement)
-        self.max_timesteps = self.timesteps
-        if max_timesteps is not None:
-            self.max_timesteps = check_positive_int(max_timesteps, "max_timesteps")
-            if self.max_timesteps < self.timesteps:
-                raise ValueError(
-                    f"max_timesteps ({max_timesteps}) must be >= timesteps ({timesteps}): it caps "
-                    "the extended budget"
-                )
-        self.max_evaluation_episodes = self.evaluation_episodes
-        self.mu_standard_error_target = None
-        if max_evaluation_episodes is not None:
-            self.max_evaluation_episodes = check_positive_int(
-                max_evaluation_episodes, "max_evaluation_episodes"
-            )
-            if self.max_evaluation_episodes < self.evaluation_episodes:
-                raise ValueError(
-                    f"max_evaluation_episodes ({max_evaluation_episodes}) must be >= "
-                    f"evaluation_episodes ({evaluation_episodes})"
-                )
-            if mu_standard_error_target is None:
-                raise ValueError(
-                    "max_evaluation_episodes needs mu_standard_error_target (the standard error "
-                    "of w . mu to reach, in the units of mu; e.g. eps / 2)"
-                )
-        if mu_standard_error_target is not None:
-            self.mu_standard_error_target = check_real(
-                mu_standard_error_target, "mu_standard_error_target", minimum=0
-            )
         self.model: Any = None
         #: The call count at which the current model was built (it seeds the model).
         self.model_built_at = 0
@@ -266,14 +257,14 @@ class StableBaselinesInnerLoop:
 
         self.training_envs: Any = make_vec_env(
             lambda: FeatureRewardWrapper(env_fn(), features, gamma=self._gamma),
-            n_envs=self.n_envs,
+            n_envs=settings.n_envs,
             seed=seed,
         )
         # Observations are normalised only where VecNormalize can (Box spaces).
-        self._normalize_observations = normalize and isinstance(
+        self._normalize_observations = settings.normalize and isinstance(
             self.training_envs.observation_space, gym.spaces.Box
         )
-        if normalize:
+        if settings.normalize:
             self.training_envs = VecNormalize(
                 self.training_envs, norm_obs=self._normalize_observations, gamma=self._gamma
             )
@@ -282,9 +273,24 @@ class StableBaselinesInnerLoop:
             self._gamma,
             self.training_envs.observation_space.shape,
             self.training_envs.action_space,
-            relabel=bool(relabel_replay_buffer),
-            demonstrations=replay_demonstrations,
+            relabel=settings.relabel_replay_buffer,
+            demonstrations=demonstrations if settings.replay_demonstrations else None,
         )
+
+    if not TYPE_CHECKING:
+        # Deprecated: the settings read and written as attributes of the loop
+        # (``inner.timesteps``); a write replaces ``settings``, validated.
+        def __getattr__(self, name: str) -> Any:
+            if name in _DELEGATED:
+                _warn_attribute(name)
+                return getattr(self.__dict__["settings"], name)
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+        def __setattr__(self, name: str, value: Any) -> None:
+            if name in _DELEGATED:
+                _warn_attribute(name)
+                value, name = replace(self.settings, **{name: value}), "settings"
+            object.__setattr__(self, name, value)
 
     @property
     def relabel_replay_buffer(self) -> bool:
@@ -307,10 +313,10 @@ class StableBaselinesInnerLoop:
     def initial_policy(self) -> Callable[[np.ndarray], np.ndarray]:
         """Uniformly random actions; with ``pretrain``, the policy fitted to the
         demonstrations (the model warm starts then continue)."""
-        if self.pretrain is None:
+        if self.pretrain_demonstrations is None:
             return RandomPolicy(self.training_envs.action_space, self.seed)
         if self.model is None:
-            if self.normalize:
+            if self.settings.normalize:
                 self._reset_reward_statistics(observations_too=True)
             self.model = self._start_model(self._calls)
         return self._frozen_policy()
@@ -331,12 +337,12 @@ class StableBaselinesInnerLoop:
             policy,
             self.features,
             gamma=self._gamma,
-            n_envs=self.n_envs,
-            n_episodes=self.evaluation_episodes,
-            max_episodes=self.max_evaluation_episodes,
-            standard_error_target=self.mu_standard_error_target,
+            n_envs=self.settings.n_envs,
+            n_episodes=self.settings.evaluation_episodes,
+            max_episodes=self.settings.episode_cap,
+            standard_error_target=self.settings.mu_standard_error_target,
             weights=weights,
-            horizon=self.horizon,
+            horizon=self.settings.horizon,
             seed=self.seed + 1_000_003 * (self._calls + 1),
         )
         statistics = {
@@ -364,16 +370,16 @@ class StableBaselinesInnerLoop:
         normalisation the statistics start from the demonstrations' observations, so that
         the fitted actor sees the inputs training will give it."""
         model = self.new_model(at_call)
-        if self.pretrain is None:
+        if self.pretrain_demonstrations is None:
             return model
         self.pretrain_losses = pretrain_policy(
             model,
-            self.pretrain,
-            learner=self.learner,
+            self.pretrain_demonstrations,
+            learner=self.settings.learner,
             normalizer=self.training_envs if self._normalize_observations else None,
-            epochs=self.pretrain_epochs,
-            learning_rate=self.pretrain_learning_rate,
-            batch_size=self.pretrain_batch_size,
+            epochs=self.settings.pretrain_epochs,
+            learning_rate=self.settings.pretrain_learning_rate,
+            batch_size=self.settings.pretrain_batch_size,
             rng=np.random.default_rng(self.seed + at_call),
         )
         return model
@@ -389,27 +395,27 @@ class StableBaselinesInnerLoop:
         set_random_seed(self.seed + self._calls)
         self.training_envs.seed(self.seed + self._calls)
         self.training_envs.env_method("set_weights", np.asarray(weights, dtype=np.float64))
-        continuing = self.warm_start and self.model is not None
-        if self.normalize:
+        continuing = self.settings.warm_start and self.model is not None
+        if self.settings.normalize:
             self._reset_reward_statistics(observations_too=not continuing)
         if not continuing:
             self.model = self._start_model(self._calls)
         self.replay_buffer_reuse.prepare(getattr(self.model, "replay_buffer", None), weights)
         if continuing:
-            if self.reset_critic:
-                reinitialise_critic(self.model, self.learner)
+            if self.settings.reset_critic:
+                reinitialise_critic(self.model, self.settings.learner)
             self.model._last_obs = self.training_envs.reset()
-            self.model._last_episode_starts = np.ones(self.n_envs, dtype=bool)
+            self.model._last_episode_starts = np.ones(self.settings.n_envs, dtype=bool)
         timesteps_before = self.model.num_timesteps if continuing else 0
-        adaptive = self.max_timesteps > self.timesteps
+        adaptive = self.settings.timestep_cap > self.settings.timesteps
         callback = (
             RewardPlateau(
-                self.patience,
-                self.check_every,
-                self.min_improvement,
-                self.training_envs if self.normalize else None,
+                self.settings.patience,
+                self.settings.check_every,
+                self.settings.min_improvement,
+                self.training_envs if self.settings.normalize else None,
             )
-            if self.patience is not None or adaptive
+            if self.settings.patience is not None or adaptive
             else None
         )
         first_call = [not continuing]
@@ -422,15 +428,15 @@ class StableBaselinesInnerLoop:
 
         extensions = 0
         if callback is None:
-            learn(self.timesteps)
+            learn(self.settings.timesteps)
         else:
             extensions = train_adaptively(
                 learn,
                 callback,
                 lambda: int(self.model.num_timesteps - timesteps_before),
-                timesteps=self.timesteps,
-                max_timesteps=self.max_timesteps,
-                chunk=self.check_every,
+                timesteps=self.settings.timesteps,
+                max_timesteps=self.settings.timestep_cap,
+                chunk=self.settings.check_every,
             )
         self._calls += 1
         training_seconds = time.perf_counter() - start
@@ -462,7 +468,7 @@ class StableBaselinesInnerLoop:
         from stable_baselines3.common.running_mean_std import RunningMeanStd
 
         self.training_envs.ret_rms = RunningMeanStd(shape=())
-        self.training_envs.returns = np.zeros(self.n_envs)
+        self.training_envs.returns = np.zeros(self.settings.n_envs)
         if observations_too and self._normalize_observations:
             self.training_envs.obs_rms = RunningMeanStd(
                 shape=self.training_envs.observation_space.shape
@@ -514,15 +520,15 @@ class StableBaselinesInnerLoop:
 
         self.model_built_at = at_call
 
-        algorithm = {"ppo": PPO, "sac": SAC, "dqn": DQN}[self.learner]
-        options = dict(self.learner_kwargs)
-        if self.learner == "ppo" and "n_steps" not in options:
+        algorithm = {"ppo": PPO, "sac": SAC, "dqn": DQN}[self.settings.learner]
+        options = dict(self.settings.learner_kwargs)
+        if self.settings.learner == "ppo" and "n_steps" not in options:
             # PPO trains on whole rollouts of n_steps per environment: keep one rollout within
             # the per-iteration budget (SB3's default of 2,048 would overshoot small budgets).
-            per_env = max(self.timesteps // self.n_envs, 8)
+            per_env = max(self.settings.timesteps // self.settings.n_envs, 8)
             rollouts = -(-per_env // 2_048)  # whole rollouts of at most 2,048 steps
             options["n_steps"] = max(per_env // rollouts, 8)
-            options.setdefault("batch_size", min(64, options["n_steps"] * self.n_envs))
+            options.setdefault("batch_size", min(64, options["n_steps"] * self.settings.n_envs))
         return algorithm(
             "MlpPolicy",
             self.training_envs,

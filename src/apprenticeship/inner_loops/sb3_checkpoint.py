@@ -3,7 +3,9 @@
 SB3's own ``model.save``/``PPO.load`` keep part of the model as cloudpickle, so loading a
 tampered ``model.zip`` runs arbitrary code. A checkpoint here holds instead:
 
-* ``inner_loop.json``: the call count, the learner, the call at which the model was built (its
+* ``inner_loop.json``: the call count, the loop's settings
+  (:class:`~apprenticeship.inner_loops.sb3_settings.StableBaselinesSettings`, with its
+  ``gamma`` and ``seed``), the call at which the model was built (its
   seed), the model's counters (``num_timesteps`` and the like, plain numbers), its action
   space's random state, and the *structure* of its parameter and optimiser state dictionaries,
   with every tensor replaced by an index;
@@ -14,9 +16,10 @@ tampered ``model.zip`` runs arbitrary code. A checkpoint here holds instead:
 
 Loading rebuilds the model from the inner loop's own settings (never from the file) and copies
 the arrays into its networks and optimisers (SB3's ``set_parameters`` with tensors we built);
-anything that does not fit raises :class:`CheckpointFormatError`. The files are committed under
-one manifest (:mod:`apprenticeship.data.storage`), so a kill leaves the old checkpoint or the new
-one.
+anything that does not fit raises :class:`CheckpointFormatError`, and so does a loop whose
+settings differ from the stored ones (a resumed run must train as the original did). The files
+are committed under one manifest (:mod:`apprenticeship.data.storage`), so a kill leaves the old
+checkpoint or the new one.
 """
 
 from __future__ import annotations
@@ -54,7 +57,8 @@ def stage_checkpoint(inner: Any, writer: DirectoryWriter, prefix: str = "") -> N
         "format": CHECKPOINT_FORMAT,
         "version": 1,
         "calls": inner.calls,
-        "learner": inner.learner,
+        "learner": inner.settings.learner,
+        "settings": {**inner.settings.description(), "gamma": inner.gamma, "seed": inner.seed},
         "model": None,
     }
     model = inner.model
@@ -84,7 +88,7 @@ def stage_checkpoint(inner: Any, writer: DirectoryWriter, prefix: str = "") -> N
                     "full": np.asarray(buffer.full, np.bool_),
                 },
             )
-    if inner.normalize:
+    if inner.settings.normalize:
         observations, returns = inner.training_envs.obs_rms, inner.training_envs.ret_rms
         writer.add_npz(
             prefix + "normalization.npz",
@@ -98,7 +102,7 @@ def stage_checkpoint(inner: Any, writer: DirectoryWriter, prefix: str = "") -> N
 
 
 def _keeps_buffer(inner: Any) -> bool:
-    return bool(getattr(inner, "relabel_replay_buffer", False)) and (
+    return bool(inner.settings.relabel_replay_buffer) and (
         getattr(inner.model, "replay_buffer", None) is not None
     )
 
@@ -166,18 +170,19 @@ def restore_checkpoint(
             f"{label}: the checkpoint has {stored_calls} inner-loop calls but the saved history "
             f"needs {calls}; the run directory is inconsistent: start the run again"
         )
-    if description.get("learner") != inner.learner:
+    if description.get("learner") != inner.settings.learner:
         raise CheckpointFormatError(
             f"{label}: the checkpoint is of learner {description.get('learner')!r}, not "
-            f"{inner.learner!r}"
+            f"{inner.settings.learner!r}"
         )
+    _check_settings(inner, description.get("settings"), label)
     model = description.get("model")
-    if model is None and stored_calls > 0 and inner.warm_start:
+    if model is None and stored_calls > 0 and inner.settings.warm_start:
         raise CheckpointFormatError(f"{label}: the checkpoint of a trained run holds no model")
     try:
         if model is not None:
             _restore_model(inner, committed, prefix, model)
-        if inner.normalize:
+        if inner.settings.normalize:
             _restore_normalization(inner, committed, prefix)
     except CheckpointFormatError:
         raise
@@ -187,6 +192,23 @@ def restore_checkpoint(
             f"{error})"
         ) from error
     inner.calls = stored_calls
+
+
+def _check_settings(inner: Any, stored: Any, label: str) -> None:
+    """Refuse a loop whose settings (or ``gamma``, ``seed``) differ from the checkpoint's,
+    naming the first field that differs; a checkpoint without settings (an older one) is
+    not compared."""
+    if stored is None:
+        return
+    if not isinstance(stored, dict):
+        raise CheckpointFormatError(f"{label}: the checkpoint's settings are malformed")
+    current = {**inner.settings.description(), "gamma": inner.gamma, "seed": inner.seed}
+    for name, value in current.items():
+        if name in stored and stored[name] != value:
+            raise CheckpointFormatError(
+                f"{label}: the run was saved with {name}={stored[name]!r}, not {value!r}; "
+                f"resume with the same {name} (or start a new run)"
+            )
 
 
 def _restore_model(inner: Any, committed: CommittedDirectory, prefix: str, model: Any) -> None:

@@ -12,7 +12,6 @@ Nothing here imports stable-baselines3: the functions work on the buffers they a
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,6 +21,7 @@ from apprenticeship._validation import check_gamma
 from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.envs.wrappers import feature_rewards
 from apprenticeship.features import FeatureMap
+from apprenticeship.inner_loops.sb3_settings import check_replay_options
 
 __all__ = [
     "ReplayBufferReuse",
@@ -30,44 +30,6 @@ __all__ = [
     "relabel_replay_buffer",
     "require_stored_next_observations",
 ]
-
-
-def check_replay_options(
-    learner: str,
-    learner_kwargs: Mapping[str, Any] | None,
-    *,
-    relabel: bool,
-    replay_demonstrations: bool,
-) -> None:
-    """Refuse, with the fix, the replay-buffer options a learner cannot honour: both need an
-    off-policy learner's buffer (PPO has none) with stored next observations (no
-    ``optimize_memory_usage``). ``relabel`` and ``replay_demonstrations`` say whether each
-    option is asked for, so a caller can refuse before it records any demonstrations.
-
-    Raises:
-        ValueError: naming the option and what to change.
-    """
-    options = {
-        "relabel_replay_buffer": (relabel, "keeps", "drop relabel_replay_buffer"),
-        "replay_demonstrations": (
-            replay_demonstrations,
-            "fills",
-            "pretrain= to fit PPO's actor",
-        ),
-    }
-    for name, (given, verb, ppo_fix) in options.items():
-        if not given:
-            continue
-        if learner == "ppo":
-            raise ValueError(
-                f"{name} {verb} an off-policy learner's replay buffer and PPO has none: use "
-                f"learner='sac' or 'dqn', or {ppo_fix}"
-            )
-        if (learner_kwargs or {}).get("optimize_memory_usage"):
-            raise ValueError(
-                f"{name} needs the stored next observations: drop optimize_memory_usage from "
-                "learner_kwargs"
-            )
 
 
 def require_stored_next_observations(buffer: Any, purpose: str) -> None:
