@@ -155,18 +155,18 @@ def _iteration_status(display: ProgressDisplay) -> IterationCallback | None:
 @contextmanager
 def learn_run(args: argparse.Namespace) -> Iterator[dict[str, Any]]:
     """What both learn commands share while their run lasts: the progress display and the
-    keyword arguments taken from the command line (``algorithm``, ``eps``, ``max_iterations``,
-    ``callback``, ``out``, ``resume``).
+    keyword arguments taken from the command line (``algorithm``, ``scaled_eps``,
+    ``max_iterations``, ``callback``, ``out``, ``resume``).
 
-    The library's learn functions take ``eps`` on the ``(1 - gamma)``-scaled axis, the command
-    line's ``--scaled-eps``.
+    The experiments' learn functions take ``scaled_eps`` on the ``(1 - gamma)``-scaled axis,
+    the command line's ``--scaled-eps``.
     """
     from apprenticeship.experiments.progress import progress_display
 
     with progress_display(args.algorithm, enabled=not args.json) as display:
         yield {
             "algorithm": _outer_loop_name(args.algorithm),
-            "eps": args.scaled_eps,
+            "scaled_eps": args.scaled_eps,
             "max_iterations": args.max_iterations,
             "callback": _iteration_status(display),
             "out": Path(args.out) if args.out else None,
@@ -179,6 +179,8 @@ def report_learn_run(
     summary: Any,
     lines: list[str],
     wrote: Callable[[list[str]], str],
+    *,
+    plot: Callable[[Path], list[Path]],
 ) -> int:
     """The one printer of both learn commands: plots into ``--out``, then JSON or the text.
 
@@ -187,18 +189,17 @@ def report_learn_run(
         summary: the run's summary dataclass (printed as JSON from its fields).
         lines: the text report.
         wrote: the closing line for a run saved in ``--out``, given the plots' paths.
+        plot: the engine's plots of a saved run (they need matplotlib).
     """
-    plots = _make_plots(Path(args.out)) if args.out and not args.no_plots else []
+    plots = _make_plots(Path(args.out), plot) if args.out and not args.no_plots else []
     text = [*lines, wrote(plots)] if args.out else lines
     return print_summary(summary.__dict__, "\n".join(text), as_json=args.json)
 
 
-def _make_plots(directory: Path) -> list[str]:
+def _make_plots(directory: Path, plot: Callable[[Path], list[Path]]) -> list[str]:
     """Plot a saved run; without matplotlib say why on stderr and plot nothing."""
-    from apprenticeship.experiments.learn import plot_run
-
     try:
-        paths = plot_run(directory)
+        paths = plot(directory)
     except ImportError as error:
         print(f"no plots: {error}", file=sys.stderr)
         return []

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from apprenticeship._extras import missing_extra
-from apprenticeship.cli import experiments, record, tabular
+from apprenticeship.cli import experiments, learn, record, tabular
 from apprenticeship.playground import command as playground
 
 
@@ -23,6 +23,8 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     commands = parser.add_subparsers(dest="command", required=True)
     tabular.add_commands(commands)
+    learn.add_commands(commands)
+    tabular.add_theory_commands(commands)
     experiments.add_commands(commands)
     record.add_commands(commands)
     playground.add_parser(commands).set_defaults(handler=playground.run)

@@ -1,7 +1,6 @@
-"""The tabular commands: ``gridworld``, ``demo``, ``learn`` (tabular tasks) and ``bounds``.
+"""The tabular commands: ``gridworld``, ``demo`` and ``bounds``, and ``learn``'s tabular run.
 
-``learn`` on a Gymnasium environment (``--env ENV_ID``) is handed to :mod:`apprenticeship.cli.deep`,
-which also adds that group's options to the ``learn`` parser.
+``learn`` itself (its parser, and which engine runs) is :mod:`apprenticeship.cli.learn`.
 """
 
 from __future__ import annotations
@@ -11,13 +10,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from apprenticeship.cli import deep
 from apprenticeship.cli.common import (
-    TABULAR_ENVIRONMENTS,
-    DeprecatedAlias,
     add_json_option,
     add_seed_option,
-    algorithm_name,
     learn_run,
     print_summary,
     report_learn_run,
@@ -37,10 +32,13 @@ SEED_RESPONSES = ((0.55, 0.35), (0.75, 0.52), (0.79, 0.58))
 
 
 def add_commands(commands: Commands) -> None:
-    """Add ``gridworld``, ``demo``, ``learn`` and ``bounds``."""
+    """Add ``gridworld`` and ``demo``."""
     _add_gridworld(commands)
     _add_demo(commands)
-    _add_learn(commands)
+
+
+def add_theory_commands(commands: Commands) -> None:
+    """Add ``bounds``."""
     _add_bounds(commands)
 
 
@@ -154,85 +152,25 @@ def run_demo(args: argparse.Namespace) -> int:
     return print_summary(summary, "\n".join(lines), as_json=args.json)
 
 
-def _add_learn(commands: Commands) -> None:
-    learn = commands.add_parser(
-        "learn",
-        help="apprenticeship learning on a tabular task with a known true reward",
-        description="Plan an expert for a true reward, sample m demonstrations, estimate mu_E, "
-        "run projection or max-margin with exact planning, and measure the result.",
-    )
-    learn.add_argument(
-        "--env",
-        default="gridworld",
-        help="gridworld (default), random or frozenlake (tabular, with a known true reward), or "
-        "a Gymnasium id (needs --demos and --features; deep inner loop)",
-    )
-    learn.add_argument("--size", type=int, default=128, help="gridworld side (128)")
-    learn.add_argument("--macrocell", type=int, default=16, help="macrocell side (16)")
-    learn.add_argument("--states", type=int, default=500, help="random MDP states (500)")
-    learn.add_argument("--actions", type=int, default=4, help="random MDP actions (4)")
-    learn.add_argument("--random-features", type=int, default=16, help="random MDP features (16)")
-    deep.add_gymnasium_options(learn)
-    learn.add_argument("--gamma", type=float, default=0.99, help="discount (0.99)")
-    learn.add_argument(
-        "--algorithm",
-        type=algorithm_name,
-        choices=["projection", "max-margin", "gail"],
-        default="projection",
-        help="outer loop (projection); gail only for Gymnasium environments",
-    )
-    learn.add_argument(
-        "--demonstrations", "-m", type=int, default=100, help="expert trajectories m (100)"
-    )
-    learn.add_argument(
-        "--scaled-eps",
-        type=float,
-        default=0.01,
-        metavar="EPS",
-        help="stop at (1 - gamma) t <= EPS: a tolerance on the (1 - gamma)-scaled axis, "
-        "(1 - gamma) times eps in units of mu; also sets the horizon (0.01)",
-    )
-    learn.add_argument("--eps", dest="scaled_eps", type=float, action=DeprecatedAlias,
-                       replacement="--scaled-eps")  # fmt: skip
-    learn.add_argument("--max-iterations", type=int, default=30, help="cap (30)")
-    learn.add_argument("--horizon", type=int, default=None, help="override the horizon")
-    add_seed_option(learn, default=0, help="random seed (0)")
-    learn.add_argument(
-        "--out", metavar="DIR", help="save the run there after every iteration, plus plots"
-    )
-    learn.add_argument("--resume", action="store_true", help="continue the run in --out")
-    learn.add_argument("--no-plots", action="store_true", help="no plots in --out")
-    add_json_option(learn)
-    learn.set_defaults(handler=run_learn)
+def run_tabular_learn(args: argparse.Namespace) -> int:
+    """``apprenticeship learn`` on a tabular task (:mod:`apprenticeship.cli.learn` parses it and
+    has refused the Gymnasium options)."""
+    from apprenticeship.experiments.learn import TaskConfig, learn, plot_run
 
-
-def run_learn(args: argparse.Namespace) -> int:
-    """``apprenticeship learn``: a tabular task here, a Gymnasium id in the deep group."""
-    from apprenticeship.experiments.learn import TaskConfig, learn
-
-    if args.env not in TABULAR_ENVIRONMENTS:
-        return deep.run_learn_gymnasium(args)
-    if args.algorithm == "gail":
-        raise ValueError("--algorithm gail needs a Gymnasium environment (--env ENV_ID --demos)")
-    if args.demos:
-        raise ValueError(
-            f"--demos is for Gymnasium environments, but --env {args.env} is a tabular task that "
-            "samples its own expert demonstrations; drop --demos (set their number with -m N), "
-            "or pass a Gymnasium id with --env"
-        )
     config = TaskConfig(
         environment=args.env, size=args.size, macrocell=args.macrocell, states=args.states,
         actions=args.actions, features=args.random_features, gamma=args.gamma, seed=args.seed,
     )  # fmt: skip
     with learn_run(args) as options:
-        summary, _result, _ = learn(
-            config, demonstrations=args.demonstrations, horizon=args.horizon, **options
+        outcome = learn(
+            config, demonstrations=args.demonstrations, horizon=args.task_horizon, **options
         )
     return report_learn_run(
         args,
-        summary,
-        _learn_lines(summary, args.scaled_eps),
+        outcome.summary,
+        _learn_lines(outcome.summary, args.scaled_eps),
         lambda plots: f"wrote {args.out}" + (f" ({len(plots)} plots)" if plots else ""),
+        plot=plot_run,
     )
 
 

@@ -9,6 +9,7 @@ A saved run (:func:`save_run`) is read back for its figures by :func:`run_tables
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
@@ -17,7 +18,7 @@ import numpy as np
 
 from apprenticeship._validation import check_gamma, check_positive_int
 from apprenticeship.algorithms.driver import IterationCallback
-from apprenticeship.algorithms.result import ApprenticeshipResult, load_result, stage_result
+from apprenticeship.algorithms.result import ApprenticeshipResult, stage_result
 from apprenticeship.bounds import achieved_accuracy, sample_bound
 from apprenticeship.data.demonstrations import rollout
 from apprenticeship.data.storage import (
@@ -28,8 +29,14 @@ from apprenticeship.data.storage import (
     read_json,
     read_npz,
 )
-from apprenticeship.experiments.plots import RunTables, log_occupancy, plot_run_figures, pyplot
-from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
+from apprenticeship.experiments import runs
+from apprenticeship.experiments.plots import RunTables, log_occupancy
+from apprenticeship.experiments.runs import (
+    LearnOutcome,
+    RunDirectory,
+    RunOutcome,
+    learn_with_checkpoints,
+)
 from apprenticeship.feature_expectations import (
     empirical_feature_expectations,
     feature_expectations,
@@ -149,26 +156,36 @@ def learn(
     *,
     algorithm: Literal["projection", "max_margin"] = "projection",
     demonstrations: int = 100,
-    eps: float = 0.01,
+    scaled_eps: float = 0.01,
     max_iterations: int = 30,
     horizon: int | None = None,
     delta: float = 0.05,
     callback: IterationCallback | None = None,
     out: Path | None = None,
     resume: bool = False,
-) -> tuple[LearnSummary, ApprenticeshipResult, dict[str, Any]]:
-    """Run one apprenticeship experiment; ``eps`` is on the ``(1 - gamma)``-scaled axis.
+    eps: float | None = None,
+) -> LearnOutcome[LearnSummary]:
+    """Run one apprenticeship experiment; ``scaled_eps`` is on the ``(1 - gamma)``-scaled axis
+    (``eps``: its deprecated name).
 
     With ``out``, the run is saved there after every iteration (so an interrupted run keeps its
     finished iterations), and with ``resume=True`` a run saved in ``out`` is continued.
     Returns the summary, the full result and the artefacts needed for plots (the MDP, the true
-    weights and the expert policy).
+    weights and the expert policy), as a :class:`~apprenticeship.experiments.runs.LearnOutcome`
+    (it unpacks as ``summary, result, artefacts``).
     """
+    if eps is not None:
+        warnings.warn(
+            "learn(eps=) is deprecated: it is on the (1 - gamma)-scaled axis, pass scaled_eps=",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        scaled_eps = eps
     demonstrations = check_positive_int(demonstrations, "demonstrations")
     mdp, true_weights = build_task(config)
     rng = np.random.default_rng(config.seed + 1)
     expert = policy_iteration(mdp, true_weights, evaluation_sweeps=20).policy
-    horizon = horizon if horizon is not None else truncation_horizon(mdp.gamma, eps)
+    horizon = horizon if horizon is not None else truncation_horizon(mdp.gamma, scaled_eps)
     demos = rollout(mdp, expert, demonstrations, horizon, rng)
     mu_expert = empirical_feature_expectations(demos, mdp.features, mdp.gamma)
     scale = 1.0 - mdp.gamma
@@ -177,7 +194,7 @@ def learn(
         mu_expert,
         TabularInnerLoop(mdp),
         algorithm=algorithm,
-        scaled_eps=eps,
+        scaled_eps=scaled_eps,
         gamma=mdp.gamma,
         max_iterations=max_iterations,
         seed=rng,
@@ -207,7 +224,9 @@ def learn(
         performance_best=best_value / expert_value,
         expert_value=expert_value,
         demonstration_error_scaled=float(scale * np.linalg.norm(mu_expert - exact_expert_mu)),
-        theory_trajectories_needed=sample_bound(mdp.n_features, mdp.gamma, eps / scale, delta),
+        theory_trajectories_needed=sample_bound(
+            mdp.n_features, mdp.gamma, scaled_eps / scale, delta
+        ),
         theory_accuracy_of_m=scale
         * achieved_accuracy(mdp.n_features, mdp.gamma, demonstrations, delta),
         truncation_bound=scale * truncation_error_bound(mdp.gamma, horizon),
@@ -215,7 +234,7 @@ def learn(
     )
     if out is not None:
         save_run(out, summary, result, artefacts)
-    return summary, result, artefacts
+    return LearnOutcome(summary, result, artefacts)
 
 
 def save_run(
@@ -262,18 +281,7 @@ def run_tables(directory: str | Path) -> RunTables:
     Args:
         directory: a run directory.
     """
-    folder = Path(directory)
-    result = load_result(folder)
-    scale = 1.0 - result.gamma if result.gamma is not None else 1.0
-    return RunTables(
-        algorithm=result.algorithm,
-        margins=scale * np.asarray(result.margins),
-        eps=scale * result.eps,
-        scale_label="(1 - gamma) " if result.gamma is not None else "",
-        mu_expert=scale * result.mu_expert,
-        mu_apprentice=scale * result.mixture_feature_expectations,
-        heatmaps=_gridworld_heatmaps(folder, result),
-    )
+    return runs.run_tables(directory, _gridworld_heatmaps)
 
 
 def _gridworld_heatmaps(folder: Path, result: ApprenticeshipResult) -> dict[str, np.ndarray]:
@@ -326,5 +334,4 @@ def plot_run(directory: str | Path) -> list[Path]:
     Args:
         directory: a run directory (see :func:`run_tables`).
     """
-    pyplot()  # without matplotlib, fail before rebuilding a task
-    return plot_run_figures(run_tables(directory), Path(directory))
+    return runs.plot_run(directory, _gridworld_heatmaps)

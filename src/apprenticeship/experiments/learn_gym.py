@@ -2,7 +2,8 @@
 
 The engine of ``apprenticeship learn --env ENV_ID --demos FILE --features SPEC --inner ppo``:
 estimate ``mu_E`` from the demonstrations with the feature map, then run projection or
-max-margin with the stable-baselines3 inner loop (the ``deep`` extra).
+max-margin with the stable-baselines3 inner loop (the ``deep`` extra) and its
+:class:`~apprenticeship.inner_loops.sb3_settings.StableBaselinesSettings`.
 
 Feature specifications: ``onehot`` (``Discrete`` observations), ``rbf`` or ``rbf:N`` (``N``
 centres per dimension, default 5), ``tile`` or ``tile:T:N`` (``T`` tilings of ``N`` tiles per
@@ -20,14 +21,16 @@ from __future__ import annotations
 
 import io
 import json
+import warnings
 import zipfile
-from dataclasses import asdict, dataclass
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from apprenticeship._validation import check_positive_int
+from apprenticeship._validation import check_gamma
 from apprenticeship.algorithms.driver import IterationCallback
 from apprenticeship.algorithms.result import ApprenticeshipResult, stage_result
 from apprenticeship.data.demonstrations import (
@@ -37,7 +40,12 @@ from apprenticeship.data.demonstrations import (
 )
 from apprenticeship.data.interop import load_imitation_npz, load_minari
 from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
-from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
+from apprenticeship.experiments.runs import (
+    LearnOutcome,
+    RunDirectory,
+    RunOutcome,
+    learn_with_checkpoints,
+)
 from apprenticeship.feature_expectations import (
     MonteCarloEstimate,
     discounted_feature_sums,
@@ -51,6 +59,7 @@ from apprenticeship.features import (
     check_feature_map,
     range_from_data,
 )
+from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
 
 #: What a deep run's directory holds (its manifest's kind).
 RUN_KIND = "deep learn run"
@@ -204,94 +213,106 @@ class GymLearnSummary(RunOutcome):
     replay_demonstrations: bool = False
 
 
-# Over 80 lines: its twenty-eight keyword options, spelled out; the body is some seventy lines.
+#: The deprecated keywords of :func:`learn_gymnasium` that are not settings fields, and the
+#: settings field each one meant.
+_KEYWORD_NAMES = {"inner": "learner", "mu_target": "mu_standard_error_target"}
+
+
+def settings_on_scaled_axis(
+    values: Mapping[str, Any], *, gamma: float, scaled_eps: float
+) -> StableBaselinesSettings:
+    """The inner loop's settings from ``values`` given as the command line gives them: the
+    fields marked ``scaled`` (``mu_standard_error_target``) on the ``(1 - gamma)``-scaled axis
+    like ``scaled_eps``, and ``mu_standard_error_target`` half of ``scaled_eps`` where
+    ``max_evaluation_episodes`` is set without it.
+
+    Args:
+        values: settings fields by name (any left out keep their defaults).
+        gamma: the run's discount (unscales the scaled fields).
+        scaled_eps: the run's stopping threshold on the scaled axis.
+
+    Raises:
+        ValueError: from the settings' validation, naming the field.
+    """
+    check_gamma(gamma)
+    options = dict(values)
+    if (
+        options.get("max_evaluation_episodes") is not None
+        and options.get("mu_standard_error_target") is None
+    ):
+        options["mu_standard_error_target"] = scaled_eps / 2
+    for item in fields(StableBaselinesSettings):
+        if item.metadata["scaled"] and options.get(item.name) is not None:
+            options[item.name] = options[item.name] / (1.0 - gamma)
+    return StableBaselinesSettings(**options)
+
+
 def learn_gymnasium(
     env_id: str,
     demonstrations_path: str | Path,
     feature_spec: str,
+    settings: StableBaselinesSettings | None = None,
     *,
     algorithm: Literal["projection", "max_margin"] = "projection",
-    inner: Literal["ppo", "sac", "dqn"] = "ppo",
-    warm_start: bool = True,
     gamma: float = 0.99,
-    eps: float = 0.01,
+    scaled_eps: float = 0.01,
     max_iterations: int = 10,
-    timesteps: int = 10_000,
-    n_envs: int = 4,
-    evaluation_episodes: int = 20,
-    horizon: int = 500,
     seed: int = 0,
     low: Any = None,
     high: Any = None,
-    learner_kwargs: dict[str, Any] | None = None,
     demos_format: str = "auto",
-    normalize: bool = False,
-    patience: int | None = None,
-    max_timesteps: int | None = None,
-    pretrain_epochs: int = 0,
-    relabel_replay_buffer: bool = False,
-    replay_demonstrations: bool = False,
-    max_evaluation_episodes: int | None = None,
-    mu_target: float | None = None,
     stop_within_noise: float | None = None,
     callback: IterationCallback | None = None,
     out: Path | None = None,
     resume: bool = False,
-) -> tuple[GymLearnSummary, ApprenticeshipResult]:
-    """Run one deep apprenticeship experiment; ``eps`` is on the ``(1 - gamma)``-scaled axis.
+    **keywords: Any,
+) -> LearnOutcome[GymLearnSummary]:
+    """Run one deep apprenticeship experiment; ``scaled_eps`` is on the ``(1 - gamma)``-scaled
+    axis.
 
-    The levers of the inner loop (:class:`~apprenticeship.inner_loops.sb3.
-    StableBaselinesInnerLoop`): ``pretrain_epochs > 0`` fits the policy to the demonstrations
-    before the first ``w``; ``relabel_replay_buffer`` keeps SAC's or DQN's replay buffer
-    across ``w``'s (its rewards recomputed) and ``replay_demonstrations`` puts the
-    demonstrated transitions into it; ``max_timesteps`` lets an iteration still climbing go on past
-    ``timesteps``; ``max_evaluation_episodes`` runs more Monte Carlo episodes until the standard
-    error of ``w . mu`` is at most ``mu_target`` (on the ``(1 - gamma)``-scaled axis like
-    ``eps``; default ``eps / 2``). ``mu_E``'s standard error (from the per-demonstration sums)
-    and the inner loop's go into each record's ``margin_standard_error``; with
+    ``settings`` (:class:`~apprenticeship.inner_loops.sb3_settings.StableBaselinesSettings`)
+    is what the inner loop (:class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop`)
+    trains and measures with; the demonstrations are its ``demonstrations`` (to pretrain on
+    with ``pretrain_epochs > 0``, to replay with ``replay_demonstrations``). Settings given as
+    the command line gives them (a standard-error target on the scaled axis):
+    :func:`settings_on_scaled_axis`. ``mu_E``'s standard error (from the per-demonstration
+    sums) and the inner loop's go into each record's ``margin_standard_error``; with
     ``stop_within_noise`` (a z-score) the run also stops once the margin is within that many
     standard errors of ``eps``.
 
     With ``out`` the result and the inner loop's checkpoint (``out/inner``: the model's arrays
-    and counters, the call count; no pickle) are saved after every iteration as one commit;
-    ``resume=True`` continues the run saved there (refusing a damaged or inconsistent one)
-    and repeats the history an uninterrupted run would have had.
+    and counters, the call count, the settings; no pickle) are saved after every iteration as
+    one commit; ``resume=True`` continues the run saved there (refusing a damaged or
+    inconsistent one, or one saved with other settings) and repeats the history an
+    uninterrupted run would have had.
+
+    ``**keywords`` is deprecated: the settings as keywords (``inner=``, ``timesteps=``,
+    ``mu_target=`` on the scaled axis, ...) and ``eps=`` for ``scaled_eps``.
+
+    Returns:
+        The summary, the result and the artefacts (``features``, ``settings``, ``mu_expert``).
     """
     import gymnasium
 
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
-    pretrain_epochs = check_positive_int(pretrain_epochs, "pretrain_epochs", minimum=0)
+    if keywords:
+        settings, scaled_eps = _settings_from_keywords(keywords, settings, gamma, scaled_eps)
+    settings = StableBaselinesSettings() if settings is None else settings
     demonstrations = load_demonstrations_file(demonstrations_path, demos_format)
     features = _feature_map(env_id, feature_spec, low, high, demonstrations.observations)
     expert = MonteCarloEstimate.from_episode_sums(
         discounted_feature_sums(demonstrations, features, gamma), 0, 0.0
     )
     mu_expert = empirical_feature_expectations(demonstrations, features, gamma)
-    if max_evaluation_episodes is not None and mu_target is None:
-        mu_target = eps / 2
     inner_loop = StableBaselinesInnerLoop(
         lambda: gymnasium.make(env_id),
         features,
-        learner=inner,
+        settings,
         gamma=gamma,
-        n_envs=n_envs,
-        timesteps=timesteps,
-        warm_start=warm_start,
-        evaluation_episodes=evaluation_episodes,
-        horizon=horizon,
         seed=seed,
-        learner_kwargs=learner_kwargs,
-        normalize=normalize,
-        patience=patience,
-        max_timesteps=max_timesteps,
-        pretrain=demonstrations if pretrain_epochs > 0 else None,
-        pretrain_epochs=max(pretrain_epochs, 1),
-        relabel_replay_buffer=relabel_replay_buffer,
-        replay_demonstrations=demonstrations if replay_demonstrations else None,
-        max_evaluation_episodes=max_evaluation_episodes,
-        mu_standard_error_target=None if mu_target is None else mu_target / (1.0 - gamma),
+        demonstrations=demonstrations,
     )
 
     def save(writer: DirectoryWriter, partial: ApprenticeshipResult) -> None:
@@ -305,7 +326,7 @@ def learn_gymnasium(
         mu_expert,
         inner_loop,
         algorithm=algorithm,
-        scaled_eps=eps,
+        scaled_eps=scaled_eps,
         gamma=gamma,
         max_iterations=max_iterations,
         seed=seed,
@@ -318,8 +339,8 @@ def learn_gymnasium(
     summary = GymLearnSummary(
         environment=env_id,
         algorithm=algorithm,
-        inner=inner,
-        warm_start=warm_start,
+        inner=settings.learner,
+        warm_start=settings.warm_start,
         features=features.n_features,
         demonstrations=len(demonstrations),
         **asdict(RunOutcome.of(result, gamma)),
@@ -328,9 +349,9 @@ def learn_gymnasium(
         ),
         seconds=result.history[-1].wall_seconds,
         margin_standard_error=result.history[-1].margin_standard_error,
-        pretrain_epochs=pretrain_epochs,
-        relabel_replay_buffer=relabel_replay_buffer,
-        replay_demonstrations=replay_demonstrations,
+        pretrain_epochs=settings.pretrain_epochs,
+        relabel_replay_buffer=settings.relabel_replay_buffer,
+        replay_demonstrations=settings.replay_demonstrations,
     )
     if out is not None:
         writer = DirectoryWriter(out, RUN_KIND)
@@ -340,7 +361,37 @@ def learn_gymnasium(
         np.save(buffer, np.asarray(mu_expert, np.float64), allow_pickle=False)
         writer.add_bytes("mu_expert.npy", buffer.getvalue())
         writer.commit()
-    return summary, result
+    artefacts = {"features": features, "settings": settings, "mu_expert": mu_expert}
+    return LearnOutcome(summary, result, artefacts)
+
+
+def _settings_from_keywords(
+    keywords: Mapping[str, Any],
+    settings: StableBaselinesSettings | None,
+    gamma: float,
+    scaled_eps: float,
+) -> tuple[StableBaselinesSettings, float]:
+    """The settings and ``scaled_eps`` the deprecated keywords of :func:`learn_gymnasium` meant."""
+    if settings is not None:
+        raise TypeError(
+            f"give settings= or the deprecated keyword settings ({', '.join(sorted(keywords))}), "
+            "not both"
+        )
+    warnings.warn(
+        "learn_gymnasium's keyword settings are deprecated: pass "
+        "settings=StableBaselinesSettings(...) (or settings_on_scaled_axis(...)) and scaled_eps=",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+    options = {_KEYWORD_NAMES.get(name, name): value for name, value in keywords.items()}
+    if "eps" in options:
+        scaled_eps = options.pop("eps")
+    if options.get("learner_kwargs", {}) is None:
+        options["learner_kwargs"] = {}
+    unknown = sorted(set(options) - set(StableBaselinesSettings.field_names()))
+    if unknown:
+        raise TypeError(f"learn_gymnasium got unexpected keyword arguments {unknown}")
+    return settings_on_scaled_axis(options, gamma=gamma, scaled_eps=scaled_eps), scaled_eps
 
 
 def _feature_map(

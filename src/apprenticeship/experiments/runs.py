@@ -3,16 +3,19 @@
 ``apprenticeship learn`` runs on a tabular task (:mod:`apprenticeship.experiments.learn`) or on
 a Gymnasium environment (:mod:`apprenticeship.experiments.learn_gym`); both take ``eps`` on the
 ``(1 - gamma)``-scaled axis, save the run after every iteration when given a directory, resume
-one saved there, and report a summary that starts with :class:`RunOutcome`.
+one saved there, and return a :class:`LearnOutcome`: a summary that starts with
+:class:`RunOutcome`, the result, and what the run's reports need. A saved run's figures
+(:func:`run_tables`, :func:`plot_run`) need only its result; an engine adds its own panels.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Generic, Literal, TypeVar
 
+import numpy as np
 import numpy.typing as npt
 
 from apprenticeship.algorithms.driver import IterationCallback
@@ -21,8 +24,10 @@ from apprenticeship.algorithms.result import (
     ApprenticeshipResult,
     ResultFormatError,
     load_committed_result,
+    load_result,
 )
 from apprenticeship.data.storage import MANIFEST_NAME, CommittedDirectory, DirectoryWriter
+from apprenticeship.experiments.plots import RunTables, plot_run_figures, pyplot
 from apprenticeship.inner_loops.base import InnerLoop
 from apprenticeship.type_aliases import SeedLike
 
@@ -52,6 +57,64 @@ class RunOutcome:
             guarantee=result.guarantee,
             scaled_guarantee=scale * result.guarantee,
         )
+
+
+SummaryT = TypeVar("SummaryT", bound=RunOutcome)
+
+
+@dataclass(frozen=True)
+class LearnOutcome(Generic[SummaryT]):
+    """What both ``learn`` engines return (it also unpacks as ``summary, result, artefacts``).
+
+    Attributes:
+        summary: the run's summary (the command line's ``--json`` output).
+        result: the outer loop's result.
+        artefacts: what the engine's plots and reports need besides (the tabular task, its
+            expert; the Gymnasium run's feature map and settings).
+    """
+
+    summary: SummaryT
+    result: ApprenticeshipResult
+    artefacts: dict[str, Any] = field(default_factory=dict)
+
+    def __iter__(self) -> Iterator[Any]:
+        return iter((self.summary, self.result, self.artefacts))
+
+
+#: An engine's extra panels of a saved run: the heatmaps' values by title, given the folder
+#: and its result.
+Heatmaps = Callable[[Path, ApprenticeshipResult], dict[str, np.ndarray]]
+
+
+def run_tables(directory: str | Path, heatmaps: Heatmaps | None = None) -> RunTables:
+    """The figures' numbers of a run saved in ``directory``.
+
+    Margins, ``eps`` and feature expectations are ``(1 - gamma)``-scaled when the run knows
+    its ``gamma``.
+
+    Args:
+        directory: a run directory.
+        heatmaps: the engine's heatmap panels (``None``: none).
+    """
+    folder = Path(directory)
+    result = load_result(folder)
+    scale = 1.0 - result.gamma if result.gamma is not None else 1.0
+    return RunTables(
+        algorithm=result.algorithm,
+        margins=scale * np.asarray(result.margins),
+        eps=scale * result.eps,
+        scale_label="(1 - gamma) " if result.gamma is not None else "",
+        mu_expert=scale * result.mu_expert,
+        mu_apprentice=scale * result.mixture_feature_expectations,
+        heatmaps={} if heatmaps is None else heatmaps(folder, result),
+    )
+
+
+def plot_run(directory: str | Path, heatmaps: Heatmaps | None = None) -> list[Path]:
+    """Write ``margins.png``, ``feature_expectations.png`` and, with ``heatmaps``,
+    ``heatmaps.png`` into ``directory``; return their paths (needs matplotlib)."""
+    pyplot()  # without matplotlib, fail before any other work
+    return plot_run_figures(run_tables(directory, heatmaps), Path(directory))
 
 
 @dataclass(frozen=True)

@@ -54,7 +54,7 @@ from apprenticeship.experiments.sweep import Cell, cell_digest
 if TYPE_CHECKING:
     from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
     from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
-    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop, StableBaselinesSettings
 
 #: PPO settings for highway-fast-v0 (issue 12): SB3's defaults (a [64, 64] actor and critic,
 #: the network behavioural cloning fits; rollouts as long as the inner loop's budget allows)
@@ -158,23 +158,23 @@ def style_cell(
     inner = StableBaselinesInnerLoop(
         make_highway_fast_env,
         features,
-        learner=learner,
-        gamma=GAMMA,
-        n_envs=1,
-        timesteps=parameters["timesteps"],
-        evaluation_episodes=parameters["evaluation_episodes"],
-        horizon=EPISODE_STEPS,
-        seed=seed,
-        learner_kwargs={
-            **LEARNER_SETTINGS[learner],
-            **parameters.get("learner_overrides", {}),
-        },
-        pretrain=demonstrations if pretrain else None,
-        pretrain_epochs=parameters["bc_epochs"],
-        relabel_replay_buffer=learner == "dqn",
-        replay_demonstrations=(
-            demonstrations if parameters.get("replay_demonstrations", False) else None
+        StableBaselinesSettings(
+            learner=learner,
+            n_envs=1,
+            timesteps=parameters["timesteps"],
+            evaluation_episodes=parameters["evaluation_episodes"],
+            horizon=EPISODE_STEPS,
+            learner_kwargs={
+                **LEARNER_SETTINGS[learner],
+                **parameters.get("learner_overrides", {}),
+            },
+            pretrain_epochs=parameters["bc_epochs"] if pretrain else 0,
+            relabel_replay_buffer=learner == "dqn",
+            replay_demonstrations=bool(parameters.get("replay_demonstrations", False)),
         ),
+        gamma=GAMMA,
+        seed=seed,
+        demonstrations=demonstrations,
     )
     folder = None
     if checkpoint_dir is not None:
@@ -433,7 +433,7 @@ def reproduce_driving_styles(
             :data:`LEARNER_SETTINGS` (e.g. ``{"gradient_steps": 2}``; JSON values).
         replay_demonstrations: DQN only: the demonstrated transitions also go into the
             replay buffer, relabelled with every ``w`` like the learner's own
-            (``StableBaselinesInnerLoop(replay_demonstrations=)``).
+            (``StableBaselinesSettings(replay_demonstrations=True)``).
         progress: show the sweep's progress bar on a terminal.
         report: given one line per projection iteration (:func:`style_cell`).
 
