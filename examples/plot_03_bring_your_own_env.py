@@ -17,7 +17,7 @@ from gymnasium import spaces
 
 import apprenticeship as ap
 from apprenticeship.envs.rollouts import record_demonstrations
-from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop, StableBaselinesSettings
 
 
 class Corridor(gym.Env):
@@ -46,10 +46,11 @@ demos = record_demonstrations(Corridor(), lambda observation: 1, 10, seed=0, max
 mu_expert = ap.empirical_feature_expectations(demos, features, 0.9)
 print(f"{len(demos)} demonstrations of {len(demos[0])} steps; mu_E = {np.round(mu_expert, 3)}")
 
-inner = StableBaselinesInnerLoop(
-    Corridor, features, learner="ppo", gamma=0.9, n_envs=1, timesteps=1024,
-    evaluation_episodes=3, horizon=50, seed=0, learner_kwargs={"n_steps": 256, "n_epochs": 4},
+settings = StableBaselinesSettings(
+    learner="ppo", n_envs=1, timesteps=1024, evaluation_episodes=3, horizon=50,
+    learner_kwargs={"n_steps": 256, "n_epochs": 4},
 )  # fmt: skip
+inner = StableBaselinesInnerLoop(Corridor, features, settings, gamma=0.9, seed=0)
 result = ap.projection(mu_expert, inner, eps=0.05, max_iterations=3, seed=0, gamma=0.9)
 print(result)
 

@@ -45,16 +45,18 @@ def _option_keywords(item: Field[Any], annotation: Any) -> dict[str, Any]:
         "default": field_default(item),
         "help": item.metadata["help"],
     }
-    if item.metadata.get("metavar"):
-        keywords["metavar"] = item.metadata["metavar"]
+    flag = setting_flags(item)[0]
+    keywords["metavar"] = item.metadata.get("metavar") or flag.lstrip("-").upper().replace("-", "_")
     arguments = [argument for argument in typing.get_args(annotation) if argument is not type(None)]
     if typing.get_origin(annotation) in (typing.Union, types.UnionType) and len(arguments) == 1:
         annotation = arguments[0]  # X | None: the option's type is X, its default None
     origin = typing.get_origin(annotation)
     if annotation is bool:
         keywords["action"] = argparse.BooleanOptionalAction
+        del keywords["metavar"]
     elif origin is typing.Literal:
         keywords["choices"] = list(typing.get_args(annotation))
+        del keywords["metavar"]
     elif annotation in (int, float):
         keywords["type"] = annotation
     elif annotation is dict or origin is dict:
