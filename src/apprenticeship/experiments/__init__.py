@@ -2,8 +2,10 @@
 
 * :mod:`~apprenticeship.experiments.learn` and :mod:`~apprenticeship.experiments.learn_gym`:
   the ``learn`` runs (tabular task, Gymnasium environment) over the shared
-  :mod:`~apprenticeship.experiments.runs` (their summary's headline numbers, the checkpointed
-  and resumable outer loop); a saved run's figure tables and ``plot_run`` live in ``learn``.
+  :mod:`~apprenticeship.experiments.runs` (their summary's headline numbers, the
+  :class:`~apprenticeship.experiments.runs.LearnOutcome` both return, the checkpointed and
+  resumable outer loop, a saved run's figures; ``learn`` adds a gridworld's heatmaps);
+  :mod:`~apprenticeship.experiments.learn_gail`: GAIL's run, saved the same way.
 * :mod:`~apprenticeship.experiments.compare`: every algorithm on the same tasks (settings,
   tasks, the learner registry, the runner and its summary).
 * :mod:`~apprenticeship.experiments.reproductions`: the paper's gridworld and highway
