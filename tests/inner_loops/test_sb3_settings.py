@@ -125,7 +125,7 @@ def test_the_keyword_form_means_what_it_meant() -> None:
         settings_from_keywords({"timestep": 5})
 
 
-# ---------------------------------------------------------------------- the inner loop and its files
+# ---------------------------------------------------------------------- the loop and its files
 def test_the_inner_loop_takes_the_settings_and_refuses_a_resume_that_changes_one(
     tmp_path: Any,
 ) -> None:
@@ -153,7 +153,7 @@ def test_the_inner_loop_takes_the_settings_and_refuses_a_resume_that_changes_one
     changed = dataclasses.replace(settings, timesteps=128)
     with pytest.raises(CheckpointFormatError, match="saved with timesteps=64, not 128"):
         loop(changed).load_checkpoint(tmp_path / "inner")
-    with pytest.raises(CheckpointFormatError, match="saved with gamma=0.9, not 0.8"):
+    with pytest.raises(CheckpointFormatError, match=r"saved with gamma=0\.9, not 0\.8"):
         loop(settings, gamma=0.8).load_checkpoint(tmp_path / "inner")
     with pytest.raises(ValueError, match="need the demonstrations: pass demonstrations="):
         loop(dataclasses.replace(settings, pretrain_epochs=2))

@@ -157,7 +157,7 @@ def fit_demonstrated_actions(
 
     The one fitting loop of network behavioural cloning
     (:func:`~apprenticeship.baselines.cloning.behavioral_cloning_network`) and of the deep inner
-    loop's pretraining (``StableBaselinesInnerLoop(pretrain=...)``): ``epochs`` passes over the
+    loop's pretraining (``pretrain_epochs``): ``epochs`` passes over the
     pairs in shuffled minibatches of ``batch_size``, each a step of ``optimizer`` on the mean
     loss per pair: the negative :func:`action_log_likelihood` for an actor (PPO, SAC), the
     :func:`action_margin_loss` for a Q-network (DQN, whose greedy action is then the
