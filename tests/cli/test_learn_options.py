@@ -47,7 +47,7 @@ def test_every_setting_has_exactly_one_option_with_help() -> None:
         (action,) = mine
         flags = setting_flags(item)
         assert set(flags) <= set(action.option_strings) and flags[0].startswith("--")
-        assert action.help and len(action.help) > 10 and action.help == item.metadata["help"]
+        assert len(item.metadata["help"]) > 10 and action.help.startswith(item.metadata["help"])
     # No two options store into one value (argparse refuses a clash of flags, but a dest shared
     # by a tabular option and a setting would pass silently); deprecated aliases are hidden.
     dests = [

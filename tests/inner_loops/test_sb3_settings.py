@@ -96,8 +96,7 @@ def demonstrations() -> ap.Demonstrations:
 
 
 def test_the_keyword_form_means_what_it_meant() -> None:
-    pytest.importorskip("gymnasium")
-    from apprenticeship.inner_loops.sb3 import settings_from_keywords
+    from apprenticeship.inner_loops.sb3_settings import settings_from_keywords
 
     demos = demonstrations()
     # pretrain= took the demonstrations, with 30 epochs unless told otherwise.

@@ -63,7 +63,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -91,7 +91,10 @@ from apprenticeship.inner_loops.sb3_checkpoint import (
     stage_checkpoint,
 )
 from apprenticeship.inner_loops.sb3_replay import ReplayBufferReuse
-from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
+from apprenticeship.inner_loops.sb3_settings import (
+    StableBaselinesSettings,
+    settings_from_keywords,
+)
 from apprenticeship.inner_loops.sb3_training import (
     RewardPlateau,
     pretrain_policy,
@@ -122,8 +125,6 @@ _DELEGATED = frozenset(StableBaselinesSettings.field_names()) - {
     "relabel_replay_buffer",
     "replay_demonstrations",
 }
-#: How many pretraining epochs ``pretrain=`` meant when ``pretrain_epochs`` was not given.
-_KEYWORD_PRETRAIN_EPOCHS = 30
 
 
 def _warn_attribute(name: str) -> None:
@@ -133,47 +134,6 @@ def _warn_attribute(name: str) -> None:
         DeprecationWarning,
         stacklevel=3,
     )
-
-
-def settings_from_keywords(
-    keywords: Mapping[str, Any],
-) -> tuple[StableBaselinesSettings, Demonstrations | None]:
-    """The settings and demonstrations that the deprecated keyword form of
-    :class:`StableBaselinesInnerLoop` meant.
-
-    There, ``pretrain=`` and ``replay_demonstrations=`` took the demonstrations themselves,
-    ``pretrain_epochs`` (default 30) counted only with ``pretrain``, and
-    ``learner_kwargs=None`` meant none.
-
-    Raises:
-        TypeError: for a keyword that is no setting.
-        ValueError: for pretraining and replayed demonstrations that differ.
-    """
-    options = dict(keywords)
-    pretrain = options.pop("pretrain", None)
-    replayed = options.pop("replay_demonstrations", None)
-    if isinstance(replayed, bool):
-        raise TypeError("replay_demonstrations= took the demonstrations themselves")
-    if pretrain is not None and replayed is not None and pretrain is not replayed:
-        raise ValueError(
-            "pretrain= and replay_demonstrations= give different demonstrations; the settings "
-            "take one set: pass settings=StableBaselinesSettings(...) and demonstrations="
-        )
-    if pretrain is None:
-        epochs = options.pop("pretrain_epochs", None)
-        if epochs is not None:
-            check_positive_int(epochs, "pretrain_epochs")
-    else:
-        options["pretrain_epochs"] = check_positive_int(
-            options.get("pretrain_epochs", _KEYWORD_PRETRAIN_EPOCHS), "pretrain_epochs"
-        )
-    if options.get("learner_kwargs", {}) is None:
-        options["learner_kwargs"] = {}
-    unknown = sorted(set(options) - set(StableBaselinesSettings.field_names()))
-    if unknown:
-        raise TypeError(f"StableBaselinesInnerLoop got unexpected keyword arguments {unknown}")
-    settings = StableBaselinesSettings(**options, replay_demonstrations=replayed is not None)
-    return settings, pretrain if pretrain is not None else replayed
 
 
 class StableBaselinesInnerLoop:

@@ -19,6 +19,7 @@ from dataclasses import MISSING, Field, asdict, dataclass, field, fields
 from typing import Any
 
 from apprenticeship._validation import check_positive_int, check_real
+from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.type_aliases import SB3Algorithm
 
 __all__ = [
@@ -27,6 +28,7 @@ __all__ = [
     "check_replay_options",
     "setting",
     "setting_flags",
+    "settings_from_keywords",
 ]
 
 #: The learners :class:`StableBaselinesSettings` accepts.
@@ -332,3 +334,48 @@ def check_replay_options(
                 f"{name} needs the stored next observations: drop optimize_memory_usage from "
                 "learner_kwargs"
             )
+
+
+#: How many pretraining epochs ``pretrain=`` meant when ``pretrain_epochs`` was not given.
+_KEYWORD_PRETRAIN_EPOCHS = 30
+
+
+def settings_from_keywords(
+    keywords: Mapping[str, Any],
+) -> tuple[StableBaselinesSettings, Demonstrations | None]:
+    """The settings and demonstrations that the deprecated keyword form of
+    :class:`StableBaselinesInnerLoop` meant.
+
+    There, ``pretrain=`` and ``replay_demonstrations=`` took the demonstrations themselves,
+    ``pretrain_epochs`` (default 30) counted only with ``pretrain``, and
+    ``learner_kwargs=None`` meant none.
+
+    Raises:
+        TypeError: for a keyword that is no setting.
+        ValueError: for pretraining and replayed demonstrations that differ.
+    """
+    options = dict(keywords)
+    pretrain = options.pop("pretrain", None)
+    replayed = options.pop("replay_demonstrations", None)
+    if isinstance(replayed, bool):
+        raise TypeError("replay_demonstrations= took the demonstrations themselves")
+    if pretrain is not None and replayed is not None and pretrain is not replayed:
+        raise ValueError(
+            "pretrain= and replay_demonstrations= give different demonstrations; the settings "
+            "take one set: pass settings=StableBaselinesSettings(...) and demonstrations="
+        )
+    if pretrain is None:
+        epochs = options.pop("pretrain_epochs", None)
+        if epochs is not None:
+            check_positive_int(epochs, "pretrain_epochs")
+    else:
+        options["pretrain_epochs"] = check_positive_int(
+            options.get("pretrain_epochs", _KEYWORD_PRETRAIN_EPOCHS), "pretrain_epochs"
+        )
+    if options.get("learner_kwargs", {}) is None:
+        options["learner_kwargs"] = {}
+    unknown = sorted(set(options) - set(StableBaselinesSettings.field_names()))
+    if unknown:
+        raise TypeError(f"StableBaselinesInnerLoop got unexpected keyword arguments {unknown}")
+    settings = StableBaselinesSettings(**options, replay_demonstrations=replayed is not None)
+    return settings, pretrain if pretrain is not None else replayed
