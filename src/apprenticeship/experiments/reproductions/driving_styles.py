@@ -54,7 +54,7 @@ from apprenticeship.experiments.sweep import Cell, cell_digest
 if TYPE_CHECKING:
     from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
     from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
-    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop, StableBaselinesSettings
+    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
 #: PPO settings for highway-fast-v0 (issue 12): SB3's defaults (a [64, 64] actor and critic,
 #: the network behavioural cloning fits; rollouts as long as the inner loop's budget allows)
@@ -139,7 +139,7 @@ def style_cell(
     from apprenticeship.envs.policies import RandomPolicy
     from apprenticeship.envs.rollouts import record_demonstrations
     from apprenticeship.feature_expectations import empirical_feature_expectations
-    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop, StableBaselinesSettings
 
     require_extra("torch", "the driving-style experiment", "deep").set_num_threads(1)
     start = time.perf_counter()
