@@ -442,7 +442,7 @@ def reproduce_driving_styles(
     deleted once ``cells.jsonl`` holds it).
     """
     from apprenticeship.envs.highway_fast import HIGHWAY_FAST_EXPERTS, HighwayFastFeatures
-    from apprenticeship.inner_loops.sb3_replay import check_replay_options
+    from apprenticeship.inner_loops.sb3_settings import check_replay_options
 
     chosen = tuple(HIGHWAY_FAST_EXPERTS) if styles is None else styles
     unknown = [name for name in chosen if name not in HIGHWAY_FAST_EXPERTS]
