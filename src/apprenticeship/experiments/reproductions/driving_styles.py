@@ -139,7 +139,7 @@ def style_cell(
     from apprenticeship.envs.policies import RandomPolicy
     from apprenticeship.envs.rollouts import record_demonstrations
     from apprenticeship.feature_expectations import empirical_feature_expectations
-    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop, StableBaselinesSettings
 
     require_extra("torch", "the driving-style experiment", "deep").set_num_threads(1)
     start = time.perf_counter()
@@ -158,23 +158,23 @@ def style_cell(
     inner = StableBaselinesInnerLoop(
         make_highway_fast_env,
         features,
-        learner=learner,
-        gamma=GAMMA,
-        n_envs=1,
-        timesteps=parameters["timesteps"],
-        evaluation_episodes=parameters["evaluation_episodes"],
-        horizon=EPISODE_STEPS,
-        seed=seed,
-        learner_kwargs={
-            **LEARNER_SETTINGS[learner],
-            **parameters.get("learner_overrides", {}),
-        },
-        pretrain=demonstrations if pretrain else None,
-        pretrain_epochs=parameters["bc_epochs"],
-        relabel_replay_buffer=learner == "dqn",
-        replay_demonstrations=(
-            demonstrations if parameters.get("replay_demonstrations", False) else None
+        StableBaselinesSettings(
+            learner=learner,
+            n_envs=1,
+            timesteps=parameters["timesteps"],
+            evaluation_episodes=parameters["evaluation_episodes"],
+            horizon=EPISODE_STEPS,
+            learner_kwargs={
+                **LEARNER_SETTINGS[learner],
+                **parameters.get("learner_overrides", {}),
+            },
+            pretrain_epochs=parameters["bc_epochs"] if pretrain else 0,
+            relabel_replay_buffer=learner == "dqn",
+            replay_demonstrations=bool(parameters.get("replay_demonstrations", False)),
         ),
+        gamma=GAMMA,
+        seed=seed,
+        demonstrations=demonstrations,
     )
     folder = None
     if checkpoint_dir is not None:
@@ -433,7 +433,7 @@ def reproduce_driving_styles(
             :data:`LEARNER_SETTINGS` (e.g. ``{"gradient_steps": 2}``; JSON values).
         replay_demonstrations: DQN only: the demonstrated transitions also go into the
             replay buffer, relabelled with every ``w`` like the learner's own
-            (``StableBaselinesInnerLoop(replay_demonstrations=)``).
+            (``StableBaselinesSettings(replay_demonstrations=True)``).
         progress: show the sweep's progress bar on a terminal.
         report: given one line per projection iteration (:func:`style_cell`).
 
@@ -442,7 +442,7 @@ def reproduce_driving_styles(
     deleted once ``cells.jsonl`` holds it).
     """
     from apprenticeship.envs.highway_fast import HIGHWAY_FAST_EXPERTS, HighwayFastFeatures
-    from apprenticeship.inner_loops.sb3_replay import check_replay_options
+    from apprenticeship.inner_loops.sb3_settings import check_replay_options
 
     chosen = tuple(HIGHWAY_FAST_EXPERTS) if styles is None else styles
     unknown = [name for name in chosen if name not in HIGHWAY_FAST_EXPERTS]
