@@ -1,6 +1,6 @@
 """
-The seed's worked example in two dimensions
-===========================================
+The tutorial's worked example in two dimensions
+===============================================
 
 Two features, the expert's feature expectations ``mu_E = (0.8, 0.6)``, an initial policy with
 ``mu_0 = (0.2, 0.2)`` and three best responses given in advance (a

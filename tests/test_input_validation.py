@@ -205,7 +205,7 @@ def test_the_steps_refuse_magnitudes_whose_squares_overflow() -> None:
 
 
 def test_the_steps_keep_the_seeds_worked_numbers() -> None:
-    # The seed's worked example: mu_E = (0.8, 0.6), mu_0 = (0.2, 0.2), responses (0.55, 0.35)
+    # The tutorial's worked example: mu_E = (0.8, 0.6), mu_0 = (0.2, 0.2), responses (0.55, 0.35)
     # and (0.75, 0.52): margins 0.7211, 0.3536, 0.0943 (hand-checkable: the second projection
     # is (0.7328, 0.5353), whose distance to mu_E is 0.0943).
     assert round(ap.max_margin_step([0.8, 0.6], [[0.2, 0.2]]).margin, 4) == 0.7211

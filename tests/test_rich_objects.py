@@ -24,7 +24,7 @@ matplotlib.use("Agg")
 
 @pytest.fixture
 def worked() -> ap.ApprenticeshipResult:
-    """The seed's worked example: margins 0.7211, 0.3536, 0.0943."""
+    """The tutorial's worked example: margins 0.7211, 0.3536, 0.0943."""
     inner = ap.ReplayInnerLoop([0.2, 0.2], [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]])
     return ap.max_margin([0.8, 0.6], inner, eps=0.1)
 

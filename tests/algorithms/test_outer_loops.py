@@ -1,7 +1,8 @@
-"""Projection and max-margin: the seed's worked example, the pure steps, the QP, the guarantee."""
+"""Projection and max-margin: the tutorial's worked example, the pure steps, the QP, the guarantee."""
 
 from __future__ import annotations
 
+import inspect
 import itertools
 from pathlib import Path
 
@@ -284,3 +285,32 @@ def test_interrupted_run_resumes_to_the_same_history(grid32) -> None:  # type: i
         np.testing.assert_allclose(resumed.mixture_weights, whole.mixture_weights, atol=1e-9)
     with pytest.raises(ValueError, match="same algorithm"):
         ap.max_margin(mu_expert, ap.TabularInnerLoop(mdp), eps=eps, resume=wholes[0])
+
+
+@pytest.mark.parametrize(
+    ("run", "other", "pointer"),
+    [(ap.projection, "max_margin", "ap.max_margin"), (ap.max_margin, "projection", "ap.projection")],
+)
+def test_a_named_algorithm_refuses_to_run_another(run, other, pointer) -> None:  # type: ignore[no-untyped-def]
+    inner = ap.ReplayInnerLoop(SEED_INITIAL, SEED_RESPONSES)
+    with pytest.raises(ValueError, match=rf"{pointer}\(") as raised:
+        run(SEED_EXPERT, inner, eps=0.1, algorithm=other)
+    assert "apprenticeship_learning" in str(raised.value)
+    assert inner.requested_weights == []  # refused before any inner-loop call
+    with pytest.raises(ValueError, match="algorithm='mwal'"):
+        run(SEED_EXPERT, inner, eps=0.1, algorithm="mwal")
+
+
+def test_the_named_algorithms_match_apprenticeship_learning() -> None:
+    """Each runs its own algorithm (also when told so explicitly): max-margin keeps no mu_bar."""
+    for name, run in (("projection", ap.projection), ("max_margin", ap.max_margin)):
+        inner = ap.ReplayInnerLoop(SEED_INITIAL, SEED_RESPONSES)
+        ours = run(SEED_EXPERT, inner, eps=0.1, algorithm=name)
+        assert ours.algorithm == name
+        reference = ap.apprenticeship_learning(
+            SEED_EXPERT, ap.ReplayInnerLoop(SEED_INITIAL, SEED_RESPONSES), algorithm=name, eps=0.1
+        )
+        assert ours.margins == reference.margins
+        assert (ours.history[1].mu_bar is None) == (name == "max_margin")
+    assert "algorithm" not in inspect.signature(ap.projection).parameters
+    assert "eps" in inspect.signature(ap.max_margin).parameters

@@ -68,9 +68,11 @@ def test_bad_arguments_exit_with_a_message() -> None:
     assert "Traceback" not in result.stderr
 
 
-def test_demo_json_reproduces_the_seed(capsys: pytest.CaptureFixture[str]) -> None:
+def test_demo_json_reproduces_the_worked_example(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["demo", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
+    assert summary["algorithm"] == "projection"
+    assert summary["mu_bar"] == [[0.2, 0.2], [0.55, 0.35], [0.75, 0.52]]
     assert summary["margins"] == [0.7211, 0.3536, 0.0943]
     assert summary["weights"] == [[0.8321, 0.5547], [0.7071, 0.7071]]
     assert summary["converged"] is True and summary["iterations"] == 2
@@ -82,6 +84,24 @@ def test_demo_text(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     assert "converged after iteration 2" in out
     assert "|J(pi) - J(pi_E)| <= 0.0943" in out
+
+
+@pytest.mark.parametrize("spelling", ["max-margin", "max_margin"])
+def test_demo_max_margin_reproduces_the_worked_example(
+    spelling: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The tutorial works the example with max-margin: the same margins, from its QP."""
+    assert main(["demo", "--algorithm", spelling, "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["algorithm"] == "max-margin"
+    assert summary["margins"] == [0.7211, 0.3536, 0.0943]
+    assert summary["weights"] == [[0.8321, 0.5547], [0.7071, 0.7071]]
+    assert summary["converged"] is True and summary["guarantee"] == 0.0943
+    assert "mu_bar" not in summary  # projection's iterate; max-margin has none
+    assert main(["demo", "--algorithm", spelling]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("max-margin: ") and "beta" not in out
+    assert "iteration 2: w = [0.7071, 0.7071], mu = [0.7500, 0.5200], margin t = 0.0943" in out
 
 
 def test_bounds_command(capsys: pytest.CaptureFixture[str]) -> None:

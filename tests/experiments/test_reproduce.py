@@ -9,6 +9,13 @@ from pathlib import Path
 import pytest
 
 from apprenticeship.cli import main
+from apprenticeship.experiments.reproductions.gridworld import (
+    PRESETS,
+    GridworldReproduction,
+    demonstration_steps,
+    describe_protocol,
+)
+from apprenticeship.feature_expectations import truncation_horizon
 
 
 @pytest.mark.slow
@@ -32,7 +39,10 @@ def test_quick_gridworld_reproduction(tmp_path: Path, capsys: pytest.CaptureFixt
     with (out / "fig4.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert len(rows) == 3 * 4 * 5  # instances x m x methods
-    assert (out / "report.md").read_text().startswith("Fig. 4")
+    report = (out / "report.md").read_text()
+    assert report.startswith("Protocol: 32 x 32 gridworld, 3 Fig. 4 instances, demonstrations of "
+                             "917 steps (the 0.01-horizon). Not the paper's")  # fmt: skip
+    assert "| (ours - paper) |" in report and "Fig. 3:" in report
     pytest.importorskip("matplotlib")
     assert (out / "fig4.png").stat().st_size > 1000 and (out / "fig3.png").stat().st_size > 1000
     # Running again resumes from the stored cells: nothing is recomputed, same numbers.
@@ -40,3 +50,41 @@ def test_quick_gridworld_reproduction(tmp_path: Path, capsys: pytest.CaptureFixt
     again = json.loads(capsys.readouterr().out)
     assert again["fig4"] == summary["fig4"]
     assert again["seconds"] < summary["seconds"]
+
+
+def test_the_presets_and_their_demonstration_lengths() -> None:
+    """The default records demonstrations of the 0.01-horizon, the paper preset 75 steps; the
+    protocol line says which ran and how it relates to the paper's Fig. 4."""
+    assert set(PRESETS) == {"horizon", "paper", "quick"}
+    default, paper = PRESETS["horizon"](), PRESETS["paper"]()
+    assert demonstration_steps(default) == truncation_horizon(0.99, 0.01) == 917
+    assert demonstration_steps(paper) == 75
+    assert paper == GridworldReproduction(demonstration_length=75)  # otherwise the paper's
+    assert "(the paper preset)" in describe_protocol(paper) and ".54 / .74" in describe_protocol(paper)
+    assert "--preset paper" in describe_protocol(default)
+    assert "(as set)" in describe_protocol(GridworldReproduction(demonstration_length=200))
+    with pytest.raises(ValueError, match="demonstration_length must be a positive"):
+        GridworldReproduction(demonstration_length=0)
+
+
+def test_the_demonstration_length_reaches_the_cells(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Fig. 4 only (--fig3-instances 0) with 1-step demonstrations: each shows the expert only
+    its start state, so mimicking it is the random policy almost everywhere, and a longer
+    demonstration of the same instance and m does better."""
+    common = ["reproduce", "gridworld", "--quick", "--instances", "1", "--trajectories", "5",
+              "--fig3-instances", "0", "--executor", "serial", "--json"]  # fmt: skip
+    runs = {}
+    for length in (1, 60):
+        out = tmp_path / str(length)
+        assert main([*common, "--demonstration-length", str(length), "--out", str(out)]) == 0
+        runs[length] = json.loads(capsys.readouterr().out)
+        assert runs[length]["demonstration_steps"] == length
+        assert f"demonstrations of {length} steps (as set)" in runs[length]["protocol"]
+        assert runs[length]["fig3"] == {} and not (out / "fig3.csv").exists()
+    assert runs[60]["fig4"]["mimic"]["5"]["best"] > runs[1]["fig4"]["mimic"]["5"]["best"]
+    with pytest.raises(SystemExit) as exited:  # one line, status 2, as for every user error
+        main([*common, "--demonstration-length", "0", "--out", str(tmp_path / "0")])
+    assert exited.value.code == 2
+    assert "demonstration_length must be a positive" in capsys.readouterr().err

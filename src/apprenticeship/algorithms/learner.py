@@ -16,7 +16,7 @@ Each is an :class:`~apprenticeship.algorithms.driver.UpdateRule` (:class:`Projec
 
 from __future__ import annotations
 
-import functools
+import inspect
 from typing import Any, Literal
 
 import numpy as np
@@ -81,7 +81,8 @@ def apprenticeship_learning(
         eps: stop once the margin ``t <= eps`` (in the units of ``mu``, not scaled by
             ``1 - gamma``).
         max_iterations: cap on inner-loop calls.
-        initial_policy: ``pi_0``; default the inner loop's (uniformly random, as in the seed).
+        initial_policy: ``pi_0``; default the inner loop's (the uniformly random policy; the paper
+            starts from a policy picked at random).
         seed: int or ``numpy.random.Generator`` passed on to inner loops that sample.
         gamma: the discount, for the scaled guarantee; default the inner loop's ``gamma``.
         callback: called with each iteration's record; returning ``True`` stops the run
@@ -173,13 +174,53 @@ def apprenticeship_learning_steps(
     )
 
 
-projection = functools.partial(apprenticeship_learning, algorithm="projection")
-projection.__doc__ = """Abbeel & Ng's projection algorithm: :func:`apprenticeship_learning` with
-``algorithm="projection"`` (the same arguments otherwise)."""
+def projection(
+    mu_expert: npt.ArrayLike, inner_loop: InnerLoop[Any], **options: Any
+) -> ApprenticeshipResult:
+    """Abbeel & Ng's projection algorithm: :func:`apprenticeship_learning` with
+    ``algorithm="projection"`` (the same arguments otherwise). It runs projection only: another
+    ``algorithm=`` is refused with a ``ValueError`` (call :func:`max_margin`)."""
+    return _run_fixed("projection", mu_expert, inner_loop, options)
 
-max_margin = functools.partial(apprenticeship_learning, algorithm="max_margin")
-max_margin.__doc__ = """Abbeel & Ng's max-margin algorithm: :func:`apprenticeship_learning` with
-``algorithm="max_margin"`` (the same arguments otherwise)."""
+
+def max_margin(
+    mu_expert: npt.ArrayLike, inner_loop: InnerLoop[Any], **options: Any
+) -> ApprenticeshipResult:
+    """Abbeel & Ng's max-margin algorithm: :func:`apprenticeship_learning` with
+    ``algorithm="max_margin"`` (the same arguments otherwise). It runs max-margin only: another
+    ``algorithm=`` is refused with a ``ValueError`` (call :func:`projection`)."""
+    return _run_fixed("max_margin", mu_expert, inner_loop, options)
+
+
+def _run_fixed(
+    algorithm: Algorithm,
+    mu_expert: npt.ArrayLike,
+    inner_loop: InnerLoop[Any],
+    options: dict[str, Any],
+) -> ApprenticeshipResult:
+    """:func:`apprenticeship_learning` for the function named after ``algorithm``, which runs
+    no other algorithm."""
+    asked = options.pop("algorithm", algorithm)
+    if asked != algorithm:
+        hint = f"call ap.{asked}(...) instead, or " if asked in ("projection", "max_margin") else ""
+        raise ValueError(
+            f"ap.{algorithm}() runs the {algorithm.replace('_', '-')} algorithm only, but was "
+            f"given algorithm={asked!r}: {hint}choose the algorithm by name with "
+            "ap.apprenticeship_learning(..., algorithm='projection' or 'max_margin')"
+        )
+    return apprenticeship_learning(mu_expert, inner_loop, algorithm=algorithm, **options)
+
+
+def _signature_without_algorithm() -> inspect.Signature:
+    """:func:`apprenticeship_learning`'s signature less ``algorithm``, for the reference."""
+    signature = inspect.signature(apprenticeship_learning)
+    return signature.replace(
+        parameters=[p for p in signature.parameters.values() if p.name != "algorithm"]
+    )
+
+
+projection.__signature__ = _signature_without_algorithm()  # type: ignore[attr-defined]
+max_margin.__signature__ = _signature_without_algorithm()  # type: ignore[attr-defined]
 
 
 class _HullRule:

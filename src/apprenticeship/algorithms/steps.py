@@ -48,7 +48,7 @@ def projection_step(
     ``mu_bar' = mu_bar + beta (mu_new - mu_bar)``. When ``mu_new == mu_bar`` (a zero
     denominator) the segment is a point: ``beta = 0`` and ``mu_bar`` stays.
 
-    Example (the seed's first step):
+    Example (the first step of the tutorial's worked example):
         >>> import apprenticeship as ap
         >>> step = ap.projection_step([0.8, 0.6], [0.2, 0.2], [0.55, 0.35])
         >>> step.beta, step.mu_bar.tolist(), round(step.margin, 4)

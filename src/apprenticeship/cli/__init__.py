@@ -2,7 +2,7 @@
 
 * ``apprenticeship learn``: an apprenticeship run on a tabular task (the main job), or with
   ``--env ENV_ID`` on a Gymnasium environment from recorded demonstrations (the deep extra).
-* ``apprenticeship demo``: the seed's worked example of the projection algorithm, exactly.
+* ``apprenticeship demo``: the tutorial's worked example, exactly (projection or max-margin).
 * ``apprenticeship bounds``: the paper's iteration and sample bounds and the eps-horizon.
 * ``apprenticeship plot DIR``: figures from a saved ``learn --out DIR`` run (matplotlib extra).
 * ``apprenticeship gridworld``: plan an expert in the paper's gridworld, sample demonstrations

@@ -70,7 +70,22 @@ def _add_reproduce_gridworld(experiments: Commands) -> None:
         "Writes CSVs, PNG plots and a table beside the paper's numbers. Finished cells are kept "
         "in OUT/cells.jsonl: an interrupted run, started again, resumes.",
     )
-    grid.add_argument("--quick", action="store_true", help="small preset (32 x 32, CI)")
+    grid.add_argument(
+        "--preset",
+        choices=["horizon", "paper", "quick"],
+        default="horizon",
+        help="horizon (default): the paper's settings with demonstrations of the 0.01-horizon "
+        "(917 steps); paper: the same with 75-step demonstrations, the length that reproduces "
+        "Fig. 4's small-m points (the paper does not state its length); quick: 32 x 32, CI",
+    )
+    grid.add_argument("--quick", dest="preset", action="store_const", const="quick",
+                      help="the quick preset (--preset quick)")  # fmt: skip
+    grid.add_argument(
+        "--demonstration-length",
+        type=int,
+        metavar="STEPS",
+        help="steps of each Fig. 4 demonstration (default: the preset's)",
+    )
     grid.add_argument("--instances", type=int, help="Fig. 4 instances (paper: 20)")
     grid.add_argument("--fig3-instances", type=int, help="Fig. 3 instances (paper: 40)")
     grid.add_argument(
@@ -92,14 +107,14 @@ def _add_reproduce_gridworld(experiments: Commands) -> None:
 def run_reproduce_gridworld(args: argparse.Namespace) -> int:
     """``apprenticeship reproduce gridworld``: Fig. 3 and Fig. 4 with the baselines."""
     from apprenticeship.experiments.reproductions.gridworld import (
-        GridworldReproduction,
+        PRESETS,
         format_report,
         reproduce_gridworld,
     )
 
-    settings = GridworldReproduction.quick() if args.quick else GridworldReproduction()
     settings = _override(
-        settings,
+        PRESETS[args.preset](),
+        demonstration_length=args.demonstration_length,
         fig4_instances=args.instances,
         fig3_instances=args.fig3_instances,
         trajectories=tuple(args.trajectories) if args.trajectories else None,
@@ -114,7 +129,7 @@ def run_reproduce_gridworld(args: argparse.Namespace) -> int:
         **executor_options(args),
         progress=not args.json,
     )
-    files = "fig3.csv, fig4.csv, report.md, summary.json, plots"
+    files = ("fig3.csv, " if summary["fig3"] else "") + "fig4.csv, report.md, summary.json, plots"
     return _save_report(out, summary, format_report(summary), ("summary.json", "report.md"),
                         files, as_json=args.json)  # fmt: skip
 

@@ -30,10 +30,11 @@ if TYPE_CHECKING:
     from apprenticeship.experiments.progress import ProgressDisplay
     from apprenticeship.planning import PlanningCallback
 
-#: The seed's worked example: ``mu_E``, ``mu_0`` and the inner loop's responses.
-SEED_EXPERT = (0.80, 0.60)
-SEED_INITIAL = (0.20, 0.20)
-SEED_RESPONSES = ((0.55, 0.35), (0.75, 0.52), (0.79, 0.58))
+#: The tutorial's worked example (two features; Abbeel & Ng's algorithms by hand): ``mu_E``,
+#: ``mu_0`` and the inner loop's responses.
+WORKED_EXPERT = (0.80, 0.60)
+WORKED_INITIAL = (0.20, 0.20)
+WORKED_RESPONSES = ((0.55, 0.35), (0.75, 0.52), (0.79, 0.58))
 
 
 def add_commands(commands: Commands) -> None:
@@ -103,9 +104,17 @@ def _planning_status(display: ProgressDisplay) -> PlanningCallback:
 def _add_demo(commands: Commands) -> None:
     demo = commands.add_parser(
         "demo",
-        help="the seed's worked example of the projection algorithm",
-        description="Replay the seed's worked example: mu_E = (0.80, 0.60), mu_0 = (0.20, 0.20), "
-        "responses (0.55, 0.35), (0.75, 0.52), (0.79, 0.58).",
+        help="the tutorial's worked example, replayed with projection or max-margin",
+        description="Replay the tutorial's worked example of Abbeel & Ng's algorithms: "
+        "mu_E = (0.80, 0.60), mu_0 = (0.20, 0.20), the inner loop's responses (0.55, 0.35), "
+        "(0.75, 0.52), (0.79, 0.58); both algorithms reach the margins 0.7211, 0.3536, 0.0943.",
+    )
+    demo.add_argument(
+        "--algorithm",
+        type=algorithm_name,
+        choices=["projection", "max-margin"],
+        default="projection",
+        help="outer loop (projection)",
     )
     demo.add_argument("--eps", type=float, default=0.10,
                       help="stopping margin in units of mu (default 0.10)")  # fmt: skip
@@ -114,38 +123,43 @@ def _add_demo(commands: Commands) -> None:
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    """``apprenticeship demo``: projection on the seed's replayed responses."""
-    from apprenticeship.algorithms.learner import projection
+    """``apprenticeship demo``: projection or max-margin on the worked example's responses."""
+    from apprenticeship.algorithms.learner import max_margin, projection
     from apprenticeship.inner_loops.replay import ReplayInnerLoop
 
-    result = projection(SEED_EXPERT, ReplayInnerLoop(SEED_INITIAL, SEED_RESPONSES), eps=args.eps)
-    summary = {
-        "mu_expert": list(SEED_EXPERT),
+    run = projection if args.algorithm == "projection" else max_margin
+    inner = ReplayInnerLoop(WORKED_INITIAL, WORKED_RESPONSES)
+    result = run(WORKED_EXPERT, inner, eps=args.eps)
+    summary: dict[str, object] = {
+        "algorithm": args.algorithm,
+        "mu_expert": list(WORKED_EXPERT),
         "eps": args.eps,
         "margins": [round(margin, 4) for margin in result.margins],
         "weights": [np.round(weights, 4).tolist() for weights in result.weights],
-        "mu_bar": [
+    }
+    if args.algorithm == "projection":  # projection's own iterate mu_bar and step beta
+        summary["mu_bar"] = [
             np.round(record.mu_bar, 4).tolist()
             for record in result.history
             if record.mu_bar is not None
-        ],
-        "beta": [record.beta for record in result.history],
+        ]
+        summary["beta"] = [record.beta for record in result.history]
+    summary |= {
         "iterations": result.iterations,
         "converged": result.converged,
         "guarantee": round(result.guarantee, 4),
     }
-    lines = [f"mu_E = {SEED_EXPERT}, eps = {args.eps}, mu_0 = {SEED_INITIAL}"]
+    lines = [f"{args.algorithm}: mu_E = {WORKED_EXPERT}, eps = {args.eps}, mu_0 = {WORKED_INITIAL}"]
     for record in result.history:
         if record.weights is None:
             lines.append(f"iteration 0: margin t = {record.margin:.4f}")
             continue
         w, mu, bar = record.weights, record.feature_expectations, record.mu_bar
-        assert bar is not None
-        lines.append(
-            f"iteration {record.iteration}: w = [{w[0]:.4f}, {w[1]:.4f}], "
-            f"mu = [{mu[0]:.4f}, {mu[1]:.4f}], beta = {record.beta:.4f}, "
-            f"mu_bar = [{bar[0]:.4f}, {bar[1]:.4f}], margin t = {record.margin:.4f}"
-        )
+        line = f"iteration {record.iteration}: w = [{w[0]:.4f}, {w[1]:.4f}], "
+        line += f"mu = [{mu[0]:.4f}, {mu[1]:.4f}], "
+        if bar is not None and record.beta is not None:
+            line += f"beta = {record.beta:.4f}, mu_bar = [{bar[0]:.4f}, {bar[1]:.4f}], "
+        lines.append(line + f"margin t = {record.margin:.4f}")
     state = "converged" if result.converged else "did not converge"
     lines.append(
         f"{state} after iteration {result.iterations}: margin {result.margins[-1]:.4f} <= eps"

@@ -1,7 +1,7 @@
 """The inner-loop interface: anything that maps reward weights to a policy and its ``mu``.
 
 The outer loop (projection, max-margin) sees only vectors and this interface, so an exact
-tabular planner, a planner with Monte Carlo evaluation, a replayed list of responses (the seed's
+tabular planner, a planner with Monte Carlo evaluation, a replayed list of responses (the tutorial's
 worked example) or a deep RL learner on a Gymnasium environment all plug in unchanged.
 """
 

@@ -1,4 +1,4 @@
-"""An inner loop that replays given responses: the seed's worked example, and tests."""
+"""An inner loop that replays given responses: the tutorial's worked example, and tests."""
 
 from __future__ import annotations
 
@@ -17,9 +17,9 @@ class ReplayInnerLoop:
     Policies are labels: ``0`` for the initial policy with ``initial_mu``, ``i`` for the
     ``i``-th response. The weights of every call are kept in :attr:`requested_weights`.
     ``gamma`` is the discount the given ``mu`` were computed with, if known (default ``None``,
-    as in the seed's example, which gives none).
+    as in the tutorial's worked example, which gives none).
 
-    Example (the seed's worked example):
+    Example (the tutorial's worked example):
         >>> import apprenticeship as ap
         >>> inner = ap.ReplayInnerLoop([0.2, 0.2], [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]])
         >>> result = ap.projection([0.8, 0.6], inner, eps=0.1)

@@ -167,7 +167,7 @@ async def new_session(request: Request) -> Response:
 
 
 async def seed_example(request: Request) -> Response:
-    """The seed tutorial's worked example (the page's defaults)."""
+    """The tutorial's worked example (the page's defaults)."""
     return JSONResponse(SEED_EXAMPLE)
 
 

@@ -22,7 +22,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "playground",
         help="demonstrate in the browser and watch the apprentice learn (local web app)",
         description=(
-            "Start the playground, a local web app: the seed's worked example in 2-D, and a "
+            "Start the playground, a local web app: the tutorial's worked example in 2-D, and a "
             "gridworld to demonstrate in and watch projection, max-margin, MWAL or MaxEnt "
             "learn. Needs the 'playground' extra (pip install 'apprenticeship[playground]')."
         ),

@@ -1,4 +1,4 @@
-"""The worked example: the seed's 2-D feature space, computed with the library.
+"""The worked example: the tutorial's 2-D feature space, computed with the library.
 
 The run itself is :func:`apprenticeship.projection` or :func:`apprenticeship.max_margin` over a
 :class:`apprenticeship.ReplayInnerLoop` of the responses the person placed; the geometry of each
@@ -23,7 +23,7 @@ from apprenticeship.playground.limits import (
     get_vector,
 )
 
-#: The seed tutorial's numbers.
+#: The numbers of the tutorial's worked example.
 SEED_EXAMPLE: dict[str, Any] = {
     "mu_expert": [0.8, 0.6],
     "mu_0": [0.2, 0.2],

@@ -64,7 +64,7 @@ def bootstrap_interval(
     It lies within ``[min(values), max(values)]``, so it never leaves the metric's range (an
     EVD's interval stays non-negative, where a t-interval over two seeds ran to -200). Written
     here rather than with ``scipy.stats.bootstrap``, which warns on the constant and two-value
-    samples these tables hold; the seed makes it deterministic.
+    samples these tables hold; a fixed random seed makes it deterministic.
 
     Args:
         values: the per-seed values.

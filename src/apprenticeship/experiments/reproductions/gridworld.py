@@ -2,7 +2,11 @@
 (performance against the number of expert trajectories), with the behavioural-cloning baselines.
 
 Settings follow the paper: 128 x 128 grid, 64 macrocell features, 30% noise, gamma 0.99,
-sparse random true weights, demonstrations truncated at the 0.01-horizon (917 steps).
+sparse random true weights. The paper does not give the length of its demonstrations; by default
+they are truncated at the 0.01-horizon (917 steps), and the ``paper`` preset
+(:meth:`GridworldReproduction.paper`) records 75-step demonstrations, the length at which Fig. 4's
+small-``m`` points come out as the paper's (0.55 and 0.70 at ``m = 1, 2`` for the
+all-features row, against its .54 and .74).
 
 * Fig. 3: for each instance, projection and max-margin against the *exact* expert mu_E, 30
   iterations (eps = 0); the ``(1 - gamma)``-scaled margin per iteration (the distance to mu_E).
@@ -93,9 +97,18 @@ PAPER_FIG3 = {
 }
 
 
+#: The demonstration length of the ``paper`` preset: with 75-step demonstrations Fig. 4's
+#: all-features row at m = 1, 2 is within one standard error of the paper's (docs/reproducing.md).
+PAPER_DEMONSTRATION_LENGTH = 75
+
+
 @dataclass(frozen=True)
 class GridworldReproduction:
-    """The settings of one reproduction (defaults: the paper's)."""
+    """The settings of one reproduction (defaults: the paper's stated ones).
+
+    ``demonstration_length`` is the number of steps of each expert demonstration of Fig. 4;
+    ``None`` (default) is the 0.01-horizon of ``gamma`` (917 steps at 0.99).
+    """
 
     size: int = 128
     macrocell: int = 16
@@ -106,12 +119,72 @@ class GridworldReproduction:
     fig4_iterations: int = 15
     fig4_eps: float = 0.001
     seed: int = 0
+    demonstration_length: int | None = None
+
+    def __post_init__(self) -> None:
+        length = self.demonstration_length
+        if length is not None and (isinstance(length, bool) or not isinstance(length, int)
+                                   or length < 1):  # fmt: skip
+            raise ValueError(
+                f"demonstration_length must be a positive number of steps (e.g. "
+                f"{PAPER_DEMONSTRATION_LENGTH}), or None (unset) for the 0.01-horizon; got {length!r}"
+            )
+
+    @classmethod
+    def paper(cls) -> GridworldReproduction:
+        """The paper's settings with 75-step demonstrations: the protocol whose Fig. 4 matches
+        the paper's at small ``m`` (the paper does not state its demonstration length)."""
+        return cls(demonstration_length=PAPER_DEMONSTRATION_LENGTH)
 
     @classmethod
     def quick(cls) -> GridworldReproduction:
         """A small preset for CI: 32 x 32 grid (8 x 8 macrocells), few instances, m <= 100."""
         return cls(size=32, macrocell=4, fig4_instances=3, fig3_instances=3,
                    trajectories=(1, 5, 20, 100), iterations=15, fig4_iterations=15)  # fmt: skip
+
+
+#: The named presets of ``apprenticeship reproduce gridworld --preset``.
+PRESETS = {
+    "horizon": GridworldReproduction,
+    "paper": GridworldReproduction.paper,
+    "quick": GridworldReproduction.quick,
+}
+
+
+def demonstration_steps(settings: GridworldReproduction, gamma: float = 0.99) -> int:
+    """The length of each Fig. 4 demonstration under ``settings`` (the 0.01-horizon of
+    ``gamma`` unless ``demonstration_length`` is set)."""
+    if settings.demonstration_length is not None:
+        return settings.demonstration_length
+    return truncation_horizon(gamma, 0.01)
+
+
+def describe_protocol(settings: GridworldReproduction, gamma: float = 0.99) -> str:
+    """One paragraph saying which demonstrations Fig. 4 used and how that relates to the paper's
+    figure (printed at the top of the report)."""
+    steps = demonstration_steps(settings, gamma)
+    if settings.demonstration_length is None:
+        source = "the 0.01-horizon"
+    else:
+        source = "the paper preset" if steps == PAPER_DEMONSTRATION_LENGTH else "as set"
+    head = (
+        f"Protocol: {settings.size} x {settings.size} gridworld, {settings.fig4_instances} "
+        f"Fig. 4 instances, demonstrations of {steps} steps ({source})."
+    )
+    if settings.size != 128 or settings.macrocell != 16:
+        return f"{head} Not the paper's 128 x 128 world: its values are not Fig. 4's."
+    note = "The paper does not give its demonstration length."
+    if steps == PAPER_DEMONSTRATION_LENGTH:
+        return (
+            f"{head} {note} With {steps}-step demonstrations the "
+            "all-features row comes out at about 0.55 / 0.70 at m = 1, 2, Fig. 4's .54 / .74."
+        )
+    return (
+        f"{head} {note} Its small-m points match {PAPER_DEMONSTRATION_LENGTH}-step "
+        "demonstrations (--preset paper); the 0.01-horizon's 917-step ones put the all-features "
+        "row at about 0.76 / 0.85 at m = 1, 2 (Fig. 4: .54 / .74) and within 0.05 of Fig. 4 "
+        "from m = 5 on."
+    )
 
 
 # ---------------------------------------------------------------------- cell functions
@@ -129,11 +202,11 @@ def _instance(size: int, macrocell: int, seed: int) -> tuple[np.ndarray, Tabular
 
 
 @functools.lru_cache(maxsize=4)
-def _demonstrations(size: int, macrocell: int, seed: int, m: int) -> Demonstrations:
+def _demonstrations(size: int, macrocell: int, seed: int, m: int, length: int) -> Demonstrations:
     mdp = _world(size, macrocell)
     _, expert, _ = _instance(size, macrocell, seed)
     rng = np.random.default_rng([seed, m])
-    return rollout(mdp, expert, m, truncation_horizon(mdp.gamma, 0.01), rng)
+    return rollout(mdp, expert, m, length, rng)
 
 
 def fig4_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
@@ -143,7 +216,7 @@ def fig4_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     start = time.perf_counter()
     mdp = _world(size, macrocell)
     weights, _, expert_value = _instance(size, macrocell, seed)
-    demos = _demonstrations(size, macrocell, seed, m)
+    demos = _demonstrations(size, macrocell, seed, m, parameters["length"])
     cells = macrocell_of_states(size, macrocell)
     result: dict[str, Any] = {}
     if method in ("irl_all", "irl_nonzero"):
@@ -243,8 +316,10 @@ def reproduce_gridworld(
              if cell.parameters["algorithm"] == algorithm]
         )
         for algorithm in FIG3_ALGORITHMS
+        if fig3_cells  # --fig3-instances 0: Fig. 4 only
     }  # fmt: skip
-    write_csv(out / "fig3.csv", _fig3_rows(curves))
+    if curves:
+        write_csv(out / "fig3.csv", _fig3_rows(curves))
     summary = {
         "fig4": _fig4_table(rows, settings.trajectories),
         "fig3": {
@@ -256,6 +331,8 @@ def reproduce_gridworld(
         },
         "seconds": run.seconds(),
         "settings": settings.__dict__,
+        "demonstration_steps": demonstration_steps(settings),
+        "protocol": describe_protocol(settings),
     }
     with contextlib.suppress(ImportError):  # plots need the `plots` extra
         _plot(out, summary, settings)
@@ -272,7 +349,8 @@ def _fig4_cells(settings: GridworldReproduction) -> list[Cell]:
     """One cell per Fig. 4 instance, ``m`` and method."""
     return [
         _cell(settings, f"fig4/{instance}/{m}/{method}", settings.seed + instance, m=m,
-              method=method, iterations=settings.fig4_iterations, eps=settings.fig4_eps)
+              method=method, iterations=settings.fig4_iterations, eps=settings.fig4_eps,
+              length=demonstration_steps(settings))
         for instance in range(settings.fig4_instances)
         for m in settings.trajectories
         for method in METHODS
@@ -326,15 +404,24 @@ def format_report(summary: Mapping[str, Any]) -> str:
     fig4 = summary["fig4"]
     ms = list(next(iter(fig4.values())).keys())
     lines = [
-        "Fig. 4: performance / expert (best policy in the set; mixture in brackets); paper below",
+        *([summary["protocol"], ""] if "protocol" in summary else []),
+        "Fig. 4: performance / expert (best policy in the set; mixture in brackets); the "
+        "paper's below, read off its plot (+-0.02)",
         "",
         *markdown_header(["method", *(f"m = {m}" for m in ms)]),
     ]
     for method, cells in fig4.items():
         ours = [f"{cells[m]['best']:.2f} ({cells[m]['mixture']:.2f})" for m in ms]
         paper = ["" if cells[m]["paper"] is None else f"{cells[m]['paper']:.2f}" for m in ms]
+        difference = [
+            "" if cells[m]["paper"] is None else f"{cells[m]['best'] - cells[m]['paper']:+.2f}"
+            for m in ms
+        ]
         lines.append(markdown_row([METHOD_LABELS[method], *ours]))
         lines.append(markdown_row(["(paper)", *paper]))
+        lines.append(markdown_row(["(ours - paper)", *difference]))
+    if not summary["fig3"]:
+        return "\n".join([*lines, "", total_time_line(summary["seconds"])])
     lines += [
         "",
         "Fig. 3: (1 - gamma) distance to mu_E at iteration (mean +- s.e.); paper in brackets",
@@ -361,8 +448,10 @@ def _plot(out: Path, summary: Mapping[str, Any], settings: GridworldReproduction
         out / "fig4.png",
         labels={method: METHOD_LABELS[method] for method in summary["fig4"]},
         title=f"Fig. 4: {settings.size} x {settings.size} gridworld, "
-        f"{settings.fig4_instances} instances",
+        f"{settings.fig4_instances} instances, {demonstration_steps(settings)}-step demonstrations",
     )
+    if not summary["fig3"]:
+        return
     plot_margin_curves(
         summary["fig3"],
         out / "fig3.png",

@@ -1,4 +1,4 @@
-// Worked-example mode: the seed's 2-D feature space, every number computed by the server.
+// Worked-example mode: the tutorial's 2-D feature space, every number computed by the server.
 "use strict";
 import { api, fmt, status } from "./api.js";
 
@@ -213,7 +213,7 @@ function draw() {
     `. Mixture \u03bb = (${data.mixture_weights.map((v) => fmt(v, 3)).join(", ")}), its point ${vec(data.mixture_point)}, guarantee \u2016\u03bc(mixture) \u2212 \u03bc_E\u2016 = ${fmt(data.guarantee)}.`;
 }
 
-/** Wire the controls and load the seed's numbers. */
+/** Wire the controls and load the worked example's numbers. */
 export async function initWorked() {
   const seed = await api("/api/worked/seed");
   const reset = () => {
