@@ -1,4 +1,5 @@
-"""Projection and max-margin: the tutorial's worked example, the pure steps, the QP, the guarantee."""
+"""Projection and max-margin: the tutorial's worked example, the pure steps, the QP, the
+guarantee."""
 
 from __future__ import annotations
 
@@ -289,7 +290,10 @@ def test_interrupted_run_resumes_to_the_same_history(grid32) -> None:  # type: i
 
 @pytest.mark.parametrize(
     ("run", "other", "pointer"),
-    [(ap.projection, "max_margin", "ap.max_margin"), (ap.max_margin, "projection", "ap.projection")],
+    [
+        (ap.projection, "max_margin", "ap.max_margin"),
+        (ap.max_margin, "projection", "ap.projection"),
+    ],
 )
 def test_a_named_algorithm_refuses_to_run_another(run, other, pointer) -> None:  # type: ignore[no-untyped-def]
     inner = ap.ReplayInnerLoop(SEED_INITIAL, SEED_RESPONSES)

@@ -60,7 +60,8 @@ def test_the_presets_and_their_demonstration_lengths() -> None:
     assert demonstration_steps(default) == truncation_horizon(0.99, 0.01) == 917
     assert demonstration_steps(paper) == 75
     assert paper == GridworldReproduction(demonstration_length=75)  # otherwise the paper's
-    assert "(the paper preset)" in describe_protocol(paper) and ".54 / .74" in describe_protocol(paper)
+    protocol = describe_protocol(paper)
+    assert "(the paper preset)" in protocol and ".54 / .74" in protocol
     assert "--preset paper" in describe_protocol(default)
     assert "(as set)" in describe_protocol(GridworldReproduction(demonstration_length=200))
     with pytest.raises(ValueError, match="demonstration_length must be a positive"):

@@ -127,7 +127,8 @@ class GridworldReproduction:
                                    or length < 1):  # fmt: skip
             raise ValueError(
                 f"demonstration_length must be a positive number of steps (e.g. "
-                f"{PAPER_DEMONSTRATION_LENGTH}), or None (unset) for the 0.01-horizon; got {length!r}"
+                f"{PAPER_DEMONSTRATION_LENGTH}), or None (unset) for the 0.01-horizon; "
+                f"got {length!r}"
             )
 
     @classmethod
