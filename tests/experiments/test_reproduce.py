@@ -68,6 +68,7 @@ def test_the_presets_and_their_demonstration_lengths() -> None:
         GridworldReproduction(demonstration_length=0)
 
 
+@pytest.mark.slow
 def test_the_demonstration_length_reaches_the_cells(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
