@@ -75,8 +75,9 @@ def _add_reproduce_gridworld(experiments: Commands) -> None:
         choices=["horizon", "paper", "quick"],
         default="horizon",
         help="horizon (default): the paper's settings with demonstrations of the 0.01-horizon "
-        "(917 steps); paper: the same with 75-step demonstrations, the length that reproduces "
-        "Fig. 4's small-m points (the paper does not state its length); quick: 32 x 32, CI",
+        "(917 steps); paper: the same with 75-step demonstrations, with which Fig. 4's "
+        "all-features points at m = 1, 2 come out as the paper's (the paper does not state its "
+        "length); quick: 32 x 32, CI",
     )
     grid.add_argument("--quick", dest="preset", action="store_const", const="quick",
                       help="the quick preset (--preset quick)")  # fmt: skip

@@ -177,8 +177,10 @@ def describe_protocol(settings: GridworldReproduction, gamma: float = 0.99) -> s
     note = "The paper does not give its demonstration length."
     if steps == PAPER_DEMONSTRATION_LENGTH:
         return (
-            f"{head} {note} With {steps}-step demonstrations the "
-            "all-features row comes out at about 0.55 / 0.70 at m = 1, 2, Fig. 4's .54 / .74."
+            f"{head} {note} With {steps}-step demonstrations the all-features row comes "
+            "out at about 0.55 / 0.70 at m = 1, 2, Fig. 4's .54 / .74; the figure's other points "
+            "at m <= 50 come out up to 0.13 lower (a 75-step mu_E holds 53% of the discounted "
+            "weight of any policy's mu), and within 0.05 from m = 100 on."
         )
     return (
         f"{head} {note} Its small-m points match {PAPER_DEMONSTRATION_LENGTH}-step "
