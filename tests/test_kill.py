@@ -107,3 +107,92 @@ def test_a_killed_sweep_completes_to_the_uninterrupted_results(tmp_path: Path) -
         assert finished == reference
         lines = store.read_text().splitlines()
         assert len({json.loads(line)["key"] for line in lines}) == len(cells) == len(lines)
+
+
+COMPARE = ["compare", "--quick", "--tasks", "frozenlake", "--algorithms", "expert", "projection",
+           "mimic", "maxent", "--demonstrations", "4", "16", "--seeds", "2", "--executor",
+           "serial", "--json"]  # fmt: skip
+
+
+def compare_rows(folder: Path) -> list[dict[str, str]]:
+    import csv
+
+    with (folder / "compare.csv").open() as handle:
+        return [{key: value for key, value in row.items() if key != "seconds"}
+                for row in csv.DictReader(handle)]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_killed_compare_runs_complete_to_the_uninterrupted_table(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    command = [sys.executable, "-m", "apprenticeship.cli", *COMPARE]
+    environment = {**os.environ, "PYTHONPATH": SRC}
+    start = time.perf_counter()
+    subprocess.run([*command, "--out", str(tmp_path / "whole")], env=environment, check=True,
+                   stdout=subprocess.DEVNULL)  # fmt: skip
+    duration = time.perf_counter() - start
+    reference = compare_rows(tmp_path / "whole")
+    rng = np.random.default_rng(2)
+    for index in range(6):
+        folder = tmp_path / f"killed{index}"
+        killed_run([*command, "--out", str(folder)], float(rng.uniform(0.3, 0.95) * duration))
+        assert main([*COMPARE, "--out", str(folder)]) == 0  # a dead holder's lock is taken over
+        capsys.readouterr()
+        assert compare_rows(folder) == reference
+        keys = [
+            json.loads(line)["key"] for line in (folder / "cells.jsonl").read_text().splitlines()
+        ]
+        assert len(keys) == len(set(keys)) == len(reference)
+
+
+@pytest.mark.slow
+def test_killed_deep_learn_runs_resume_exactly_or_are_refused(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    pytest.importorskip("stable_baselines3")
+    import gymnasium
+
+    from apprenticeship.envs.rollouts import record_demonstrations
+
+    demos = record_demonstrations(gymnasium.make("FrozenLake-v1"), lambda obs: 1, 5, seed=0)
+    demos.save(tmp_path / "expert.npz")
+    deep = ["learn", "--env", "FrozenLake-v1", "--demos", str(tmp_path / "expert.npz"),
+            "--inner", "dqn", "--timesteps", "64", "--n-envs", "1", "--max-iterations", "3",
+            "--evaluation-episodes", "2", "--scaled-eps", "1e-9", "--gamma", "0.95", "--json",
+            "--no-plots"]  # fmt: skip
+    command = [sys.executable, "-m", "apprenticeship.cli", *deep]
+    environment = {**os.environ, "PYTHONPATH": SRC}
+    start = time.perf_counter()
+    process = subprocess.Popen([*command, "--out", str(tmp_path / "whole")], env=environment,
+                               stdout=subprocess.DEVNULL)  # fmt: skip
+    first_checkpoint = None
+    while process.poll() is None:
+        if first_checkpoint is None and (tmp_path / "whole" / MANIFEST_NAME).exists():
+            first_checkpoint = time.perf_counter() - start
+        time.sleep(0.01)
+    duration = time.perf_counter() - start
+    assert process.returncode == 0
+    first_checkpoint = duration if first_checkpoint is None else first_checkpoint
+    reference = ap.ApprenticeshipResult.load(tmp_path / "whole")
+    rng = np.random.default_rng(3)
+    outcomes = {"resumed": 0, "refused": 0}
+    for index in range(6):
+        folder = tmp_path / f"killed{index}"
+        delay = rng.uniform(
+            0.8 * first_checkpoint, first_checkpoint + 0.9 * (duration - first_checkpoint)
+        )
+        killed_run([*command, "--out", str(folder)], float(delay))
+        try:
+            code = main([*deep, "--out", str(folder), "--resume"])
+        except SystemExit as stop:
+            code = stop.code
+        captured = capsys.readouterr()
+        if code == 0:
+            outcomes["resumed"] += 1
+            resumed = ap.ApprenticeshipResult.load(folder)
+            assert resumed.margins == reference.margins  # bit for bit
+            np.testing.assert_array_equal(
+                resumed.feature_expectations, reference.feature_expectations
+            )
+        else:
+            outcomes["refused"] += 1
+            assert code == 2 and len(captured.err.strip().splitlines()) == 1, captured.err
+            assert "resume" in captured.err
+    assert outcomes["resumed"] >= 3

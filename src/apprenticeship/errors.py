@@ -9,8 +9,8 @@ category) so that one filter can silence or escalate them all.
 
 * :class:`StoredFileError` (``ValueError``): a file the library reads is missing, damaged, too
   large or not in its format; beneath it :class:`DemonstrationFormatError` (demonstrations),
-  :class:`ResultFormatError` (a saved result) and :class:`CheckpointFormatError` (an inner-loop
-  checkpoint);
+  :class:`ResultFormatError` (a saved result), :class:`CheckpointFormatError` (an inner-loop
+  checkpoint) and :class:`DirectoryLockedError` (an output directory another process writes);
 * :class:`SolverConvergenceError` (``RuntimeError``): a discounted linear solve stalls at its
   round-off floor above the requested tolerance;
 * :class:`MissingExtraError` (``ImportError``): an optional dependency is not installed (the
@@ -29,6 +29,7 @@ __all__ = [
     "ApprenticeshipWarning",
     "CheckpointFormatError",
     "DemonstrationFormatError",
+    "DirectoryLockedError",
     "MaxEntDivergenceWarning",
     "MissingExtraError",
     "ResultFormatError",
@@ -60,6 +61,10 @@ class ResultFormatError(StoredFileError):
 
 class CheckpointFormatError(StoredFileError):
     """An inner-loop checkpoint is missing, damaged or does not fit the inner loop."""
+
+
+class DirectoryLockedError(StoredFileError):
+    """Another process is writing an output directory (the message names it)."""
 
 
 # ---------------------------------------------------------------------- computation

@@ -5,6 +5,7 @@ not finite, or inconsistent with the others."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -44,9 +45,13 @@ def fail(label: str, message: str) -> ResultFormatError:
 def finite_number(value: Any, name: str, label: str, *, optional: bool = False) -> float | None:
     if value is None and optional:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise fail(label, f"{name} must be a finite number, got {value!r}")
-    return float(value)
+    try:  # float(10**400) overflows: no float holds it
+        number = float(value) if type(value) in (int, float) else math.nan
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise fail(label, f"{name} must be a finite number, got {str(value)[:40]}")
+    return number
 
 
 def float_array(
@@ -78,6 +83,9 @@ def check_meta(meta: Any, label: str, n_records: int) -> None:
         raise fail(label, f"unknown stop_reason {meta.get('stop_reason')!r}")
     if not isinstance(meta.get("converged"), bool):
         raise fail(label, "converged must be true or false")
+    for key in ("eps", "gamma", "guarantee"):
+        if key not in meta:
+            raise fail(label, f"result.json has no {key!r} (null where unknown, for gamma)")
     if finite_number(meta.get("eps"), "eps", label) < 0:  # type: ignore[operator]
         raise fail(label, "eps must be >= 0")
     gamma = finite_number(meta.get("gamma"), "gamma", label, optional=True)
@@ -134,3 +142,55 @@ def stored_policies(
         return tuple(TabularPolicy(p) for p in probabilities)
     except (ValueError, TypeError) as error:
         raise fail(label, f"a stored policy is invalid: {error}") from error
+
+
+def check_consistency(
+    meta: Mapping[str, Any],
+    mu_expert: np.ndarray,
+    mus: np.ndarray,
+    mu_bars: np.ndarray | None,
+    projection: np.ndarray | None,
+    guarantee: float,
+    label: str,
+) -> None:
+    """The fields against each other, as the outer loops produce them.
+
+    Every algorithm: ``converged`` is ``margin <= eps`` at the last iteration, and a
+    ``"margin <= eps"`` stop is a converged run. Projection and max-margin: the margins never
+    grow (projection's ``mu_bar`` moves to the nearest point of a segment holding it, max-margin's
+    margin is the distance to a growing hull) and the mixture's guarantee is at most the last
+    margin (the mixture is the hull's nearest point); projection: ``margin_i`` is
+    ``||mu_E - mu_bar_i||``, the last ``mu_bar`` is ``projection_weights @ mu``, ``beta`` is
+    unset at iteration 0 and in ``[0, 1]`` after; max-margin records no ``beta``.
+    """
+    margins = np.array(meta["margins"], dtype=np.float64)
+    scale = 1.0 + float(np.abs(mu_expert).max()) + float(np.abs(mus).max())
+    tolerance = 1e-7 * scale
+    eps = float(meta["eps"])
+    if meta["converged"] != bool(margins[-1] <= eps):
+        relation = "<=" if margins[-1] <= eps else ">"
+        raise fail(label, f"converged is {meta['converged']} but the last margin {margins[-1]} "
+                          f"is {relation} eps {eps}")  # fmt: skip
+    if meta["stop_reason"] == "margin <= eps" and not meta["converged"]:
+        raise fail(label, "a run stopped by 'margin <= eps' must have converged")
+    algorithm = meta["algorithm"]
+    if algorithm not in ("projection", "max_margin"):
+        return
+    if (margins < -tolerance).any() or (np.diff(margins) > tolerance).any():
+        raise fail(label, f"{algorithm}'s margins must be >= 0 and never grow")
+    if guarantee > margins[-1] + tolerance:
+        raise fail(label, f"the guarantee {guarantee} exceeds the last margin {margins[-1]}")
+    betas = meta["betas"]
+    if algorithm == "max_margin":
+        if projection is not None or any(beta is not None for beta in betas):
+            raise fail(label, "a max_margin result records no projection weights or betas")
+        return
+    if projection is None or mu_bars is None:
+        raise fail(label, "a projection result records projection_weights and mu_bar")
+    if betas[0] is not None or any(beta is None or not 0.0 <= beta <= 1.0 for beta in betas[1:]):
+        raise fail(label, "projection's beta is null at iteration 0 and in [0, 1] after")
+    distances = np.linalg.norm(mu_expert - mu_bars, axis=1)
+    if not np.allclose(distances, margins, rtol=1e-7, atol=tolerance):
+        raise fail(label, "projection's margins are not the distances ||mu_E - mu_bar||")
+    if not np.allclose(projection @ mus, mu_bars[-1], rtol=1e-7, atol=tolerance):
+        raise fail(label, "the last mu_bar is not projection_weights @ feature_expectations")

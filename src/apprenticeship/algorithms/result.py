@@ -22,6 +22,7 @@ from apprenticeship.algorithms._result_checks import (
     RESULT_FORMAT,
     RESULT_VERSION,
     ResultFormatError,
+    check_consistency,
     check_meta,
     distribution,
     fail,
@@ -370,8 +371,9 @@ def load_result(
         raise ResultFormatError(f"{folder} does not hold a readable result (no result.json)")
     meta = read_json(folder / "result.json", error=ResultFormatError)
     arrays = read_npz(
-        folder / "arrays.npz", budget=max_bytes, error=ResultFormatError, what="result arrays file"
-    )
+        folder / "arrays.npz", budget=max_bytes, error=ResultFormatError,
+        what="result arrays file", allowed=ARRAY_KEYS | OPTIONAL_ARRAYS,
+    )  # fmt: skip
     return result_from_storable(meta, arrays, str(folder))
 
 
@@ -380,7 +382,9 @@ def load_committed_result(
 ) -> ApprenticeshipResult:
     """The result among a committed directory's files (their digests checked)."""
     meta = committed.read_json("result.json")
-    arrays = committed.read_npz("arrays.npz", budget=max_bytes)
+    arrays = committed.read_npz(
+        "arrays.npz", budget=max_bytes, allowed=ARRAY_KEYS | OPTIONAL_ARRAYS
+    )
     return result_from_storable(meta, arrays, str(committed.folder))
 
 
@@ -453,4 +457,5 @@ def result_from_storable(
     stored = finite_number(meta.get("guarantee"), "guarantee", label)
     if not np.isclose(result.guarantee, stored, rtol=1e-6, atol=1e-12):  # type: ignore[arg-type]
         raise fail(label, f"its guarantee {stored} is not that of its arrays")
+    check_consistency(meta, mu_expert, mus, mu_bars, projection, result.guarantee, label)
     return result

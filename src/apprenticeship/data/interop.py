@@ -16,15 +16,19 @@
   (``root``, else Minari's ``MINARI_DATASETS_PATH`` or ``~/.minari/datasets``), never downloaded.
   Episodes map one to one onto trajectories (``observations`` ``T_i + 1``, ``actions``,
   ``rewards``, ``terminations``/``truncations`` of the last step). Only array observations and
-  actions (``Box``, ``Discrete``, ``MultiDiscrete``) are supported; ``Dict`` or ``Tuple`` spaces
-  raise a clear error.
+  actions (``Box``, ``Discrete``, ``MultiDiscrete``, ``MultiBinary``) are supported; ``Dict`` or
+  ``Tuple`` spaces raise a clear error. Reading does not go through Minari (which rebuilds the
+  recorded environment from the dataset's stored specification, i.e. imports and calls what the
+  dataset names): :func:`load_minari` reads the metadata as JSON and the arrays with h5py.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
+import math
 import os
+import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -37,7 +41,7 @@ from apprenticeship.data.demonstrations import (
     Demonstrations,
     read_npz_arrays,
 )
-from apprenticeship.data.storage import atomic_write, npz_bytes, read_json
+from apprenticeship.data.storage import atomic_write, npz_bytes, open_regular, parse_json, read_json
 
 
 def save_imitation_npz(
@@ -201,122 +205,176 @@ def save_minari(
         return Path(dataset.spec.data_path).parent
 
 
+#: What a dataset id may look like: ``namespace/.../name-vN``, at most eight parts, each of
+#: letters, digits, ``_``, ``-``, ``.`` and ``:`` (not starting with a dot).
+_DATASET_ID = re.compile(r"(?:[\w:-][\w:.-]*/){0,7}[\w:-][\w:.-]*-v[0-9]+")
+#: The spaces whose samples are plain arrays (the ones stored as one HDF5 dataset).
+_ARRAY_SPACES = ("Box", "Discrete", "MultiDiscrete", "MultiBinary")
+_EPISODE_KEYS = ("observations", "actions", "rewards", "terminations", "truncations")
+
+
+def minari_dataset_directory(dataset_id: str, root: str | os.PathLike[str] | None = None) -> Path:
+    """Where the local Minari dataset ``dataset_id`` lies: ``root/dataset_id`` (default root:
+    ``MINARI_DATASETS_PATH``, else ``~/.minari/datasets``, as Minari places it).
+
+    Raises:
+        DemonstrationFormatError: if ``dataset_id`` is not of the form ``namespace/name-vN``.
+    """
+    if not isinstance(dataset_id, str) or not _DATASET_ID.fullmatch(dataset_id):
+        raise DemonstrationFormatError(
+            f"{str(dataset_id)[:200]!r} is not a Minari dataset id: use 'namespace/name-vN' "
+            "(at most eight '/'-separated parts of letters, digits, '_', '-', '.' and ':')"
+        )
+    if root is None:
+        root = os.environ.get("MINARI_DATASETS_PATH") or Path.home() / ".minari" / "datasets"
+    return Path(root).joinpath(*dataset_id.split("/"))
+
+
 def load_minari(
     dataset_id: str,
     *,
     root: str | os.PathLike[str] | None = None,
     max_bytes: int = MAX_BYTES,
 ) -> Demonstrations:
-    """Read a local Minari dataset as :class:`Demonstrations` (never downloads).
+    """Read a local Minari dataset as :class:`Demonstrations` (never downloads, runs no code).
 
-    The shapes and dtypes its HDF5 files declare are checked against ``max_bytes`` before
-    Minari reads anything. Raises :class:`DemonstrationFormatError` if the dataset is missing,
-    damaged, too large or its episodes are not array-valued.
+    The dataset is read here, not by Minari: ``data/metadata.json`` (its episode count and its
+    observation and action spaces, parsed as plain JSON) and the episodes' arrays in
+    ``data/main_data.hdf5`` (with h5py). The stored environment specification is never used,
+    so nothing in the dataset names code that is imported or called. The spaces must be given
+    and be array spaces (``Box``, ``Discrete``, ``MultiDiscrete``, ``MultiBinary``); the shapes
+    and dtypes the HDF5 file declares are checked against ``max_bytes`` before anything is
+    read, and every episode's arrays against each other.
+
+    Raises:
+        DemonstrationFormatError: if the dataset is missing, damaged, too large, has no or
+            non-array spaces, or its episodes are inconsistent.
     """
-    minari = _import_minari()
-    with _minari_root(root):
-        _check_minari_arrays(minari.storage.get_dataset_path(dataset_id), dataset_id, max_bytes)
-        try:
-            dataset = minari.load_dataset(dataset_id, download=False)
-        except FileNotFoundError as error:
-            raise DemonstrationFormatError(
-                f"no local Minari dataset {dataset_id!r} under "
-                f"{os.fspath(root) if root is not None else 'the Minari datasets path'}"
-            ) from error
-        except Exception as error:  # a damaged dataset: h5py, JSON and space errors
-            raise DemonstrationFormatError(
-                f"local Minari dataset {dataset_id!r} is not readable ({type(error).__name__}: "
-                f"{error})"
-            ) from error
-        try:
-            return _from_minari_episodes(dataset_id, list(dataset.iterate_episodes()))
-        except DemonstrationFormatError:
-            raise
-        except Exception as error:  # damaged episodes: missing keys, wrong lengths or types
-            raise DemonstrationFormatError(
-                f"local Minari dataset {dataset_id!r} has unreadable episodes "
-                f"({type(error).__name__}: {error})"
-            ) from error
+    directory = minari_dataset_directory(dataset_id, root)
+    data = directory / "data"
+    if not data.is_dir():
+        raise DemonstrationFormatError(
+            f"no local Minari dataset {dataset_id!r} at {directory} (no data/ directory)"
+        )
+    metadata = read_json(data / "metadata.json", error=DemonstrationFormatError)
+    if not isinstance(metadata, dict):
+        raise DemonstrationFormatError(f"{data / 'metadata.json'} must hold a JSON object")
+    if metadata.get("data_format", "hdf5") != "hdf5":
+        raise DemonstrationFormatError(
+            f"Minari dataset {dataset_id!r} is stored as {str(metadata.get('data_format'))[:40]!r}"
+            "; only hdf5 datasets are read"
+        )
+    for key in ("observation_space", "action_space"):
+        _check_array_space(metadata.get(key), key, dataset_id)
+    episodes = metadata.get("total_episodes")
+    if type(episodes) is not int or not 0 < episodes <= 10**7:
+        raise DemonstrationFormatError(
+            f"Minari dataset {dataset_id!r}: metadata.json's total_episodes must be a positive "
+            f"count, got {str(episodes)[:40]}"
+        )
+    try:
+        return _read_minari_hdf5(data / "main_data.hdf5", dataset_id, episodes, max_bytes)
+    except DemonstrationFormatError:
+        raise
+    except Exception as error:  # h5py raises OSError, KeyError, ValueError, RuntimeError
+        raise DemonstrationFormatError(
+            f"local Minari dataset {dataset_id!r} is not readable ({type(error).__name__}: "
+            f"{str(error)[:200]})"
+        ) from error
 
 
-def _from_minari_episodes(dataset_id: str, episodes: list[Any]) -> Demonstrations:
-    """Minari's episodes as one dataset (raises on non-array spaces or no episodes)."""
-    if not episodes:
-        raise DemonstrationFormatError(f"Minari dataset {dataset_id!r} has no episodes")
-    for episode in episodes:
-        if not isinstance(episode.observations, np.ndarray) or not isinstance(
-            episode.actions, np.ndarray
+def _check_array_space(value: Any, key: str, dataset_id: str) -> None:
+    """A space as Minari serialises it (a JSON text of a dict with a ``type``), of an array type."""
+    space = parse_json(value, f"{dataset_id}: {key}", DemonstrationFormatError) if isinstance(
+        value, str) else value  # fmt: skip
+    kind = space.get("type") if isinstance(space, dict) else None
+    if kind is None:
+        raise DemonstrationFormatError(
+            f"Minari dataset {dataset_id!r} has no {key} in its metadata.json; a dataset must "
+            "name its spaces (they are never rebuilt from its environment specification)"
+        )
+    if kind not in _ARRAY_SPACES:
+        raise DemonstrationFormatError(
+            f"Minari dataset {dataset_id!r} has a {str(kind)[:40]} {key}; only array spaces "
+            f"({', '.join(_ARRAY_SPACES)}) convert to Demonstrations"
+        )
+
+
+def _read_minari_hdf5(path: Path, dataset_id: str, episodes: int, max_bytes: int) -> Demonstrations:
+    """The episodes of Minari's HDF5 file, their declared sizes and dtypes checked first."""
+    import h5py
+
+    with (
+        open_regular(path, error=DemonstrationFormatError) as handle,
+        h5py.File(handle, "r") as file,
+    ):
+        names = [f"episode_{index}" for index in range(episodes)]
+        if len(file) != episodes or not all(
+            isinstance(file.get(name), h5py.Group) for name in names
         ):
             raise DemonstrationFormatError(
-                f"Minari dataset {dataset_id!r} has Dict or Tuple observations or actions; "
-                "only array spaces convert to Demonstrations"
+                f"local Minari dataset {dataset_id!r}: metadata.json's total_episodes is "
+                f"{episodes} but its data holds {len(file)} entries, not episode_0 ... "
+                f"episode_{episodes - 1}"
             )
-    lengths = np.array([len(episode.actions) for episode in episodes])
-    return Demonstrations(
-        observations=np.concatenate([episode.observations for episode in episodes]),
-        actions=np.concatenate([episode.actions for episode in episodes]),
-        offsets=np.concatenate(([0], np.cumsum(lengths))),
-        terminated=np.array([bool(episode.terminations[-1]) for episode in episodes]),
-        truncated=np.array(
-            [
-                bool(episode.truncations[-1]) and not bool(episode.terminations[-1])
-                for episode in episodes
-            ]
-        ),
-        rewards=np.concatenate([np.asarray(episode.rewards, np.float64) for episode in episodes]),
-    )
-
-
-def _check_minari_arrays(directory: Path, dataset_id: str, max_bytes: int) -> None:
-    """Refuse a dataset whose HDF5 files declare non-numeric data or more than ``max_bytes`` in
-    all (read from the files' metadata only: nothing is allocated for the data), or whose
-    ``metadata.json`` counts other episodes than the file holds (Minari allocates by it)."""
-    total, episodes = 0, 0
-    for path in sorted(Path(directory).glob("data/*.hdf5")):
-        try:
-            size, count = _declared_bytes(path, dataset_id)
-            total, episodes = total + size, episodes + count
-        except DemonstrationFormatError:
-            raise
-        except Exception as error:  # h5py raises OSError, KeyError, ValueError, RuntimeError
-            raise DemonstrationFormatError(
-                f"local Minari dataset {dataset_id!r} is not readable ({type(error).__name__}: "
-                f"{error})"
-            ) from error
+        groups = [file[name] for name in names]
+        total = 0
+        for group in groups:
+            for key, item in group.items():
+                if not isinstance(item, h5py.Dataset) and key not in _EPISODE_KEYS:
+                    continue  # an unread extra group
+                if not isinstance(item, h5py.Dataset):
+                    raise DemonstrationFormatError(
+                        f"Minari dataset {dataset_id!r}: {item.name} is a group, not an array "
+                        "(Dict or Tuple spaces do not convert to Demonstrations)"
+                    )
+                if item.dtype.kind not in "biuf" or item.dtype.fields is not None:
+                    raise DemonstrationFormatError(
+                        f"local Minari dataset {dataset_id!r} holds {item.dtype} data in "
+                        f"{item.name}; only numeric arrays convert to Demonstrations"
+                    )
+                total += math.prod(item.shape) * item.dtype.itemsize
         if total > max_bytes:
             raise DemonstrationFormatError(
                 f"local Minari dataset {dataset_id!r} declares {total:,} bytes of arrays, more "
                 f"than max_bytes={max_bytes:,}; pass a larger max_bytes if it is genuine"
             )
-    metadata_path = Path(directory) / "data" / "metadata.json"
-    if metadata_path.exists():
-        metadata = read_json(metadata_path, error=DemonstrationFormatError)
-        declared = metadata.get("total_episodes") if isinstance(metadata, dict) else None
-        if type(declared) is not int or declared != episodes:
+        for group in groups:
+            missing = [key for key in _EPISODE_KEYS if key not in group]
+            if missing:
+                raise DemonstrationFormatError(
+                    f"Minari dataset {dataset_id!r}: {group.name} has no {', '.join(missing)}"
+                )
+        read = [{key: np.asarray(group[key][()]) for key in _EPISODE_KEYS} for group in groups]
+    return _from_minari_episodes(dataset_id, read)
+
+
+def _from_minari_episodes(dataset_id: str, episodes: list[dict[str, np.ndarray]]) -> Demonstrations:
+    """The episodes' arrays as one dataset, checked against each other."""
+    for index, episode in enumerate(episodes):
+        steps = episode["actions"].shape[0] if episode["actions"].ndim else -1
+        if (
+            steps < 1
+            or episode["observations"].ndim < 1
+            or episode["observations"].shape[0] != steps + 1
+            or any(episode[key].shape != (steps,) for key in _EPISODE_KEYS[2:])
+        ):
             raise DemonstrationFormatError(
-                f"local Minari dataset {dataset_id!r}: metadata.json's total_episodes is "
-                f"{declared!r} but its data holds {episodes} episodes"
+                f"Minari dataset {dataset_id!r}: episode {index} needs T actions, T + 1 "
+                "observations and T rewards, terminations and truncations"
             )
-
-
-def _declared_bytes(path: Path, dataset_id: str) -> tuple[int, int]:
-    """The bytes the numeric datasets of one HDF5 file declare (shapes times item sizes), and
-    its number of top-level groups (Minari's episodes)."""
-    import h5py
-
-    sizes: list[int] = []
-
-    def visit(name: str, item: Any) -> None:
-        if not isinstance(item, h5py.Dataset):
-            return
-        if item.dtype.kind not in "biuf":
-            raise DemonstrationFormatError(
-                f"local Minari dataset {dataset_id!r} holds {item.dtype} data in {name}; only "
-                "numeric arrays convert to Demonstrations"
-            )
-        sizes.append(int(np.prod(item.shape, dtype=np.float64)) * item.dtype.itemsize)
-
-    with h5py.File(path, "r") as file:
-        file.visititems(visit)
-        episodes = sum(isinstance(item, h5py.Group) for item in file.values())
-    return sum(sizes), episodes
+    return Demonstrations(
+        observations=np.concatenate([episode["observations"] for episode in episodes]),
+        actions=np.concatenate([episode["actions"] for episode in episodes]),
+        offsets=np.concatenate(
+            ([0], np.cumsum([episode["actions"].shape[0] for episode in episodes]))
+        ),
+        terminated=np.array([bool(episode["terminations"][-1]) for episode in episodes]),
+        truncated=np.array(
+            [
+                bool(episode["truncations"][-1]) and not bool(episode["terminations"][-1])
+                for episode in episodes
+            ]
+        ),
+        rewards=np.concatenate([episode["rewards"].astype(np.float64) for episode in episodes]),
+    )

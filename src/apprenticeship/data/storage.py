@@ -17,38 +17,59 @@ dtype are checked against a total byte budget before anything is allocated; only
 integers, floats and (short) unicode strings load; the declared sizes must agree with the zip's
 (and a member cannot claim to decompress further than deflate can reach); each member is read
 once, straight into its array. :func:`read_json` caps a JSON text's size and nesting depth.
-Every failure is a :class:`StoredFileError` (a ``ValueError``) or the subclass the caller names.
+Every path is opened through :func:`open_regular`: only a regular file is read (a device, a FIFO
+or a directory is refused before a byte is read, and opening never blocks), and
+:func:`read_regular` checks its size against the budget before reading. Every failure is a
+:class:`StoredFileError` (a ``ValueError``) or the subclass the caller names.
+
+Trust. Writes never follow a symbolic link they did not make: a committed file's folders below
+the directory written must be real directories, and a link planted where a file goes is
+replaced, not written through. Saved files get the mode the process's umask gives new files.
+One writer at a time: :func:`directory_lock` holds a lock file in an output directory; a second
+writer is refused with a :class:`DirectoryLockedError` naming the holder (process id, host,
+start time), and a lock left by a process that died is taken over.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
+import inspect
 import io
 import json
 import math
 import os
+import socket
+import stat
 import tempfile
+import time
 import zipfile
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import IO, Any, ParamSpec, TypeVar
 
 import numpy as np
 
-from apprenticeship.errors import StoredFileError
+from apprenticeship.errors import DirectoryLockedError, StoredFileError
 
 __all__ = [
     "MANIFEST_NAME",
     "CommittedDirectory",
+    "DirectoryLockedError",
     "DirectoryWriter",
     "StoredFileError",
     "atomic_write",
     "check_json_depth",
+    "check_no_links_below",
+    "directory_lock",
+    "holds_directory_lock",
     "npz_bytes",
+    "open_regular",
     "parse_json",
     "read_json",
     "read_npz",
+    "read_regular",
 ]
 
 MANIFEST_NAME = "manifest.json"
@@ -66,6 +87,63 @@ _MAX_STRING_CHARS = 2**24
 _CHUNK = 16 * 2**20
 
 
+# ---------------------------------------------------------------------- regular files
+def open_regular(
+    path: str | os.PathLike[str],
+    *,
+    error: type[StoredFileError] = StoredFileError,
+    what: str = "file",
+) -> IO[bytes]:
+    """``path`` opened for binary reading, if it is a regular file.
+
+    The file is opened without blocking (a FIFO with no writer would otherwise hang the open)
+    and checked with ``fstat`` on the open descriptor, so a device (``/dev/zero``), a FIFO, a
+    socket or a directory is refused before anything is read.
+
+    Raises:
+        StoredFileError: (or ``error``) if it is missing, unreadable or not a regular file.
+    """
+    name = os.fspath(path)
+    try:
+        descriptor = os.open(name, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError as failure:
+        raise error(f"no {what} at {name!r}") from failure
+    except OSError as failure:
+        raise error(f"cannot read {name}: {failure.strerror or failure}") from failure
+    try:
+        if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+            raise error(
+                f"{name} is not a regular file (a device, FIFO, socket or directory); only "
+                "regular files are read"
+            )
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(descriptor, True)
+        return os.fdopen(descriptor, "rb")
+    except BaseException:
+        os.close(descriptor)
+        raise
+
+
+def read_regular(
+    path: str | os.PathLike[str],
+    max_bytes: int,
+    *,
+    error: type[StoredFileError] = StoredFileError,
+    what: str = "file",
+) -> bytes:
+    """The bytes of the regular file ``path``, refused before reading if over ``max_bytes``."""
+    with open_regular(path, error=error, what=what) as handle:
+        size = os.fstat(handle.fileno()).st_size
+        if size > max_bytes:
+            raise error(
+                f"{os.fspath(path)} holds {size:,} bytes, more than the {max_bytes:,} allowed"
+            )
+        data = handle.read(max_bytes + 1)  # a file growing while read stays within the budget
+    if len(data) > max_bytes:
+        raise error(f"{os.fspath(path)} is larger than {max_bytes:,} bytes")
+    return data
+
+
 # ---------------------------------------------------------------------- writing
 def atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
     """Write ``data`` to ``path`` atomically (temporary file, ``fsync``, ``os.replace``)."""
@@ -74,6 +152,8 @@ def atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
     descriptor, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
     try:
         with os.fdopen(descriptor, "wb") as handle:
+            if hasattr(os, "fchmod"):  # mkstemp makes 0600; a saved file gets the umask's mode
+                os.fchmod(handle.fileno(), 0o666 & ~current_umask())
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
@@ -83,6 +163,32 @@ def atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
             os.unlink(temporary)
         raise
     _fsync_directory(target.parent)
+
+
+def current_umask() -> int:
+    """The process's umask (read without changing it where ``/proc`` says it)."""
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def check_no_links_below(
+    folder: Path, name: str, error: type[StoredFileError] = StoredFileError
+) -> None:
+    """Refuse to write ``folder/name`` through a symbolic link someone planted: none of the
+    folders between ``folder`` and the file may be a link (``folder`` itself is the caller's)."""
+    current = folder
+    for part in name.split("/")[:-1]:
+        current = current / part
+        if current.is_symlink() or (current.exists() and not current.is_dir()):
+            raise error(
+                f"{current} is a symbolic link or not a directory; files are written only into "
+                "directories the library made: remove it"
+            )
 
 
 def npz_bytes(arrays: Mapping[str, np.ndarray], *, compress: bool = True) -> bytes:
@@ -136,10 +242,21 @@ class DirectoryWriter:
         self.add_bytes(name, npz_bytes(arrays))
 
     def commit(self) -> None:
-        """Write every staged file as pending, replace the manifest, then rename into place."""
-        self.folder.mkdir(parents=True, exist_ok=True)
+        """Write every staged file as pending, replace the manifest, then rename into place
+        (holding the folder's :func:`directory_lock`).
+
+        Raises:
+            DirectoryLockedError: another process is writing the folder.
+            StoredFileError: a folder on the way to a staged file is a symbolic link.
+        """
+        with directory_lock(self.folder, f"committing a {self.kind}"):
+            self._commit()
+
+    def _commit(self) -> None:
         _roll_forward(self.folder)
         entries = {}
+        for name in self._staged:
+            check_no_links_below(self.folder, name)
         for name, data in self._staged.items():
             atomic_write(self.folder / (name + PENDING_SUFFIX), data)
             entries[name] = {"size": len(data), "sha256": _digest(data)}
@@ -168,10 +285,8 @@ def _roll_forward(folder: Path) -> None:
 
 def _matches(path: Path, entry: Mapping[str, Any]) -> bool:
     try:
-        if path.stat().st_size != entry["size"]:
-            return False
-        return _digest(path.read_bytes()) == entry["sha256"]
-    except OSError:
+        return _digest(read_regular(path, entry["size"])) == entry["sha256"]
+    except (OSError, StoredFileError):
         return False
 
 
@@ -212,12 +327,10 @@ class CommittedDirectory:
         entry = self.files[name]
         for candidate in (self.folder / name, self.folder / (name + PENDING_SUFFIX)):
             try:
-                if candidate.stat().st_size != entry["size"]:
-                    continue
-                data = candidate.read_bytes()
-            except OSError:
+                data = read_regular(candidate, entry["size"])
+            except (OSError, StoredFileError):
                 continue
-            if _digest(data) == entry["sha256"]:
+            if len(data) == entry["size"] and _digest(data) == entry["sha256"]:
                 return data
         raise self.error(
             f"{self.folder / name} is missing or differs from what {MANIFEST_NAME} committed "
@@ -228,11 +341,13 @@ class CommittedDirectory:
         """The committed JSON file ``name`` (depth-capped)."""
         return parse_json(self.read_bytes(name), f"{self.folder / name}", self.error)
 
-    def read_npz(self, name: str, *, budget: int = DEFAULT_ARRAY_BUDGET) -> dict[str, np.ndarray]:
+    def read_npz(
+        self, name: str, *, budget: int = DEFAULT_ARRAY_BUDGET, allowed: Iterable[str] | None = None
+    ) -> dict[str, np.ndarray]:
         """The committed ``.npz`` file ``name`` (see :func:`read_npz`)."""
         return read_npz(
             io.BytesIO(self.read_bytes(name)), budget=budget, error=self.error,
-            label=str(self.folder / name),
+            label=str(self.folder / name), allowed=allowed,
         )  # fmt: skip
 
 
@@ -274,14 +389,11 @@ def read_json(
     max_bytes: int = DEFAULT_JSON_BYTES,
     error: type[StoredFileError] = StoredFileError,
 ) -> Any:
-    """A JSON file of at most ``max_bytes`` and :data:`MAX_JSON_DEPTH` levels."""
+    """A JSON file (a regular one) of at most ``max_bytes`` and :data:`MAX_JSON_DEPTH` levels."""
     try:
-        with open(path, "rb") as handle:
-            data = handle.read(max_bytes + 1)
+        data = read_regular(path, max_bytes, error=error, what="JSON file")
     except OSError as failure:
         raise error(f"cannot read {os.fspath(path)}: {failure.strerror or failure}") from failure
-    if len(data) > max_bytes:
-        raise error(f"{os.fspath(path)} is larger than {max_bytes} bytes")
     return parse_json(data, os.fspath(path), error)
 
 
@@ -322,6 +434,7 @@ def read_npz(
     label: str | None = None,
     skip: Iterable[str] = (),
     what: str = ".npz file",
+    allowed: Iterable[str] | None = None,
 ) -> dict[str, np.ndarray]:
     """Every array of an ``.npz`` file, within ``budget`` bytes in all (see the module).
 
@@ -332,6 +445,8 @@ def read_npz(
         label: how the file is named in messages (default: its path).
         skip: member names (without ``.npy``) passed over unread.
         what: what the file is, for messages.
+        allowed: the only member names (without ``.npy``) the file may hold; any other is
+            refused from the zip's directory, before a member is opened.
 
     Raises:
         StoredFileError: (or ``error``) naming what is wrong.
@@ -339,7 +454,21 @@ def read_npz(
     name = label if label is not None else os.fspath(source)  # type: ignore[arg-type]
     skipped = set(skip)
     try:
-        with zipfile.ZipFile(source) as archive:
+        with contextlib.ExitStack() as stack:
+            handle: IO[bytes] = (
+                source
+                if isinstance(source, io.BytesIO)
+                else stack.enter_context(open_regular(source, error=error, what=what))
+            )
+            archive = stack.enter_context(zipfile.ZipFile(handle))
+            if allowed is not None:
+                known = set(allowed) | skipped
+                unknown = sorted(
+                    info.filename for info in archive.infolist()
+                    if info.filename.removesuffix(".npy") not in known
+                )  # fmt: skip
+                if unknown:
+                    raise error(f"{name}: unexpected members {unknown[:5]}")
             plan = [
                 _plan_member(archive, info, name, error)
                 for info in archive.infolist()
@@ -427,6 +556,112 @@ def _read_member(
         if handle.read(1):
             raise error(f"{name}: member {info.filename!r} holds data after its array")
     return array
+
+
+# ---------------------------------------------------------------------- one writer at a time
+LOCK_NAME = ".apprenticeship.lock"
+_held: dict[str, int] = {}
+
+
+@contextlib.contextmanager
+def directory_lock(folder: str | os.PathLike[str], purpose: str = "writing") -> Iterator[None]:
+    """Hold ``folder``'s lock file while the block runs (one writer per output directory).
+
+    The lock is an ``fcntl`` lock on ``folder/.apprenticeship.lock``, which records the
+    holder's process id, host and start time; the kernel releases it when the holder exits,
+    however it ends, so a lock left by a dead process is simply taken over. The same process
+    may nest locks on one folder. Where ``fcntl`` is missing (Windows) nothing is locked.
+
+    Raises:
+        DirectoryLockedError: another process holds the lock; the message names it.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows
+        yield
+        return
+    directory = Path(folder)
+    directory.mkdir(parents=True, exist_ok=True)
+    key = os.path.realpath(directory)
+    if key in _held:
+        _held[key] += 1
+        try:
+            yield
+        finally:
+            _held[key] -= 1
+        return
+    path = directory / LOCK_NAME
+    while True:
+        descriptor = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = _describe_holder(descriptor)
+            os.close(descriptor)
+            raise DirectoryLockedError(
+                f"{directory} is being written by another process ({holder}); wait for it to "
+                "finish or stop it, or choose another output directory"
+            ) from None
+        try:  # the file may have been removed by its last holder between our open and lock
+            same = os.fstat(descriptor).st_ino == os.lstat(path).st_ino
+        except OSError:
+            same = False
+        if same:
+            break
+        os.close(descriptor)
+    record = {
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "purpose": purpose,
+    }
+    os.ftruncate(descriptor, 0)
+    os.write(descriptor, json.dumps(record).encode())
+    _held[key] = 1
+    try:
+        yield
+    finally:
+        del _held[key]
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+        os.close(descriptor)
+
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def holds_directory_lock(
+    parameter: str, purpose: str
+) -> Callable[[Callable[_P, _R]], Callable[_P, _R]]:
+    """Decorate a function that writes into the directory given as its argument ``parameter``
+    (``None``: writes nothing) so that it runs holding :func:`directory_lock` on it."""
+
+    def decorate(function: Callable[_P, _R]) -> Callable[_P, _R]:
+        signature = inspect.signature(function)
+
+        @functools.wraps(function)
+        def locked(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+            folder = signature.bind(*args, **kwargs).arguments.get(parameter)
+            if folder is None:
+                return function(*args, **kwargs)
+            with directory_lock(folder, purpose):
+                return function(*args, **kwargs)
+
+        return locked
+
+    return decorate
+
+
+def _describe_holder(descriptor: int) -> str:
+    try:
+        holder = json.loads(os.pread(descriptor, 4096, 0).decode())
+        return (
+            f"pid {int(holder['pid'])} on {str(holder['host'])[:100]}, started "
+            f"{str(holder['started'])[:40]}, {str(holder.get('purpose', 'writing'))[:60]}"
+        )
+    except (OSError, ValueError, KeyError, TypeError):
+        return "a process that has not yet recorded itself"
 
 
 def _fsync_directory(folder: Path) -> None:

@@ -25,6 +25,7 @@ from apprenticeship.data.storage import (
     CommittedDirectory,
     DirectoryWriter,
     StoredFileError,
+    holds_directory_lock,
     read_json,
     read_npz,
 )
@@ -144,6 +145,7 @@ class LearnSummary(RunOutcome):
     seconds: float
 
 
+@holds_directory_lock("out", "a learn run")
 def learn(
     config: TaskConfig,
     *,

@@ -19,7 +19,6 @@ Demonstration files (:func:`load_demonstrations_file`): the library's ``.npz``, 
 from __future__ import annotations
 
 import io
-import json
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -35,8 +34,14 @@ from apprenticeship.data.demonstrations import (
     Demonstrations,
     load_demonstrations,
 )
-from apprenticeship.data.interop import load_imitation_npz, load_minari
-from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
+from apprenticeship.data.interop import load_imitation_npz, load_minari, minari_dataset_directory
+from apprenticeship.data.storage import (
+    CommittedDirectory,
+    DirectoryWriter,
+    holds_directory_lock,
+    open_regular,
+    read_json,
+)
 from apprenticeship.experiments.runs import RunDirectory, RunOutcome, learn_with_checkpoints
 from apprenticeship.feature_expectations import (
     MonteCarloEstimate,
@@ -96,12 +101,16 @@ def _detect_format(location: Path) -> str:
             f"{str(location)!r} is a directory but not a Minari dataset (no data/metadata.json)"
         )
     try:
-        with zipfile.ZipFile(location) as archive:
+        with (
+            open_regular(location, error=DemonstrationFormatError) as handle,
+            zipfile.ZipFile(handle) as archive,
+        ):
             names = {name.removesuffix(".npy") for name in archive.namelist()}
-    except (OSError, zipfile.BadZipFile) as error:
+    except (OSError, ValueError, zipfile.BadZipFile) as error:  # a bad name: UnicodeDecodeError
         raise DemonstrationFormatError(
-            f"cannot read demonstrations {str(location)!r} ({error}); pass an .npz file (ours or "
-            "imitation's) or a Minari dataset directory"
+            f"cannot read demonstrations {str(location)!r} ({type(error).__name__}: "
+            f"{str(error)[:200]}); pass an .npz file (ours or imitation's) or a Minari dataset "
+            "directory"
         ) from None
     if "format" in names:
         return "ours"
@@ -115,15 +124,21 @@ def _detect_format(location: Path) -> str:
 
 def _load_minari_directory(location: Path) -> Demonstrations:
     """A Minari dataset directory (``ROOT/NAMESPACE/NAME-vN``) read through :func:`load_minari`."""
-    metadata = location / "data" / "metadata.json"
-    try:
-        dataset_id = str(json.loads(metadata.read_text())["dataset_id"])
-    except (OSError, ValueError, KeyError, TypeError) as error:
+    metadata = read_json(location / "data" / "metadata.json", error=DemonstrationFormatError)
+    dataset_id = metadata.get("dataset_id") if isinstance(metadata, dict) else None
+    if not isinstance(dataset_id, str):
         raise DemonstrationFormatError(
-            f"{str(location)!r} is not a readable Minari dataset directory ({error})"
-        ) from None
+            f"{str(location)!r} is not a readable Minari dataset directory (its "
+            "data/metadata.json names no dataset_id)"
+        )
+    minari_dataset_directory(dataset_id)  # a well-formed id (at most eight parts)
+    parents = location.absolute().parents
     depth = len(dataset_id.split("/"))
-    root = location.absolute().parents[depth - 1]
+    if depth > len(parents):
+        raise DemonstrationFormatError(
+            f"Minari dataset {dataset_id!r} must sit at ROOT/{dataset_id}, not {str(location)!r}"
+        )
+    root = parents[depth - 1]
     if root.joinpath(*dataset_id.split("/")).resolve() != location.resolve():
         raise DemonstrationFormatError(
             f"Minari dataset {dataset_id!r} must sit at ROOT/{dataset_id}, not {str(location)!r}"
@@ -205,6 +220,7 @@ class GymLearnSummary(RunOutcome):
 
 
 # Over 80 lines: its twenty-eight keyword options, spelled out; the body is some seventy lines.
+@holds_directory_lock("out", "a deep learn run")
 def learn_gymnasium(
     env_id: str,
     demonstrations_path: str | Path,

@@ -14,13 +14,17 @@ tampered ``model.zip`` runs arbitrary code. A checkpoint here holds instead:
 
 Loading rebuilds the model from the inner loop's own settings (never from the file) and copies
 the arrays into its networks and optimisers (SB3's ``set_parameters`` with tensors we built);
-anything that does not fit raises :class:`CheckpointFormatError`. The files are committed under
-one manifest (:mod:`apprenticeship.data.storage`), so a kill leaves the old checkpoint or the new
-one.
+anything that does not fit raises :class:`CheckpointFormatError`: the version; every tensor's
+shape and dtype against the rebuilt model's (an optimiser's moments against their parameters);
+every value finite; the counters integers in ``[0, 2**53]`` or finite floats (exploration and
+progress in ``[0, 1]``); the replay buffer's discrete observations and actions inside their
+spaces, its flags 0 or 1. The files are committed under one manifest
+(:mod:`apprenticeship.data.storage`), so a kill leaves the old checkpoint or the new one.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -30,6 +34,11 @@ from apprenticeship.errors import CheckpointFormatError as CheckpointFormatError
 
 CHECKPOINT_KIND = "sb3 checkpoint"
 CHECKPOINT_FORMAT = "apprenticeship.sb3_checkpoint"
+CHECKPOINT_VERSION = 1
+#: The largest counter a checkpoint may hold (every integer up to it is a float exactly).
+MAX_COUNTER = 2**53
+#: The counters that are fractions.
+FRACTION_COUNTERS = ("_current_progress_remaining", "exploration_rate")
 #: The model's counters a resumed run needs to continue exactly (those SB3 defines).
 MODEL_COUNTERS = (
     "num_timesteps",
@@ -52,7 +61,7 @@ def stage_checkpoint(inner: Any, writer: DirectoryWriter, prefix: str = "") -> N
     arrays: dict[str, np.ndarray] = {}
     description: dict[str, Any] = {
         "format": CHECKPOINT_FORMAT,
-        "version": 1,
+        "version": CHECKPOINT_VERSION,
         "calls": inner.calls,
         "learner": inner.learner,
         "model": None,
@@ -158,6 +167,11 @@ def restore_checkpoint(
     description = committed.read_json(name)
     if not isinstance(description, dict) or description.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointFormatError(f"{label}: {name} is not an {CHECKPOINT_FORMAT} file")
+    if description.get("version") != CHECKPOINT_VERSION:
+        raise CheckpointFormatError(
+            f"{label}: {name} is of version {str(description.get('version'))[:20]}; this library "
+            f"reads version {CHECKPOINT_VERSION}: start the run again"
+        )
     stored_calls = description.get("calls")
     if type(stored_calls) is not int or stored_calls < 0:
         raise CheckpointFormatError(f"{label}: the checkpoint has no valid call count ('calls')")
@@ -193,21 +207,32 @@ def _restore_model(inner: Any, committed: CommittedDirectory, prefix: str, model
     if not isinstance(model, dict) or type(model.get("built_at")) is not int:
         raise CheckpointFormatError("the checkpoint's model description is malformed")
     arrays = committed.read_npz(prefix + "parameters.npz", budget=_MAX_PARAMETER_BYTES)
+    for key in ("state_dicts", "variables", "counters"):
+        if not isinstance(model.get(key), dict):
+            raise CheckpointFormatError(f"the checkpoint's model has no {key} object")
+    check_arrays_finite(arrays)
     rebuilt = inner.new_model(model["built_at"])
+    expected = rebuilt.get_parameters()
+    if set(model["state_dicts"]) != set(expected):
+        raise CheckpointFormatError(
+            f"the checkpoint's state dictionaries {sorted(model['state_dicts'])[:8]} are not "
+            f"those of this inner loop's model {sorted(expected)}"
+        )
     state_dicts = {key: _unflatten(value, arrays) for key, value in model["state_dicts"].items()}
+    for key, state in state_dicts.items():
+        check_state_dict(key, state, expected[key], _attribute(rebuilt, key))
     rebuilt.set_parameters(state_dicts, exact_match=True, device="cpu")
     import torch
 
     with torch.no_grad():
         for key, value in model["variables"].items():
-            _attribute(rebuilt, key).copy_(_unflatten(value, arrays))
+            target, stored = _attribute(rebuilt, key), _unflatten(value, arrays)
+            check_tensor_like(key, stored, target)
+            target.copy_(stored)
     for key, value in model["counters"].items():
-        if (
-            key not in MODEL_COUNTERS
-            or isinstance(value, bool)
-            or not isinstance(value, (int, float))
-        ):
-            raise CheckpointFormatError(f"the checkpoint's counter {key!r} is not a number")
+        if key not in MODEL_COUNTERS:
+            raise CheckpointFormatError(f"the checkpoint's counter {key!r} is not one SB3 defines")
+        check_counter(key, value)
         setattr(rebuilt, key, value)
     state = model.get("action_space_random")
     if state is not None:
@@ -224,14 +249,17 @@ def _restore_buffer(buffer: Any, committed: CommittedDirectory, name: str) -> No
     position, full = stored.get("position"), stored.get("full")
     if position is None or full is None or position.shape != () or full.shape != ():
         raise CheckpointFormatError(f"{name}: the buffer's position is missing")
-    rows = buffer.buffer_size if bool(full) else int(position)
+    if position.dtype.kind not in "iu" or full.dtype != np.bool_:
+        raise CheckpointFormatError(f"{name}: position must be an integer and full a bool")
     if not 0 <= int(position) < buffer.buffer_size:
         raise CheckpointFormatError(f"{name}: the position {int(position)} is out of range")
+    rows = buffer.buffer_size if bool(full) else int(position)
     for key in BUFFER_ARRAYS:
         target = getattr(buffer, key)
         value = stored.get(key)
         if value is None or value.shape != (rows, *target.shape[1:]):
             raise CheckpointFormatError(f"{name}: {key} is missing or has the wrong shape")
+        check_buffer_values(name, key, value, buffer)
         target[:rows] = value
     buffer.pos, buffer.full = int(position), bool(full)
 
@@ -282,3 +310,127 @@ def _restore_normalization(inner: Any, committed: CommittedDirectory, prefix: st
         if not (np.isfinite(mean).all() and np.isfinite(var).all() and (var >= 0).all()):
             raise CheckpointFormatError(f"{name}: the {key} statistics are not finite")
         statistics.mean, statistics.var, statistics.count = mean, var, float(count)
+
+
+# ---------------------------------------------------------------------- validation
+def check_arrays_finite(arrays: dict[str, np.ndarray]) -> None:
+    """Every stored tensor is numeric and finite (a NaN weight would poison the training)."""
+    for key, array in arrays.items():
+        if array.dtype.kind not in "biuf":
+            raise CheckpointFormatError(f"parameters.npz: array {key!r} is not numeric")
+        if array.dtype.kind == "f" and not np.isfinite(array).all():
+            raise CheckpointFormatError(f"parameters.npz: array {key!r} is not finite")
+
+
+def check_tensor_like(name: str, stored: Any, target: Any) -> None:
+    """``stored`` is a tensor of ``target``'s shape and dtype."""
+    import torch
+
+    if not isinstance(stored, torch.Tensor) or not isinstance(target, torch.Tensor):
+        raise CheckpointFormatError(f"the checkpoint's {name} is not a tensor")
+    if stored.shape != target.shape or stored.dtype != target.dtype:
+        raise CheckpointFormatError(
+            f"the checkpoint's {name} is {stored.dtype} {tuple(stored.shape)}, but this inner "
+            f"loop's model needs {target.dtype} {tuple(target.shape)}"
+        )
+
+
+def check_state_dict(name: str, stored: Any, expected: Any, owner: Any) -> None:
+    """A stored state dictionary against the rebuilt model's: a module's tensors by name and
+    shape; an optimiser's groups, and each parameter's state (Adam's ``exp_avg`` and
+    ``exp_avg_sq``, RMSprop's ``square_avg``, ...) of that parameter's shape."""
+    import torch
+
+    if not isinstance(stored, dict):
+        raise CheckpointFormatError(f"the checkpoint's {name} is not a state dictionary")
+    if not isinstance(owner, torch.optim.Optimizer):
+        if set(stored) != set(expected):
+            raise CheckpointFormatError(
+                f"the checkpoint's {name} holds other tensors than the model's"
+            )
+        for key, tensor in stored.items():
+            check_tensor_like(f"{name}.{key}", tensor, expected[key])
+        return
+    groups, state = stored.get("param_groups"), stored.get("state")
+    own = owner.param_groups
+    if (
+        not isinstance(groups, list)
+        or not isinstance(state, dict)
+        or len(groups) != len(own)
+        or not all(isinstance(group, dict) for group in groups)
+    ):
+        raise CheckpointFormatError(f"the checkpoint's {name} has other parameter groups")
+    shapes: dict[Any, Any] = {}
+    for group, mine in zip(groups, own, strict=True):
+        indices = group.get("params")
+        if not isinstance(indices, list) or len(indices) != len(mine["params"]):
+            raise CheckpointFormatError(f"the checkpoint's {name} has other parameter groups")
+        for index, parameter in zip(indices, mine["params"], strict=True):
+            shapes[index] = parameter
+        for key, value in group.items():
+            if key != "params" and type(value) in (int, float):
+                check_counter(f"{name} {key}", value)
+    for index, entries in state.items():
+        if index not in shapes or not isinstance(entries, dict):
+            raise CheckpointFormatError(f"the checkpoint's {name} has state for no parameter")
+        for key, value in entries.items():
+            if not isinstance(value, torch.Tensor):
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise CheckpointFormatError(
+                        f"the checkpoint's {name} state {key} is not a number"
+                    )
+                check_counter(f"{name} state {key}", value)
+            elif not value.dtype.is_floating_point:
+                raise CheckpointFormatError(f"the checkpoint's {name} state {key} is not a float")
+            elif key == "step" and value.ndim == 0:
+                check_counter(f"{name} state step", float(value))
+            elif value.shape != shapes[index].shape or value.dtype != shapes[index].dtype:
+                raise CheckpointFormatError(
+                    f"the checkpoint's {name} state {key} of parameter {index} has shape "
+                    f"{tuple(value.shape)}, but the parameter has {tuple(shapes[index].shape)}"
+                )
+
+
+def check_counter(name: str, value: Any) -> None:
+    """A counter: an integer in ``[0, MAX_COUNTER]`` or a finite float in that range (the
+    fractions of :data:`FRACTION_COUNTERS` in ``[0, 1]``)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise CheckpointFormatError(f"the checkpoint's counter {name!r} is not a number")
+    if isinstance(value, int):
+        ok = 0 <= value <= MAX_COUNTER
+    else:
+        ok = math.isfinite(value) and 0.0 <= value <= float(MAX_COUNTER)
+    if ok and name in FRACTION_COUNTERS:
+        ok = 0.0 <= value <= 1.0
+    if not ok:
+        raise CheckpointFormatError(
+            f"the checkpoint's counter {name!r} is {str(value)[:40]}, outside its range"
+        )
+
+
+def check_buffer_values(name: str, key: str, value: np.ndarray, buffer: Any) -> None:
+    """The replay buffer's values: finite; flags 0 or 1; discrete observations and actions
+    inside their spaces (they index embeddings and Q-values); continuous actions in [-1, 1]
+    (SB3's off-policy learners store them scaled)."""
+    if value.dtype.kind not in "biuf":
+        raise CheckpointFormatError(f"{name}: {key} is not numeric")
+    if value.dtype.kind == "f" and not np.isfinite(value).all():
+        raise CheckpointFormatError(f"{name}: {key} is not finite")
+    if key in ("dones", "timeouts") and not np.isin(value, (0, 1)).all():
+        raise CheckpointFormatError(f"{name}: {key} must hold 0 or 1")
+    if key not in ("actions", "observations", "next_observations") or not value.size:
+        return
+    space = buffer.action_space if key == "actions" else buffer.observation_space
+    if hasattr(space, "n") or hasattr(space, "nvec"):  # Discrete, MultiDiscrete, MultiBinary
+        start = np.asarray(getattr(space, "start", 0))
+        binary = type(space).__name__ == "MultiBinary"
+        count = np.asarray(2 if binary else getattr(space, "n", getattr(space, "nvec", 2)))
+        inside = (value == np.round(value)) & (value >= start) & (value < start + count)
+    elif key == "actions" and hasattr(space, "low"):
+        inside = np.abs(value) <= 1.0 + 1e-6
+    else:
+        return
+    if not np.asarray(inside).all():
+        raise CheckpointFormatError(
+            f"{name}: {key} outside the {'action' if key == 'actions' else 'observation'} space"
+        )

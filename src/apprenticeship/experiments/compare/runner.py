@@ -13,7 +13,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from apprenticeship.data.storage import atomic_write
+from apprenticeship.data.storage import atomic_write, holds_directory_lock
 from apprenticeship.experiments.compare.learners import applies, learner
 from apprenticeship.experiments.compare.settings import (
     BASELINES,
@@ -34,6 +34,13 @@ from apprenticeship.experiments.sweep import Cell, Executor, cell_digest, load_s
 from apprenticeship.feature_expectations import expected_return
 from apprenticeship.metrics import expected_value_difference, misprediction_rate
 from apprenticeship.tabular.mdp import StateRewards
+
+#: What a stored cell holds (checked when the store is read).
+CELL_FIELDS = {
+    **dict.fromkeys(("evd", "misprediction", "seconds", "value", "expert_value"), "number"),
+    **dict.fromkeys(("performance", "evd_soft", "performance_soft"), "number?"),
+    "iterations": "count?",
+}
 
 
 def compare_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
@@ -126,6 +133,7 @@ def compare_cells(settings: CompareSettings) -> list[Cell]:
     return cells
 
 
+@holds_directory_lock("out", "compare")
 def run_compare(
     settings: CompareSettings,
     out: str | Path,
@@ -161,7 +169,7 @@ def run_compare(
     before = set(load_store(store))
     results = run_sweep(
         compare_cell, cells, store=store, executor=executor, workers=workers, address=address,
-        progress=progress, description="compare cells",
+        progress=progress, description="compare cells", fields=CELL_FIELDS,
     )  # fmt: skip
     rows = [_row(settings, cell, results[cell.key]) for cell in cells]
     write_csv(directory / "compare.csv", rows, CSV_COLUMNS)

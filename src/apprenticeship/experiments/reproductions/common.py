@@ -10,7 +10,7 @@ tables) come from :mod:`apprenticeship.experiments.report` and its figures from
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,9 +56,14 @@ class ReproductionRun:
         self.out.mkdir(parents=True, exist_ok=True)
 
     def sweep(
-        self, function: CellFunction, cells: Sequence[Cell], description: str
+        self,
+        function: CellFunction,
+        cells: Sequence[Cell],
+        description: str,
+        fields: Mapping[str, str] | None = None,
     ) -> dict[str, dict[str, Any]]:
-        """Run every cell not already in the store; return all results by key."""
+        """Run every cell not already in the store; return all results by key (a stored
+        result must hold ``fields``: see :func:`~apprenticeship.experiments.sweep.run_sweep`)."""
         return run_sweep(
             function,
             cells,
@@ -68,6 +73,7 @@ class ReproductionRun:
             address=self.options.address,
             progress=self.options.progress,
             description=description,
+            fields=fields,
         )
 
     def seconds(self) -> float:

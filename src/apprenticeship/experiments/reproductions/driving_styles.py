@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from apprenticeship.data.storage import holds_directory_lock
 from apprenticeship.experiments.reproductions.common import ReproductionRun, SweepOptions
 from apprenticeship.experiments.sweep import Cell, cell_digest
 
@@ -106,6 +107,18 @@ def demonstration_seed(seed: int) -> int:
 def style_key(style: str) -> str:
     """The sweep key of ``style``'s cell."""
     return f"highway-fast/{style}"
+
+
+#: What a stored cell holds (checked when the store is read).
+STYLE_FIELDS = {
+    **dict.fromkeys(("expert", "mixture", "nearest", "mixture_weights", "margins"), "numbers"),
+    **dict.fromkeys(("feature_expectations", "margin_standard_errors", "iterations"), "list"),
+    **dict.fromkeys(("nearest_iteration", "demonstration_steps", "demonstration_crashes"), "count"),
+    **dict.fromkeys(("training_steps", "evaluation_seconds", "learning_seconds"), "number"),
+    "seconds": "number",
+    "evaluated": "mapping",
+    "gif": "string?",
+}
 
 
 def style_cell(
@@ -388,6 +401,7 @@ def write_drive_gif(path: Path, policy: Any, seed: int) -> str | None:
     return str(path)
 
 
+@holds_directory_lock("out", "reproduce driving-styles")
 def reproduce_driving_styles(
     out: Path,
     *,
@@ -492,7 +506,7 @@ def reproduce_driving_styles(
         checkpoint_dir=str(out / CHECKPOINTS),
         report=report,
     )
-    results = run.sweep(cell_function, cells, "driving styles on highway-fast-v0")
+    results = run.sweep(cell_function, cells, "driving styles on highway-fast-v0", STYLE_FIELDS)
     return {
         "features": list(HighwayFastFeatures().names),
         "gamma": GAMMA,

@@ -36,6 +36,7 @@ from apprenticeship.baselines import (
     parameterized_stochastic,
 )
 from apprenticeship.data.demonstrations import Demonstrations, rollout
+from apprenticeship.data.storage import StoredFileError, holds_directory_lock
 from apprenticeship.experiments.plots import plot_margin_curves, plot_performance_against_m
 from apprenticeship.experiments.report import (
     markdown_header,
@@ -44,7 +45,11 @@ from apprenticeship.experiments.report import (
     total_time_line,
     write_csv,
 )
-from apprenticeship.experiments.reproductions.common import ReproductionRun, SweepOptions
+from apprenticeship.experiments.reproductions.common import (
+    STORE_NAME,
+    ReproductionRun,
+    SweepOptions,
+)
 from apprenticeship.experiments.sweep import Cell, Executor
 from apprenticeship.feature_expectations import (
     empirical_feature_expectations,
@@ -182,6 +187,12 @@ def fig4_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     return result
 
 
+#: What a stored cell of each figure holds (checked when the store is read).
+FIG4_FIELDS = {"performance_best": "number", "performance_mixture": "number",
+               "seconds": "number", "iterations": "count?"}  # fmt: skip
+FIG3_FIELDS = {"scaled_margins": "numbers"}
+
+
 def fig3_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     """Scaled margins per iteration of one algorithm against an exact expert (a sweep cell)."""
     size, macrocell, seed = parameters["size"], parameters["macrocell"], parameters["seed"]
@@ -198,6 +209,7 @@ def fig3_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- the reproduction
+@holds_directory_lock("out", "reproduce gridworld")
 def reproduce_gridworld(
     settings: GridworldReproduction,
     out: Path,
@@ -225,8 +237,14 @@ def reproduce_gridworld(
     """
     run = ReproductionRun(out, SweepOptions(executor, workers, address, progress))
     fig4_cells, fig3_cells = _fig4_cells(settings), _fig3_cells(settings)
-    fig4 = run.sweep(fig4_cell, fig4_cells, "Fig. 4 cells")
-    fig3 = run.sweep(fig3_cell, fig3_cells, "Fig. 3 cells")
+    fig4 = run.sweep(fig4_cell, fig4_cells, "Fig. 4 cells", FIG4_FIELDS)
+    fig3 = run.sweep(fig3_cell, fig3_cells, "Fig. 3 cells", FIG3_FIELDS)
+    lengths = {len(fig3[cell.key]["scaled_margins"]) for cell in fig3_cells}
+    if len(lengths) > 1:
+        raise StoredFileError(
+            f"{out / STORE_NAME}: the stored Fig. 3 curves have different lengths "
+            f"{sorted(lengths)}; remove the store (its cells run again)"
+        )
     rows = [
         {
             "instance": cell.key.split("/")[1],

@@ -26,6 +26,7 @@ import numpy as np
 
 from apprenticeship.algorithms.learner import apprenticeship_learning
 from apprenticeship.data.demonstrations import rollout
+from apprenticeship.data.storage import holds_directory_lock
 from apprenticeship.experiments.report import markdown_row, markdown_separator, total_time_line
 from apprenticeship.experiments.reproductions.common import ReproductionRun, SweepOptions
 from apprenticeship.experiments.sweep import Cell, Executor
@@ -71,6 +72,12 @@ def _table_columns(mu: np.ndarray, gamma: float) -> list[float]:
     return [float(scaled[highway.COLLISION])] + [float(v) for v in scaled[: highway.N_POSITIONS]]
 
 
+#: What a stored cell holds (checked when the store is read).
+STYLE_FIELDS = {"expert": "numbers", "learned": "numbers", "expert_exact": "numbers",
+                "scaled_margin": "number", "mixture": "list", "demonstration": "list",
+                "seconds": "number"}  # fmt: skip
+
+
 def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     """Demonstrate one style once and learn it (a sweep cell)."""
     start = time.perf_counter()
@@ -111,6 +118,7 @@ def style_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
+@holds_directory_lock("out", "reproduce highway")
 def reproduce_highway(
     out: Path,
     *,
@@ -154,7 +162,7 @@ def reproduce_highway(
         )
         for name in STYLES
     ]
-    results = run.sweep(style_cell, cells, "driving styles")
+    results = run.sweep(style_cell, cells, "driving styles", STYLE_FIELDS)
     summary: dict[str, Any] = {"styles": {}, "seconds": 0.0}
     model = highway.highway_mdp(spawn_probability=spawn_probability)
     for cell in cells:
