@@ -27,6 +27,7 @@ ERRORS = {
         ValueError,
         ["apprenticeship.inner_loops.sb3_checkpoint", "apprenticeship.inner_loops.sb3"],
     ),
+    "DirectoryLockedError": (ValueError, ["apprenticeship.data.storage"]),
     "SolverConvergenceError": (RuntimeError, ["apprenticeship._linear"]),
     "MissingExtraError": (ImportError, ["apprenticeship._extras"]),
     "MaxEntDivergenceWarning": (RuntimeWarning, ["apprenticeship.irl.maxent"]),
