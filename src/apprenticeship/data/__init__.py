@@ -5,7 +5,9 @@
 * :mod:`apprenticeship.data.interop`: other libraries' layouts (imitation's ``.npz``, Minari;
   imported from there);
 * :mod:`apprenticeship.data.storage`: atomic writes, committed run directories, and reading
-  JSON and ``.npz`` files without pickle.
+  JSON and ``.npz`` files without pickle;
+* :mod:`apprenticeship.data.files`: only regular files read, within a size budget; file modes;
+  no planted links followed; one writer per output directory.
 """
 
 from apprenticeship.data.demonstrations import (
