@@ -302,7 +302,9 @@ def _check_array_space(value: Any, key: str, dataset_id: str) -> None:
 
 def _read_minari_hdf5(path: Path, dataset_id: str, episodes: int, max_bytes: int) -> Demonstrations:
     """The episodes of Minari's HDF5 file, their declared sizes and dtypes checked first."""
-    import h5py
+    from apprenticeship._extras import require_extra
+
+    h5py = require_extra("h5py", "reading a Minari dataset", extra="minari")
 
     with (
         open_regular(path, error=DemonstrationFormatError) as handle,
