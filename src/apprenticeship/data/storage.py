@@ -17,7 +17,16 @@ dtype are checked against a total byte budget before anything is allocated; only
 integers, floats and (short) unicode strings load; the declared sizes must agree with the zip's
 (and a member cannot claim to decompress further than deflate can reach); each member is read
 once, straight into its array. :func:`read_json` caps a JSON text's size and nesting depth.
-Every failure is a :class:`StoredFileError` (a ``ValueError``) or the subclass the caller names.
+Every path is opened through :func:`open_regular`: only a regular file is read (a device, a FIFO
+or a directory is refused before a byte is read, and opening never blocks), and
+:func:`read_regular` checks its size against the budget before reading. Every failure is a
+:class:`StoredFileError` (a ``ValueError``) or the subclass the caller names.
+
+Trust. Writes never follow a symbolic link they did not make: a committed file's folders below
+the directory written must be real directories, and a link planted where a file goes is
+replaced, not written through. Saved files get the mode the process's umask gives new files.
+A commit holds the folder's :func:`directory_lock` (one writer at a time). The guards live in
+:mod:`apprenticeship.data.files` and are re-exported here.
 """
 
 from __future__ import annotations
@@ -32,23 +41,37 @@ import tempfile
 import zipfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
-from apprenticeship.errors import StoredFileError
+from apprenticeship.data.files import (
+    check_no_links_below,
+    current_umask,
+    directory_lock,
+    holds_directory_lock,
+    open_regular,
+    read_regular,
+)
+from apprenticeship.errors import DirectoryLockedError, StoredFileError
 
 __all__ = [
     "MANIFEST_NAME",
     "CommittedDirectory",
+    "DirectoryLockedError",
     "DirectoryWriter",
     "StoredFileError",
     "atomic_write",
     "check_json_depth",
+    "check_no_links_below",
+    "directory_lock",
+    "holds_directory_lock",
     "npz_bytes",
+    "open_regular",
     "parse_json",
     "read_json",
     "read_npz",
+    "read_regular",
 ]
 
 MANIFEST_NAME = "manifest.json"
@@ -74,6 +97,8 @@ def atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
     descriptor, temporary = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
     try:
         with os.fdopen(descriptor, "wb") as handle:
+            if hasattr(os, "fchmod"):  # mkstemp makes 0600; a saved file gets the umask's mode
+                os.fchmod(handle.fileno(), 0o666 & ~current_umask())
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
@@ -136,10 +161,21 @@ class DirectoryWriter:
         self.add_bytes(name, npz_bytes(arrays))
 
     def commit(self) -> None:
-        """Write every staged file as pending, replace the manifest, then rename into place."""
-        self.folder.mkdir(parents=True, exist_ok=True)
+        """Write every staged file as pending, replace the manifest, then rename into place
+        (holding the folder's :func:`directory_lock`).
+
+        Raises:
+            DirectoryLockedError: another process is writing the folder.
+            StoredFileError: a folder on the way to a staged file is a symbolic link.
+        """
+        with directory_lock(self.folder, f"committing a {self.kind}"):
+            self._commit()
+
+    def _commit(self) -> None:
         _roll_forward(self.folder)
         entries = {}
+        for name in self._staged:
+            check_no_links_below(self.folder, name)
         for name, data in self._staged.items():
             atomic_write(self.folder / (name + PENDING_SUFFIX), data)
             entries[name] = {"size": len(data), "sha256": _digest(data)}
@@ -168,10 +204,8 @@ def _roll_forward(folder: Path) -> None:
 
 def _matches(path: Path, entry: Mapping[str, Any]) -> bool:
     try:
-        if path.stat().st_size != entry["size"]:
-            return False
-        return _digest(path.read_bytes()) == entry["sha256"]
-    except OSError:
+        return _digest(read_regular(path, entry["size"])) == entry["sha256"]
+    except (OSError, StoredFileError):
         return False
 
 
@@ -212,12 +246,10 @@ class CommittedDirectory:
         entry = self.files[name]
         for candidate in (self.folder / name, self.folder / (name + PENDING_SUFFIX)):
             try:
-                if candidate.stat().st_size != entry["size"]:
-                    continue
-                data = candidate.read_bytes()
-            except OSError:
+                data = read_regular(candidate, entry["size"])
+            except (OSError, StoredFileError):
                 continue
-            if _digest(data) == entry["sha256"]:
+            if len(data) == entry["size"] and _digest(data) == entry["sha256"]:
                 return data
         raise self.error(
             f"{self.folder / name} is missing or differs from what {MANIFEST_NAME} committed "
@@ -228,11 +260,13 @@ class CommittedDirectory:
         """The committed JSON file ``name`` (depth-capped)."""
         return parse_json(self.read_bytes(name), f"{self.folder / name}", self.error)
 
-    def read_npz(self, name: str, *, budget: int = DEFAULT_ARRAY_BUDGET) -> dict[str, np.ndarray]:
+    def read_npz(
+        self, name: str, *, budget: int = DEFAULT_ARRAY_BUDGET, allowed: Iterable[str] | None = None
+    ) -> dict[str, np.ndarray]:
         """The committed ``.npz`` file ``name`` (see :func:`read_npz`)."""
         return read_npz(
             io.BytesIO(self.read_bytes(name)), budget=budget, error=self.error,
-            label=str(self.folder / name),
+            label=str(self.folder / name), allowed=allowed,
         )  # fmt: skip
 
 
@@ -274,14 +308,11 @@ def read_json(
     max_bytes: int = DEFAULT_JSON_BYTES,
     error: type[StoredFileError] = StoredFileError,
 ) -> Any:
-    """A JSON file of at most ``max_bytes`` and :data:`MAX_JSON_DEPTH` levels."""
+    """A JSON file (a regular one) of at most ``max_bytes`` and :data:`MAX_JSON_DEPTH` levels."""
     try:
-        with open(path, "rb") as handle:
-            data = handle.read(max_bytes + 1)
+        data = read_regular(path, max_bytes, error=error, what="JSON file")
     except OSError as failure:
         raise error(f"cannot read {os.fspath(path)}: {failure.strerror or failure}") from failure
-    if len(data) > max_bytes:
-        raise error(f"{os.fspath(path)} is larger than {max_bytes} bytes")
     return parse_json(data, os.fspath(path), error)
 
 
@@ -322,6 +353,7 @@ def read_npz(
     label: str | None = None,
     skip: Iterable[str] = (),
     what: str = ".npz file",
+    allowed: Iterable[str] | None = None,
 ) -> dict[str, np.ndarray]:
     """Every array of an ``.npz`` file, within ``budget`` bytes in all (see the module).
 
@@ -332,6 +364,8 @@ def read_npz(
         label: how the file is named in messages (default: its path).
         skip: member names (without ``.npy``) passed over unread.
         what: what the file is, for messages.
+        allowed: the only member names (without ``.npy``) the file may hold; any other is
+            refused from the zip's directory, before a member is opened.
 
     Raises:
         StoredFileError: (or ``error``) naming what is wrong.
@@ -339,7 +373,21 @@ def read_npz(
     name = label if label is not None else os.fspath(source)  # type: ignore[arg-type]
     skipped = set(skip)
     try:
-        with zipfile.ZipFile(source) as archive:
+        with contextlib.ExitStack() as stack:
+            handle: IO[bytes] = (
+                source
+                if isinstance(source, io.BytesIO)
+                else stack.enter_context(open_regular(source, error=error, what=what))
+            )
+            archive = stack.enter_context(zipfile.ZipFile(handle))
+            if allowed is not None:
+                known = set(allowed) | skipped
+                unknown = sorted(
+                    info.filename for info in archive.infolist()
+                    if info.filename.removesuffix(".npy") not in known
+                )  # fmt: skip
+                if unknown:
+                    raise error(f"{name}: unexpected members {unknown[:5]}")
             plan = [
                 _plan_member(archive, info, name, error)
                 for info in archive.infolist()
