@@ -13,6 +13,7 @@ import numpy as np
 from apprenticeship.cli.common import (
     add_json_option,
     add_seed_option,
+    algorithm_name,
     learn_run,
     print_summary,
     report_learn_run,
