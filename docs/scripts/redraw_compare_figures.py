@@ -35,7 +35,8 @@ def full_run_table() -> dict[str, dict[str, dict[str, dict[str, list[float]]]]]:
             name = by_label[cells[0]]
             for m, text in zip(ms, cells[1:], strict=True):
                 if text:
-                    mean, half = (float(x) for x in text.split(" ± "))
+                    numbers = text.rstrip(" †‡°")  # the footnote marks
+                    mean, half = (float(x) for x in numbers.split(" ± "))
                     table.setdefault(task, {}).setdefault(name, {})[str(m)] = {"evd": [mean, half]}
     return table
 

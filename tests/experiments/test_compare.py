@@ -141,7 +141,8 @@ def test_tasks_expose_only_features_and_fold_where_signs_are_unknown() -> None:
     short = build_task(TaskSpec("objectworld", seed=0, size=8, horizon=8))
     assert short.horizon == 8 and short.finite_horizon
     lake = build_task(TaskSpec("frozenlake", seed=0))
-    assert lake.mdp.n_states == 17 and lake.true_reward.sum() == 1.0 and lake.groups is None
+    assert lake.mdp.n_states == 16 and lake.groups is None  # absorbing holes and goal
+    assert lake.true_reward.sum() == pytest.approx(1.0 - lake.mdp.gamma)
 
 
 def test_confidence_interval_is_a_student_t_interval() -> None:

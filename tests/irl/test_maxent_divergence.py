@@ -85,3 +85,23 @@ def test_a_diverged_result_cannot_claim_convergence() -> None:
     fields = {name: getattr(result, name) for name in result.__dataclass_fields__}
     with pytest.raises(ValueError, match="diverged run cannot be converged"):
         type(result)(**{**fields, "converged": True})
+
+
+def test_a_positive_l2_is_never_reported_diverged() -> None:
+    # FrozenLake with absorbing holes and goal, four demonstrations of the optimal expert:
+    # value scales of 1 / (1 - gamma) = 100 make the regularised maximiser's policy give
+    # actions probabilities far below the divergence threshold, which (tested as for l2 = 0)
+    # stopped the fit after 4 iterations as diverged although the maximiser exists.
+    import gymnasium
+
+    env = gymnasium.make("FrozenLake-v1")
+    mdp = ap.from_gymnasium(env, terminal="absorbing", gamma=0.99)
+    goal = np.asarray(env.unwrapped.desc).ravel() == b"G"  # type: ignore[attr-defined]
+    expert = ap.policy_iteration(mdp, ap.StateRewards(goal * (1 - mdp.gamma))).policy
+    demonstrations = ap.rollout(mdp, expert, 4, 917, np.random.default_rng([0, 4]))
+    l2 = 0.1
+    result = maxent_irl(mdp, demonstrations, l2=l2)
+    assert result.converged and not result.diverged and result.iterations > 10
+    assert float(result.planning.log_probabilities.min()) < DIVERGENCE_LOG_PROBABILITY
+    # Stationarity of the regularised causal dual: mu_E - mu(pi_theta) = l2 theta.
+    np.testing.assert_allclose(result.feature_gap, l2 * result.weights, atol=1e-4)

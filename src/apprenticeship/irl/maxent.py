@@ -64,15 +64,18 @@ expectations (e.g. from a deterministic optimal expert) the supremum of ``g`` is
 as ``||theta|| -> inf``: L-BFGS then drives ``theta`` up with ever more deterministic policies
 until the gradient vanishes in round-off, and its "convergence" says nothing about ``theta``. Any
 ``l2 > 0`` makes the maximiser exist (``||theta|| <= ||mu_E - mu|| / l2``). :func:`maxent_irl`
-reports such a run as ``diverged=True`` (and ``converged=False``) and warns
+with ``l2 = 0`` reports such a run as ``diverged=True`` (and ``converged=False``) and warns
 (:class:`MaxEntDivergenceWarning`): the learned soft policy then gives some action a probability
 below ``exp(DIVERGENCE_LOG_PROBABILITY)`` (about ``5e-32``, the square of float64's relative
 precision): no ``mu_E`` known to float64 precision can ask for so small a probability, since it
 changes ``mu`` by far less than round-off, so ``theta`` is no longer determined by the data.
 The policy of such a run is still a usable near-deterministic policy; its ``weights`` are not a
-maximiser. The default ``l2 = 0`` is kept, because every documented example (soft or sampled
-experts, whose ``mu_E`` lies inside the achievable set) converges with it and a positive default
-would move their answers by ``l2 theta``; pass e.g. ``l2=1e-3`` for optimal experts.
+maximiser. With ``l2 > 0`` the test is not made: the maximiser exists, and at large value
+scales (absorbing states, ``gamma`` near 1) its policy can legitimately give actions
+probabilities far below that threshold. The default ``l2 = 0`` is kept, because every documented
+example (soft or sampled experts, whose ``mu_E`` lies inside the achievable set) converges with
+it and a positive default would move their answers by ``l2 theta``; pass e.g. ``l2=1e-3`` for
+optimal experts.
 """
 
 from __future__ import annotations
@@ -312,7 +315,8 @@ def maxent_dual(
 class _IterationWatcher:
     """L-BFGS-B's callback: shows each iterate to the caller's callback, and stops (by scipy's
     ``StopIteration``) when that asks to or once the policy shows divergence (no point in
-    going on, and ``theta`` would otherwise grow until the planners overflow)."""
+    going on, and ``theta`` would otherwise grow until the planners overflow). With ``l2 > 0``
+    the maximiser exists, so nothing diverges: a policy that near-deterministic is the answer."""
 
     def __init__(self, dual: MaxEntDual, callback: MaxEntCallback | None, start: float) -> None:
         self.dual = dual
@@ -338,14 +342,17 @@ class _IterationWatcher:
             if callback_stops(self.callback(iterate)):
                 self.stopped = True
                 raise StopIteration
-        if float(planning.log_probabilities.min()) < DIVERGENCE_LOG_PROBABILITY:
+        if self.dual.l2 == 0 and (
+            float(planning.log_probabilities.min()) < DIVERGENCE_LOG_PROBABILITY
+        ):
             raise StopIteration
 
 
 def _diverged(planning: SoftPlanningResult, theta: np.ndarray, l2: float) -> bool:
-    """Whether ``theta`` ran off to infinity (module docstring); warns if so."""
+    """Whether ``theta`` ran off to infinity (module docstring; never with ``l2 > 0``); warns
+    if so."""
     smallest = float(planning.log_probabilities.min())
-    if smallest >= DIVERGENCE_LOG_PROBABILITY:
+    if l2 > 0 or smallest >= DIVERGENCE_LOG_PROBABILITY:
         return False
     warnings.warn(
         MaxEntDivergenceWarning(

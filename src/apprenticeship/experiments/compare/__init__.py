@@ -16,10 +16,17 @@ resumes from its store and runs on local processes or Ray.
   default 32 x 32, 2 colours, ``gamma = 0.9``); its true reward is a state reward that is *not*
   linear in the features, so the feature signs are unknown.
 * ``"frozenlake"``: Gymnasium's slippery ``FrozenLake-v1`` (4 x 4) through
-  :func:`~apprenticeship.from_gymnasium` with ``terminal="sink"``, one-hot state features and
-  ``gamma = 0.99``; true reward 1 in the goal state (Gymnasium pays it on the step *into* the
-  goal, one discount factor earlier: the optimal policies and the ratios to the expert are the
-  same). One-hot features carry no sign information, so the signs count as unknown.
+  :func:`~apprenticeship.from_gymnasium` with ``terminal="absorbing"`` (the holes and the goal
+  keep their state and their one-hot feature for ever), ``gamma = 0.99``; true reward
+  ``1 - gamma`` per step in the goal, so every policy's value is ``E[gamma^T]`` with ``T`` the
+  step the goal is reached, as with a reward of 1 paid once (Gymnasium pays it on the step
+  *into* the goal, one discount factor earlier: the optimal policies and the ratios to the
+  expert are the same). One-hot features carry no sign information, so the signs count as
+  unknown. ``frozenlake_terminal="sink"`` gives the model in which every terminal state moves
+  to one featureless sink (true reward 1 once in the goal; the same value for every policy):
+  there the goal and the holes weigh one step each in ``mu_E`` against the hundreds of steps
+  on the ice, and the reward MaxEnt and MCE learn pays for staying on the ice, so the optimal
+  policy for it never reaches the goal (MCE scored 0 in all 25 cells of the full run).
 
 The instance seed draws the gridworld's true weights and the objectworld's layout (FrozenLake's
 map is fixed); the demonstrations for ``m`` come from ``numpy.random.default_rng([seed, m])``
@@ -54,9 +61,9 @@ truncated ``mu_E`` (their known limitation, kept visible rather than patched).
   is optimal for the learned reward ``Phi theta`` (exact policy iteration). The learned soft
   policy's EVD and performance are stored beside it (``evd_soft``, ``performance_soft``). In
   our runs the soft policy is far worse on the gridworld and the objectworld (with this
-  ``l2`` it stays close to random) and better only on FrozenLake, where the learned reward pays
-  for the lingering that the expert's cautious route needs, and a greedy planner lingers
-  forever instead of reaching the goal.
+  ``l2`` it stays close to random) and better on FrozenLake, where MCE's learned reward also
+  pays for the start column in which the expert's cautious route lingers, and in some seeds
+  the optimal policy for it lingers there forever instead of going to the goal.
 * ``"deep_maxent"``: deep maximum causal entropy IRL (Wulfmeier et al. 2015,
   :func:`~apprenticeship.irl.deep_maxent.deep_maxent_irl`): a ReLU network of the
   features as the reward, the only nonlinear reward class here; scored like MaxEnt by the
@@ -82,11 +89,16 @@ truncated ``mu_E`` (their known limitation, kept visible rather than patched).
 * ``seconds``: wall time of the algorithm, from ``mu_E`` (or the demonstrations) to the scored
   policy (including the planning for a learned reward); sampling and scoring are not counted;
 * ``iterations``: best responses (projection, max-margin, MWAL) or L-BFGS iterations (MaxEnt,
-  MCE).
+  MCE);
+* ``converged``, ``diverged``: MaxEnt's and MCE's fit (``None`` for the others); the tables mark
+  a cell where some seed's fit diverged (†) or stopped short of its stopping rule (‡);
+* ``random_performance``: the uniformly random policy's ``J / J(pi_E)``; the tables mark a
+  mean performance at or below it (°).
 
 **Outputs** (:func:`run_compare`): ``cells.jsonl`` (the sweep store), ``compare.csv`` (one row per
-cell), ``table.md`` (per task: mean EVD, performance and misprediction with 95% confidence
-intervals over the seeds, and mean wall time, one row per algorithm and one column per ``m``),
+cell), ``table.md`` (per task: mean EVD, performance, misprediction and the soft policies'
+performance with 95% confidence intervals over the seeds, and mean wall time, one row per
+algorithm and one column per ``m``, marked cells and their footnotes),
 ``summary.json`` and, with matplotlib (the ``plots`` extra), ``evd.png`` and
 ``performance.png``. The intervals are Student-t intervals, ``mean +- t_{0.975, n-1} s /
 sqrt(n)`` over the ``n`` seeds (none for ``n = 1``).

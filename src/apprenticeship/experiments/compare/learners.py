@@ -46,11 +46,16 @@ class Learned:
         policy: the policy the metrics score.
         iterations: best responses or optimiser iterations (``None`` where none apply).
         soft_policy: the learned soft policy of the entropy methods, else ``None``.
+        converged: whether the optimiser met its stopping rule (MaxEnt, MCE; ``None`` where
+            the algorithm has none).
+        diverged: whether its weights ran off to infinity (MaxEnt, MCE; else ``None``).
     """
 
     policy: Policy
     iterations: int | None = None
     soft_policy: TabularPolicy | None = None
+    converged: bool | None = None
+    diverged: bool | None = None
 
 
 class LearnFunction(Protocol):
@@ -124,7 +129,13 @@ def _learn_maxent(
         max_iterations=int(parameters["max_iterations"]),
     )
     greedy = policy_iteration(task.mdp, StateRewards(result.rewards)).policy
-    return Learned(greedy, result.iterations, result.planning.policies[0])
+    return Learned(
+        greedy,
+        result.iterations,
+        result.planning.policies[0],
+        converged=result.converged,
+        diverged=result.diverged,
+    )
 
 
 def _learn_deep_maxent(

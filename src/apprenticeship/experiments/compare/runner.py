@@ -51,8 +51,10 @@ def compare_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
             ``macrocell``) and the algorithm's settings (see :func:`compare_cells`).
 
     Returns:
-        ``evd``, ``performance``, ``misprediction``, ``seconds``, ``value``, ``expert_value`` and
-        ``iterations`` (``None`` where it does not apply).
+        ``evd``, ``performance``, ``misprediction``, ``seconds``, ``value``, ``expert_value``,
+        ``iterations``, the soft policy's ``evd_soft`` and ``performance_soft``, the fit's
+        ``converged`` and ``diverged``, and ``random_performance`` (the uniformly random
+        policy's ``J / J(expert)``); ``None`` where one does not apply.
 
     Example:
         >>> from apprenticeship.experiments.compare import compare_cell
@@ -80,6 +82,9 @@ def compare_cell(parameters: Mapping[str, Any]) -> dict[str, Any]:
         "iterations": learned.iterations,
         "evd_soft": None,
         "performance_soft": None,
+        "converged": learned.converged,
+        "diverged": learned.diverged,
+        "random_performance": _ratio(task.random_value, task.expert_value),
     }
     if learned.soft_policy is not None:
         result["evd_soft"] = expected_value_difference(mdp, reward, learned.soft_policy)

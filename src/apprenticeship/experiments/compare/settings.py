@@ -11,8 +11,12 @@ from typing import Any
 import numpy as np
 
 from apprenticeship._validation import check_positive_int
+from apprenticeship.worlds.toy_text import TerminalMode
 
 TASKS: tuple[str, ...] = ("gridworld", "objectworld", "frozenlake")
+#: FrozenLake's models of the episode's end (:func:`~apprenticeship.from_gymnasium`'s
+#: ``terminal``): absorbing terminal states (the default) or the featureless sink.
+FROZENLAKE_TERMINALS: tuple[TerminalMode, ...] = ("absorbing", "sink")
 #: Every algorithm, in table order: the expert, our algorithms, then behavioural cloning.
 ALGORITHMS: tuple[str, ...] = (
     "expert", "projection", "max_margin", "mwal", "lpal", "maxent", "mce", "deep_maxent",
@@ -37,6 +41,28 @@ LABELS = {
     "param_stochastic": "parameterized, stochastic",
     "param_majority": "parameterized, majority",
 }
+#: Why a method is known to do poorly on a task: ``(task label, algorithm) -> sentence``,
+#: printed under that task's tables (measurements: docs/compare.md).
+NOTES: dict[tuple[str, str], str] = {
+    ("frozenlake 4x4", "maxent"): (
+        "non-causal MaxEnt's gradient follows the tilted dynamics, as if the agent chose where "
+        "it slips (see apprenticeship.irl.maxent), so on the slippery lake its soft policy "
+        "stays near the random policy's level and, once enough demonstrations pin its reward "
+        "down, the optimal policy for that reward never reaches the goal; the bias is the "
+        "model's (the causal model removes it), not the task's."
+    ),
+    ("frozenlake 4x4", "mce"): (
+        "its soft policy reaches the goal about as often as the expert from m = 4, but its "
+        "reward also pays for the start column, where the expert's cautious route lingers; in "
+        "some seeds the optimal policy for that reward stays there and never reaches the goal "
+        "(performance 0 in those seeds, about 1 in the others: hence the wide intervals)."
+    ),
+    ("frozenlake 4x4, sink", "mce"): (
+        "in the sink model the goal and the holes count one step each in mu_E against hundreds "
+        "on the ice, and the learned reward pays for staying on the ice: the optimal policy "
+        "for it never reaches the goal (the default absorbing model fixes this)."
+    ),
+}
 #: Stopping threshold of projection and max-margin on the (1 - gamma)-scaled margin (the paper's).
 SCALED_EPS = 0.001
 #: Demonstrations are truncated where the discounted tail is below this (per unit feature).
@@ -44,7 +70,8 @@ TRUNCATION_EPS = 0.01
 #: Columns of ``compare.csv``.
 CSV_COLUMNS = (
     "task", "algorithm", "m", "seed", "evd", "performance", "misprediction", "seconds", "value",
-    "expert_value", "iterations", "evd_soft", "performance_soft",
+    "expert_value", "iterations", "evd_soft", "performance_soft", "converged", "diverged",
+    "random_performance",
 )  # fmt: skip
 
 
@@ -65,6 +92,11 @@ class CompareSettings:
         objectworld_horizon: the objectworld demonstrations' length; ``None`` (default) for the
             ``0.01``-truncation horizon (66 steps) like the other tasks, or e.g. 8, the length
             Levine et al. (2011) use, where MaxEnt and MCE then fit their finite-horizon model.
+        frozenlake_terminal: FrozenLake's episode end: ``"absorbing"`` (default: the holes and
+            the goal absorb and keep their features, true reward ``1 - gamma`` per step in the
+            goal) or ``"sink"`` (they move to one featureless state, true reward 1 once), the
+            model whose greedy MaxEnt / MCE policies never reach the goal; every policy's value
+            is ``E[gamma^T]`` (``T`` the step the goal is reached) in both.
         iterations: projection's and max-margin's iteration cap.
         mwal_iterations: MWAL's ``T``.
         maxent_l2: the L2 penalty of MaxEnt and MCE IRL, positive.
@@ -91,6 +123,7 @@ class CompareSettings:
     gridworld_macrocell: int = 4
     objectworld_size: int = 32
     objectworld_horizon: int | None = None
+    frozenlake_terminal: TerminalMode = "absorbing"
     iterations: int = 30
     mwal_iterations: int = 100
     maxent_l2: float = 0.1
@@ -119,6 +152,11 @@ class CompareSettings:
         check_positive_int(self.objectworld_size, "objectworld_size", minimum=2)
         if self.objectworld_horizon is not None:
             check_positive_int(self.objectworld_horizon, "objectworld_horizon", minimum=1)
+        if self.frozenlake_terminal not in FROZENLAKE_TERMINALS:
+            raise ValueError(
+                f"frozenlake_terminal must be one of {', '.join(FROZENLAKE_TERMINALS)}, got "
+                f"{self.frozenlake_terminal!r}"
+            )
         if self.gridworld_size % self.gridworld_macrocell:
             raise ValueError(
                 f"gridworld_size ({self.gridworld_size}) must be a multiple of "
@@ -145,8 +183,8 @@ class CompareSettings:
 
     def task_parameters(self, name: str) -> dict[str, Any]:
         """The parameters these settings give task ``name``: the gridworld's ``size`` and
-        ``macrocell``, the objectworld's ``size`` (and ``horizon`` when one is set); none for
-        FrozenLake.
+        ``macrocell``, the objectworld's ``size`` (and ``horizon`` when one is set), FrozenLake's
+        ``terminal``.
 
         Example:
             >>> from apprenticeship.experiments.compare import CompareSettings
@@ -158,7 +196,7 @@ class CompareSettings:
         if name == "objectworld":
             horizon = self.objectworld_horizon
             return {"size": self.objectworld_size, **({"horizon": horizon} if horizon else {})}
-        return {}
+        return {"terminal": self.frozenlake_terminal}
 
 
 def _names(values: Sequence[str], known: tuple[str, ...], kind: str) -> tuple[str, ...]:

@@ -13,7 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from apprenticeship.experiments.compare.settings import ALGORITHMS, BASELINES, LABELS, LEARNERS
+from apprenticeship.experiments.compare.settings import (
+    ALGORITHMS,
+    BASELINES,
+    LABELS,
+    LEARNERS,
+    NOTES,
+)
 from apprenticeship.experiments.report import (
     confidence_interval,
     format_interval,
@@ -26,6 +32,7 @@ TABLE_METRICS = (
     ("evd", "EVD (lower is better)", 3),
     ("performance", "performance / expert", 3),
     ("misprediction", "misprediction rate", 3),
+    ("performance_soft", "performance / expert of the learned soft policy (entropy methods)", 3),
     ("seconds", "wall time of the algorithm (s)", 2),
 )
 
@@ -36,7 +43,10 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     Each metric (``evd``, ``performance``, ``misprediction``) holds ``[mean, half_width]`` of
     the Student-t interval (the tables') and ``{metric}_bootstrap`` the percentile bootstrap
     interval ``[low, high]`` of the mean (:func:`bootstrap_interval`, the figures'); ``seconds``
-    holds the mean wall time and ``n`` the number of seeds.
+    holds the mean wall time and ``n`` the number of seeds; ``diverged`` and ``not_converged``
+    count the seeds whose fit diverged or stopped short of its stopping rule without diverging
+    (MaxEnt, MCE), and ``random_performance`` is the uniformly random policy's mean
+    performance (``None`` where no row has one).
 
     Args:
         rows: the rows of ``compare.csv`` (dicts with ``task``, ``algorithm``, ``m`` and metrics).
@@ -47,11 +57,18 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         groups.setdefault((row["task"], row["algorithm"], int(row["m"])), []).append(row)
     for (task, algorithm, m), members in groups.items():
         entry: dict[str, Any] = {"n": len(members)}
-        for metric in ("evd", "performance", "misprediction"):
-            values = [row[metric] for row in members]
+        for metric in ("evd", "performance", "misprediction", "performance_soft"):
+            values = [row.get(metric) for row in members]
             entry[metric] = list(confidence_interval(values))
             entry[f"{metric}_bootstrap"] = list(bootstrap_interval(values))
         entry["seconds"] = statistics.fmean(float(row["seconds"]) for row in members)
+        entry["diverged"] = sum(row.get("diverged") is True for row in members)
+        entry["not_converged"] = sum(
+            row.get("converged") is False and row.get("diverged") is not True for row in members
+        )
+        random = [row.get("random_performance") for row in members]
+        kept = [float(value) for value in random if value is not None]
+        entry["random_performance"] = statistics.fmean(kept) if kept else None
         table.setdefault(task, {}).setdefault(algorithm, {})[str(m)] = entry
     return table
 
@@ -142,9 +159,13 @@ def target_check(
 def format_table(summary: Mapping[str, Any]) -> str:
     """The Markdown report of :func:`~apprenticeship.experiments.compare.run_compare`'s summary.
 
-    Per task: EVD, performance / expert and misprediction rate (mean ± half-width of the 95%
-    t-interval over seeds) and the mean wall time, one row per algorithm and one column per
-    ``m``, the lowest mean EVD other than the expert's in bold; then the target check
+    Per task: EVD, performance / expert, misprediction rate and the entropy methods' soft
+    policies' performance / expert (mean ± half-width of the 95% t-interval over seeds) and the
+    mean wall time, one row per algorithm and one column per ``m``, the lowest mean EVD other
+    than the expert's in bold; cells marked where a fit diverged (†) or stopped short of its
+    stopping rule (‡) in some seed, or where the mean performance is at or below the uniformly
+    random policy's (°), with a footnote per mark and the task's notes
+    (:data:`~apprenticeship.experiments.compare.settings.NOTES`); then the target check
     (:func:`target_check`) and the cell count and run time.
 
     Args:
@@ -182,8 +203,41 @@ def _best_evd(algorithms: Mapping[str, Mapping[str, Any]], ms: Sequence[int]) ->
     return best
 
 
+#: The marks of flagged cells: a diverged fit, one short of its stopping rule, and a mean
+#: performance at or below the uniformly random policy's.
+DIVERGED_MARK, NOT_CONVERGED_MARK, RANDOM_MARK = "†", "‡", "°"
+
+
+def _at_random_level(entry: Mapping[str, Any], metric: str = "performance") -> bool:
+    """Whether a cell's mean ``metric`` (a performance) is at or below the random policy's."""
+    random, performance = entry.get("random_performance"), entry[metric][0]
+    return (
+        random is not None
+        and performance is not None
+        and math.isfinite(performance)
+        and performance <= random
+    )
+
+
+def _marks(entry: Mapping[str, Any], metric: str) -> str:
+    """The footnote marks of one cell of the table of ``metric``."""
+    marks = DIVERGED_MARK if entry.get("diverged") else ""
+    marks += NOT_CONVERGED_MARK if entry.get("not_converged") else ""
+    performances = ("performance", "performance_soft")
+    marks += RANDOM_MARK if metric in performances and _at_random_level(entry, metric) else ""
+    return f" {marks}" if marks else ""
+
+
+def _has_soft_policy(cells: Mapping[str, Mapping[str, Any]]) -> bool:
+    """Whether an algorithm's cells hold a soft policy's performance (MaxEnt, MCE, deep MaxEnt)."""
+    return any(
+        "performance_soft" in entry and math.isfinite(entry["performance_soft"][0])
+        for entry in cells.values()
+    )
+
+
 def _task_tables(task: str, algorithms: Mapping[str, Mapping[str, Any]]) -> list[str]:
-    """One task's heading and its table per metric."""
+    """One task's heading, its table per metric and the footnotes of its flagged cells."""
     ms = _demonstration_counts(algorithms)
     seeds = max(entry["n"] for cells in algorithms.values() for entry in cells.values())
     best = _best_evd(algorithms, ms)
@@ -191,16 +245,74 @@ def _task_tables(task: str, algorithms: Mapping[str, Mapping[str, Any]]) -> list
     for metric, title, digits in TABLE_METRICS:
         lines += [f"{title}:", "", *markdown_header(["algorithm", *(f"m = {m}" for m in ms)])]
         for name in (name for name in ALGORITHMS if name in algorithms):
+            if metric == "performance_soft" and not _has_soft_policy(algorithms[name]):
+                continue
             entries = []
             for m in ms:
                 entry = algorithms[name].get(str(m))
                 text = "" if entry is None else format_interval(entry[metric], digits)
                 if entry is not None and metric == "evd" and best.get(m) == name:
                     text = f"**{text}**"
+                if entry is not None and metric != "seconds":
+                    text += _marks(entry, metric)
                 entries.append(text)
             lines.append(markdown_row([LABELS[name], *entries]))
         lines.append("")
-    return lines
+    return lines + _footnotes(task, algorithms, ms)
+
+
+def _footnotes(
+    task: str, algorithms: Mapping[str, Mapping[str, Any]], ms: Sequence[int]
+) -> list[str]:
+    """What each mark in one task's tables means, where it occurs, and why a method is known
+    to do poorly on the task (:data:`~apprenticeship.experiments.compare.settings.NOTES`)."""
+
+    def where(flagged: Any) -> str:
+        cells = [
+            f"{LABELS[name]} at m = {m}{flagged(algorithms[name][str(m)])}"
+            for name in ALGORITHMS
+            if name in algorithms
+            for m in ms
+            if str(m) in algorithms[name] and flagged(algorithms[name][str(m)]) is not None
+        ]
+        return "; ".join(cells)
+
+    def counted(key: str) -> Any:
+        return lambda entry: f" ({entry[key]} of {entry['n']} seeds)" if entry.get(key) else None
+
+    lines = []
+    diverged = where(counted("diverged"))
+    if diverged:
+        lines.append(
+            f"{DIVERGED_MARK} the fit diverged (its weights grew without bound, so they are no "
+            f"maximiser and the scored policy is a near-deterministic by-product): {diverged}."
+        )
+    short = where(counted("not_converged"))
+    if short:
+        lines.append(
+            f"{NOT_CONVERGED_MARK} the optimiser stopped at its iteration cap or on round-off "
+            f"before its stopping rule: {short}."
+        )
+
+    def random_level(entry: Mapping[str, Any]) -> str | None:
+        which = [
+            policy
+            for metric, policy in (("performance", "scored"), ("performance_soft", "soft"))
+            if metric in entry and _at_random_level(entry, metric)
+        ]
+        if not which:
+            return None
+        return f" ({' and '.join(which)} policy; random {entry['random_performance']:.3f})"
+
+    random = where(random_level)
+    if random:
+        lines.append(
+            f"{RANDOM_MARK} mean performance at or below the uniformly random policy's: {random}."
+        )
+    for (label, name), note in NOTES.items():
+        if task == label and name in algorithms:
+            lines.append(f"{LABELS[name]}: {note}")
+    return [item for line in lines for item in (line, "")]
 
 
 class CompareSummary(dict[str, Any]):

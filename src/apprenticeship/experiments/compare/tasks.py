@@ -6,7 +6,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import scipy.sparse as sp
@@ -14,12 +14,17 @@ import scipy.sparse as sp
 from apprenticeship._validation import check_positive_int
 from apprenticeship.algorithms.multiplicative_weights import Fold
 from apprenticeship.data.demonstrations import Demonstrations, rollout
-from apprenticeship.experiments.compare.settings import TASKS, TRUNCATION_EPS
+from apprenticeship.experiments.compare.settings import (
+    FROZENLAKE_TERMINALS,
+    TASKS,
+    TRUNCATION_EPS,
+)
 from apprenticeship.feature_expectations import expected_return, truncation_horizon
 from apprenticeship.planning import policy_iteration
 from apprenticeship.tabular.mdp import StateRewards, TabularMDP
 from apprenticeship.tabular.policies import TabularPolicy
 from apprenticeship.worlds.gridworld import gridworld, sample_sparse_weights
+from apprenticeship.worlds.toy_text import TerminalMode
 
 
 @dataclass(frozen=True)
@@ -31,10 +36,15 @@ class TaskSpec:
     size: int = 0
     macrocell: int = 0
     horizon: int = 0
+    terminal: TerminalMode = "absorbing"
 
     def __post_init__(self) -> None:
         if self.name not in TASKS:
             raise ValueError(f"unknown task {self.name!r}; choose from {', '.join(TASKS)}")
+        if self.terminal not in FROZENLAKE_TERMINALS:
+            raise ValueError(
+                f"terminal must be one of {', '.join(FROZENLAKE_TERMINALS)}, got {self.terminal!r}"
+            )
         check_positive_int(self.seed, "seed", minimum=0)
         if self.name != "frozenlake":
             check_positive_int(self.size, "size", minimum=2)
@@ -45,18 +55,16 @@ class TaskSpec:
     @property
     def label(self) -> str:
         """The task as the tables name it, e.g. ``"gridworld 32x32"`` (``", H = 8"`` appended
-        for demonstrations shorter than the default)."""
-        name = (
-            "frozenlake 4x4"
-            if self.name == "frozenlake"
-            else f"{self.name} {self.size}x{self.size}"
-        )
+        for demonstrations shorter than the default, ``", sink"`` for FrozenLake's sink model)."""
+        if self.name == "frozenlake":
+            return "frozenlake 4x4" + (", sink" if self.terminal == "sink" else "")
+        name = f"{self.name} {self.size}x{self.size}"
         return f"{name}, H = {self.horizon}" if self.horizon else name
 
     @classmethod
     def from_parameters(cls, parameters: Mapping[str, Any]) -> TaskSpec:
         """The task a sweep cell's parameters name: ``task`` and ``seed``, and ``size``,
-        ``macrocell`` and ``horizon`` where the task has them (see
+        ``macrocell``, ``horizon`` and ``terminal`` where the task has them (see
         :meth:`CompareSettings.task_parameters`).
 
         Example:
@@ -71,6 +79,7 @@ class TaskSpec:
             size=int(parameters.get("size", 0)),
             macrocell=int(parameters.get("macrocell", 0)),
             horizon=int(parameters.get("horizon", 0)),
+            terminal=cast(TerminalMode, str(parameters.get("terminal", "absorbing"))),
         )
 
 
@@ -84,6 +93,7 @@ class Task:
         true_reward: the true state reward ``r*``, shape ``(S,)``.
         expert: the optimal policy for ``r*`` (Howard's policy iteration, exact).
         expert_value: ``J(expert)`` from ``D`` under ``r*``.
+        random_value: ``J`` of the uniformly random policy, the level a learner must beat.
         horizon: the demonstrations' length (steps).
         finite_horizon: whether ``horizon`` is shorter than the ``0.01``-truncation horizon, so
             MaxEnt and MCE IRL use their finite-horizon model (``horizon=H``) to match it.
@@ -97,6 +107,7 @@ class Task:
     true_reward: np.ndarray
     expert: TabularPolicy
     expert_value: float
+    random_value: float
     horizon: int
     finite_horizon: bool
     fold: Fold | None
@@ -127,16 +138,18 @@ def build_task(spec: TaskSpec) -> Task:
         world = objectworld(spec.size, seed=spec.seed)
         mdp, true_reward, fold = world.mdp, np.array(world.true_reward), "complement"
     else:
-        mdp, true_reward = _frozenlake()
+        mdp, true_reward = _frozenlake(spec.terminal)
         fold = "complement"
     expert = policy_iteration(mdp, StateRewards(true_reward)).policy
     full = truncation_horizon(mdp.gamma, TRUNCATION_EPS)
+    uniform = TabularPolicy(np.full((mdp.n_states, mdp.n_actions), 1.0 / mdp.n_actions))
     return Task(
         spec=spec,
         mdp=mdp,
         true_reward=true_reward,
         expert=expert,
         expert_value=expected_return(mdp, expert, StateRewards(true_reward)),
+        random_value=expected_return(mdp, uniform, StateRewards(true_reward)),
         horizon=spec.horizon or full,
         finite_horizon=0 < spec.horizon < full,
         fold=fold,
@@ -144,20 +157,23 @@ def build_task(spec: TaskSpec) -> Task:
     )
 
 
-def _frozenlake() -> tuple[TabularMDP, np.ndarray]:
+def _frozenlake(terminal: TerminalMode) -> tuple[TabularMDP, np.ndarray]:
+    """FrozenLake 4 x 4 with absorbing terminal states (true reward ``1 - gamma`` per step in
+    the goal) or with the sink (``1`` once in the goal): the value of every policy is
+    ``E[gamma^T]``, ``T`` the step the goal is reached, in both."""
     import gymnasium
 
     from apprenticeship.worlds.toy_text import from_gymnasium
 
     env = gymnasium.make("FrozenLake-v1")
     try:
-        mdp = from_gymnasium(env, terminal="sink", gamma=0.99)
+        mdp = from_gymnasium(env, terminal=terminal, gamma=0.99)
         unwrapped: Any = env.unwrapped
         goal = np.asarray(unwrapped.desc).ravel() == b"G"
     finally:
         env.close()
     true_reward = np.zeros(mdp.n_states)
-    true_reward[: goal.size][goal] = 1.0
+    true_reward[: goal.size][goal] = 1.0 - mdp.gamma if terminal == "absorbing" else 1.0
     return mdp, true_reward
 
 
