@@ -43,7 +43,8 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     Each metric (``evd``, ``performance``, ``misprediction``) holds ``[mean, half_width]`` of
     the Student-t interval (the tables') and ``{metric}_bootstrap`` the percentile bootstrap
     interval ``[low, high]`` of the mean (:func:`bootstrap_interval`, the figures'); ``seconds``
-    holds the mean wall time and ``n`` the number of seeds; ``diverged`` and ``not_converged``
+    holds the mean wall time and ``n`` the number of seeds; ``performance_soft`` is there only
+    for algorithms with a soft policy; ``diverged`` and ``not_converged``
     count the seeds whose fit diverged or stopped short of its stopping rule without diverging
     (MaxEnt, MCE), and ``random_performance`` is the uniformly random policy's mean
     performance (``None`` where no row has one).
@@ -57,7 +58,8 @@ def summarize(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         groups.setdefault((row["task"], row["algorithm"], int(row["m"])), []).append(row)
     for (task, algorithm, m), members in groups.items():
         entry: dict[str, Any] = {"n": len(members)}
-        for metric in ("evd", "performance", "misprediction", "performance_soft"):
+        soft = any(row.get("performance_soft") is not None for row in members)
+        for metric in ("evd", "performance", "misprediction", *(("performance_soft",) * soft)):
             values = [row.get(metric) for row in members]
             entry[metric] = list(confidence_interval(values))
             entry[f"{metric}_bootstrap"] = list(bootstrap_interval(values))
