@@ -47,7 +47,7 @@ def imitation_side(folder: Path, lr: float, iterations: int) -> None:
     import imitation
     import torch as th
     from gymnasium import spaces
-    from imitation.algorithms.mce_irl import MCEIRL, mce_occupancy_measures
+    from imitation.algorithms.mce_irl import MCEIRL, mce_occupancy_measures, mce_partition_fh
     from imitation.rewards.reward_nets import BasicRewardNet
     from imitation.util import logger
     from seals.base_envs import TabularModelPOMDP
@@ -85,13 +85,18 @@ def imitation_side(folder: Path, lr: float, iterations: int) -> None:
         with th.no_grad():
             obs = th.as_tensor(env.observation_matrix, dtype=net.dtype)
             reward = net(obs, None, None, None).numpy().ravel()
-        pi = trainer.policy.pi  # (horizon, S, A)
-        _, discounted = mce_occupancy_measures(env, pi=pi, discount=float(problem["gamma"]))
+        gamma = float(problem["gamma"])
+        pi = trainer.policy.pi  # (horizon, S, A), planned with discount gamma
+        _, discounted = mce_occupancy_measures(env, pi=pi, discount=gamma)
+        # The policy whose occupancy train() matched: mce_occupancy_measures plans it with
+        # mce_partition_fh's default discount 1.0 (the final reward, one Adam step later).
+        _, _, fitted = mce_partition_fh(env, reward=reward)
+        _, matched = mce_occupancy_measures(env, pi=fitted, discount=gamma)
         np.savez(
             path.with_name(path.name.replace("problem", "imitation")),
             reward=reward,
-            policy=pi,
             value=float(discounted @ problem["true_reward"]),
+            fitted_value=float(matched @ problem["true_reward"]),
             linf=float(np.abs(visitations - problem["occupancy"]).max()),
         )
 
@@ -187,9 +192,18 @@ def our_side(python: str, terminal: str, ms: list[int], seeds: list[int], lr: fl
                 norm = float(np.linalg.norm(result.weights))
                 note += f", {result.iterations} iterations, |theta| {norm:.3g}"
                 rows.append((label, np.asarray(result.rewards), soft_value, note))
+            gap = f"L-inf occupancy gap {float(theirs['linf']):.3g}"
+            rows.append(
+                (
+                    "imitation 1.0.1 MCEIRL, horizon 917",
+                    theirs["reward"],
+                    float(theirs["value"]),
+                    f"{gap}; policy planned with its discount",
+                )
+            )
             rows.append(("imitation 1.0.1 MCEIRL, horizon 917", theirs["reward"],
-                         float(theirs["value"]),
-                         f"L-inf occupancy gap {float(theirs['linf']):.3g}"))  # fmt: skip
+                         float(theirs["fitted_value"]),
+                         f"{gap}; planned with discount 1, as its fit was"))  # fmt: skip
             for label, reward, soft_value, note in rows:
                 greedy = policy_iteration(mdp, StateRewards(reward)).policy
                 greedy_value = expected_return(mdp, greedy, StateRewards(task.true_reward))
