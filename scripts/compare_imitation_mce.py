@@ -122,8 +122,8 @@ def our_side(python: str, terminal: str, ms: list[int], seeds: list[int], lr: fl
         expected_return,
     )
     from apprenticeship.irl.maxent import maxent_irl
-    from apprenticeship.mdp import StateRewards
     from apprenticeship.planning import policy_iteration
+    from apprenticeship.tabular.mdp import StateRewards
 
     warnings.simplefilter("ignore")  # divergence warnings are reported in the table instead
     with tempfile.TemporaryDirectory() as name:

@@ -23,8 +23,8 @@ import scipy.sparse as sp
 from apprenticeship.experiments.compare import TaskSpec, build_task, task_demonstrations
 from apprenticeship.feature_expectations import expected_return
 from apprenticeship.irl.maxent import maxent_irl
-from apprenticeship.mdp import StateRewards, TabularMDP
 from apprenticeship.planning import policy_iteration
+from apprenticeship.tabular.mdp import StateRewards, TabularMDP
 
 MODELS = ("sink", "sink-feature", "absorbing")
 

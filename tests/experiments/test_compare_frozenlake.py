@@ -21,8 +21,8 @@ from apprenticeship.experiments.compare import (
     summarize,
 )
 from apprenticeship.feature_expectations import expected_return
-from apprenticeship.mdp import StateRewards
-from apprenticeship.policies import TabularPolicy
+from apprenticeship.tabular.mdp import StateRewards
+from apprenticeship.tabular.policies import TabularPolicy
 
 
 def _mce_cell(settings: CompareSettings, seed: int, m: int) -> dict[str, Any]:
