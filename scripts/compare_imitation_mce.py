@@ -18,7 +18,7 @@ pulls a multi-GB CUDA build)::
 Then, from the repository with this library importable::
 
     python scripts/compare_imitation_mce.py [--imitation-python PATH] [--terminal sink]
-        [--m 4 64] [--seeds 0 1] [--lr 0.1] [--iterations 3000]
+        [--m 4 64] [--seeds 0 1] [--lr 1.0] [--iterations 300]
 
 For every learner it prints: the Pearson correlation of its learned state reward with the true
 reward and with our ``compare`` MCE reward over the 16 map states (correlation ignores the
@@ -234,7 +234,7 @@ def main() -> int:
     )
     parser.add_argument("--m", type=int, nargs="+", default=[4, 64])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
-    parser.add_argument("--lr", type=float, default=0.1, help="imitation's Adam step size")
+    parser.add_argument("--lr", type=float, default=1.0, help="imitation's Adam step size")
     parser.add_argument(
         "--iterations", type=int, default=3000, help="imitation's MCEIRL.train max_iter"
     )
