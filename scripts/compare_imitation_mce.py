@@ -236,7 +236,7 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--lr", type=float, default=1.0, help="imitation's Adam step size")
     parser.add_argument(
-        "--iterations", type=int, default=3000, help="imitation's MCEIRL.train max_iter"
+        "--iterations", type=int, default=300, help="imitation's MCEIRL.train max_iter"
     )
     parser.add_argument("--imitation-side", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()  # fmt: skip
