@@ -12,7 +12,7 @@ from apprenticeship.experiments.sweep import Cell, load_store, run_sweep
 
 
 def tiny_cells() -> list[Cell]:
-    common = {"size": 8, "macrocell": 4, "iterations": 4, "eps": 0.001}
+    common = {"size": 8, "macrocell": 4, "iterations": 4, "eps": 0.001, "length": 917}
     cells = [
         Cell(f"fig4/{seed}/{m}/{method}", {**common, "seed": seed, "m": m, "method": method})
         for seed in range(2)
