@@ -248,6 +248,11 @@ from typing import Any
 import numpy as np
 
 import apprenticeship as ap
+from apprenticeship.envs.task_features import (  # the features of the tasks below
+    acrobot_features,
+    mountaincar_features,
+    pendulum_features,
+)
 
 #: The normalised return a method must reach to count as expert-level.
 EXPERT_LEVEL = 0.95
@@ -302,35 +307,6 @@ class Task:
         import apprenticeship.envs  # noqa: F401 - registers the highway
 
         return gym.make(self.env_id, max_episode_steps=self.horizon, **self.env_kwargs)
-
-
-def acrobot_features(observations: np.ndarray) -> np.ndarray:
-    """Alive, tip height, |joint 1 speed|, |joint 2 speed|: each in [0, 1] (module docstring)."""
-    cos1, sin1, cos2, sin2, speed1, speed2 = np.asarray(observations, dtype=np.float64).T
-    tip = -cos1 - (cos1 * cos2 - sin1 * sin2)
-    return np.stack(
-        [
-            np.ones_like(cos1),
-            (tip + 2.0) / 4.0,
-            np.abs(speed1) / (4 * math.pi),
-            np.abs(speed2) / (9 * math.pi),
-        ],
-        axis=1,
-    )
-
-
-def mountaincar_features(observations: np.ndarray) -> np.ndarray:
-    """Alive, track height, speed: each in [0, 1] (module docstring)."""
-    position, velocity = np.asarray(observations, dtype=np.float64).T
-    return np.stack(
-        [np.ones_like(position), (np.sin(3 * position) + 1) / 2, np.abs(velocity) / 0.07], axis=1
-    )
-
-
-def pendulum_features(observations: np.ndarray) -> np.ndarray:
-    """Squared angle from upright and squared angular speed, scaled into [0, 1]."""
-    cosine, sine, speed = np.asarray(observations, dtype=np.float64).T
-    return np.stack([np.arctan2(sine, cosine) ** 2 / math.pi**2, speed**2 / 64.0], axis=1)
 
 
 #: Our DQN settings for the highway (not from the zoo, which has no such task): one gradient

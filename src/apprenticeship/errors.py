@@ -16,7 +16,9 @@ category) so that one filter can silence or escalate them all.
 * :class:`MissingExtraError` (``ImportError``): an optional dependency is not installed (the
   message names the extra to install);
 * :class:`MaxEntDivergenceWarning` (``RuntimeWarning``): MaxEnt IRL's weights grow without
-  bound (``mu_E`` on the boundary of the achievable feature expectations).
+  bound (``mu_E`` on the boundary of the achievable feature expectations);
+* :class:`NotImprovingWarning` (``RuntimeWarning``): an outer loop's margin stopped falling
+  (``stop_not_improving``).
 
 Bad arguments (a wrong shape, a negative count) raise a plain ``ValueError`` naming the problem
 and the fix. This module imports nothing, so every other module may import it.
@@ -32,6 +34,7 @@ __all__ = [
     "DirectoryLockedError",
     "MaxEntDivergenceWarning",
     "MissingExtraError",
+    "NotImprovingWarning",
     "ResultFormatError",
     "SolverConvergenceError",
     "StoredFileError",
@@ -78,5 +81,10 @@ class MaxEntDivergenceWarning(ApprenticeshipWarning, RuntimeWarning):
 
 
 # ---------------------------------------------------------------------- environment
+class NotImprovingWarning(ApprenticeshipWarning, RuntimeWarning):
+    """An outer loop's margin stopped falling (or ``pi_0`` already met ``eps``): the features,
+    the inner loop's budget or ``pi_0`` need changing (``stop_not_improving``)."""
+
+
 class MissingExtraError(ApprenticeshipError, ImportError):
     """An optional dependency is not installed; the message says which extra to install."""

@@ -67,3 +67,19 @@ def test_nothing_is_shown_without_rich(monkeypatch: pytest.MonkeyPatch) -> None:
         assert not display.shown
         display.status("ignored")
     assert terminal.getvalue() == ""
+
+
+def test_off_a_terminal_lines_prints_one_line_per_status(monkeypatch: pytest.MonkeyPatch) -> None:
+    stream = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", stream)
+    with progress_display("projection", lines=True) as display:
+        assert display.shown
+        display.status("iteration 1, margin 0.5")
+        display.status("iteration 2, margin 0.25")
+    assert stream.getvalue().splitlines() == [
+        "projection: iteration 1, margin 0.5",
+        "projection: iteration 2, margin 0.25",
+    ]
+    with progress_display("projection", lines=True, enabled=False) as display:
+        display.status("not shown")
+    assert "not shown" not in stream.getvalue()

@@ -104,6 +104,7 @@ def test_learn_command_on_a_gymnasium_environment(tmp_path, capsys) -> None:  # 
     arguments = ["learn", "--env", "FrozenLake-v1", "--demos", str(tmp_path / "expert.npz"),
                  "--features", "onehot", "--inner", "ppo", "--timesteps", "128", "--n-envs", "2",
                  "--max-iterations", "2", "--evaluation-episodes", "4", "--eps", "0",
+                 "--stop-within-noise", "0",  # every iteration runs (the resume is the test)
                  "--gamma", "0.95", "--out", str(out), "--json"]  # fmt: skip
     assert main(arguments) == 0
     summary = json.loads(capsys.readouterr().out)
@@ -308,7 +309,7 @@ def test_resume_runs_no_code_from_the_checkpoint_and_refuses_inconsistent_ones(
     arguments = ["learn", "--env", "FrozenLake-v1", "--demos", str(tmp_path / "expert.npz"),
                  "--timesteps", "64", "--n-envs", "2", "--max-iterations", "1",
                  "--evaluation-episodes", "2", "--scaled-eps", "1e-9", "--gamma", "0.95",
-                 "--out", str(out), "--json", "--no-plots"]  # fmt: skip
+                 "--stop-within-noise", "0", "--out", str(out), "--json", "--no-plots"]  # fmt: skip
     assert main(arguments) == 0
     first = json.loads(capsys.readouterr().out)
     # A planted SB3 zip whose `data` member would write a marker file when unpickled.

@@ -25,6 +25,7 @@ STOP_REASONS = (
     "max_iterations",
     "stalled",
     "within noise",
+    "not improving",
     "completed",
     "in progress",
 )

@@ -34,10 +34,16 @@ import numpy.typing as npt
 
 from apprenticeship._validation import as_float_vector, callback_stops, check_squarable
 from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
+from apprenticeship.errors import NotImprovingWarning
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
 
 #: The stop reason of a margin within ``z`` standard errors of ``eps`` (``stop_within_noise``).
 WITHIN_NOISE = "within noise"
+
+#: The stop reason of a margin that stopped falling (``stop_not_improving``).
+NOT_IMPROVING = "not improving"
+#: The fraction of the best margin so far that ``stop_not_improving`` iterations must take off.
+MIN_MARGIN_IMPROVEMENT = 0.01
 
 #: Called with every new :class:`IterationRecord` (for progress displays and logging);
 #: returning ``True`` stops the run after that iteration, ``None`` or ``False`` lets it go on
@@ -134,6 +140,7 @@ def iterate_outer_loop(
     resume: ApprenticeshipResult | None = None,
     expert_standard_error: npt.ArrayLike | None = None,
     stop_within_noise: float | None = None,
+    stop_not_improving: int | None = None,
 ) -> OuterLoopSteps:
     """The outer loop of ``rule`` against ``inner_loop`` as an iterator of its iterations.
 
@@ -159,6 +166,12 @@ def iterate_outer_loop(
             ``t - z se(t) <= eps``, the margin's confidence interval reaching ``eps``: further
             iterations would answer ``w``'s that the estimates' noise points. Only records
             with a ``margin_standard_error`` can stop this way.
+        stop_not_improving: ``k``: warn (one :class:`~apprenticeship.errors.NotImprovingWarning`
+            naming the likely fixes) and stop (``stop_reason="not improving"``) once ``k``
+            iterations have not lowered the best margin by :data:`MIN_MARGIN_IMPROVEMENT` of
+            itself (:func:`margin_not_improving`); the same warning, without a stop, when
+            ``pi_0`` already meets ``eps``, which features that cannot tell the expert from
+            random actions also give.
 
     Example:
         >>> import numpy as np
@@ -186,6 +199,7 @@ def iterate_outer_loop(
         resume=resume,
         expert_standard_error=expert_standard_error,
         stop_within_noise=stop_within_noise,
+        stop_not_improving=stop_not_improving,
     )
 
 
@@ -226,6 +240,7 @@ class OuterLoopSteps(Iterator[IterationStep]):
         resume: ApprenticeshipResult | None = None,
         expert_standard_error: npt.ArrayLike | None = None,
         stop_within_noise: float | None = None,
+        stop_not_improving: int | None = None,
     ) -> None:
         self._start = time.perf_counter()
         self._expert_error: np.ndarray | None = None
@@ -243,6 +258,7 @@ class OuterLoopSteps(Iterator[IterationStep]):
         self._gamma = gamma
         self._initial_policy = initial_policy
         self._stop_within_noise = stop_within_noise
+        self._stop_not_improving = stop_not_improving
         self._history: list[IterationRecord] = []
         self._policies: list[Any] = []
         self._reason: str | None = None
@@ -365,13 +381,31 @@ class OuterLoopSteps(Iterator[IterationStep]):
 
     def _stop_reason(self) -> str | None:
         reason = self._rule.stop_reason()
-        if reason is not None or self._stop_within_noise is None:
+        if reason is None and self._stop_within_noise is not None:
+            last = self._history[-1]
+            within = margin_within_noise(
+                last.margin, last.margin_standard_error, self._rule.eps, self._stop_within_noise
+            )
+            reason = WITHIN_NOISE if within else None
+        return self._not_improving(reason)
+
+    def _not_improving(self, reason: str | None) -> str | None:
+        """``reason``, or ``"not improving"`` with its warning (``stop_not_improving``)."""
+        k = self._stop_not_improving
+        margins = [record.margin for record in self._history]
+        if k is None:
             return reason
-        last = self._history[-1]
-        within = margin_within_noise(
-            last.margin, last.margin_standard_error, self._rule.eps, self._stop_within_noise
+        if len(margins) == 1 and margins[0] <= self._rule.eps:
+            warn_not_improving(
+                f"pi_0 already has a margin of {margins[0]:.4g} <= eps {self._rule.eps:.4g}"
+            )
+        if reason is not None or not margin_not_improving(margins, k):
+            return reason
+        warn_not_improving(
+            f"the margin has not fallen by {MIN_MARGIN_IMPROVEMENT:.0%} in {k} iterations "
+            f"({min(margins[:-k]):.4g} -> {margins[-1]:.4g}); stopping"
         )
-        return WITHIN_NOISE if within else None
+        return NOT_IMPROVING
 
 
 def run_outer_loop(
@@ -386,6 +420,7 @@ def run_outer_loop(
     checkpoint: Checkpoint | None = None,
     expert_standard_error: npt.ArrayLike | None = None,
     stop_within_noise: float | None = None,
+    stop_not_improving: int | None = None,
 ) -> ApprenticeshipResult:
     """Drive ``rule`` against ``inner_loop`` until it stops or reaches its last iteration.
 
@@ -405,6 +440,7 @@ def run_outer_loop(
         checkpoint: called after every iteration with the result so far.
         expert_standard_error: as for :func:`iterate_outer_loop`.
         stop_within_noise: as for :func:`iterate_outer_loop`.
+        stop_not_improving: as for :func:`iterate_outer_loop`.
     """
     steps = iterate_outer_loop(
         rule,
@@ -415,6 +451,7 @@ def run_outer_loop(
         resume=resume,
         expert_standard_error=expert_standard_error,
         stop_within_noise=stop_within_noise,
+        stop_not_improving=stop_not_improving,
     )
     return steps.run(callback=callback, checkpoint=checkpoint)
 
@@ -453,6 +490,34 @@ def _record(
         statistics=statistics,
         wall_seconds=time.perf_counter() - run_start,
         feature_standard_error=response.standard_error,
+    )
+
+
+def margin_not_improving(margins: list[float], k: int) -> bool:
+    """Whether the last ``k`` of ``margins`` failed to lower the best one before them by
+    :data:`MIN_MARGIN_IMPROVEMENT` of it (the rule of ``stop_not_improving``).
+
+        >>> margin_not_improving([1.0, 0.999, 0.998, 0.997], 3)
+        True
+        >>> margin_not_improving([1.0, 0.999, 0.998, 0.98], 3), margin_not_improving([1.0, 1.0], 3)
+        (False, False)
+    """
+    if len(margins) <= k:
+        return False
+    before, recent = min(margins[:-k]), min(margins[-k:])
+    return before - recent < MIN_MARGIN_IMPROVEMENT * before
+
+
+def warn_not_improving(what: str) -> None:
+    """One :class:`~apprenticeship.errors.NotImprovingWarning` line: ``what`` and the fixes."""
+    import warnings
+
+    warnings.warn(
+        f"{what}: the run is not learning. Likely fixes: features that tell the expert apart "
+        "(rbf or tile with more centres, or a named feature set), a larger inner-loop budget "
+        "(timesteps), or a cloned pi_0 (pretrain epochs)",
+        NotImprovingWarning,
+        stacklevel=2,
     )
 
 

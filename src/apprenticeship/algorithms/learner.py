@@ -71,6 +71,7 @@ def apprenticeship_learning(
     checkpoint: Checkpoint | None = None,
     expert_standard_error: npt.ArrayLike | None = None,
     stop_within_noise: float | None = None,
+    stop_not_improving: int | None = None,
 ) -> ApprenticeshipResult:
     """Run the projection or max-margin algorithm against any inner loop.
 
@@ -103,6 +104,10 @@ def apprenticeship_learning(
             (``stop_reason="within noise"``, ``converged`` stays ``t <= eps``); later ``w``'s
             would point along the noise of the estimated ``mu``'s. Needs margin standard
             errors (above). ``None`` (default): stop on ``t <= eps`` only.
+        stop_not_improving: ``k``: warn (:class:`~apprenticeship.errors.NotImprovingWarning`,
+            naming the likely fixes) and stop (``stop_reason="not improving"``) once ``k``
+            iterations have not lowered the best margin by 1% of itself; ``None`` (default):
+            never.
 
     The run also stops when the inner loop returns a ``mu`` it returned before and the margin
     did not shrink (``stop_reason="stalled"``).
@@ -119,6 +124,7 @@ def apprenticeship_learning(
         resume=resume,
         expert_standard_error=expert_standard_error,
         stop_within_noise=stop_within_noise,
+        stop_not_improving=stop_not_improving,
     )
     return steps.run(callback=callback, checkpoint=checkpoint)
 
@@ -136,6 +142,7 @@ def apprenticeship_learning_steps(
     resume: ApprenticeshipResult | None = None,
     expert_standard_error: npt.ArrayLike | None = None,
     stop_within_noise: float | None = None,
+    stop_not_improving: int | None = None,
 ) -> OuterLoopSteps:
     """:func:`apprenticeship_learning` one iteration at a time: the same arguments (checked at
     once) but ``callback`` and ``checkpoint``, and an iterator of its
@@ -157,6 +164,8 @@ def apprenticeship_learning_steps(
     expert = check_mu_expert(mu_expert, inner_loop)
     eps = check_real(eps, "eps", minimum=0, wording="a non-negative number (e.g. eps=0.01)")
     max_iterations = check_positive_int(max_iterations, "max_iterations", minimum=0)
+    if stop_not_improving is not None:
+        stop_not_improving = check_positive_int(stop_not_improving, "stop_not_improving")
     if stop_within_noise is not None:
         stop_within_noise = check_real(
             stop_within_noise, "stop_within_noise", minimum=0, wording="a z-score >= 0 (e.g. 1.96)"
@@ -171,6 +180,7 @@ def apprenticeship_learning_steps(
         resume=resume,
         expert_standard_error=expert_standard_error,
         stop_within_noise=stop_within_noise,
+        stop_not_improving=stop_not_improving,
     )
 
 

@@ -119,8 +119,9 @@ class ApprenticeshipResult:
             mu``), or ``None`` for max-margin.
         converged: whether the margin reached ``eps``.
         stop_reason: ``"margin <= eps"``, ``"max_iterations"``, ``"stalled"`` (the inner loop
-            returned a known ``mu`` and the margin stopped shrinking) or ``"within noise"`` (the
-            margin's confidence interval reached ``eps``: ``stop_within_noise``); MWAL:
+            returned a known ``mu`` and the margin stopped shrinking), ``"within noise"`` (the
+            margin's confidence interval reached ``eps``: ``stop_within_noise``) or ``"not
+            improving"`` (the margin stopped falling: ``stop_not_improving``); MWAL:
             ``"completed"`` (all ``T`` rounds) or ``"in progress"`` (a checkpoint).
         gamma: the discount, if known, for the ``(1 - gamma)``-scaled figures the paper plots.
     """
@@ -181,8 +182,30 @@ class ApprenticeshipResult:
     def mixture_policy(self) -> MixturePolicy:
         """The mixture as an :class:`~apprenticeship.MixturePolicy` (tabular policies only)."""
         if not all(isinstance(policy, TabularPolicy) for policy in self.policies):
-            raise TypeError("mixture_policy() needs TabularPolicy components; use mixture_weights")
+            raise TypeError(
+                "mixture_policy() needs TabularPolicy components; a deep run's mixture is "
+                "episode_mixture_policy() (one component drawn per episode)"
+            )
         return MixturePolicy(list(self.policies), self.mixture_weights)
+
+    def episode_mixture_policy(self) -> Any:
+        """The mixture of batch policies ``policy(observations) -> actions`` (the deep runs'),
+        one component drawn per episode: an
+        :class:`~apprenticeship.envs.policies.EpisodeMixturePolicy` (needs Gymnasium). A deep
+        run saved with ``--out`` reads back with its components by
+        :func:`~apprenticeship.experiments.deep_run.load_deep_run`.
+
+        Raises:
+            TypeError: a component is not callable (a label read back from a result file).
+        """
+        from apprenticeship.envs.policies import EpisodeMixturePolicy
+
+        if not all(callable(policy) for policy in self.policies):
+            raise TypeError(
+                "the components are labels, not policies (a result read back by load_result); "
+                "read a deep run saved with --out by load_deep_run(DIR) instead"
+            )
+        return EpisodeMixturePolicy(self.policies, self.mixture_weights)
 
     def values(self, weights: npt.ArrayLike) -> np.ndarray:
         """``J(pi_i) = w . mu_i`` of every policy for the reward ``w . phi`` (exact when the

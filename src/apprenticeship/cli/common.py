@@ -86,6 +86,20 @@ class DeprecatedAlias(argparse.Action):
         setattr(namespace, self.dest, values)
 
 
+def key_json(text: str) -> tuple[str, Any]:
+    """``KEY=JSON`` as ``(key, value)`` (``--learner-setting gradient_steps=2``)."""
+    key, sep, value = text.partition("=")
+    try:
+        parsed = json.loads(value)
+    except json.JSONDecodeError:
+        sep = ""
+    if not sep or not key.isidentifier():
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: write KEY=JSON, e.g. learning_rate=0.001 or net_arch=[64,64]"
+        )
+    return key, parsed
+
+
 def writable_file(path: str, flag: str) -> Path:
     """``path`` for a file a command will write, checked before any work starts: its folder
     must exist and it must not be a folder itself."""
@@ -163,7 +177,7 @@ def learn_run(args: argparse.Namespace) -> Iterator[dict[str, Any]]:
     """
     from apprenticeship.experiments.progress import progress_display
 
-    with progress_display(args.algorithm, enabled=not args.json) as display:
+    with progress_display(args.algorithm, enabled=not args.json, lines=True) as display:
         yield {
             "algorithm": _outer_loop_name(args.algorithm),
             "scaled_eps": args.scaled_eps,

@@ -52,7 +52,8 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
             demos_format=args.demos_format,
             gamma=args.gamma,
             seed=args.seed,
-            stop_within_noise=args.stop_within_noise,
+            stop_within_noise=args.stop_within_noise or None,
+            stop_not_improving=args.stop_not_improving or None,
             **options,
         )
     return report_learn_run(
@@ -60,7 +61,7 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
         outcome.summary,
         _learn_lines(outcome.summary),
         lambda plots: (
-            f"wrote {args.out} (result, summary.json, inner/ checkpoint"
+            f"wrote {args.out} (result, summary.json, inner/ checkpoint, components/"
             + ", plots" * bool(plots)
             + ")"
         ),
@@ -77,10 +78,11 @@ def command_line_settings(args: argparse.Namespace) -> StableBaselinesSettings:
     """
     from apprenticeship.experiments.learn_gym import settings_on_scaled_axis
 
+    values = settings_values(args)
+    if args.learner_setting:  # --learner-setting KEY=JSON over --learner-kwargs
+        values["learner_kwargs"] = {**values["learner_kwargs"], **dict(args.learner_setting)}
     try:
-        return settings_on_scaled_axis(
-            settings_values(args), gamma=args.gamma, scaled_eps=args.scaled_eps
-        )
+        return settings_on_scaled_axis(values, gamma=args.gamma, scaled_eps=args.scaled_eps)
     except ValueError as error:
         raise ValueError(with_flags(str(error))) from None
 
@@ -90,6 +92,8 @@ def check_gymnasium_run(args: argparse.Namespace) -> None:
     and ``--demos`` an existing file (and ``--out`` can be created)."""
     import gymnasium
 
+    if args.stop_not_improving < 0:
+        raise ValueError("--stop-not-improving must be >= 0 (0: never)")
     require_extra("torch", f"learn --env {args.env} (the deep inner loop)", "deep")
     require_extra("stable_baselines3", f"learn --env {args.env} (the deep inner loop)", "deep")
     import apprenticeship.envs  # noqa: F401 - registers the package's environments

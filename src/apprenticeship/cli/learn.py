@@ -21,6 +21,7 @@ from apprenticeship.cli.common import (
     add_json_option,
     add_seed_option,
     algorithm_name,
+    key_json,
 )
 from apprenticeship.cli.options import add_settings_options, changed_settings
 
@@ -38,7 +39,8 @@ TABULAR_OPTIONS: tuple[tuple[str, tuple[str, ...], dict[str, Any]], ...] = (
     ("demonstrations", ("--demonstrations", "-m"),
      {"type": int, "default": 100, "help": "expert trajectories m (100)"}),
     ("task_horizon", ("--horizon",),
-     {"type": int, "default": None, "help": "override the demonstrations' horizon"}),
+     {"type": int, "default": None,
+      "help": "override the demonstrations' horizon (Gymnasium runs: --mu-horizon)"}),
 )  # fmt: skip
 
 #: The Gymnasium environments' options besides the generated inner-loop settings.
@@ -52,7 +54,8 @@ GYMNASIUM_OPTIONS: tuple[tuple[str, tuple[str, ...], dict[str, Any]], ...] = (
         "help": "the format of --demos (default: told from its contents)"}),
     ("features", ("--features",), {
         "metavar": "SPEC", "default": "onehot",
-        "help": "onehot (default), rbf[:N] or tile[:TILINGS:TILES]"}),
+        "help": "onehot (default), rbf[:N], tile[:TILINGS:TILES] or a named set (cartpole, "
+        "acrobot, mountaincar, pendulum)"}),
     ("feature_range", ("--feature-range",), {
         "metavar": "RANGE", "default": None,
         "help": "rbf/tile range: LOW:HIGH for every dimension, L1:H1,L2:H2,... or a JSON list "
@@ -60,9 +63,18 @@ GYMNASIUM_OPTIONS: tuple[tuple[str, tuple[str, ...], dict[str, Any]], ...] = (
         "range from the demonstrations (min/max plus a 5%% margin); write "
         "--feature-range=-1:1 when RANGE starts with a minus sign"}),
     ("stop_within_noise", ("--stop-within-noise",), {
-        "type": float, "default": None, "metavar": "Z",
-        "help": "also stop once the margin is within Z standard errors of --scaled-eps (e.g. "
-        "1.96: its 95%% interval reaches eps; the errors of mu_E and of the Monte Carlo mu)"}),
+        "type": float, "default": 1.96, "metavar": "Z",
+        "help": "also stop once the margin is within Z standard errors of --scaled-eps (1.96: "
+        "its 95%% interval reaches eps; the errors of mu_E and of the Monte Carlo mu; later "
+        "w's would point along that noise; 0: only t <= eps)"}),
+    ("stop_not_improving", ("--stop-not-improving",), {
+        "type": int, "default": 3, "metavar": "K",
+        "help": "warn (naming the likely fixes) and stop once K iterations have not lowered the "
+        "best margin by 1%% (3; 0: never)"}),
+    ("learner_setting", ("--learner-setting",), {
+        "action": "append", "default": [], "type": key_json, "metavar": "KEY=JSON",
+        "help": "one keyword of the SB3 learner's constructor, e.g. learning_rate=0.001 or "
+        "'policy_kwargs={\"net_arch\": [64, 64]}' (repeatable; over --learner-kwargs)"}),
 )  # fmt: skip
 
 
@@ -70,7 +82,8 @@ def add_commands(commands: Commands) -> None:
     """Add ``learn``."""
     learn = commands.add_parser(
         "learn",
-        help="apprenticeship learning on a tabular task with a known true reward",
+        help="apprenticeship learning on a tabular task or a Gymnasium environment from "
+        "demonstrations",
         description="Plan an expert for a true reward, sample m demonstrations, estimate mu_E, "
         "run projection or max-margin with exact planning, and measure the result; or, on a "
         "Gymnasium environment, learn from recorded demonstrations with a deep inner loop.",

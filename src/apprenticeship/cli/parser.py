@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from apprenticeship._extras import missing_extra
-from apprenticeship.cli import experiments, learn, record, tabular
+from apprenticeship.cli import evaluate, experiments, learn, record, tabular
 from apprenticeship.playground import command as playground
 
 
@@ -27,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     tabular.add_theory_commands(commands)
     experiments.add_commands(commands)
     record.add_commands(commands)
+    evaluate.add_commands(commands)
     playground.add_parser(commands).set_defaults(handler=playground.run)
     return parser
 

@@ -3,7 +3,9 @@
 * :class:`FrozenPolicy`: a snapshot of a stable-baselines3 policy network (what the deep inner
   loop returns for each iteration and what network behavioural cloning fits), optionally with
   the :class:`ObservationNormalizer` it was trained behind;
-* :class:`RandomPolicy`: uniformly random actions (the deep inner loop's ``pi_0``).
+* :class:`RandomPolicy`: uniformly random actions (the deep inner loop's ``pi_0``);
+* :class:`EpisodeMixturePolicy`: the mixture of a deep run, one component drawn per episode
+  (saved and rebuilt by :mod:`apprenticeship.envs.policy_files`).
 
 Neither imports torch or stable-baselines3: they call the methods of the network they are given
 (:func:`frozen_network_copy` makes such a network independent of further training).
@@ -25,6 +27,13 @@ class ObservationNormalizer:
         self.mean = np.array(mean, dtype=np.float64)
         self.scale = np.sqrt(np.array(var, dtype=np.float64) + epsilon)
         self.clip = float(clip)
+
+    @classmethod
+    def from_scale(cls, mean: np.ndarray, scale: np.ndarray, clip: float) -> ObservationNormalizer:
+        """The normaliser dividing by ``scale`` (``sqrt(var + epsilon)``, as stored)."""
+        normalizer = cls(mean, np.zeros_like(np.asarray(mean, dtype=np.float64)), clip, 0.0)
+        normalizer.scale = np.array(scale, dtype=np.float64)
+        return normalizer
 
     @classmethod
     def of(cls, vec_normalize: Any) -> ObservationNormalizer:
@@ -79,6 +88,7 @@ class RandomPolicy:
 
     def __init__(self, action_space: gym.Space[Any], seed: int) -> None:
         self.action_space = copy.deepcopy(action_space)
+        self.seed = int(seed)
         self.action_space.seed(seed)
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
@@ -86,6 +96,39 @@ class RandomPolicy:
 
     def __repr__(self) -> str:
         return "RandomPolicy()"
+
+
+class EpisodeMixturePolicy:
+    """A mixture of batch policies that draws one component per episode.
+
+    The policy the guarantee of the paper is about: with probability ``weights[i]`` an episode
+    is driven from start to end by ``components[i]``. Call :meth:`start_episode` at every
+    reset; ``policy(observations)`` then acts with the drawn component.
+    """
+
+    def __init__(self, components: Any, weights: Any) -> None:
+        self.components = tuple(components)
+        weights = np.asarray(weights, dtype=np.float64).reshape(-1)
+        if weights.shape != (len(self.components),) or not len(self.components):
+            raise ValueError(
+                f"a mixture needs one weight per component: {len(self.components)} components, "
+                f"{weights.size} weights"
+            )
+        if (weights < 0).any() or not np.isclose(weights.sum(), 1.0):
+            raise ValueError("mixture weights must be >= 0 and sum to 1")
+        self.weights = weights / weights.sum()
+        self.current = int(np.argmax(self.weights))
+
+    def start_episode(self, rng: np.random.Generator) -> int:
+        """Draw the component of the next episode (returned, and kept as ``current``)."""
+        self.current = int(rng.choice(len(self.components), p=self.weights))
+        return self.current
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        return np.asarray(self.components[self.current](observations))
+
+    def __repr__(self) -> str:
+        return f"EpisodeMixturePolicy({len(self.components)} components)"
 
 
 def action_log_likelihood(network: Any, observations: Any, actions: Any) -> Any:

@@ -7,7 +7,9 @@ max-margin with the stable-baselines3 inner loop (the ``deep`` extra) and its
 
 Feature specifications: ``onehot`` (``Discrete`` observations), ``rbf`` or ``rbf:N`` (``N``
 centres per dimension, default 5), ``tile`` or ``tile:T:N`` (``T`` tilings of ``N`` tiles per
-dimension, default 8 and 8). ``rbf`` and ``tile`` need a range per dimension: the
+dimension, default 8 and 8), or the name of a feature set written for a known task
+(:mod:`apprenticeship.envs.task_features`: ``cartpole``, ``acrobot``, ``mountaincar``,
+``pendulum``). ``rbf`` and ``tile`` need a range per dimension: the
 observation space's bounds, then ``low``/``high`` where given (``inf`` keeps a bound open), and
 the bounds still infinite are taken from the demonstrations' observations
 (:func:`~apprenticeship.features.range_from_data`).
@@ -45,6 +47,12 @@ from apprenticeship.data.storage import (
     open_regular,
     read_json,
 )
+from apprenticeship.experiments.deep_run import (
+    COMPONENTS_PREFIX,
+    RUN_KIND,
+    RunDescription,
+    stage_deep_run,
+)
 from apprenticeship.experiments.runs import (
     LearnOutcome,
     RunDirectory,
@@ -65,10 +73,6 @@ from apprenticeship.features import (
     range_from_data,
 )
 from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
-
-#: What a deep run's directory holds (its manifest's kind).
-RUN_KIND = "deep learn run"
-
 
 #: The ``demos_format`` names :func:`load_demonstrations_file` accepts.
 DEMONSTRATION_FORMATS = ("auto", "ours", "imitation", "minari")
@@ -168,6 +172,10 @@ def parse_feature_spec(
     ``rbf``/``tile`` bounds: ``low``/``high`` where finite, else the space's, and the ones still
     infinite from ``observations`` (when given).
     """
+    from apprenticeship.envs.task_features import NAMED_FEATURES, named_features
+
+    if spec in NAMED_FEATURES:
+        return named_features(spec)
     name, *numbers = spec.split(":")
     try:
         values = [int(number) for number in numbers]
@@ -175,7 +183,11 @@ def parse_feature_spec(
         raise ValueError(f"feature spec {spec!r}: numbers must be integers") from error
     if name == "onehot" and not values:
         if not hasattr(observation_space, "n"):
-            raise ValueError("onehot features need a Discrete observation space")
+            raise ValueError(
+                "onehot features need a Discrete observation space; for a Box space use rbf "
+                "(e.g. rbf:5), tile (e.g. tile:8:8) or a named feature set "
+                f"({', '.join(NAMED_FEATURES)})"
+            )
         return OneHotFeatures(int(observation_space.n))
     if name in ("rbf", "tile"):
         lower, upper = _range(observation_space, low, high, observations)
@@ -185,7 +197,8 @@ def parse_feature_spec(
             tilings, tiles = values or [8, 8]
             return TileCoding(lower, upper, n_tilings=tilings, tiles_per_dimension=tiles)
     raise ValueError(
-        f"unknown feature spec {spec!r}: use onehot, rbf, rbf:N, tile or tile:TILINGS:TILES"
+        f"unknown feature spec {spec!r}: use onehot, rbf, rbf:N, tile, tile:TILINGS:TILES or a "
+        f"named feature set ({', '.join(NAMED_FEATURES)})"
     )
 
 
@@ -278,6 +291,7 @@ def learn_gymnasium(
     high: Any = None,
     demos_format: str = "auto",
     stop_within_noise: float | None = None,
+    stop_not_improving: int | None = None,
     callback: IterationCallback | None = None,
     out: Path | None = None,
     resume: bool = False,
@@ -294,11 +308,15 @@ def learn_gymnasium(
     :func:`settings_on_scaled_axis`. ``mu_E``'s standard error (from the per-demonstration
     sums) and the inner loop's go into each record's ``margin_standard_error``; with
     ``stop_within_noise`` (a z-score) the run also stops once the margin is within that many
-    standard errors of ``eps``.
+    standard errors of ``eps``; with ``stop_not_improving`` (``k``) it warns and stops once
+    ``k`` iterations have not lowered the best margin by 1% (the features, the budget or the
+    cloning need changing).
 
     With ``out`` the result and the inner loop's checkpoint (``out/inner``: the model's arrays
     and counters, the call count, the settings; no pickle) are saved after every iteration as
-    one commit; ``resume=True`` continues the run saved there (refusing a damaged or
+    one commit, with every component (``out/components``) and ``out/run.json``, so that
+    :func:`~apprenticeship.experiments.deep_run.load_deep_run` rebuilds the mixture;
+    ``resume=True`` continues the run saved there (refusing a damaged or
     inconsistent one, or one saved with other settings) and repeats the history an
     uninterrupted run would have had.
 
@@ -311,6 +329,7 @@ def learn_gymnasium(
     import gymnasium
 
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
+    from apprenticeship.envs.policy_files import load_policies
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
     if keywords:
@@ -331,12 +350,23 @@ def learn_gymnasium(
         demonstrations=demonstrations,
     )
 
+    description = RunDescription.of(
+        env_id, settings.learner, gamma, settings.horizon, feature_spec, demonstrations
+    )
+    restored: list[Any] = []  # a resumed run's earlier components (its result holds labels)
+
     def save(writer: DirectoryWriter, partial: ApprenticeshipResult) -> None:
         inner_loop.stage_checkpoint(writer, "inner/")
         stage_result(writer, partial)
+        components = [
+            restored[index] if index < len(restored) else policy
+            for index, policy in enumerate(partial.policies)
+        ]
+        stage_deep_run(writer, components, description)
 
     def restore(committed: CommittedDirectory, previous: ApprenticeshipResult) -> None:
         inner_loop.restore_checkpoint(committed, "inner/", calls=previous.iterations)
+        restored[:] = load_policies(committed, COMPONENTS_PREFIX)
 
     result = learn_with_checkpoints(
         mu_expert,
@@ -351,6 +381,7 @@ def learn_gymnasium(
         resume=resume,
         expert_standard_error=expert.standard_error if len(demonstrations) > 1 else None,
         stop_within_noise=stop_within_noise,
+        stop_not_improving=stop_not_improving,
     )
     summary = GymLearnSummary(
         environment=env_id,
@@ -419,6 +450,10 @@ def _feature_map(
 
     probe = gymnasium.make(env_id)
     try:
+        from apprenticeship.envs.task_features import NAMED_FEATURES, named_features
+
+        if spec in NAMED_FEATURES:
+            named_features(spec, env_id)  # refuses a set written for another task
         space = probe.observation_space
         features = parse_feature_spec(spec, space, low, high, observations=observations)
         check_feature_map(features, observations)

@@ -4,7 +4,8 @@
 a spinner with the elapsed time and a status text for work of unknown length (planning, an outer
 loop), or a bar for a known number of steps (the cells of a sweep). It shows nothing, and costs
 nothing, when it is disabled (for instance under ``--json``), when standard error is not a
-terminal, or when rich is not installed; rich is imported only when a display is shown.
+terminal, or when rich is not installed, except that with ``lines=True`` (the learn runs) every
+status is then printed as one plain line; rich is imported only when a display is shown.
 
 Example:
     >>> from apprenticeship.experiments.progress import progress_display
@@ -33,15 +34,18 @@ class ProgressDisplay:
     call them unconditionally; :attr:`shown` lets a caller skip work that only feeds the display.
     """
 
-    def __init__(self, description: str, progress: Any = None, task: Any = None) -> None:
+    def __init__(
+        self, description: str, progress: Any = None, task: Any = None, *, lines: bool = False
+    ) -> None:
         self._description = description
         self._progress = progress
         self._task = task
+        self._lines = lines
 
     @property
     def shown(self) -> bool:
-        """Whether a display is on the terminal."""
-        return self._progress is not None
+        """Whether a display is on the terminal (or status lines go to standard error)."""
+        return self._progress is not None or self._lines
 
     def advance(self, steps: int = 1) -> None:
         """Count ``steps`` more steps done."""
@@ -49,14 +53,22 @@ class ProgressDisplay:
             self._progress.advance(self._task, steps)
 
     def status(self, text: str) -> None:
-        """Show ``description: text`` as the line's text."""
+        """Show ``description: text`` as the line's text (off a terminal with ``lines``: print
+        it as one line on standard error)."""
+        if self._lines:
+            print(f"{self._description}: {text}", file=sys.stderr, flush=True)
         if self._progress is not None:
             self._progress.update(self._task, description=f"{self._description}: {text}")
 
 
 @contextmanager
 def progress_display(
-    description: str, *, total: int | None = None, completed: int = 0, enabled: bool = True
+    description: str,
+    *,
+    total: int | None = None,
+    completed: int = 0,
+    enabled: bool = True,
+    lines: bool = False,
 ) -> Iterator[ProgressDisplay]:
     """Show a transient progress line on standard error while the ``with`` block runs.
 
@@ -66,6 +78,9 @@ def progress_display(
             time, for work of unknown length.
         completed: steps already done (a resumed sweep).
         enabled: ``False`` shows nothing (``--json`` output, a caller's ``progress=False``).
+        lines: off a terminal (a redirect, ``nohup``, CI) or without rich, print every status
+            as one plain line on standard error instead of showing nothing (for work with few
+            statuses, such as the iterations of a learn run).
 
     Yields:
         A :class:`ProgressDisplay`; it is inert unless ``enabled``, standard error is a terminal
@@ -73,7 +88,7 @@ def progress_display(
     """
     progress = _rich_progress(total) if enabled and sys.stderr.isatty() else None
     if progress is None:
-        yield ProgressDisplay(description)
+        yield ProgressDisplay(description, lines=enabled and lines)
         return
     task = progress.add_task(description, total=total, completed=completed)
     with progress:

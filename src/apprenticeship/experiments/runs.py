@@ -181,6 +181,7 @@ def learn_with_checkpoints(
     resume: bool,
     expert_standard_error: npt.ArrayLike | None = None,
     stop_within_noise: float | None = None,
+    stop_not_improving: int | None = None,
 ) -> ApprenticeshipResult:
     """Projection or max-margin from ``mu_expert``, checkpointed into ``directory`` after every
     iteration and, with ``resume=True``, continuing the run saved there.
@@ -200,6 +201,8 @@ def learn_with_checkpoints(
             an estimate (the records then carry the margin's standard error).
         stop_within_noise: ``z``: also stop once the margin is within ``z`` standard errors
             of ``eps`` (:func:`~apprenticeship.apprenticeship_learning`).
+        stop_not_improving: ``k``: warn and stop once ``k`` iterations have not lowered the
+            best margin by 1% (:func:`~apprenticeship.apprenticeship_learning`).
     """
     previous = directory.resume() if resume else None
     return apprenticeship_learning(
@@ -214,4 +217,5 @@ def learn_with_checkpoints(
         checkpoint=directory.checkpoint,
         expert_standard_error=expert_standard_error,
         stop_within_noise=stop_within_noise,
+        stop_not_improving=stop_not_improving,
     )

@@ -97,6 +97,7 @@ from apprenticeship.inner_loops.sb3_settings import (
 )
 from apprenticeship.inner_loops.sb3_training import (
     RewardPlateau,
+    ppo_rollout,
     pretrain_policy,
     reinitialise_critic,
     train_adaptively,
@@ -483,12 +484,10 @@ class StableBaselinesInnerLoop:
         algorithm = {"ppo": PPO, "sac": SAC, "dqn": DQN}[self.settings.learner]
         options = dict(self.settings.learner_kwargs)
         if self.settings.learner == "ppo" and "n_steps" not in options:
-            # PPO trains on whole rollouts of n_steps per environment: keep one rollout within
-            # the per-iteration budget (SB3's default of 2,048 would overshoot small budgets).
-            per_env = max(self.settings.timesteps // self.settings.n_envs, 8)
-            rollouts = -(-per_env // 2_048)  # whole rollouts of at most 2,048 steps
-            options["n_steps"] = max(per_env // rollouts, 8)
-            options.setdefault("batch_size", min(64, options["n_steps"] * self.settings.n_envs))
+            # Whole rollouts within the per-iteration budget, each whole mini-batches.
+            options["n_steps"], options["batch_size"] = ppo_rollout(
+                self.settings.timesteps, self.settings.n_envs, options.get("batch_size")
+            )
         return algorithm(
             "MlpPolicy",
             self.training_envs,

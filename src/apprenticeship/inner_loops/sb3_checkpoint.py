@@ -98,16 +98,20 @@ def stage_checkpoint(inner: Any, writer: DirectoryWriter, prefix: str = "") -> N
                 },
             )
     if inner.settings.normalize:
-        observations, returns = inner.training_envs.obs_rms, inner.training_envs.ret_rms
-        writer.add_npz(
-            prefix + "normalization.npz",
-            {"obs_mean": observations.mean, "obs_var": observations.var,
-             "obs_count": np.asarray(observations.count, np.float64),
-             "ret_mean": np.asarray(returns.mean, np.float64),
-             "ret_var": np.asarray(returns.var, np.float64),
-             "ret_count": np.asarray(returns.count, np.float64)},
-        )  # fmt: skip
+        statistics = {}
+        for key, running in _normalization_statistics(inner.training_envs):
+            statistics.update({f"{key}_mean": np.asarray(running.mean, np.float64),
+                               f"{key}_var": np.asarray(running.var, np.float64),
+                               f"{key}_count": np.asarray(running.count, np.float64)})  # fmt: skip
+        writer.add_npz(prefix + "normalization.npz", statistics)
     writer.add_json(prefix + "inner_loop.json", description)
+
+
+def _normalization_statistics(envs: Any) -> list[tuple[str, Any]]:
+    """``VecNormalize``'s running statistics by key: returns, and observations where it
+    normalises them (a ``Box`` space; a ``Discrete`` one has none)."""
+    keys = (("obs", "obs_rms"), ("ret", "ret_rms")) if envs.norm_obs else (("ret", "ret_rms"),)
+    return [(key, getattr(envs, name)) for key, name in keys]
 
 
 def _keeps_buffer(inner: Any) -> bool:
@@ -317,7 +321,7 @@ def _restore_normalization(inner: Any, committed: CommittedDirectory, prefix: st
         raise CheckpointFormatError(f"a normalize=True checkpoint needs {name}")
     stored = committed.read_npz(name)
     envs = inner.training_envs
-    for key, statistics in (("obs", envs.obs_rms), ("ret", envs.ret_rms)):
+    for key, statistics in _normalization_statistics(envs):
         mean, var = stored.get(f"{key}_mean"), stored.get(f"{key}_var")
         count = stored.get(f"{key}_count")
         shape = np.shape(statistics.mean)

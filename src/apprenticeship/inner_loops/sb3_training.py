@@ -10,6 +10,7 @@ functions work on the model objects they are given.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -168,3 +169,29 @@ def pretrain_policy(
     if learner == "dqn":
         policy.q_net_target.load_state_dict(policy.q_net.state_dict())
     return losses
+
+
+def ppo_rollout(timesteps: int, n_envs: int, batch_size: int | None = None) -> tuple[int, int]:
+    """PPO's ``n_steps`` per environment and mini-batch size for a budget of ``timesteps``.
+
+    Whole rollouts of at most 2,048 steps per environment fit in ``timesteps // n_envs`` steps
+    (SB3's default of 2,048 would overshoot small budgets), and each rollout of
+    ``n_steps * n_envs`` transitions is a whole number of mini-batches (``batch_size``, default
+    64 or the rollout if smaller), so SB3 never trains on a truncated one (and never warns).
+
+    Example:
+        >>> ppo_rollout(10_000, 4)  # 1,250 steps would leave 5,000 % 64 = 8 over
+        (1248, 64)
+        >>> ppo_rollout(100, 1), ppo_rollout(40, 1), ppo_rollout(3_000, 3, batch_size=100)
+        ((64, 64), (40, 40), (1000, 100))
+    """
+    per_env = max(timesteps // n_envs, 8)
+    rollouts = -(-per_env // 2_048)  # whole rollouts of at most 2,048 steps
+    n_steps = max(per_env // rollouts, 8)
+    batch = min(64, n_steps * n_envs) if batch_size is None else int(batch_size)
+    step = batch // math.gcd(batch, n_envs)  # n_steps * n_envs is a multiple of batch
+    if n_steps >= step:
+        n_steps -= n_steps % step
+    elif batch_size is None:
+        batch = n_steps * n_envs
+    return n_steps, batch
