@@ -39,7 +39,7 @@ main(["record", "CartPole-v1", "--expert", "cartpole-balance", "--episodes", "5"
 # components. Every component is saved under ``DIR/components``.
 main(["learn", "--env", "CartPole-v1", "--demos", str(demos), "--features", "cartpole",
       "--pretrain-epochs", "20", "--timesteps", "512", "--n-envs", "2", "--max-iterations", "2",
-      "--mu-episodes", "4", "--horizon", "200", "--stop-within-noise", "0", "--out", str(out),
+      "--mu-episodes", "4", "--mu-horizon", "200", "--stop-within-noise", "0", "--out", str(out),
       "--no-plots"])  # fmt: skip
 
 # %%

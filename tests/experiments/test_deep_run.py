@@ -31,15 +31,21 @@ def saved_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, DeepRun]:
     demos = folder / "demos.npz"
     assert main(["record", "CartPole-v1", "--expert", "cartpole-balance", "--episodes", "3",
                  "--max-steps", "60", "--out", str(demos), "--json"]) == 0  # fmt: skip
-    _, result = _learn(demos, folder / "run", iterations=1)
+    result = _learn(demos, folder / "run", iterations=1)
     return folder / "run", DeepRun(result, load_deep_run(folder / "run").description)
 
 
 def _learn(demos: Path, out: Path, *, iterations: int, resume: bool = False) -> Any:
-    return learn_gymnasium(
-        "CartPole-v1", demos, "rbf:2", timesteps=128, max_iterations=iterations, n_envs=1,
-        evaluation_episodes=2, pretrain_epochs=1, horizon=60, out=out, resume=resume,
+    from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
+
+    settings = StableBaselinesSettings(
+        timesteps=128, n_envs=1, evaluation_episodes=2, pretrain_epochs=1, horizon=60
+    )
+    outcome = learn_gymnasium(
+        "CartPole-v1", demos, "rbf:2", settings, max_iterations=iterations, out=out,
+        resume=resume,
     )  # fmt: skip
+    return outcome.result
 
 
 @pytest.mark.slow  # one more PPO iteration (~8 s)

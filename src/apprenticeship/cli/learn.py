@@ -28,6 +28,10 @@ from apprenticeship.cli.options import add_settings_options, changed_settings
 if TYPE_CHECKING:
     from apprenticeship.cli.common import Commands
 
+#: ``--max-iterations`` when it is not given: on a tabular task, and on a Gymnasium
+#: environment (ten iterations of the default budget are 100,000 environment steps).
+TABULAR_MAX_ITERATIONS, GYMNASIUM_MAX_ITERATIONS = 30, 10
+
 #: The tabular tasks' options: destination, flags and ``add_argument``'s keywords.
 TABULAR_OPTIONS: tuple[tuple[str, tuple[str, ...], dict[str, Any]], ...] = (
     ("size", ("--size",), {"type": int, "default": 128, "help": "gridworld side (128)"}),
@@ -119,7 +123,13 @@ def add_commands(commands: Commands) -> None:
     )
     learn.add_argument("--eps", dest="scaled_eps", type=float, action=DeprecatedAlias,
                        replacement="--scaled-eps")  # fmt: skip
-    learn.add_argument("--max-iterations", type=int, default=30, help="cap (30)")
+    learn.add_argument(
+        "--max-iterations",
+        type=int,
+        default=None,
+        help="cap (30 on a tabular task; 10 on a Gymnasium environment, where the noise and "
+        "not-improving stops usually end a run sooner)",
+    )
     add_seed_option(learn, default=0, help="random seed (0)")
     learn.add_argument(
         "--out", metavar="DIR", help="save the run there after every iteration, plus plots"
@@ -133,7 +143,10 @@ def add_commands(commands: Commands) -> None:
 def run_learn(args: argparse.Namespace) -> int:
     """``apprenticeship learn``: refuse the other kind's options, then run the engine of
     ``--env``'s kind."""
-    if args.env in TABULAR_ENVIRONMENTS:
+    tabular_task = args.env in TABULAR_ENVIRONMENTS
+    if args.max_iterations is None:
+        args.max_iterations = TABULAR_MAX_ITERATIONS if tabular_task else GYMNASIUM_MAX_ITERATIONS
+    if tabular_task:
         refuse_gymnasium_options(args)
         return tabular.run_tabular_learn(args)
     refuse_tabular_options(args)

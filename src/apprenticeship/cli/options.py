@@ -32,7 +32,11 @@ def json_object(text: str) -> dict[str, Any]:
 
 
 def field_default(item: Field[Any]) -> Any:
-    """A field's default value (a fresh one for a ``default_factory``)."""
+    """A field's default on the command line: its ``command_line_default`` where it has one
+    (:func:`~apprenticeship.inner_loops.sb3_settings.setting`), else its value (a fresh one
+    for a ``default_factory``)."""
+    if "command_line_default" in item.metadata:
+        return item.metadata["command_line_default"]
     if item.default_factory is not MISSING:
         return item.default_factory()
     return item.default

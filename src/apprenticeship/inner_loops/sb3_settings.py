@@ -43,6 +43,7 @@ def setting(
     default_factory: Any = MISSING,
     metavar: str | None = None,
     scaled: bool = False,
+    command_line_default: Any = MISSING,
 ) -> Any:
     """A settings field with its command-line spelling.
 
@@ -53,8 +54,12 @@ def setting(
         metavar: the option's value name in the help.
         scaled: the command line gives the value on the ``(1 - gamma)``-scaled axis (like
             ``--scaled-eps``); the field holds it in the units of ``mu``.
+        command_line_default: the option's default where it differs from the field's: what a
+            first ``learn --env`` run should do (the library's default stays the plain one).
     """
     metadata = {"flags": flags, "help": help, "metavar": metavar, "scaled": scaled}
+    if command_line_default is not MISSING:
+        metadata["command_line_default"] = command_line_default
     if default_factory is not MISSING:
         return field(default_factory=default_factory, metadata=metadata)
     return field(default=default, metadata=metadata)
@@ -121,7 +126,9 @@ class StableBaselinesSettings:
     normalize: bool = setting(
         False,
         flags=("--normalize",),
-        help="VecNormalize observations and rewards (reward statistics reset per w)",
+        help="VecNormalize observations and rewards, reward statistics reset per w (on by "
+        "default on the command line; --no-normalize: raw)",
+        command_line_default=True,
     )
     reset_critic: bool = setting(
         False,
@@ -154,7 +161,8 @@ class StableBaselinesSettings:
         flags=("--pretrain-epochs",),
         help="fit the policy to the demonstrations (behavioural cloning) for N epochs before "
         "the first w; pi_0 is then the fitted policy (ppo, sac: the actor's likelihood; dqn: "
-        "a large margin for the demonstrated actions; default 0: off)",
+        "a large margin for the demonstrated actions; command line default 30; 0: random pi_0)",
+        command_line_default=30,
     )
     pretrain_learning_rate: float = setting(
         3e-3, flags=("--pretrain-learning-rate",), help="that fit's Adam step size (0.003)"
