@@ -88,10 +88,13 @@ def test_values_round_trip_through_the_options() -> None:
     defaults = StableBaselinesSettings().description()
     assert all(expected[name] != defaults[name] for name in expected)
     assert StableBaselinesSettings(**settings_values(args)).description() == expected
-    # Left out, each option gives the field's default.
+    # Left out, each option gives the field's default, but for the command line's own
+    # defaults of a first run (a cloned pi_0 behind normalised observations).
     assert StableBaselinesSettings(**settings_values(build_parser().parse_args(["learn"]))) == (
-        StableBaselinesSettings()
+        StableBaselinesSettings(pretrain_epochs=30, normalize=True)
     )
+    library = StableBaselinesSettings()
+    assert library.pretrain_epochs == 0 and not library.normalize
 
 
 def test_the_mu_target_is_given_on_the_scaled_axis() -> None:
@@ -126,10 +129,10 @@ def test_validation_messages_name_the_flags() -> None:
     [
         (["--size", "8", "--timesteps", "5"], "--timesteps applies to Gymnasium environments"),
         (["--timesteps", "-5"], "--timesteps applies to Gymnasium environments"),
-        (["--size", "8", "--inner", "sac", "--timesteps", "5", "--normalize", "--features",
+        (["--size", "8", "--inner", "sac", "--timesteps", "5", "--no-normalize", "--features",
           "rbf:3"], "drop --features, --inner, --timesteps, --normalize"),
         (["--no-warm-start"], "--warm-start applies to Gymnasium environments"),
-        (["--stop-within-noise", "1.96"], "--stop-within-noise applies to Gymnasium"),
+        (["--stop-within-noise", "0.5"], "--stop-within-noise applies to Gymnasium"),
         (["--mu-episodes", "3"], "--mu-episodes applies to Gymnasium"),
     ],
 )  # fmt: skip
