@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-RESULTS = Path(__file__).resolve().parent.parent / "results" / "own_env"
+RESULTS = Path(__file__).resolve().parent / "results" / "own_env"
 #: The held-out tasks: (environment id, feature specification).
 TASKS = {
     "lunarlander": ("LunarLander-v3", "rbf:2"),
