@@ -233,6 +233,11 @@ def test_gridworld_first_visit(page: Page, tmp_path: Path) -> None:
     page.select_option("#run-algorithm", "mwal")
     page.click("#run-start")
     page.wait_for_function("document.querySelectorAll('#iter-table tbody tr').length === 1")
+    # the caption follows the run's state, which may arrive after its first table row
+    page.wait_for_function(
+        "document.querySelector('#margin-caption').innerText.includes('another quantity')",
+        timeout=10_000,
+    )
     assert "another quantity" in page.inner_text("#margin-caption")
     page.click("#run-cancel")
     fits_the_screen(page, "#play", "#chart-margin", "#perf-table", "#run-start")
