@@ -162,6 +162,34 @@ def as_real_array(values: object, name: str, *, copy: bool = False) -> np.ndarra
         raise ValueError(f"{name} must be an array of numbers: {error}") from error
 
 
+def frozen(values: npt.ArrayLike, dtype: npt.DTypeLike = None) -> np.ndarray:
+    """A read-only copy of ``values``: what an object keeps or hands out this way neither
+    changes when the caller edits the array it came from nor can be edited in place.
+
+    The caller's array is left as it was (still writable). Use it for every array a public
+    object stores: copy on the way in, read-only on the way out.
+    """
+    array = np.array(values, dtype=dtype, copy=True)
+    array.setflags(write=False)
+    return array
+
+
+def frozen_or_shared(array: np.ndarray) -> np.ndarray:
+    """``array`` itself when nothing can write to its memory (it and every array it is a view
+    of are read-only, e.g. a slice of another frozen object's array), else :func:`frozen`.
+
+    This keeps views into frozen datasets cheap while caller-owned arrays are still copied.
+    """
+    base: object = array
+    while isinstance(base, np.ndarray):
+        if base.flags.writeable:
+            return frozen(array)
+        base = base.base
+    if base is None or isinstance(base, bytes):
+        return array
+    return frozen(array)  # a buffer someone else may write to (mmap, bytearray, ...)
+
+
 def as_index_array(values: object, name: str, size: int) -> np.ndarray:
     """Validate indices into ``range(size)`` (states or actions) as an int64 array.
 
@@ -193,9 +221,23 @@ def check_squarable(array: np.ndarray, name: str) -> None:
         )
 
 
-def as_float_vector(values: npt.ArrayLike, name: str, length: int | None = None) -> np.ndarray:
-    """Convert to a finite 1-D float64 array, optionally of a given length."""
-    array = as_real_array(values, name)
+def stable_norm(values: npt.ArrayLike) -> float:
+    """``||x||_2`` computed after scaling by the largest magnitude, so that vectors of entries
+    near ``1e-160`` (whose squares underflow) or ``1e160`` (whose squares overflow) keep their
+    norm. ``numpy.linalg.norm`` squares first."""
+    vector = np.asarray(values, dtype=np.float64)
+    largest = float(np.abs(vector).max()) if vector.size else 0.0
+    if largest == 0.0 or not np.isfinite(largest):
+        return largest
+    return largest * float(np.linalg.norm(vector / largest))
+
+
+def as_float_vector(
+    values: npt.ArrayLike, name: str, length: int | None = None, *, copy: bool = False
+) -> np.ndarray:
+    """Convert to a finite 1-D float64 array, optionally of a given length (a new array, never a
+    view of the caller's, with ``copy=True``)."""
+    array = as_real_array(values, name, copy=copy)
     if array.ndim != 1:
         raise ValueError(f"{name} must be 1-D, got shape {array.shape}; flatten it or pass one row")
     if length is not None and array.shape[0] != length:

@@ -32,7 +32,12 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import as_float_vector, callback_stops, check_squarable
+from apprenticeship._validation import (
+    as_float_vector,
+    callback_stops,
+    check_squarable,
+    stable_norm,
+)
 from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
 from apprenticeship.errors import NotImprovingWarning
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
@@ -120,7 +125,8 @@ class UpdateRule(Protocol):
 
 def check_mu_expert(mu_expert: npt.ArrayLike, inner_loop: InnerLoop[Any]) -> np.ndarray:
     """``mu_E`` as a float vector with the inner loop's number of features."""
-    expert = as_float_vector(mu_expert, "mu_expert")
+    expert = as_float_vector(mu_expert, "mu_expert", copy=True)  # the caller's stays theirs
+    expert.setflags(write=False)
     check_squarable(expert, "mu_expert")
     if expert.shape[0] != inner_loop.n_features:
         raise ValueError(
@@ -566,7 +572,7 @@ def margin_standard_error(
     if mus.shape[1] != mu_expert.shape[0] or combination.shape[0] != mus.shape[0]:
         return None
     gap = mu_expert - combination @ mus
-    distance = float(np.linalg.norm(gap))
+    distance = stable_norm(gap)
     if distance <= 0.0 or abs(distance - margin) > 1e-6 * max(1.0, distance):
         return None
     direction = np.abs(gap / distance)

@@ -27,6 +27,7 @@ from apprenticeship._validation import (
     check_gamma,
     check_positive_int,
     check_real,
+    stable_norm,
 )
 from apprenticeship.algorithms.driver import (
     Checkpoint,
@@ -249,14 +250,20 @@ class _HullRule:
         self.mu_expert = mu_expert
         self.eps = eps
         self.last_iteration = max_iterations
-        self._scale = 1e-10 * (1.0 + float(np.linalg.norm(mu_expert)))
+        self._scale = self._tolerance(mu_expert)
         self._mus: list[np.ndarray] = []
         self._weights = np.zeros_like(mu_expert)
         self._margin = 0.0
         self._previous_margin = 0.0
         self._repeated = False
 
+    def _tolerance(self, mu_0: np.ndarray) -> float:
+        """``1e-10`` times the problem's scale (``||mu_E||``, ``||mu_0||``): a repeated ``mu``
+        and a margin that stopped shrinking are told apart at any scale of the inputs."""
+        return 1e-10 * max(stable_norm(self.mu_expert), stable_norm(mu_0))
+
     def start(self, first: InnerLoopResponse[Any]) -> RuleUpdate:
+        self._scale = self._tolerance(first.feature_expectations)
         self._mus = [first.feature_expectations]
         mu_bar, _ = self._advance()
         return RuleUpdate(first.policy, first.feature_expectations, self._margin, mu_bar=mu_bar)
@@ -269,6 +276,7 @@ class _HullRule:
                 "resume must come from a run of the same algorithm on the same mu_expert"
             )
         self._mus = [record.feature_expectations for record in resume.history]
+        self._scale = self._tolerance(self._mus[0])
 
     def stop_reason(self) -> str | None:
         if self._margin <= self.eps:
@@ -283,7 +291,7 @@ class _HullRule:
 
     def update(self, iteration: int, response: InnerLoopResponse[Any]) -> RuleUpdate:
         mu_new = response.feature_expectations
-        self._repeated = bool(min(np.linalg.norm(mu_new - mu) for mu in self._mus) <= self._scale)
+        self._repeated = bool(min(stable_norm(mu_new - mu) for mu in self._mus) <= self._scale)
         self._mus.append(mu_new)
         self._previous_margin = self._margin
         mu_bar, beta = self._advance()
@@ -334,7 +342,7 @@ class ProjectionRule(_HullRule):
 
     def _set_direction(self) -> None:
         self._weights = self.mu_expert - self._mu_bar
-        self._margin = float(np.linalg.norm(self._weights))
+        self._margin = stable_norm(self._weights)
 
 
 class MaxMarginRule(_HullRule):

@@ -161,8 +161,8 @@ class LPALResult:
             )
         if not np.isfinite(occupancy).all() or (occupancy < 0).any():
             raise ValueError("occupancy must be finite and non-negative")
-        mu = as_float_vector(self.feature_expectations, "feature_expectations")
-        expert = as_float_vector(self.mu_expert, "mu_expert", mu.shape[0])
+        mu = as_float_vector(self.feature_expectations, "feature_expectations", copy=True)
+        expert = as_float_vector(self.mu_expert, "mu_expert", mu.shape[0], copy=True)
         check_gamma(self.gamma)
         if not math.isfinite(self.margin):
             raise ValueError(f"margin must be finite, got {self.margin}")
@@ -431,7 +431,7 @@ def _check_arguments(
     """``mu_E`` as a float vector, once every argument of :func:`lpal` is checked."""
     if not isinstance(mdp, TabularMDP):
         raise ValueError(f"mdp must be an ap.TabularMDP, got {type(mdp).__name__}")
-    expert = as_float_vector(mu_expert, "mu_expert")
+    expert = as_float_vector(mu_expert, "mu_expert", copy=True)
     if expert.shape[0] != mdp.n_features:
         raise ValueError(
             f"mu_expert has {expert.shape[0]} features but the MDP has {mdp.n_features}"

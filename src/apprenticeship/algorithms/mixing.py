@@ -20,6 +20,7 @@ from apprenticeship._validation import (
     check_finite,
     check_real,
     check_squarable,
+    stable_norm,
 )
 
 
@@ -56,10 +57,15 @@ def nearest_point_in_hull(
     check_squarable(goal, "target")
     check_squarable(vertices, "points")
     tol = check_real(tol, "tol", minimum=0, strict=True)
-    shifted = vertices - goal  # find the min-norm point of conv(shifted)
+    # In units of the largest magnitude: Wolfe's squares neither underflow (inputs near 1e-160)
+    # nor overflow, and the answer does not depend on the scale of the inputs.
+    scale = max(float(np.abs(goal).max()), float(np.abs(vertices).max()))
+    if scale == 0.0:
+        scale = 1.0
+    shifted = vertices / scale - goal / scale  # find the min-norm point of conv(shifted)
     weights = _wolfe(shifted, tol)
     point = weights @ vertices
-    return HullProjection(weights, point, float(np.linalg.norm(goal - point)))
+    return HullProjection(weights, point, stable_norm(goal - point))
 
 
 def _wolfe(points: np.ndarray, tol: float) -> np.ndarray:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from apprenticeship._validation import frozen, stable_norm
 from apprenticeship.algorithms._result_checks import (
     ARRAY_KEYS,
     OPTIONAL_ARRAYS,
@@ -57,6 +58,15 @@ RESULT_FILES = ("result.json", "arrays.npz")
 MAX_RESULT_BYTES = 2**30
 
 
+def _freeze(instance: object, names: tuple[str, ...]) -> None:
+    """Replace each array field (``None`` stays) by a read-only float copy: the record neither
+    shares memory with what it was built from nor can be edited in place."""
+    for name in names:
+        value = getattr(instance, name)
+        if value is not None:
+            object.__setattr__(instance, name, frozen(value, np.float64))
+
+
 @dataclass(frozen=True, eq=False)
 class IterationRecord:
     """One outer iteration ``i``.
@@ -94,6 +104,10 @@ class IterationRecord:
     wall_seconds: float = 0.0
     feature_standard_error: np.ndarray | None = None
     margin_standard_error: float | None = None
+
+    def __post_init__(self) -> None:
+        _freeze(self, ("weights", "feature_expectations", "mu_bar", "feature_standard_error"))
+        object.__setattr__(self, "statistics", dict(self.statistics))
 
     def margin_interval(self, z: float = 1.96) -> tuple[float, float] | None:
         """``t_i -/+ z * se(t_i)`` (a 95% interval for the default ``z``; the lower end is
@@ -137,6 +151,11 @@ class ApprenticeshipResult:
     stop_reason: str
     gamma: float | None = None
 
+    def __post_init__(self) -> None:
+        _freeze(self, ("mu_expert", "mixture_weights", "projection_weights"))
+        object.__setattr__(self, "history", tuple(self.history))
+        object.__setattr__(self, "policies", tuple(self.policies))
+
     # ------------------------------------------------------------------ derived views
     @property
     def iterations(self) -> int:
@@ -172,7 +191,7 @@ class ApprenticeshipResult:
     def guarantee(self) -> float:
         """``||mu(mixture) - mu_E||_2``: it bounds ``|J(mixture) - J(expert)|`` for every reward
         ``w . phi`` with ``||w||_2 <= 1`` (Cauchy-Schwarz), relative to the ``mu_E`` given."""
-        return float(np.linalg.norm(self.mixture_feature_expectations - self.mu_expert))
+        return stable_norm(self.mixture_feature_expectations - self.mu_expert)
 
     @property
     def scaled_guarantee(self) -> float | None:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import as_float_vector, check_squarable
+from apprenticeship._validation import as_float_vector, check_squarable, stable_norm
 from apprenticeship.algorithms.mixing import nearest_point_in_hull
 
 #: ``||mu_new - mu_bar||^2`` below this (relative to ``||mu_E||^2 + 1``) counts as no movement.
@@ -57,15 +57,20 @@ def projection_step(
     expert = _feature_vector(mu_expert, "mu_expert")
     current = _feature_vector(mu_bar, "mu_bar", expert.shape[0])
     new = _feature_vector(mu_new, "mu_new", expert.shape[0])
-    direction = new - current
+    # beta in units of the largest magnitude, so that it does not depend on the inputs' scale
+    # (squares of entries near 1e-160 would underflow).
+    scale = _scale_of(expert, current, new)
+    direction = (new - current) / scale
     denominator = float(direction @ direction)
-    if denominator <= DEGENERATE_TOLERANCE * (float(expert @ expert) + 1.0):
+    unit_expert = expert / scale
+    if denominator <= DEGENERATE_TOLERANCE * (float(unit_expert @ unit_expert) + 1.0):
         beta = 0.0
     else:
-        beta = float(np.clip(direction @ (expert - current) / denominator, 0.0, 1.0))
-    updated = current + beta * direction
+        gain = float(direction @ (unit_expert - current / scale))
+        beta = float(np.clip(gain / denominator, 0.0, 1.0))
+    updated = current + beta * (new - current)
     weights = expert - updated
-    return ProjectionStep(updated, beta, weights, float(np.linalg.norm(weights)))
+    return ProjectionStep(updated, beta, weights, stable_norm(weights))
 
 
 @dataclass(frozen=True)
@@ -88,9 +93,16 @@ def max_margin_step(mu_expert: npt.ArrayLike, feature_expectations: npt.ArrayLik
     """
     expert = _feature_vector(mu_expert, "mu_expert")
     hull = nearest_point_in_hull(expert, feature_expectations)
-    if hull.distance <= 1e-12 * (1.0 + float(np.linalg.norm(expert))):
+    points = np.asarray(feature_expectations, dtype=np.float64)
+    if hull.distance <= 1e-12 * max(stable_norm(expert), float(np.abs(points).max())):
         return MaxMarginStep(0.0, np.zeros_like(expert), hull.weights)
     return MaxMarginStep(hull.distance, (expert - hull.point) / hull.distance, hull.weights)
+
+
+def _scale_of(*vectors: np.ndarray) -> float:
+    """The largest magnitude among ``vectors`` (1 when they are all zero)."""
+    largest = max(float(np.abs(vector).max()) if vector.size else 0.0 for vector in vectors)
+    return largest if largest > 0.0 else 1.0
 
 
 def _feature_vector(values: npt.ArrayLike, name: str, length: int | None = None) -> np.ndarray:

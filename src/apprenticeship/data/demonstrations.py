@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from apprenticeship._validation import check_positive_int
+from apprenticeship._validation import check_positive_int, frozen_or_shared
 from apprenticeship.data.storage import (
     atomic_write,
     npz_bytes,
@@ -104,8 +104,9 @@ class Trajectory:
                 f"a trajectory with {actions.shape[0]} actions needs {actions.shape[0] + 1} "
                 f"observations (o_0 .. o_T), got {observations.shape[0]}"
             )
-        object.__setattr__(self, "observations", observations)
-        object.__setattr__(self, "actions", actions)
+        # Copies of what the caller may still change; views of a frozen dataset stay views.
+        object.__setattr__(self, "observations", frozen_or_shared(observations))
+        object.__setattr__(self, "actions", frozen_or_shared(actions))
         object.__setattr__(self, "terminated", bool(self.terminated))
         object.__setattr__(self, "truncated", bool(self.truncated))
         if self.rewards is not None:
@@ -114,7 +115,7 @@ class Trajectory:
                 raise DemonstrationFormatError(
                     f"rewards must be {actions.shape[0]} finite numbers, one per action"
                 )
-            object.__setattr__(self, "rewards", rewards)
+            object.__setattr__(self, "rewards", frozen_or_shared(rewards))
 
     def __len__(self) -> int:
         return int(self.actions.shape[0])

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import check_gamma
+from apprenticeship._validation import check_gamma, frozen
 from apprenticeship.inner_loops.base import InnerLoopResponse
 
 
@@ -36,7 +36,8 @@ class ReplayInnerLoop:
     ) -> None:
         self._gamma = None if gamma is None else check_gamma(gamma)
         self._initial = InnerLoopResponse(0, np.asarray(initial_mu, dtype=np.float64))
-        self._responses = [np.asarray(mu, dtype=np.float64) for mu in responses]
+        # Copies: editing the given arrays later must not change what is replayed.
+        self._responses = [frozen(mu, np.float64) for mu in responses]
         for index, mu in enumerate(self._responses):
             if mu.shape != self._initial.feature_expectations.shape:
                 raise ValueError(

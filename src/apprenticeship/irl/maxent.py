@@ -86,6 +86,7 @@ from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
+import scipy.sparse as sp
 from scipy.optimize import OptimizeResult, minimize
 
 from apprenticeship._validation import (
@@ -218,6 +219,7 @@ def maxent_irl(
         mdp, causal, horizon, l2, max_iterations, gtol, planner, planning_tol
     )
     demonstrations, mu_expert, theta0 = _expert_and_start(mdp, expert, horizon, initial_weights)
+    _check_identifiable(mdp, mu_expert, horizon, l2, gtol)
     dual = MaxEntDual(mdp, mu_expert, causal, horizon, l2, planner, planning_tol)
     watcher = _IterationWatcher(dual, callback, start)
     optimum = minimize(
@@ -457,6 +459,61 @@ def _expert_feature_expectations(
         truncated=np.ones(count, dtype=bool),
     )
     return empirical_feature_expectations(truncated, mdp, mdp.gamma)
+
+
+def _check_identifiable(
+    mdp: TabularMDP, mu_expert: np.ndarray, horizon: int | None, l2: float, gtol: float
+) -> None:
+    """Refuse a ``mu_E`` that no policy's feature expectations can match along a direction
+    in which the dual then grows without bound, whatever the policy (``theta`` would run off
+    to infinity while the policy stays the same, until the soft values overflow):
+
+    * features that are zero in every state (each ``mu_j`` is 0 for every policy);
+    * a feature that is zero everywhere while ``mu_E`` gives it a positive value;
+    * features whose sum is the same constant ``c`` in every row (one-hot features, e.g. the
+      gridworld's macrocells), so that every policy has ``sum_j mu_j = c sum_t gamma^t``,
+      while ``mu_E`` sums to something else (truncated demonstrations), unless ``l2 > 0``
+      bounds ``theta``.
+    """
+    features = mdp.features
+    if sp.issparse(features):
+        magnitude = np.asarray(abs(features).max(axis=0).todense()).ravel()
+    else:
+        magnitude = np.abs(features).max(axis=0)
+    if not magnitude.any():
+        raise ValueError(
+            "every feature is zero in every state, so every policy has mu = 0 and no reward "
+            "theta . phi tells any two policies apart: there is nothing to fit; give the MDP "
+            "features that vary between states"
+        )
+    total = feature_sum_bound(mdp.gamma, horizon)
+    slack = 1e-9 * total
+    unreachable = (magnitude == 0.0) & (np.abs(mu_expert) > slack)
+    if unreachable.any():
+        index = int(np.argmax(unreachable))
+        raise ValueError(
+            f"feature {index} is zero in every state, so every policy has mu_{index} = 0, but "
+            f"mu_E[{index}] = {mu_expert[index]:.6g}: no policy matches it and theta_{index} "
+            "would grow without bound; drop the feature or compute mu_E with the same features"
+        )
+    if l2 > 0.0:
+        return
+    row_sums = np.asarray(features.sum(axis=1)).ravel()
+    constant = float(row_sums[0])
+    if constant <= 0.0 or np.abs(row_sums - constant).max() > 1e-12 * constant:
+        return
+    reachable = constant * total
+    gap = float(mu_expert.sum()) - reachable
+    if abs(gap) > max(mu_expert.shape[0] * gtol, 1e-9 * reachable):
+        steps = "t >= 0" if horizon is None else f"t < {horizon}"
+        raise ValueError(
+            f"every state's features sum to {constant:.6g}, so every policy's mu sums to "
+            f"{reachable:.6g} (over {steps} with gamma={mdp.gamma}), but mu_E sums to "
+            f"{float(mu_expert.sum()):.6g}: no policy matches it and theta would grow without "
+            "bound (for truncated demonstrations: record at least "
+            "ap.truncation_horizon(gamma, eps) steps, or pass horizon=H to match the first H "
+            "steps); or pass l2 > 0 (e.g. l2=1e-3) to fit what can be matched"
+        )
 
 
 def _check_reachable_range(mdp: TabularMDP, mu_expert: np.ndarray, horizon: int | None) -> None:

@@ -249,6 +249,11 @@ def refined_occupancy(
     return None
 
 
+#: The largest soft value the planners compute with: ``V`` and ``gamma V`` stay well inside
+#: float64 (max ~1.8e308) while the backups add rewards to them.
+SOFT_VALUE_LIMIT = 1e300
+
+
 def solve_infinite_horizon(
     mdp: TabularMDP,
     rewards: np.ndarray,
@@ -262,6 +267,13 @@ def solve_infinite_horizon(
     MacQueen stopping rule."""
     max_iterations = check_positive_int(max_iterations, "max_iterations")
     gamma = mdp.gamma
+    largest = (float(np.abs(rewards).max()) + math.log(mdp.n_actions)) / (1.0 - gamma)
+    if not largest <= SOFT_VALUE_LIMIT:
+        raise ValueError(
+            f"soft values would reach (max|r| + log A) / (1 - gamma) = {largest:.3g}, beyond "
+            f"{SOFT_VALUE_LIMIT:g} where float64 loses them; rescale the reward (in MaxEnt "
+            "IRL, theta grew without bound: pass l2 > 0)"
+        )
     transitions = mdp.transitions
     converged = False
     iterations = 0
@@ -273,6 +285,13 @@ def solve_infinite_horizon(
         q_values = soft_backup(transitions, rewards, values, gamma, causal)
         backed_up = logsumexp_rows(q_values)
         change = backed_up - values
+        if not np.isfinite(change).all():
+            raise ValueError(
+                f"soft values lost all precision (largest |reward| {np.abs(rewards).max():.3g}, "
+                f"largest |V| {np.abs(values).max():.3g}): the backup's exponentials cancel to "
+                "NaN at this scale; rescale the reward (in MaxEnt IRL, theta grew without "
+                "bound: pass l2 > 0)"
+            )
         bounds = MacQueenBounds.of(change, gamma)
         if bounds.values_within(tol):
             converged = True

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import as_float_vector, as_real_array, check_finite
+from apprenticeship._validation import as_float_vector, as_real_array, check_finite, frozen
 from apprenticeship.tabular._features import TabularFeatures
 
 
@@ -31,6 +31,9 @@ class StateRewards:
     """Explicitly a state reward vector ``R`` of length ``S`` (disambiguates when ``S == k``)."""
 
     values: npt.ArrayLike
+
+    def __post_init__(self) -> None:
+        _keep_copy(self, "values", "state rewards (ap.StateRewards)")
 
 
 @dataclass(frozen=True)
@@ -42,6 +45,9 @@ class FeatureWeights:
     """
 
     weights: npt.ArrayLike
+
+    def __post_init__(self) -> None:
+        _keep_copy(self, "weights", "feature weights w (ap.FeatureWeights)")
 
 
 @dataclass(frozen=True)
@@ -63,6 +69,17 @@ class StateActionRewards:
     """
 
     values: npt.ArrayLike
+
+    def __post_init__(self) -> None:
+        _keep_copy(self, "values", "state-action rewards (ap.StateActionRewards)")
+
+
+def _keep_copy(wrapper: object, name: str, label: str) -> None:
+    """Store a read-only float copy of the wrapped array: editing the caller's array later
+    must not change the reward, and the wrapper's array cannot be edited in place."""
+    array = as_real_array(getattr(wrapper, name), label, copy=True)
+    array.setflags(write=False)
+    object.__setattr__(wrapper, name, array)
 
 
 #: What planning and evaluation accept as a reward: ``(S,)`` state rewards, ``(S, A)`` or flat
@@ -98,6 +115,11 @@ def resolve_reward(reward: RewardLike, features: TabularFeatures) -> np.ndarray:
         >>> resolve_reward(FeatureWeights([1.0, 2.0]), phi)
         array([1. , 1.5])
     """
+    # A read-only copy: never a view of the caller's array, never edited downstream.
+    return frozen(_resolve(reward, features))
+
+
+def _resolve(reward: RewardLike, features: TabularFeatures) -> np.ndarray:
     n_states, n_actions, n_features = features.n_states, features.n_actions, features.n_features
     if isinstance(reward, StateRewards):
         return as_float_vector(reward.values, "state rewards", n_states)
