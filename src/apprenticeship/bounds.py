@@ -38,7 +38,8 @@ def iteration_bound(n_features: int, gamma: float, eps: float) -> float:
     scaled = (1.0 - gamma) * eps
     if scaled * scaled == 0.0:
         return math.inf  # (1 - gamma) eps underflows: the bound exceeds float64's range
-    return k / scaled**2 * max(math.log(k / scaled), 1.0)
+    # Divided twice, not by scaled**2, which overflows (OverflowError) for eps near 1e308.
+    return k / scaled / scaled * max(math.log(k / scaled), 1.0)
 
 
 def sample_bound(n_features: int, gamma: float, eps: float, delta: float) -> int:
@@ -53,8 +54,8 @@ def sample_bound(n_features: int, gamma: float, eps: float, delta: float) -> int
     gamma = check_gamma(gamma)
     eps = check_real(eps, "eps", minimum=0, strict=True)
     delta = _check_delta(delta)
-    scaled = (eps * (1.0 - gamma)) ** 2
-    count = 2 * k / scaled * math.log(2 * k / delta) if scaled > 0 else math.inf
+    scaled = eps * (1.0 - gamma)
+    count = 2 * k / scaled / scaled * math.log(2 * k / delta) if scaled > 0 else math.inf
     if not math.isfinite(count):
         raise ValueError(
             f"eps = {eps:g} is too small: the sample count overflows float64; ask for a larger eps"

@@ -69,6 +69,23 @@ class OneHotFeatures:
         return np.eye(self.n)[index.astype(np.int64)]
 
 
+#: The most features an RBF or tile-coding map may have: every observation gets a dense row of
+#: them. The defaults fit up to 6 dimensions (RBF: 5**6 = 15,625 centres) and 4 (tile coding:
+#: 8 tilings of 8**4 tiles, 32,768).
+MAX_FEATURES = 2**16
+
+
+def check_feature_count(count: int, what: str, dimensions: int) -> None:
+    """Refuse a feature map of more than :data:`MAX_FEATURES` features, before building it
+    (``count`` is a Python int: it cannot overflow)."""
+    if count > MAX_FEATURES:
+        raise ValueError(
+            f"{what} over {dimensions} dimensions make {count:,} features, more than the "
+            f"{MAX_FEATURES:,} a feature map may have (each observation gets a dense row of "
+            "them); use fewer centres or tiles per dimension"
+        )
+
+
 def _bounds(low: npt.ArrayLike, high: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     lower = np.asarray(low, dtype=np.float64).reshape(-1)
     upper = np.asarray(high, dtype=np.float64).reshape(-1)
@@ -107,6 +124,7 @@ class RadialBasisFeatures:
     def __post_init__(self) -> None:
         lower, upper = _bounds(self.low, self.high)
         count = check_positive_int(self.centers_per_dimension, "centers_per_dimension")
+        check_feature_count(count**lower.size, f"{count} RBF centres per dimension", lower.size)
         grid = np.linspace(0.0, 1.0, count) if count > 1 else np.array([0.5])
         centers = np.array(list(itertools.product(grid, repeat=lower.size)))
         object.__setattr__(self, "low", lower)
@@ -123,9 +141,15 @@ class RadialBasisFeatures:
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
         points = _unit_cube(observations, self.low, self.high)  # type: ignore[arg-type]
-        squared = ((points[:, None, :] - self._centers[None, :, :]) ** 2).sum(axis=2)
         assert self.sigma is not None
-        bumps = np.exp(-squared / (2.0 * self.sigma**2))
+        centers = self._centers
+        bumps = np.empty((points.shape[0], centers.shape[0]))
+        # In chunks of rows: the (rows, centres, d) differences stay within about 128 MiB.
+        rows = max(1, 2**24 // max(1, centers.size))
+        for start in range(0, points.shape[0], rows):
+            chunk = points[start : start + rows]
+            squared = ((chunk[:, None, :] - centers[None, :, :]) ** 2).sum(axis=2)
+            bumps[start : start + rows] = np.exp(-squared / (2.0 * self.sigma**2))
         return np.asarray(bumps / np.linalg.norm(bumps, axis=1, keepdims=True))
 
 
@@ -141,8 +165,12 @@ class TileCoding:
 
     def __post_init__(self) -> None:
         lower, upper = _bounds(self.low, self.high)
-        check_positive_int(self.n_tilings, "n_tilings")
-        check_positive_int(self.tiles_per_dimension, "tiles_per_dimension")
+        tilings = check_positive_int(self.n_tilings, "n_tilings")
+        tiles = check_positive_int(self.tiles_per_dimension, "tiles_per_dimension")
+        check_feature_count(
+            tilings * tiles**lower.size, f"{tilings} tilings of {tiles} tiles per dimension",
+            lower.size,
+        )
         object.__setattr__(self, "low", lower)
         object.__setattr__(self, "high", upper)
 
@@ -230,23 +258,26 @@ def parse_feature_range(text: str) -> tuple[np.ndarray, np.ndarray]:
         >>> parse_feature_range("-1:1,-3:3")
         (array([-1., -3.]), array([1., 3.]))
     """
-    import json
+    from apprenticeship.storage import parse_json
+
+    shown = text if len(text) <= 80 else text[:77] + "..."
 
     try:
         if text.strip().startswith("["):
-            pairs = [(float(a), float(b)) for a, b in json.loads(text)]
+            # Depth-checked: a deeply nested list is refused, not a RecursionError.
+            pairs = [(float(a), float(b)) for a, b in parse_json(text, "the feature range")]
         else:
             pairs = [(float(a), float(b)) for a, b in (part.split(":") for part in text.split(","))]
     except (ValueError, TypeError) as error:
         raise ValueError(
-            f"feature range {text!r}: use LOW:HIGH, L1:H1,L2:H2,... or a JSON list of "
+            f"feature range {shown!r}: use LOW:HIGH, L1:H1,L2:H2,... or a JSON list of "
             "[low, high] pairs"
         ) from error
     if not pairs:
-        raise ValueError(f"feature range {text!r} is empty")
+        raise ValueError(f"feature range {shown!r} is empty")
     low, high = np.array(pairs, dtype=np.float64).T
     if (high <= low).any():
-        raise ValueError(f"feature range {text!r}: every HIGH must exceed its LOW")
+        raise ValueError(f"feature range {shown!r}: every HIGH must exceed its LOW")
     return low, high
 
 

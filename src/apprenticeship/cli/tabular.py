@@ -128,7 +128,8 @@ def run_demo(args: argparse.Namespace) -> int:
 
     run = projection if args.algorithm == "projection" else max_margin
     inner = ReplayInnerLoop(WORKED_INITIAL, WORKED_RESPONSES)
-    result = run(WORKED_EXPERT, inner, eps=args.eps)
+    # As many iterations as there are responses: an eps below the last margin stops there.
+    result = run(WORKED_EXPERT, inner, eps=args.eps, max_iterations=len(WORKED_RESPONSES))
     summary: dict[str, object] = {
         "algorithm": args.algorithm,
         "mu_expert": list(WORKED_EXPERT),
@@ -161,7 +162,8 @@ def run_demo(args: argparse.Namespace) -> int:
         lines.append(line + f"margin t = {record.margin:.4f}")
     state = "converged" if result.converged else "did not converge"
     lines.append(
-        f"{state} after iteration {result.iterations}: margin {result.margins[-1]:.4f} <= eps"
+        f"{state} after iteration {result.iterations}: margin {result.margins[-1]:.4f} "
+        f"{'<=' if result.converged else '>'} eps"
     )
     lines.append(f"guarantee: |J(pi) - J(pi_E)| <= {result.guarantee:.4f} for every ||w||_2 <= 1")
     return print_summary(summary, "\n".join(lines), as_json=args.json)

@@ -444,12 +444,44 @@ def read_npz_arrays(
 
 
 # ---------------------------------------------------------------------- rollouts
+#: The most states (``n_episodes * (horizon + 1)``) :func:`rollout` samples unless told
+#: otherwise: 2**27, about 4 GiB at its peak (states, actions and the dataset's copies).
+MAX_ROLLOUT_STEPS = 2**27
+
+
+def check_rollout_budget(
+    n_episodes: int, horizon: int, max_steps: int = MAX_ROLLOUT_STEPS
+) -> tuple[int, int]:
+    """``(n_episodes, horizon)``, checked to be counts whose rollout stays within
+    ``max_steps`` sampled states; checked before anything is allocated.
+
+    Example:
+        >>> from apprenticeship.demonstrations import check_rollout_budget
+        >>> check_rollout_budget(100, 917)
+        (100, 917)
+    """
+    n_episodes = check_positive_int(n_episodes, "n_episodes")
+    horizon = check_positive_int(horizon, "horizon", minimum=0)
+    max_steps = check_positive_int(max_steps, "max_steps")
+    steps = n_episodes * (horizon + 1)
+    if steps > max_steps:
+        raise ValueError(
+            f"{n_episodes:,} episodes of {horizon:,} steps sample {steps:,} states, more than "
+            f"the budget of {max_steps:,} (about {32 * steps / 2**30:,.3g} GiB); ask for fewer "
+            "episodes or a shorter horizon (a smaller gamma or a larger eps shortens the "
+            "truncation horizon), or pass a larger max_steps"
+        )
+    return n_episodes, horizon
+
+
 def rollout(
     mdp: TabularMDP,
     policy: Policy,
     n_episodes: int,
     horizon: int,
     rng: np.random.Generator,
+    *,
+    max_steps: int = MAX_ROLLOUT_STEPS,
 ) -> Demonstrations:
     """Sample ``n_episodes`` trajectories of ``horizon`` steps from ``s_0 ~ D`` (vectorised).
 
@@ -466,9 +498,11 @@ def rollout(
         >>> demos = ap.rollout(mdp, policy, n_episodes=3, horizon=5, rng=np.random.default_rng(0))
         >>> len(demos), demos.n_transitions
         (3, 15)
+
+    ``max_steps`` caps ``n_episodes * (horizon + 1)`` (:data:`MAX_ROLLOUT_STEPS` by default):
+    a larger request is refused before anything is allocated.
     """
-    n_episodes = check_positive_int(n_episodes, "n_episodes")
-    horizon = check_positive_int(horizon, "horizon", minimum=0)
+    n_episodes, horizon = check_rollout_budget(n_episodes, horizon, max_steps)
     if not isinstance(rng, np.random.Generator):
         raise TypeError("rng must be a numpy.random.Generator, e.g. numpy.random.default_rng(0)")
     if isinstance(policy, MixturePolicy):

@@ -64,6 +64,9 @@ SCRIPTED_EXPERTS: dict[str, tuple[str, Expert]] = {
     "pendulum-energy": ("Pendulum-v1", _pendulum_energy),
 }
 
+#: The most bytes a model zip's JSON ``data`` member may declare (read to tell its algorithm).
+MAX_MODEL_DATA_BYTES = 2**24
+
 #: SB3 algorithms :func:`load_sb3_expert` can load.
 SB3_ALGORITHMS = ("ppo", "sac", "dqn")
 
@@ -85,9 +88,15 @@ def detect_sb3_algorithm(path: str | os.PathLike[str]) -> str:
     """Which of :data:`SB3_ALGORITHMS` saved the zip, from its JSON ``data`` (nothing unpickled)."""
     try:
         with zipfile.ZipFile(path) as archive:
-            data = json.loads(archive.read("data"))
+            info = archive.getinfo("data")
+            if info.file_size > MAX_MODEL_DATA_BYTES:
+                raise ValueError(f"its data member declares {info.file_size:,} bytes")
+            data = json.loads(archive.read(info))
         module = str(data["policy_class"]["__module__"])
-    except (OSError, zipfile.BadZipFile, KeyError, TypeError, ValueError) as error:
+    except (
+        OSError, zipfile.BadZipFile, KeyError, TypeError, ValueError, NotImplementedError,
+        RecursionError, EOFError,
+    ) as error:  # fmt: skip
         raise ValueError(
             f"{os.fspath(path)!r} is not a stable-baselines3 model zip ({error}); pass --algo "
             f"({'|'.join(SB3_ALGORITHMS)}) if it is one"
@@ -111,12 +120,28 @@ def load_sb3_expert(
     from apprenticeship._extras import require_extra
 
     sb3 = require_extra("stable_baselines3", "recording from an SB3 model", "deep")
-    name = detect_sb3_algorithm(path) if algorithm is None else algorithm
-    if name not in SB3_ALGORITHMS:
-        raise ValueError(f"--algo must be one of {', '.join(SB3_ALGORITHMS)}, got {name!r}")
+    if algorithm is not None and algorithm not in SB3_ALGORITHMS:
+        raise ValueError(f"--algo must be one of {', '.join(SB3_ALGORITHMS)}, got {algorithm!r}")
     if not os.path.isfile(path):
         raise ValueError(f"no model zip at {os.fspath(path)!r}; check the path")
-    model = getattr(sb3, name.upper()).load(os.fspath(path), device=device)
+    try:
+        saved_by = detect_sb3_algorithm(path)
+    except ValueError:
+        if algorithm is None:
+            raise
+        saved_by = algorithm  # not told by its data: trust --algo
+    if algorithm is not None and algorithm != saved_by:
+        raise ValueError(
+            f"{os.fspath(path)!r} was saved by {saved_by.upper()}, not {algorithm.upper()}; "
+            f"pass --algo {saved_by} (or leave --algo out)"
+        )
+    try:
+        model = getattr(sb3, saved_by.upper()).load(os.fspath(path), device=device)
+    except (KeyError, AttributeError, TypeError, EOFError, zipfile.BadZipFile) as error:
+        raise ValueError(
+            f"{os.fspath(path)!r} could not be loaded as a {saved_by.upper()} model "
+            f"({type(error).__name__}: {error}); check that it is an unmodified SB3 model zip"
+        ) from None
 
     def act(observation: Any) -> Any:
         action, _ = model.predict(observation, deterministic=True)

@@ -16,11 +16,11 @@ from typing import Any, Literal
 
 import numpy as np
 
-from apprenticeship._validation import check_gamma, check_positive_int
+from apprenticeship._validation import check_gamma, check_positive_int, check_real
 from apprenticeship.algorithms.driver import IterationCallback
 from apprenticeship.algorithms.result import ApprenticeshipResult, stage_result
 from apprenticeship.bounds import achieved_accuracy, sample_bound
-from apprenticeship.data.demonstrations import rollout
+from apprenticeship.data.demonstrations import MAX_ROLLOUT_STEPS, check_rollout_budget, rollout
 from apprenticeship.data.storage import (
     MANIFEST_NAME,
     CommittedDirectory,
@@ -184,10 +184,20 @@ def learn(
         )
         scaled_eps = eps
     demonstrations = check_positive_int(demonstrations, "demonstrations")
+    scaled_eps = check_real(scaled_eps, "scaled_eps (--scaled-eps)", minimum=0, strict=True)
+    if horizon is None:
+        horizon = truncation_horizon(config.gamma, scaled_eps)
+        if demonstrations * (horizon + 1) > MAX_ROLLOUT_STEPS:
+            raise ValueError(
+                f"gamma = {config.gamma} and scaled eps = {scaled_eps} truncate each demonstration "
+                f"at {horizon:,} steps: {demonstrations:,} of them exceed the budget of "
+                f"{MAX_ROLLOUT_STEPS:,} sampled states; choose a smaller gamma, a larger "
+                "--scaled-eps, fewer demonstrations or a --horizon"
+            )
+    check_rollout_budget(demonstrations, horizon)  # before the task is built
     mdp, true_weights = build_task(config)
     rng = np.random.default_rng(config.seed + 1)
     expert = policy_iteration(mdp, true_weights, evaluation_sweeps=20).policy
-    horizon = horizon if horizon is not None else truncation_horizon(mdp.gamma, scaled_eps)
     demos = rollout(mdp, expert, demonstrations, horizon, rng)
     mu_expert = empirical_feature_expectations(demos, mdp.features, mdp.gamma)
     scale = 1.0 - mdp.gamma

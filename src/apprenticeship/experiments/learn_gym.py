@@ -119,7 +119,9 @@ def _detect_format(location: Path) -> str:
             zipfile.ZipFile(handle) as archive,
         ):
             names = {name.removesuffix(".npy") for name in archive.namelist()}
-    except (OSError, ValueError, zipfile.BadZipFile) as error:  # a bad name: UnicodeDecodeError
+    # ValueError: a bad member name (UnicodeDecodeError); NotImplementedError: a zip of an
+    # unsupported version (e.g. 10.9) or compression.
+    except (OSError, ValueError, zipfile.BadZipFile, NotImplementedError, EOFError) as error:
         raise DemonstrationFormatError(
             f"cannot read demonstrations {str(location)!r} ({type(error).__name__}: "
             f"{str(error)[:200]}); pass an .npz file (ours or imitation's) or a Minari dataset "

@@ -221,6 +221,7 @@ class StableBaselinesInnerLoop:
             n_envs=settings.n_envs,
             seed=seed,
         )
+        check_action_space(learner, self.training_envs.action_space)
         # Observations are normalised only where VecNormalize can (Box spaces).
         self._normalize_observations = settings.normalize and isinstance(
             self.training_envs.observation_space, gym.spaces.Box
@@ -229,6 +230,14 @@ class StableBaselinesInnerLoop:
             self.training_envs = VecNormalize(
                 self.training_envs, norm_obs=self._normalize_observations, gamma=self._gamma
             )
+            if not self._normalize_observations:
+                from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+                # VecNormalize keeps no observation statistics without norm_obs; unused ones
+                # give the checkpoint (which saves and restores both) the same fields always.
+                self.training_envs.obs_rms = RunningMeanStd(
+                    shape=self.training_envs.observation_space.shape
+                )
         self.replay_buffer_reuse = ReplayBufferReuse(
             features,
             self._gamma,
@@ -496,4 +505,16 @@ class StableBaselinesInnerLoop:
             verbose=0,
             device="cpu",
             **options,
+        )
+
+
+def check_action_space(learner: str, space: Any) -> None:
+    """Refuse a learner that cannot act in ``space`` (SB3 would fail an assertion): SAC needs
+    continuous (``Box``) actions, DQN discrete (``Discrete``) ones; PPO takes either."""
+    needs = {"sac": (gym.spaces.Box, "continuous (Box)"), "dqn": (gym.spaces.Discrete, "Discrete")}
+    if learner in needs and not isinstance(space, needs[learner][0]):
+        other = "dqn or ppo" if learner == "sac" else "sac or ppo"
+        raise ValueError(
+            f"the {learner} learner needs {needs[learner][1]} actions, but the environment's "
+            f"action space is {space}; use {other} (--inner) for this environment"
         )
