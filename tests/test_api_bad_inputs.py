@@ -3,12 +3,15 @@ loops, MaxEnt problems without a maximiser, soft values that lose all precision.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import apprenticeship as ap
+from apprenticeship.irl.maxent import MaxEntShiftWarning
 
 WORKED_EXPERT = np.array([0.8, 0.6])
 WORKED_INITIAL = np.array([0.2, 0.2])
@@ -44,37 +47,42 @@ def test_max_margin_at_1e_minus_160_reports_the_true_margin_not_zero() -> None:
     assert not result.converged and result.stop_reason == "max_iterations"
 
 
-def truncated_gridworld_demonstrations(
-    horizon: int, size: int = 32
-) -> tuple[ap.TabularMDP, ap.Demonstrations]:
-    mdp = ap.gridworld(size, 8)
+def truncated_gridworld_demonstrations(horizon: int) -> tuple[ap.TabularMDP, ap.Demonstrations]:
+    mdp = ap.gridworld(32, 8)
     policy = ap.TabularPolicy.uniform(mdp.n_states, mdp.n_actions)
     demos = ap.rollout(mdp, policy, 16, horizon, np.random.default_rng(0))
     return mdp, demos
 
 
 @pytest.mark.parametrize("causal", [True, False])
-def test_maxent_refuses_truncated_demonstrations_whose_mu_no_policy_can_sum_to(
+def test_maxent_fits_truncated_demonstrations_up_to_the_shift_no_policy_can_make(
     causal: bool,
 ) -> None:
     # One-hot macrocell features: every policy's mu sums to 1 / (1 - gamma) = 100, while 50-step
     # demonstrations sum to (1 - 0.99^51) / 0.01 = 40.1. The dual then grows without bound along
-    # theta = -c 1, which changes no policy (non-causal: NaN soft values at ||theta|| ~ 2e13).
+    # theta = -c 1, which changes no policy (before: NaN soft values at ||theta|| ~ 2e13 for the
+    # non-causal model, theta = 5e12 and a divergence warning for the causal one).
     mdp, demos = truncated_gridworld_demonstrations(50)
-    expected_sum = (1 - 0.99**51) / 0.01
-    assert ap.empirical_feature_expectations(demos, mdp, mdp.gamma).sum() == pytest.approx(
-        expected_sum
-    )
-    with pytest.raises(ValueError, match=r"mu sums to 100 .* mu_E sums to 40\.1"):
-        ap.maxent_irl(mdp, demos, causal=causal)
+    mu_expert = ap.empirical_feature_expectations(demos, mdp, mdp.gamma)
+    assert mu_expert.sum() == pytest.approx((1 - 0.99**51) / 0.01)
+    with pytest.warns(MaxEntShiftWarning, match=r"mu sums to 100 .* mu_E sums to 40\.1"):
+        result = ap.maxent_irl(mdp, demos, causal=causal)
+    assert result.converged and not result.diverged
+    assert abs(result.weights.sum()) < 1e-9 * np.linalg.norm(result.weights)  # theta . 1 = 0
+    if causal:  # matched up to the same shift of every feature, (100 - 40.1) / 16
+        shift = (100.0 - mu_expert.sum()) / mdp.n_features
+        np.testing.assert_allclose(-result.feature_gap, shift, atol=1e-3 * shift)
 
 
-def test_maxent_fits_the_same_truncated_demonstrations_over_their_horizon_or_with_l2() -> None:
-    mdp, demos = truncated_gridworld_demonstrations(50, size=16)
-    finite = ap.maxent_irl(mdp, demos, causal=False, horizon=50, max_iterations=30)
-    assert np.isfinite(finite.weights).all() and not finite.diverged
-    penalised = ap.maxent_irl(mdp, demos, l2=1.0, max_iterations=30)
-    assert np.isfinite(penalised.weights).all()
+def test_a_reachable_mu_e_gets_no_shift() -> None:
+    mdp = ap.gridworld(16, 4)
+    expert = ap.soft_policy_iteration(mdp, np.linspace(-1.0, 1.0, mdp.n_features)).policy
+    mu_expert = ap.feature_expectations(mdp, expert)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MaxEntShiftWarning)
+        result = ap.maxent_irl(mdp, mu_expert)
+    assert result.converged
+    assert np.abs(result.feature_gap).max() < 1e-5
 
 
 def zero_feature_mdp(n_features: int, zero_columns: list[int]) -> ap.TabularMDP:

@@ -19,6 +19,9 @@ category) so that one filter can silence or escalate them all.
   bound (``mu_E`` on the boundary of the achievable feature expectations);
 * :class:`NotImprovingWarning` (``RuntimeWarning``): an outer loop's margin stopped falling
   (``stop_not_improving``).
+* :class:`MaxEntShiftWarning` (``RuntimeWarning``): MaxEnt IRL fits ``mu_E`` up to a constant
+  shift of every feature that no policy can make (truncated demonstrations, features with a
+  constant sum).
 
 Bad arguments (a wrong shape, a negative count) raise a plain ``ValueError`` naming the problem
 and the fix. This module imports nothing, so every other module may import it.
@@ -33,6 +36,7 @@ __all__ = [
     "DemonstrationFormatError",
     "DirectoryLockedError",
     "MaxEntDivergenceWarning",
+    "MaxEntShiftWarning",
     "MissingExtraError",
     "NotImprovingWarning",
     "ResultFormatError",
@@ -78,6 +82,12 @@ class SolverConvergenceError(ApprenticeshipError, RuntimeError):
 class MaxEntDivergenceWarning(ApprenticeshipWarning, RuntimeWarning):
     """``theta`` grew without bound: ``mu_E`` is (within round-off) on the boundary of the
     achievable feature expectations, so ``g`` has no maximiser; pass ``l2 > 0``."""
+
+
+class MaxEntShiftWarning(ApprenticeshipWarning, RuntimeWarning):
+    """``mu_E`` cannot be matched by any policy along a direction that changes no policy (the
+    features sum to a constant in every state, the demonstrations to something else);
+    ``maxent_irl`` fits it up to that constant shift of every feature."""
 
 
 # ---------------------------------------------------------------------- environment

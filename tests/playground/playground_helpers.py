@@ -11,7 +11,7 @@ import numpy as np
 
 with warnings.catch_warnings():  # Starlette >= 1.x suggests httpx2 for its test client
     warnings.simplefilter("ignore")
-    from starlette.testclient import TestClient
+    from starlette.testclient import TestClient as StarletteTestClient
 
 import apprenticeship as ap
 
@@ -33,6 +33,16 @@ SEED = {
     "eps": 0.1,
 }
 GRID = {"size": 8, "macrocell": 2, "gamma": 0.9, "slip": 0.3, "seed": 3}
+
+
+class TestClient(StarletteTestClient):
+    """Starlette's test client addressed as a browser addresses the playground: its ``Host``
+    header (``127.0.0.1``) passes the app's allowlist, which refuses ``testserver``."""
+
+    __test__ = False  # not a test class for pytest
+
+    def __init__(self, app: Any, base_url: str = "http://127.0.0.1", **options: Any) -> None:
+        super().__init__(app, base_url=base_url, **options)
 
 
 class Tab:

@@ -467,7 +467,7 @@ def check_rollout_budget(
     if steps > max_steps:
         raise ValueError(
             f"{n_episodes:,} episodes of {horizon:,} steps sample {steps:,} states, more than "
-            f"the budget of {max_steps:,} (about {32 * steps / 2**30:,.3g} GiB); ask for fewer "
+            f"the budget of {max_steps:,} (about {-(-32 * steps // 2**30):,} GiB); ask for fewer "
             "episodes or a shorter horizon (a smaller gamma or a larger eps shortens the "
             "truncation horizon), or pass a larger max_steps"
         )

@@ -96,7 +96,7 @@ from apprenticeship._validation import (
     check_real,
 )
 from apprenticeship.data.demonstrations import Demonstrations
-from apprenticeship.errors import MaxEntDivergenceWarning
+from apprenticeship.errors import MaxEntDivergenceWarning, MaxEntShiftWarning
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.irl.maxent_objective import (
     PLANNING_RELATIVE_TOLERANCE,
@@ -125,6 +125,7 @@ __all__ = [
     "MaxEntDivergenceWarning",
     "MaxEntIterate",
     "MaxEntResult",
+    "MaxEntShiftWarning",
     "Planner",
     "SoftPlannerName",
     "maxent_dual",
@@ -219,19 +220,25 @@ def maxent_irl(
         mdp, causal, horizon, l2, max_iterations, gtol, planner, planning_tol
     )
     demonstrations, mu_expert, theta0 = _expert_and_start(mdp, expert, horizon, initial_weights)
-    _check_identifiable(mdp, mu_expert, horizon, l2, gtol)
+    project = _matchable_part(mdp, mu_expert, horizon, l2, gtol)
     dual = MaxEntDual(mdp, mu_expert, causal, horizon, l2, planner, planning_tol)
     watcher = _IterationWatcher(dual, callback, start)
+
+    def objective(theta: np.ndarray) -> tuple[float, np.ndarray]:
+        value, gradient = dual.negative(project(theta))
+        return value, project(gradient)
+
     optimum = minimize(
-        dual.negative,
-        theta0,
+        objective,
+        project(theta0),
         jac=True,
         method="L-BFGS-B",
         options={"maxiter": max_iterations, "gtol": gtol, "ftol": FTOL, "maxcor": LBFGS_MEMORY},
         callback=watcher,
     )
-    theta = np.asarray(optimum.x, dtype=np.float64)
+    theta = project(np.asarray(optimum.x, dtype=np.float64))
     planning, _, gradient = dual.evaluate(theta)
+    gradient = project(gradient)
     diverged = _diverged(planning, theta, l2)
     feature_expectations = soft_feature_expectations(mdp, dual.occupancy(planning), planning)
     log_likelihood = (
@@ -461,19 +468,21 @@ def _expert_feature_expectations(
     return empirical_feature_expectations(truncated, mdp, mdp.gamma)
 
 
-def _check_identifiable(
+def _matchable_part(
     mdp: TabularMDP, mu_expert: np.ndarray, horizon: int | None, l2: float, gtol: float
-) -> None:
-    """Refuse a ``mu_E`` that no policy's feature expectations can match along a direction
-    in which the dual then grows without bound, whatever the policy (``theta`` would run off
-    to infinity while the policy stays the same, until the soft values overflow):
+) -> Callable[[np.ndarray], np.ndarray]:
+    """The map that keeps ``theta`` (and the gradient) where the dual is bounded, after refusing
+    a ``mu_E`` that no reward could fit.
 
-    * features that are zero in every state (each ``mu_j`` is 0 for every policy);
-    * a feature that is zero everywhere while ``mu_E`` gives it a positive value;
-    * features whose sum is the same constant ``c`` in every row (one-hot features, e.g. the
-      gridworld's macrocells), so that every policy has ``sum_j mu_j = c sum_t gamma^t``,
-      while ``mu_E`` sums to something else (truncated demonstrations), unless ``l2 > 0``
-      bounds ``theta``.
+    * Features that are zero in every state are refused (every policy has ``mu = 0``), and so
+      is a positive ``mu_E`` on a feature that is zero everywhere (no policy matches it and
+      ``theta_j`` would grow without bound).
+    * Features whose sum is the same constant ``c`` in every row (one-hot features such as the
+      gridworld's macrocells) give every policy ``sum_j mu_j = c sum_t gamma^t``. Truncated
+      demonstrations sum to less; without ``l2`` the dual then grows without bound along
+      ``theta = s 1``, a constant reward that changes no policy, and ``theta`` would run off
+      until the soft values overflow. There ``theta`` is kept orthogonal to ``1``, which fits
+      ``mu_E`` up to a constant shift of every feature (a warning says so).
     """
     features = mdp.features
     if sp.issparse(features):
@@ -487,8 +496,7 @@ def _check_identifiable(
             "features that vary between states"
         )
     total = feature_sum_bound(mdp.gamma, horizon)
-    slack = 1e-9 * total
-    unreachable = (magnitude == 0.0) & (np.abs(mu_expert) > slack)
+    unreachable = (magnitude == 0.0) & (np.abs(mu_expert) > 1e-9 * total)
     if unreachable.any():
         index = int(np.argmax(unreachable))
         raise ValueError(
@@ -496,24 +504,31 @@ def _check_identifiable(
             f"mu_E[{index}] = {mu_expert[index]:.6g}: no policy matches it and theta_{index} "
             "would grow without bound; drop the feature or compute mu_E with the same features"
         )
-    if l2 > 0.0:
-        return
     row_sums = np.asarray(features.sum(axis=1)).ravel()
     constant = float(row_sums[0])
-    if constant <= 0.0 or np.abs(row_sums - constant).max() > 1e-12 * constant:
-        return
     reachable = constant * total
     gap = float(mu_expert.sum()) - reachable
-    if abs(gap) > max(mu_expert.shape[0] * gtol, 1e-9 * reachable):
-        steps = "t >= 0" if horizon is None else f"t < {horizon}"
-        raise ValueError(
+    if (
+        l2 > 0.0
+        or constant <= 0.0
+        or np.abs(row_sums - constant).max() > 1e-12 * constant
+        or abs(gap) <= max(mu_expert.shape[0] * gtol, 1e-9 * reachable)
+    ):
+        return lambda vector: vector
+    steps = "t >= 0" if horizon is None else f"t < {horizon}"
+    warnings.warn(
+        MaxEntShiftWarning(
             f"every state's features sum to {constant:.6g}, so every policy's mu sums to "
             f"{reachable:.6g} (over {steps} with gamma={mdp.gamma}), but mu_E sums to "
-            f"{float(mu_expert.sum()):.6g}: no policy matches it and theta would grow without "
-            "bound (for truncated demonstrations: record at least "
-            "ap.truncation_horizon(gamma, eps) steps, or pass horizon=H to match the first H "
-            "steps); or pass l2 > 0 (e.g. l2=1e-3) to fit what can be matched"
-        )
+            f"{float(mu_expert.sum()):.6g} (truncated demonstrations?): maxent_irl matches mu_E "
+            f"up to a shift of {-gap / mu_expert.shape[0]:.3g} in every feature, with theta "
+            "orthogonal to (1, ..., 1); record longer demonstrations, pass horizon=H to match "
+            "the first H steps, or l2 > 0"
+        ),
+        stacklevel=3,
+    )
+    unit = np.full(mu_expert.shape[0], 1.0 / np.sqrt(mu_expert.shape[0]))
+    return lambda vector: vector - float(vector @ unit) * unit
 
 
 def _check_reachable_range(mdp: TabularMDP, mu_expert: np.ndarray, horizon: int | None) -> None:

@@ -17,11 +17,15 @@ if TYPE_CHECKING:
     from starlette.applications import Starlette
 
 
-def create_app(max_sessions: int | None = None) -> Starlette:
-    """The playground's ASGI app (imports Starlette: needs the ``playground`` extra)."""
+def create_app(
+    max_sessions: int | None = None, *, port: int | None = None, host: str | None = None
+) -> Starlette:
+    """The playground's ASGI app (imports Starlette: needs the ``playground`` extra). It answers
+    only requests addressed to ``127.0.0.1``, ``localhost``, ``[::1]`` or ``host``, on ``port``
+    (any port when None)."""
     from apprenticeship.playground.app import create_app as build
 
-    return build(max_sessions)
+    return build(max_sessions, port=port, host=host)
 
 
 __all__ = ["create_app"]

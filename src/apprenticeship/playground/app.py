@@ -10,11 +10,12 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
-from collections.abc import AsyncIterator, Awaitable, Callable
+from collections.abc import AsyncIterator, Awaitable, Callable, Sequence
 from importlib import resources
 from typing import Any
 
 from starlette.applications import Starlette
+from starlette.middleware import Middleware
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import Request
 from starlette.responses import FileResponse, JSONResponse, Response, StreamingResponse
@@ -23,7 +24,15 @@ from starlette.staticfiles import StaticFiles
 
 import apprenticeship as ap
 from apprenticeship.playground import handlers, highway_handlers
-from apprenticeship.playground.limits import MAX_JSON_BYTES, MAX_UPLOAD_BYTES, BadRequestError
+from apprenticeship.playground.limits import (
+    LOOPBACK_HOSTS,
+    MAX_JSON_BYTES,
+    MAX_JSON_DEPTH,
+    MAX_UPLOAD_BYTES,
+    BadRequestError,
+    check_json_depth,
+    host_allowed,
+)
 from apprenticeship.playground.sessions import Session, SessionStore
 from apprenticeship.playground.worked import SEED_EXAMPLE, worked_example
 
@@ -70,6 +79,11 @@ async def read_json(request: Request) -> dict[str, Any]:
         body = json.loads(payload)
     except (ValueError, UnicodeDecodeError) as error:
         raise BadRequestError(f"the body is not valid JSON: {error}") from error
+    except RecursionError as error:  # nested beyond the parser's own limit
+        raise BadRequestError(
+            f"the JSON body nests deeper than {MAX_JSON_DEPTH} levels"
+        ) from error
+    check_json_depth(body)
     if not isinstance(body, dict):
         raise BadRequestError("the request body must be a JSON object")
     return body
@@ -265,8 +279,41 @@ def routes() -> list[Route | Mount]:
     ]
 
 
-def create_app(max_sessions: int | None = None) -> Starlette:
-    """The playground app; each app has its own sessions (runs are cancelled at shutdown)."""
+class HostAllowlist:
+    """ASGI middleware: answer only requests whose ``Host`` header names this machine's
+    loopback addresses (or the host it was bound to), on its port. A web page elsewhere can
+    point its own domain at 127.0.0.1 (DNS rebinding); its requests then carry that domain and
+    get a 400 before reaching any endpoint."""
+
+    def __init__(self, app: Any, names: Sequence[str], port: int | None) -> None:
+        self.app = app
+        self.names = tuple(name.lower() for name in names)
+        self.port = port
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] in ("http", "websocket"):
+            host = dict(scope["headers"]).get(b"host", b"").decode("latin-1")
+            if not host_allowed(host, self.names, self.port):
+                shown = host if len(host) <= 80 else host[:77] + "..."
+                response = JSONResponse(
+                    {"error": f"the Host header {shown!r} is not this playground's address; "
+                     f"open it at {self.names[0]}" + (f":{self.port}" if self.port else "")},
+                    status_code=400,
+                )  # fmt: skip
+                await response(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
+
+
+def create_app(
+    max_sessions: int | None = None, *, port: int | None = None, host: str | None = None
+) -> Starlette:
+    """The playground app; each app has its own sessions (runs are cancelled at shutdown).
+
+    Requests are answered only when their ``Host`` header is ``127.0.0.1``, ``localhost`` or
+    ``[::1]`` (or ``host``, the address the server was bound to) with ``port`` (any port when
+    ``port`` is None).
+    """
     store = SessionStore() if max_sessions is None else SessionStore(max_sessions)
 
     @contextlib.asynccontextmanager
@@ -274,7 +321,14 @@ def create_app(max_sessions: int | None = None) -> Starlette:
         yield
         await run_in_threadpool(store.close_all)
 
-    app = Starlette(routes=routes(), lifespan=lifespan)
+    names = list(LOOPBACK_HOSTS)
+    if host is not None and host not in ("0.0.0.0", "::", ""):
+        names.append(f"[{host}]" if ":" in host else host)
+    app = Starlette(
+        routes=routes(),
+        lifespan=lifespan,
+        middleware=[Middleware(HostAllowlist, names=names, port=port)],
+    )
     app.state.sessions = store
 
     async def not_found(request: Request, exc: Exception) -> Response:

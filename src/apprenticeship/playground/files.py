@@ -15,7 +15,12 @@ import zipfile
 from pathlib import Path
 
 import apprenticeship as ap
-from apprenticeship.playground.limits import MAX_UPLOAD_BYTES, BadRequestError
+from apprenticeship.playground.limits import (
+    MAX_DEMONSTRATION_BYTES,
+    MAX_RESULT_ARRAY_BYTES,
+    MAX_UPLOAD_BYTES,
+    BadRequestError,
+)
 
 #: The files of a saved result, the only members a result zip may hold.
 RESULT_MEMBERS = ("result.json", "arrays.npz")
@@ -36,7 +41,9 @@ def demonstrations_from_bytes(payload: bytes) -> ap.Demonstrations:
         path = Path(folder) / "upload.npz"
         path.write_bytes(payload)
         try:
-            return ap.load_demonstrations(path)
+            # The page's budget, not the loader's 1 GiB: a small zip bomb is refused before
+            # anything is decompressed.
+            return ap.load_demonstrations(path, max_bytes=MAX_DEMONSTRATION_BYTES)
         except ap.DemonstrationFormatError as error:
             message = str(error).replace(str(path), "the uploaded file")
             raise BadRequestError(f"not a demonstrations file: {message}") from error
@@ -90,7 +97,7 @@ def result_from_bytes(payload: bytes) -> ap.ApprenticeshipResult:
                 raise BadRequestError(f"cannot read {name} from the zip: {error}") from error
             (target / name).write_bytes(data)
         try:
-            return ap.ApprenticeshipResult.load(target)
+            return ap.ApprenticeshipResult.load(target, max_bytes=MAX_RESULT_ARRAY_BYTES)
         except Exception as error:  # the loader's ValueError, or KeyError/TypeError on odd JSON
             message = str(error).replace(str(target), "the uploaded result")
             raise BadRequestError(

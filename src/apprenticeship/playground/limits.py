@@ -45,6 +45,20 @@ RATE_BURST = 400
 RATE_PER_SECOND = 120.0
 #: Steps of an animated rollout.
 MAX_ANIMATION_STEPS = 2000
+#: Deepest nesting of a JSON body (the page sends at most lists of points, depth 3).
+MAX_JSON_DEPTH = 16
+#: Most bytes the arrays of an imported demonstrations file may decompress to: what a session
+#: may hold (observations, actions and rewards of MAX_TRANSITIONS steps, offsets and flags of
+#: MAX_TRAJECTORIES trajectories, one more observation each), with 64 KiB to spare.
+MAX_DEMONSTRATION_BYTES = 8 * 3 * MAX_TRANSITIONS + 8 * 3 * MAX_TRAJECTORIES + 2**16
+#: Most bytes the arrays of an imported result may decompress to: one tabular policy of the
+#: largest grid (4 actions) per iteration, plus the vectors of each iteration, with 1 MiB to spare.
+MAX_RESULT_ARRAY_BYTES = (MAX_ITERATIONS + 1) * 8 * (
+    4 * MAX_GRID_SIZE**2 + 8 * MAX_FEATURES
+) + 2**20
+#: The host names the playground answers to (with its port): a page on another site that gets
+#: its name resolved to this machine (DNS rebinding) sends its own name and is refused.
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]")
 
 
 class BadRequestError(Exception):
@@ -54,6 +68,39 @@ class BadRequestError(Exception):
         super().__init__(message)
         self.message = message
         self.status = status
+
+
+def check_json_depth(value: Any, limit: int = MAX_JSON_DEPTH) -> None:
+    """Refuse (400) a JSON value nested deeper than ``limit`` (checked without recursion)."""
+    stack: list[tuple[Any, int]] = [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        if depth > limit:
+            raise BadRequestError(f"the JSON body nests deeper than {limit} levels")
+        if isinstance(item, dict):
+            stack.extend((child, depth + 1) for child in item.values())
+        elif isinstance(item, list):
+            stack.extend((child, depth + 1) for child in item)
+
+
+def host_allowed(host: str, names: Sequence[str], port: int | None) -> bool:
+    """Whether a request's ``Host`` header names one of ``names`` (``[::1]`` in brackets) and,
+    when ``port`` is known, that port (80 when the header has none)."""
+    if host.startswith("["):
+        end = host.find("]")
+        if end < 0:
+            return False
+        name, rest = host[: end + 1], host[end + 1 :]
+    else:
+        name, colon, given = host.partition(":")
+        rest = colon + given
+    if name.lower() not in names:
+        return False
+    if not rest:
+        return port is None or port == 80
+    if not rest.startswith(":") or not rest[1:].isdigit() or len(rest) > 6:
+        return False
+    return port is None or int(rest[1:]) == port
 
 
 def require_mapping(body: Any) -> Mapping[str, Any]:
