@@ -31,7 +31,10 @@ def test_the_outer_loops_do_not_depend_on_the_scale_of_their_inputs(
     scale = 10.0**exponent
     inner = ap.ReplayInnerLoop(WORKED_INITIAL * scale, list(WORKED_RESPONSES * scale))
     result = ap.apprenticeship_learning(
-        WORKED_EXPERT * scale, inner, algorithm=algorithm, eps=0.1 * scale  # type: ignore[arg-type]
+        WORKED_EXPERT * scale,
+        inner,
+        algorithm=algorithm,
+        eps=0.1 * scale,  # type: ignore[arg-type]
     )
     # Both reach the same three margins (every response lies on the hull's boundary).
     np.testing.assert_allclose(np.array(result.margins) / scale, WORKED_MARGINS, rtol=1e-9)

@@ -140,9 +140,7 @@ def test_trajectories_of_a_dataset_are_views_that_stay_read_only() -> None:
 
 @settings(max_examples=50, deadline=None)
 @given(
-    values=hnp.arrays(
-        np.float64, st.integers(1, 8), elements=st.floats(-10, 10, allow_nan=False)
-    ),
+    values=hnp.arrays(np.float64, st.integers(1, 8), elements=st.floats(-10, 10, allow_nan=False)),
     wrapper=st.sampled_from(["state", "weights", "state_action"]),
 )
 def test_reward_wrappers_keep_copies(values: np.ndarray, wrapper: str) -> None:

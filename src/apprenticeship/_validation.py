@@ -27,6 +27,20 @@ SQUARE_SAFE_MAGNITUDE = 1e150
 #: Slack allowed on feature bounds (``0 <= phi <= 1`` and ``||phi(s)||_2 <= 1``) for round-off.
 FEATURE_ATOL = 1e-9
 
+#: The most entries an array sized by a count the caller gives (horizon x states x actions,
+#: features) may have: 2**28, 2 GiB of float64. Larger requests are refused before allocating.
+MAX_ARRAY_ENTRIES = 2**28
+
+
+def check_entries(count: int, what: str, fix: str) -> None:
+    """Refuse an allocation of more than :data:`MAX_ARRAY_ENTRIES` entries, before making it
+    (``count`` is a Python int: no overflow)."""
+    if count > MAX_ARRAY_ENTRIES:
+        raise ValueError(
+            f"{what} would hold {count:,} entries, more than the {MAX_ARRAY_ENTRIES:,} "
+            f"(2 GiB of float64) allowed; {fix}"
+        )
+
 
 def as_generator(seed: object) -> np.random.Generator:
     """Return ``seed`` if it is a Generator, else a new ``numpy.random.default_rng(seed)``.
@@ -50,7 +64,10 @@ def check_gamma(gamma: object) -> float:
     """Validate a discount factor in [0, 1)."""
     if isinstance(gamma, bool) or not isinstance(gamma, numbers.Real):
         raise ValueError(f"gamma must be a real number in [0, 1), got {gamma!r}")
-    value = float(gamma)
+    try:
+        value = float(gamma)
+    except OverflowError:  # an int beyond float64 (10**400)
+        value = float("inf")
     if not np.isfinite(value) or not 0.0 <= value < 1.0:
         raise ValueError(
             f"gamma must lie in [0, 1), got {value}; the discounted sums this library computes "
@@ -89,7 +106,10 @@ def check_real(
         else:
             wording = "a finite number"
     valid = isinstance(value, numbers.Real) and not isinstance(value, bool)
-    number = float(value) if valid else float("nan")  # type: ignore[arg-type]
+    try:
+        number = float(value) if valid else float("nan")  # type: ignore[arg-type]
+    except OverflowError:  # an int beyond float64 (10**400)
+        number = float("inf")
     valid = valid and np.isfinite(number)
     if valid and minimum is not None:
         valid = number > minimum if strict else number >= minimum
@@ -158,7 +178,7 @@ def as_real_array(values: object, name: str, *, copy: bool = False) -> np.ndarra
         check_real_dtype(raw, name)
     try:
         return np.array(raw, dtype=np.float64) if copy else raw.astype(np.float64, copy=False)
-    except (TypeError, ValueError) as error:
+    except (TypeError, ValueError, OverflowError) as error:  # OverflowError: ints of 10**400
         raise ValueError(f"{name} must be an array of numbers: {error}") from error
 
 

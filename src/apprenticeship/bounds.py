@@ -32,7 +32,7 @@ def iteration_bound(n_features: int, gamma: float, eps: float) -> float:
         >>> round(ap.iteration_bound(64, 0.99, 1.0))
         5608994
     """
-    k = check_positive_int(n_features, "n_features")
+    k = _check_features(n_features)
     gamma = check_gamma(gamma)
     eps = check_real(eps, "eps", minimum=0, strict=True)
     scaled = (1.0 - gamma) * eps
@@ -50,7 +50,7 @@ def sample_bound(n_features: int, gamma: float, eps: float, delta: float) -> int
         >>> ap.sample_bound(64, 0.99, 1.0, 0.05)
         10045137
     """
-    k = check_positive_int(n_features, "n_features")
+    k = _check_features(n_features)
     gamma = check_gamma(gamma)
     eps = check_real(eps, "eps", minimum=0, strict=True)
     delta = _check_delta(delta)
@@ -58,7 +58,8 @@ def sample_bound(n_features: int, gamma: float, eps: float, delta: float) -> int
     count = 2 * k / scaled / scaled * math.log(2 * k / delta) if scaled > 0 else math.inf
     if not math.isfinite(count):
         raise ValueError(
-            f"eps = {eps:g} is too small: the sample count overflows float64; ask for a larger eps"
+            f"eps = {eps:g} and delta = {delta:g} are too small: the sample count overflows "
+            "float64; ask for a larger eps or delta"
         )
     return math.ceil(count)
 
@@ -66,7 +67,7 @@ def sample_bound(n_features: int, gamma: float, eps: float, delta: float) -> int
 def achieved_accuracy(n_features: int, gamma: float, n_trajectories: int, delta: float) -> float:
     """The ``eps`` that ``m`` trajectories guarantee with probability ``1 - delta``:
     Theorem 2 solved for ``eps``, ``sqrt(2k log(2k / delta) / m) / (1 - gamma)``."""
-    k = check_positive_int(n_features, "n_features")
+    k = _check_features(n_features)
     gamma = check_gamma(gamma)
     m = check_positive_int(n_trajectories, "n_trajectories")
     delta = _check_delta(delta)
@@ -97,6 +98,22 @@ def bounds(n_features: int, gamma: float, eps: float, delta: float = 0.05) -> Bo
         trajectories=sample_bound(n_features, gamma, eps, delta),
         horizon=truncation_horizon(gamma, eps),
     )
+
+
+#: The most features the bounds take: counts beyond 2**53 are not exact in float64 (and a
+#: Python int of 10**400 would overflow it).
+MAX_BOUND_FEATURES = 2**53
+
+
+def _check_features(n_features: object) -> int:
+    """A feature count ``k`` in ``[1, 2**53]``."""
+    k = check_positive_int(n_features, "n_features")
+    if k > MAX_BOUND_FEATURES:
+        raise ValueError(
+            f"n_features must be at most 2**53, got a {len(str(k))}-digit number; k counts "
+            "features"
+        )
+    return k
 
 
 def _check_delta(delta: object) -> float:

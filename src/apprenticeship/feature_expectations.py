@@ -40,7 +40,7 @@ import numpy.typing as npt
 import scipy.sparse as sp
 
 from apprenticeship._linear import SolveMethod, solve_discounted
-from apprenticeship._validation import check_gamma, check_positive_int
+from apprenticeship._validation import as_real_array, check_gamma, check_positive_int
 from apprenticeship.data.demonstrations import Demonstrations, rollout
 from apprenticeship.tabular.mdp import RewardLike, TabularMDP
 from apprenticeship.tabular.policies import MixturePolicy, Policy
@@ -393,14 +393,14 @@ def _discounted_rows(
     trajectory, time = demonstrations.observation_trajectory_index()
     observations = demonstrations.observations
     if callable(features) and not sp.issparse(features):
-        mapped = np.asarray(features(observations), dtype=np.float64)
+        mapped = as_real_array(features(observations), "the feature map's output")
         if mapped.ndim != 2 or mapped.shape[0] != observations.shape[0]:
             raise ValueError(
                 f"the feature map must return shape (n, k) for n = {observations.shape[0]} "
                 f"observations, got {mapped.shape}"
             )
         return trajectory, np.arange(observations.shape[0]), _discounts(time, gamma), mapped
-    matrix: Any = features if sp.issparse(features) else np.asarray(features, dtype=np.float64)
+    matrix: Any = features if sp.issparse(features) else as_real_array(features, "features")
     if matrix.ndim == 3:
         n_actions = matrix.shape[1]
         matrix = matrix.reshape(matrix.shape[0] * matrix.shape[1], matrix.shape[2])
@@ -433,7 +433,10 @@ def truncation_error_bound(gamma: float, horizon: int) -> float:
     """
     gamma = check_gamma(gamma)
     horizon = check_positive_int(horizon, "horizon", minimum=0)
-    return gamma ** (horizon + 1) / (1.0 - gamma)
+    if gamma == 0.0:
+        return 0.0
+    # In logarithms: gamma ** (horizon + 1) overflows converting a huge int horizon.
+    return math.exp(max((horizon + 1) * math.log(gamma), -1e4)) / (1.0 - gamma)
 
 
 def truncation_horizon(gamma: float, eps: float) -> int:

@@ -247,7 +247,7 @@ def test_max_iterations_stop_and_errors() -> None:
         ap.apprenticeship_learning(
             SEED_EXPERT, ap.ReplayInnerLoop(SEED_INITIAL, []), algorithm="svm", eps=0.1
         )  # type: ignore[arg-type]
-    with pytest.raises(RuntimeError, match="ran out of responses"):
+    with pytest.raises(ValueError, match="ran out of responses"):
         ap.projection(SEED_EXPERT, ap.ReplayInnerLoop(SEED_INITIAL, SEED_RESPONSES[:1]), eps=0.01)
 
 

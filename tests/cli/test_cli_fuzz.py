@@ -21,8 +21,26 @@ HOSTILE_INTS = st.sampled_from(
 )
 #: Values for real options.
 HOSTILE_REALS = st.sampled_from(
-    ["nan", "inf", "-inf", "1e308", "-1e308", "1e-308", "5e-324", "-0.5", "0", "1", "1.5",
-     "0.9999999", "0.999999999999", "x", "", str(10**400), "0.5", "0.05"]  # fmt: skip
+    [
+        "nan",
+        "inf",
+        "-inf",
+        "1e308",
+        "-1e308",
+        "1e-308",
+        "5e-324",
+        "-0.5",
+        "0",
+        "1",
+        "1.5",
+        "0.9999999",
+        "0.999999999999",
+        "x",
+        "",
+        str(10**400),
+        "0.5",
+        "0.05",
+    ]
 )
 HOSTILE_TEXT = st.one_of(
     st.sampled_from(["", "x", "[" * 3000 + "]" * 3000, "{}", "-", "--", "\x00", "é" * 50]),
@@ -45,9 +63,26 @@ LEARN_OPTIONS: dict[str, st.SearchStrategy[str]] = {
     "--horizon": HOSTILE_INTS,
     "--seed": HOSTILE_INTS,
 }
-LEARN_BASE = ["learn", "--size", "8", "--macrocell", "4", "--states", "12", "--actions", "2",
-              "--random-features", "4", "-m", "2", "--max-iterations", "2", "--horizon", "20",
-              "--json"]  # fmt: skip
+LEARN_BASE = [
+    "learn",
+    "--size",
+    "8",
+    "--macrocell",
+    "4",
+    "--states",
+    "12",
+    "--actions",
+    "2",
+    "--random-features",
+    "4",
+    "-m",
+    "2",
+    "--max-iterations",
+    "2",
+    "--horizon",
+    "20",
+    "--json",
+]
 
 BOUNDS_OPTIONS: dict[str, st.SearchStrategy[str]] = {
     "--features": HOSTILE_INTS,
@@ -68,8 +103,20 @@ GRIDWORLD_OPTIONS: dict[str, st.SearchStrategy[str]] = {
     "--horizon": HOSTILE_INTS,
     "--seed": HOSTILE_INTS,
 }
-GRIDWORLD_BASE = ["gridworld", "--size", "8", "--macrocell", "4", "--demonstrations", "2",
-                  "--monte-carlo", "2", "--horizon", "20", "--json"]  # fmt: skip
+GRIDWORLD_BASE = [
+    "gridworld",
+    "--size",
+    "8",
+    "--macrocell",
+    "4",
+    "--demonstrations",
+    "2",
+    "--monte-carlo",
+    "2",
+    "--horizon",
+    "20",
+    "--json",
+]
 
 DEMO_OPTIONS: dict[str, st.SearchStrategy[str]] = {"--eps": HOSTILE_REALS}
 DEMO_BASE = ["demo", "--json"]
@@ -91,7 +138,9 @@ def hostile_argv(draw: st.DrawFn, commands: tuple[str, ...] = tuple(COMMANDS)) -
     names = draw(st.lists(st.sampled_from(sorted(options)), min_size=1, max_size=3, unique=True))
     argv = list(base)
     for name in names:
-        value = draw(st.one_of(options[name], HOSTILE_TEXT) if draw(st.booleans()) else options[name])
+        value = draw(
+            st.one_of(options[name], HOSTILE_TEXT) if draw(st.booleans()) else options[name]
+        )
         argv.append(f"{name}={value}")  # "=" so that values starting with "-" stay values
     return argv
 
@@ -128,9 +177,11 @@ def test_the_fuzzers_base_commands_are_valid_and_quick() -> None:
 
 
 @settings(
-    max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+    max_examples=200,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
     derandomize=True,
-)  # fmt: skip
+)
 @given(argv=hostile_argv())
 def test_hostile_argv_ends_in_exit_0_or_one_error_line(argv: list[str]) -> None:
     check_outcome(argv)

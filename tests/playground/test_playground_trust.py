@@ -101,9 +101,7 @@ def test_the_demonstrations_budget_admits_the_largest_set_a_session_may_hold(
 ) -> None:
     # 1000 trajectories of 400 steps: the session caps (MAX_TRAJECTORIES, MAX_TRANSITIONS).
     states = np.random.default_rng(0).integers(0, 64, size=(1000, 401))
-    demos = ap.Demonstrations.from_trajectories(
-        [ap.Trajectory(row, row[1:] % 4) for row in states]
-    )
+    demos = ap.Demonstrations.from_trajectories([ap.Trajectory(row, row[1:] % 4) for row in states])
     path = tmp_path / "largest.npz"
     ap.save_demonstrations(demos, path)
     grid_tab(tab, m=1, horizon=1)
@@ -166,9 +164,7 @@ def json_post_paths(client: TestClient) -> list[str]:
 
 
 @pytest.mark.parametrize("depth", [2000, 100_000, 17])
-def test_deeply_nested_json_bodies_get_a_400_on_every_json_endpoint(
-    tab: Tab, depth: int
-) -> None:
+def test_deeply_nested_json_bodies_get_a_400_on_every_json_endpoint(tab: Tab, depth: int) -> None:
     grid_tab(tab, m=2, horizon=5)
     body = '{"size": ' + "[" * depth + "]" * depth + "}"
     for path in json_post_paths(tab.client):
@@ -183,8 +179,12 @@ def test_deeply_nested_json_bodies_get_a_400_on_every_json_endpoint(
 
 def test_the_page_s_own_bodies_are_shallow_enough(tab: Tab) -> None:
     # The worked example posts a list of points: three levels, well within the cap.
-    points = {"mu_expert": [0.8, 0.6], "mu_0": [0.2, 0.2], "eps": 0.1,
-              "responses": [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]]}  # fmt: skip
+    points = {
+        "mu_expert": [0.8, 0.6],
+        "mu_0": [0.2, 0.2],
+        "eps": 0.1,
+        "responses": [[0.55, 0.35], [0.75, 0.52], [0.79, 0.58]],
+    }
     answer = tab.client.post("/api/worked", content=json.dumps(points), headers=tab.headers)
     assert answer.status_code == 200, answer.text
 

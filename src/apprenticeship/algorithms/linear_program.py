@@ -432,6 +432,13 @@ def _check_arguments(
     if not isinstance(mdp, TabularMDP):
         raise ValueError(f"mdp must be an ap.TabularMDP, got {type(mdp).__name__}")
     expert = as_float_vector(mu_expert, "mu_expert", copy=True)
+    largest = 1e6 / (1.0 - mdp.gamma)  # mu lies in [0, 1 / (1 - gamma)]
+    if expert.size and float(np.abs(expert).max()) > largest:
+        raise ValueError(
+            f"mu_expert has an entry of magnitude {float(np.abs(expert).max()):.3g}, a million "
+            f"times beyond the range [0, {1.0 / (1.0 - mdp.gamma):.6g}] of feature expectations "
+            f"at gamma = {mdp.gamma}; compute mu_E with the MDP's features and gamma"
+        )
     if expert.shape[0] != mdp.n_features:
         raise ValueError(
             f"mu_expert has {expert.shape[0]} features but the MDP has {mdp.n_features}"

@@ -112,7 +112,7 @@ def mwal_regret(n_features: int, gamma: float, n_iterations: int) -> float:
     """
     k = check_positive_int(n_features, "n_features")
     gamma = check_gamma(gamma)
-    T = check_positive_int(n_iterations, "n_iterations")
+    T = _check_rounds(n_iterations)
     log_k = math.log(k)
     return 4.0 * (math.sqrt(2.0 * log_k / T) + log_k / T) / (1.0 - gamma)
 
@@ -480,8 +480,23 @@ def _rounds_and_eps(
             )
         eps = _check_eps(eps)
         return mwal_iterations(n_game, gamma, eps), eps
-    T = check_positive_int(n_iterations, "n_iterations")
+    T = _check_rounds(n_iterations)
     return T, mwal_regret(n_game, gamma, T) if eps is None else _check_eps(eps)
+
+
+#: The most rounds MWAL plays (each calls the inner loop once).
+MAX_MWAL_ROUNDS = 10**9
+
+
+def _check_rounds(n_iterations: object) -> int:
+    """``T`` in ``[1, MAX_MWAL_ROUNDS]``."""
+    T = check_positive_int(n_iterations, "n_iterations")
+    if T > MAX_MWAL_ROUNDS:
+        raise ValueError(
+            f"n_iterations must be at most {MAX_MWAL_ROUNDS:,} (one best response each), got a "
+            f"{len(str(T))}-digit number"
+        )
+    return T
 
 
 def _check_eps(eps: float) -> float:

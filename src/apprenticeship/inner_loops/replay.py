@@ -67,7 +67,7 @@ class ReplayInnerLoop:
     ) -> InnerLoopResponse[int]:
         call = len(self.requested_weights)
         if call >= len(self._responses):
-            raise RuntimeError(
+            raise ValueError(
                 f"ReplayInnerLoop ran out of responses after {call} calls; give more responses "
                 "or a smaller max_iterations"
             )

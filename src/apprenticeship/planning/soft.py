@@ -56,7 +56,7 @@ import numpy as np
 import numpy.typing as npt
 
 from apprenticeship._linear import solve_discounted
-from apprenticeship._validation import check_positive_int
+from apprenticeship._validation import check_entries, check_positive_int
 from apprenticeship.planning.soft_backups import (
     compact_rewards,
     finite_horizon_occupancy,
@@ -145,7 +145,12 @@ def soft_value_iteration(
     causal = check_causal(causal)
     rewards = compact_rewards(mdp, reward)
     if horizon is not None:
-        return _backward_induction(mdp, rewards, check_positive_int(horizon, "horizon"), causal)
+        horizon = check_positive_int(horizon, "horizon")
+        check_entries(
+            (horizon + 1) * mdp.n_states * mdp.n_actions,
+            f"the soft values of {horizon:,} steps", "ask for a shorter horizon",
+        )
+        return _backward_induction(mdp, rewards, horizon, causal)
     tol = default_tolerance(tol, SOFT_DEFAULT_RELATIVE_TOLERANCE, soft_scale(mdp, rewards))
     values = starting_values(mdp, initial_values)
     return solve_infinite_horizon(mdp, rewards, causal, tol, max_iterations, values, None)

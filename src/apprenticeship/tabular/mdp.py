@@ -182,7 +182,15 @@ class TabularMDP:
         return self._transitions[rows]
 
     def check_policy(self, policy: TabularPolicy | MixturePolicy) -> None:
-        """Raise unless ``policy`` has this MDP's ``(S, A)`` shape."""
+        """Raise unless ``policy`` is a tabular policy (TypeError) of this MDP's ``(S, A)``
+        shape (ValueError)."""
+        from apprenticeship.policies import MixturePolicy, TabularPolicy
+
+        if not isinstance(policy, (TabularPolicy, MixturePolicy)):
+            raise TypeError(
+                f"policy must be an ap.TabularPolicy or ap.MixturePolicy, got "
+                f"{type(policy).__name__}; wrap probabilities as ap.TabularPolicy(table)"
+            )
         shape = (policy.n_states, policy.n_actions)
         if shape != (self.n_states, self.n_actions):
             raise ValueError(

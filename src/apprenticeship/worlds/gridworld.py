@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from apprenticeship._validation import check_positive_int
+from apprenticeship._validation import check_entries, check_positive_int
 from apprenticeship.tabular.mdp import TabularMDP
 from apprenticeship.worlds.grid import grid_transitions
 
@@ -111,6 +111,7 @@ def sample_sparse_weights(
         (1.0, True)
     """
     n_features = check_positive_int(n_features, "n_features")
+    check_entries(n_features, f"{n_features:,} weights", "ask for fewer features")
     if not isinstance(rng, np.random.Generator):
         raise TypeError("rng must be a numpy.random.Generator, e.g. numpy.random.default_rng(0)")
     if not 0.0 <= zero_probability < 1.0:
