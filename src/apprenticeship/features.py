@@ -258,17 +258,16 @@ def parse_feature_range(text: str) -> tuple[np.ndarray, np.ndarray]:
         >>> parse_feature_range("-1:1,-3:3")
         (array([-1., -3.]), array([1., 3.]))
     """
-    from apprenticeship.storage import parse_json
+    import json
 
     shown = text if len(text) <= 80 else text[:77] + "..."
 
     try:
         if text.strip().startswith("["):
-            # Depth-checked: a deeply nested list is refused, not a RecursionError.
-            pairs = [(float(a), float(b)) for a, b in parse_json(text, "the feature range")]
+            pairs = [(float(a), float(b)) for a, b in json.loads(text)]
         else:
             pairs = [(float(a), float(b)) for a, b in (part.split(":") for part in text.split(","))]
-    except (ValueError, TypeError) as error:
+    except (ValueError, TypeError, RecursionError) as error:  # RecursionError: deep nesting
         raise ValueError(
             f"feature range {shown!r}: use LOW:HIGH, L1:H1,L2:H2,... or a JSON list of "
             "[low, high] pairs"

@@ -456,7 +456,7 @@ def check_rollout_budget(
     ``max_steps`` sampled states; checked before anything is allocated.
 
     Example:
-        >>> from apprenticeship.demonstrations import check_rollout_budget
+        >>> from apprenticeship.data.demonstrations import check_rollout_budget
         >>> check_rollout_budget(100, 917)
         (100, 917)
     """

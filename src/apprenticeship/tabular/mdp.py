@@ -184,7 +184,7 @@ class TabularMDP:
     def check_policy(self, policy: TabularPolicy | MixturePolicy) -> None:
         """Raise unless ``policy`` is a tabular policy (TypeError) of this MDP's ``(S, A)``
         shape (ValueError)."""
-        from apprenticeship.policies import MixturePolicy, TabularPolicy
+        from apprenticeship.tabular.policies import MixturePolicy, TabularPolicy
 
         if not isinstance(policy, (TabularPolicy, MixturePolicy)):
             raise TypeError(
