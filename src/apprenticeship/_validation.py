@@ -182,7 +182,7 @@ def as_real_array(values: object, name: str, *, copy: bool = False) -> np.ndarra
         raise ValueError(f"{name} must be an array of numbers: {error}") from error
 
 
-def frozen(values: npt.ArrayLike, dtype: npt.DTypeLike = None) -> np.ndarray:
+def frozen(values: npt.ArrayLike, dtype: npt.DTypeLike | None = None) -> np.ndarray:
     """A read-only copy of ``values``: what an object keeps or hands out this way neither
     changes when the caller edits the array it came from nor can be edited in place.
 

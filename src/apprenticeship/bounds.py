@@ -58,8 +58,8 @@ def sample_bound(n_features: int, gamma: float, eps: float, delta: float) -> int
     count = 2 * k / scaled / scaled * math.log(2 * k / delta) if scaled > 0 else math.inf
     if not math.isfinite(count):
         raise ValueError(
-            f"eps = {eps:g} and delta = {delta:g} are too small: the sample count overflows "
-            "float64; ask for a larger eps or delta"
+            f"eps = {eps:g} is too small with delta = {delta:g}: the sample count overflows "
+            "float64; ask for a larger eps (or delta)"
         )
     return math.ceil(count)
 
