@@ -110,8 +110,7 @@ def _check_features(n_features: object) -> int:
     k = check_positive_int(n_features, "n_features")
     if k > MAX_BOUND_FEATURES:
         raise ValueError(
-            f"n_features must be at most 2**53, got a {len(str(k))}-digit number; k counts "
-            "features"
+            f"n_features must be at most 2**53, got a {len(str(k))}-digit number; k counts features"
         )
     return k
 

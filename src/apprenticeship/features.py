@@ -168,7 +168,8 @@ class TileCoding:
         tilings = check_positive_int(self.n_tilings, "n_tilings")
         tiles = check_positive_int(self.tiles_per_dimension, "tiles_per_dimension")
         check_feature_count(
-            tilings * tiles**lower.size, f"{tilings} tilings of {tiles} tiles per dimension",
+            tilings * tiles**lower.size,
+            f"{tilings} tilings of {tiles} tiles per dimension",
             lower.size,
         )
         object.__setattr__(self, "low", lower)

@@ -148,7 +148,8 @@ def soft_value_iteration(
         horizon = check_positive_int(horizon, "horizon")
         check_entries(
             (horizon + 1) * mdp.n_states * mdp.n_actions,
-            f"the soft values of {horizon:,} steps", "ask for a shorter horizon",
+            f"the soft values of {horizon:,} steps",
+            "ask for a shorter horizon",
         )
         return _backward_induction(mdp, rewards, horizon, causal)
     tol = default_tolerance(tol, SOFT_DEFAULT_RELATIVE_TOLERANCE, soft_scale(mdp, rewards))

@@ -80,9 +80,7 @@ async def read_json(request: Request) -> dict[str, Any]:
     except (ValueError, UnicodeDecodeError) as error:
         raise BadRequestError(f"the body is not valid JSON: {error}") from error
     except RecursionError as error:  # nested beyond the parser's own limit
-        raise BadRequestError(
-            f"the JSON body nests deeper than {MAX_JSON_DEPTH} levels"
-        ) from error
+        raise BadRequestError(f"the JSON body nests deeper than {MAX_JSON_DEPTH} levels") from error
     check_json_depth(body)
     if not isinstance(body, dict):
         raise BadRequestError("the request body must be a JSON object")

@@ -66,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"apprenticeship playground at {url} (Ctrl+C to stop)", flush=True)
     if not args.no_browser:
         threading.Timer(1.0, webbrowser.open, args=(url,)).start()
-    config = uvicorn.Config(create_app(port=args.port, host=args.host), host=args.host, port=args.port, log_level="warning")
+    app = create_app(port=args.port, host=args.host)  # answers only this address
+    config = uvicorn.Config(app, host=args.host, port=args.port, log_level="warning")
     try:
         uvicorn.Server(config).run()
     except (OSError, SystemExit) as error:
