@@ -189,7 +189,10 @@ def frozen(values: npt.ArrayLike, dtype: npt.DTypeLike | None = None) -> np.ndar
     The caller's array is left as it was (still writable). Use it for every array a public
     object stores: copy on the way in, read-only on the way out.
     """
-    array = np.array(values, dtype=dtype, copy=True)
+    try:
+        array = np.array(values, dtype=dtype, copy=True)
+    except OverflowError as error:  # ints beyond float64 (10**400)
+        raise ValueError(f"cannot store {type(values).__name__} as {dtype}: {error}") from None
     array.setflags(write=False)
     return array
 

@@ -436,7 +436,7 @@ def truncation_error_bound(gamma: float, horizon: int) -> float:
     if gamma == 0.0:
         return 0.0
     # In logarithms: gamma ** (horizon + 1) overflows converting a huge int horizon.
-    return math.exp(max((horizon + 1) * math.log(gamma), -1e4)) / (1.0 - gamma)
+    return math.exp(max((min(horizon, 2**53) + 1) * math.log(gamma), -1e4)) / (1.0 - gamma)
 
 
 def truncation_horizon(gamma: float, eps: float) -> int:

@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from apprenticeship._validation import check_positive_int
+from apprenticeship._validation import check_entries, check_positive_int
 from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.tabular.policies import TabularPolicy
 
@@ -55,6 +55,7 @@ def behavioral_cloning(
     """
     n_states = check_positive_int(n_states, "n_states")
     n_actions = check_positive_int(n_actions, "n_actions")
+    check_entries(n_states * n_actions, "the policy table", "check n_states and n_actions")
     if rule not in ("frequencies", "majority"):
         raise ValueError(f"rule must be 'frequencies' or 'majority', got {rule!r}")
     group_of = np.arange(n_states) if groups is None else np.asarray(groups, dtype=np.int64).ravel()

@@ -110,7 +110,10 @@ class Trajectory:
         object.__setattr__(self, "terminated", bool(self.terminated))
         object.__setattr__(self, "truncated", bool(self.truncated))
         if self.rewards is not None:
-            rewards = np.asarray(self.rewards, dtype=np.float64)
+            try:
+                rewards = np.asarray(self.rewards, dtype=np.float64)
+            except (TypeError, ValueError, OverflowError) as error:  # strings, ints of 10**400
+                raise DemonstrationFormatError(f"rewards must be numbers: {error}") from None
             if rewards.shape != (actions.shape[0],) or not np.isfinite(rewards).all():
                 raise DemonstrationFormatError(
                     f"rewards must be {actions.shape[0]} finite numbers, one per action"

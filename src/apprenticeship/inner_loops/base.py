@@ -13,6 +13,8 @@ from typing import Generic, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
+from apprenticeship._validation import as_real_array
+
 PolicyT = TypeVar("PolicyT")
 PolicyT_co = TypeVar("PolicyT_co", covariant=True)
 
@@ -34,7 +36,7 @@ class InnerLoopResponse(Generic[PolicyT]):
     standard_error: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        mu = np.array(self.feature_expectations, dtype=np.float64)
+        mu = as_real_array(self.feature_expectations, "an inner loop's mu", copy=True)
         if mu.ndim != 1 or not np.isfinite(mu).all():
             raise ValueError(
                 f"an inner loop must return finite 1-D feature expectations, got shape {mu.shape}"
@@ -43,7 +45,7 @@ class InnerLoopResponse(Generic[PolicyT]):
         object.__setattr__(self, "feature_expectations", mu)
         object.__setattr__(self, "statistics", dict(self.statistics))
         if self.standard_error is not None:
-            error = np.array(self.standard_error, dtype=np.float64)
+            error = as_real_array(self.standard_error, "an inner loop's standard_error", copy=True)
             if error.shape != mu.shape or not np.isfinite(error).all() or (error < 0).any():
                 raise ValueError(
                     "an inner loop's standard_error must be finite, >= 0 and of the shape of "
