@@ -92,6 +92,7 @@ from scipy.optimize import OptimizeResult, minimize
 from apprenticeship._validation import (
     as_float_vector,
     callback_stops,
+    check_entries,
     check_positive_int,
     check_real,
 )
@@ -225,7 +226,9 @@ def maxent_irl(
     watcher = _IterationWatcher(dual, callback, start)
 
     def objective(theta: np.ndarray) -> tuple[float, np.ndarray]:
-        value, gradient = dual.negative(project(theta))
+        # theta stays orthogonal to what project removes: it starts there and moves along
+        # projected gradients only.
+        value, gradient = dual.negative(theta)
         return value, project(gradient)
 
     optimum = minimize(
@@ -236,7 +239,7 @@ def maxent_irl(
         options={"maxiter": max_iterations, "gtol": gtol, "ftol": FTOL, "maxcor": LBFGS_MEMORY},
         callback=watcher,
     )
-    theta = project(np.asarray(optimum.x, dtype=np.float64))
+    theta = np.asarray(optimum.x, dtype=np.float64)
     planning, _, gradient = dual.evaluate(theta)
     gradient = project(gradient)
     diverged = _diverged(planning, theta, l2)
@@ -306,6 +309,11 @@ def maxent_dual(
     """
     if horizon is not None:
         horizon = check_positive_int(horizon, "horizon")
+        check_entries(
+            (horizon + 1) * mdp.n_states * mdp.n_actions,
+            f"the soft values of {horizon:,} steps",
+            "ask for a shorter horizon",
+        )
     mu = as_float_vector(mu_expert, "expert feature expectations mu_E", mdp.n_features)
     theta = as_float_vector(weights, "weights theta", mdp.n_features)
     tolerance = (
@@ -393,6 +401,11 @@ def _checked_options(
         raise ValueError(f"causal must be True or False, got {causal!r}")
     if horizon is not None:
         horizon = check_positive_int(horizon, "horizon")
+        check_entries(
+            (horizon + 1) * mdp.n_states * mdp.n_actions,
+            f"the soft values of {horizon:,} steps",
+            "ask for a shorter horizon",
+        )
         if mdp.state_action_features:
             raise ValueError(
                 "finite-horizon MaxEnt IRL supports state features only; use horizon=None "
