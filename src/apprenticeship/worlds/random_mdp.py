@@ -7,7 +7,7 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
-from apprenticeship._validation import as_generator, check_positive_int
+from apprenticeship._validation import as_generator, check_entries, check_positive_int
 from apprenticeship.tabular.mdp import TabularMDP
 from apprenticeship.type_aliases import SeedLike
 
@@ -41,6 +41,10 @@ def random_mdp(
     n_actions = check_positive_int(n_actions, "n_actions")
     n_features = check_positive_int(n_features, "n_features")
     branching = check_positive_int(branching, "branching")
+    fix = "ask for fewer states, actions, features or successors"
+    per_row = n_states if branching * 4 >= n_states else branching  # the sampler's keys per row
+    check_entries(n_states * n_actions * per_row, "the transitions", fix)
+    check_entries(n_states * n_features, "the features", fix)
     if branching > n_states:
         raise ValueError(f"branching ({branching}) cannot exceed n_states ({n_states})")
     rng = as_generator(seed)
