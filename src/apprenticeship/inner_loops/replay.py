@@ -35,7 +35,7 @@ class ReplayInnerLoop:
         gamma: float | None = None,
     ) -> None:
         self._gamma = None if gamma is None else check_gamma(gamma)
-        self._initial = InnerLoopResponse(0, np.asarray(initial_mu, dtype=np.float64))
+        self._initial = InnerLoopResponse(0, frozen(initial_mu, np.float64))
         # Copies: editing the given arrays later must not change what is replayed.
         self._responses = [frozen(mu, np.float64) for mu in responses]
         for index, mu in enumerate(self._responses):

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from apprenticeship._validation import check_entries, check_positive_int
+from apprenticeship._validation import check_entries, check_positive_int, check_real
 from apprenticeship.tabular.mdp import TabularMDP
 from apprenticeship.worlds.grid import grid_transitions
 
@@ -57,8 +57,7 @@ def gridworld(
             f"size ({size}) must be a multiple of macrocell_size ({macrocell_size}) so the "
             "macrocells tile the grid"
         )
-    if not 0.0 <= slip <= 1.0:
-        raise ValueError(f"slip must be a probability in [0, 1], got {slip}")
+    slip = check_real(slip, "slip", minimum=0.0, maximum=1.0, wording="a probability in [0, 1]")
     n_states = size * size
     n_actions = len(MOVES)
     # probability[a, m]: chance that intending a results in move m.
