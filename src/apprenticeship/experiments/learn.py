@@ -198,6 +198,14 @@ def learn(
     mdp, true_weights = build_task(config)
     rng = np.random.default_rng(config.seed + 1)
     expert = policy_iteration(mdp, true_weights, evaluation_sweeps=20).policy
+    exact_expert_mu = feature_expectations(mdp, expert)
+    expert_value = float(exact_expert_mu @ true_weights)
+    if not expert_value > 0.0:  # performance is reported relative to it
+        raise ValueError(
+            f"the expert's value under the true reward is {expert_value:.3g} at gamma = "
+            f"{mdp.gamma}, so performance relative to it is undefined (the reward lies beyond "
+            "what this discount sees); use a larger --gamma"
+        )
     demos = rollout(mdp, expert, demonstrations, horizon, rng)
     mu_expert = empirical_feature_expectations(demos, mdp.features, mdp.gamma)
     scale = 1.0 - mdp.gamma
@@ -219,8 +227,6 @@ def learn(
         resume=resume,
     )
     # The inner loop's mu_i are exact, so J(pi_i) = w* . mu_i needs no further solves.
-    exact_expert_mu = feature_expectations(mdp, expert)
-    expert_value = float(exact_expert_mu @ true_weights)
     values = result.values(true_weights)
     mixture_value = float(result.mixture_weights @ values)
     best_value = float(values.max())
