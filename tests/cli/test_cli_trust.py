@@ -184,3 +184,19 @@ def test_normalize_with_out_on_discrete_observations_checkpoints_and_resumes(
     assert main(resumed) == 0
     second = json.loads(capsys.readouterr().out)
     assert second["iterations"] == first["iterations"] + 1
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        # argparse hands "--slip=--" over as an empty list, not a float.
+        (["gridworld", "--size", "8", "--macrocell", "4", "--slip=--"], "slip must be"),
+        # At gamma = 1e-308 FrozenLake's goal is worth 0: relative performance is undefined.
+        (["learn", "--env", "frozenlake", "--gamma", "1e-308", "-m", "2", "--horizon", "20",
+          "--max-iterations", "1", "--json"], "expert's value under the true reward is 0"),
+    ],
+)  # fmt: skip
+def test_what_the_command_line_fuzz_found(
+    capsys: pytest.CaptureFixture[str], argv: list[str], expected: str
+) -> None:
+    assert expected in one_line_error(capsys, argv)
