@@ -221,7 +221,7 @@ class StableBaselinesInnerLoop:
             n_envs=settings.n_envs,
             seed=seed,
         )
-        check_action_space(learner, self.training_envs.action_space)
+        check_action_space(settings.learner, self.training_envs.action_space)
         # Observations are normalised only where VecNormalize can (Box spaces).
         self._normalize_observations = settings.normalize and isinstance(
             self.training_envs.observation_space, gym.spaces.Box
