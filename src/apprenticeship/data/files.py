@@ -95,9 +95,12 @@ def read_regular(
             raise error(
                 f"{os.fspath(path)} holds {size:,} bytes, more than the {max_bytes:,} allowed"
             )
-        data = handle.read(max_bytes + 1)  # a file growing while read stays within the budget
+        # What the file holds (read(n) allocates n bytes first), one more to see it grow.
+        data = handle.read(min(size, max_bytes) + 1)
     if len(data) > max_bytes:
         raise error(f"{os.fspath(path)} is larger than {max_bytes:,} bytes")
+    if len(data) > size:
+        raise error(f"{os.fspath(path)} grew while it was read; read it again once it is written")
     return data
 
 
