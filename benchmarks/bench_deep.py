@@ -300,13 +300,29 @@ class Task:
     #: episodes, where ``mu_E`` from 5 caps even exact best responses
     #: (``benchmarks/demonstration_ceilings.py``), and 10 responses where 5 were too few.
     warm_budgets: dict[int, Budget] = field(default_factory=dict)
+    #: The covariate-shift regime: the chance per step that a random action replaces the
+    #: agent's (:class:`~apprenticeship.envs.perturbations.ExecutionNoise`) and the start
+    #: bounds (:class:`~apprenticeship.envs.perturbations.StartBounds`) of every environment
+    #: but the demonstrations' (:meth:`make` with ``nominal``).
+    execution_noise: float = 0.0
+    start_bounds: tuple[float, float] | None = None
 
-    def make(self) -> Any:
+    def make(self, nominal: bool = False) -> Any:
+        """The task's environment: perturbed (training, ``mu``, evaluation) unless ``nominal``
+        (the demonstrations)."""
         import gymnasium as gym
 
         import apprenticeship.envs  # noqa: F401 - registers the highway
+        from apprenticeship.envs.perturbations import ExecutionNoise, StartBounds
 
-        return gym.make(self.env_id, max_episode_steps=self.horizon, **self.env_kwargs)
+        env = gym.make(self.env_id, max_episode_steps=self.horizon, **self.env_kwargs)
+        if nominal:
+            return env
+        if self.start_bounds is not None:
+            env = StartBounds(env, *self.start_bounds)
+        if self.execution_noise > 0:
+            env = ExecutionNoise(env, self.execution_noise)
+        return env
 
 
 #: Our DQN settings for the highway (not from the zoo, which has no such task): one gradient
@@ -380,7 +396,25 @@ BUDGETS: dict[str, Budget] = {
     "highway-long": Budget(6_000, 5),
 }
 
-TASK_NAMES = ("cartpole", "highway", "acrobot", "mountaincar", "pendulum", "highway-long")
+TASK_NAMES = (
+    "cartpole",
+    "highway",
+    "acrobot",
+    "mountaincar",
+    "pendulum",
+    "highway-long",
+    "mountaincar-noisy",
+    "acrobot-noisy",
+    "highway-noisy",
+)
+
+#: The covariate-shift regime's perturbations per task: (random-action probability, start
+#: bounds or None); the demonstrations stay nominal.
+NOISY: dict[str, tuple[float, tuple[float, float] | None]] = {
+    "mountaincar": (0.25, (-1.0, 0.0)),
+    "acrobot": (0.25, (-0.5, 0.5)),
+    "highway": (0.25, None),
+}
 
 
 def make_tasks() -> dict[str, Task]:
@@ -452,7 +486,13 @@ def make_tasks() -> dict[str, Task]:
             warm_budgets={5: Budget(6_000, 10), 20: Budget(6_000, 10)},
         ),
     ]
-    return {task.name: task for task in tasks}
+    by_name = {task.name: task for task in tasks}
+    for name, (probability, bounds) in NOISY.items():
+        noisy = replace(
+            by_name[name], name=f"{name}-noisy", execution_noise=probability, start_bounds=bounds
+        )
+        by_name[noisy.name] = noisy
+    return by_name
 
 
 def normalised_return(value: float, expert: float, random: float) -> float:
@@ -501,7 +541,7 @@ def demonstrations(task: Task, count: int, seed: int) -> ap.Demonstrations:
     """``count`` expert episodes for ``seed`` (episode ``i`` reset with ``1000 seed + i``)."""
     from apprenticeship.envs.rollouts import record_demonstrations
 
-    env = task.make()
+    env = task.make(nominal=True)
     try:
         return record_demonstrations(env, task.expert, count, seed=1000 * seed)
     finally:
