@@ -582,6 +582,7 @@ def run_projection(
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
     mu_expert = ap.empirical_feature_expectations(demos, task.features, task.gamma)
+    expert_error = expert_feature_standard_error(demos, task)
     inner = StableBaselinesInnerLoop(
         task.make,
         task.features,
@@ -625,6 +626,9 @@ def run_projection(
             for r in result.history
         ],
         "expert_feature_expectations": np.asarray(mu_expert).tolist(),
+        "expert_feature_standard_errors": (
+            None if expert_error is None else np.asarray(expert_error).tolist()
+        ),
         "seconds": seconds,
     }
 
@@ -911,6 +915,140 @@ def noise_stop(run: dict[str, Any], z: float = NOISE_STOP_Z) -> int | None:
     return None
 
 
+def expert_feature_standard_error(demos: ap.Demonstrations, task: Task) -> np.ndarray | None:
+    """The standard error of each feature of ``mu_E`` estimated from ``demos`` (the
+    per-episode discounted sums' standard deviation over ``sqrt(m)``; ``None`` for one)."""
+    if len(demos) < 2:
+        return None
+    sums = ap.discounted_feature_sums(demos, task.features, task.gamma)
+    return ap.MonteCarloEstimate.from_episode_sums(sums, 0, 0.0).standard_error
+
+
+def replayed_mixture(
+    run: dict[str, Any],
+    stop_z: float | None = None,
+    keep_z: float | None = None,
+    expert_error: np.ndarray | None = None,
+) -> tuple[int, float]:
+    """(last iteration, mixture return) of this run replayed with ``stop_within_noise=stop_z``
+    and ``keep_initial_within_noise=keep_z``: the responses are those of the stored run (a
+    stopped run repeats its first iterations), the mixture the hull weights of the stored
+    ``mu``'s, put on ``pi_0`` where they do not beat it beyond ``keep_z`` standard errors of
+    ``t_0`` (:func:`apprenticeship.algorithms.mixing.mixture_or_initial_policy`). Runs stored
+    without their ``mu``'s compare projection's ``t_last`` (>= the mixture's distance) instead.
+    With ``expert_error`` (``mu_E``'s per-feature standard error), ``t_0``'s standard error
+    counts ``mu_E``'s noise too (the stored one is ``mu_0``'s alone), where the run stored
+    ``mu_0``'s per-feature errors.
+    """
+    from apprenticeship.algorithms.driver import margin_standard_error
+    from apprenticeship.algorithms.mixing import mixture_or_initial_policy
+
+    last = len(run["margins"]) - 1
+    if stop_z is not None:
+        stopped = noise_stop(run, stop_z)
+        last = last if stopped is None else stopped
+    error = (run.get("margin_standard_errors") or [None])[0]
+    if "feature_expectations" not in run:
+        # older runs stored no mu's: the stored mixture, and projection's own t_last (the
+        # distance of a point of the hull, so >= the mixture's) in place of its distance
+        value = float(run["mixture_returns"][last])
+        beats = keep_z is None or error is None
+        if not beats:
+            beats = run["margins"][0] - run["margins"][last] > keep_z * error
+        return last, value if beats else float(run["returns"][0])
+    mus = np.asarray(run["feature_expectations"][: last + 1], dtype=float)
+    mu_expert = np.asarray(run["expert_feature_expectations"], dtype=float)
+    initial_errors = (run.get("feature_expectation_standard_errors") or [None])[0]
+    if expert_error is not None and initial_errors is not None:
+        error = margin_standard_error(
+            mu_expert,
+            mus[:1],
+            np.ones(1),
+            float(np.linalg.norm(mu_expert - mus[0])),
+            np.asarray(expert_error, dtype=float),
+            [np.asarray(initial_errors, dtype=float)],
+        )
+    weights = ap.nearest_point_in_hull(mu_expert, mus).weights
+    if keep_z is not None:
+        weights = mixture_or_initial_policy(weights, mu_expert, mus, error, keep_z)
+    return last, float(weights @ np.asarray(run["returns"][: last + 1], dtype=float))
+
+
+#: The replayed variants of the outer loop: (label, stop_within_noise,
+#: keep_initial_within_noise, whether ``t_0``'s standard error counts ``mu_E``'s noise).
+REPLAYED_VARIANTS: tuple[tuple[str, float | None, float | None, bool], ...] = (
+    ("as run", None, None, False),
+    ("noise stop", NOISE_STOP_Z, None, False),
+    ("keep pi_0", None, NOISE_STOP_Z, False),
+    ("both", NOISE_STOP_Z, NOISE_STOP_Z, False),
+    ("keep pi_0, mu_E's s.e. too", None, NOISE_STOP_Z, True),
+)
+
+
+def guard_lines(
+    store: dict[str, dict[str, Any]], tasks: dict[str, Task] | None = None
+) -> list[str]:
+    """Per task, projection method, demonstrations and budget: the mixture's normalised return
+    minus ``pi_0``'s (mean +- 95% over seeds; seeds below ``pi_0`` by more than 0.01) for each
+    of :data:`REPLAYED_VARIANTS`, replayed from the stored runs (:func:`replayed_mixture`).
+    ``mu_E``'s standard errors come from the run (``expert_feature_standard_errors``) or, given
+    ``tasks``, from its demonstrations recorded again."""
+    from apprenticeship.experiments.report import confidence_interval, format_interval
+
+    labels = [label for label, _, _, _ in REPLAYED_VARIANTS]
+
+    def expert_error(name: str, demos: int, seed: int, run: dict[str, Any]) -> Any:
+        if "expert_feature_standard_errors" in run:
+            return run["expert_feature_standard_errors"]
+        if tasks is None or "feature_expectation_standard_errors" not in run:
+            return None
+        return expert_feature_standard_error(demonstrations(tasks[name], demos, seed), tasks[name])
+
+    lines = [
+        "| task | method | steps x iterations | demos | seeds | pi_0 / expert | "
+        + " | ".join(f"{label}: mixture - pi_0 (seeds < -0.01)" for label in labels)
+        + " |",
+        "|---|---|---|---|---|---|" + "---|" * len(labels),
+    ]
+    for name in TASK_NAMES:
+        task_store = store.get(name, {})
+        references = task_store.get("reference", {})
+        Runs = list[tuple[dict[str, Any], Any, int]]
+        groups: dict[tuple[str, int, tuple[int, ...]], Runs] = {}
+        for key, run in task_store.get("runs", {}).items():
+            method, demos, seed = parse_key(key)
+            if "mixture_returns" not in run or str(seed) not in references:
+                continue
+            budget = tuple(run.get("budget", ()))
+            groups.setdefault((method, demos, budget), []).append(
+                (run, references[str(seed)], seed)
+            )
+        for (method, demos, budget), runs in sorted(
+            groups.items(), key=lambda item: _order(item[0])
+        ):
+            initial = []
+            cells = []
+            for _, stop_z, keep_z, with_expert in REPLAYED_VARIANTS:
+                gains = []
+                for run, reference, seed in runs:
+                    expert, random = reference["expert_return"], reference["random_return"]
+                    start = normalised_return(run["returns"][0], expert, random)
+                    errors = expert_error(name, demos, seed, run) if with_expert else None
+                    _, value = replayed_mixture(run, stop_z, keep_z, errors)
+                    gains.append(normalised_return(value, expert, random) - start)
+                    if stop_z is None and keep_z is None:
+                        initial.append(start)
+                below = sum(1 for gain in gains if gain < -0.01)
+                cells.append(f"{format_interval(confidence_interval(gains), 2)} ({below})")
+            lines.append(
+                f"| {name} | {method} | {shown_budget(budget)} | {demos} | {len(runs)} "
+                f"| {format_interval(confidence_interval(initial), 2)} | "
+                + " | ".join(cells)
+                + " |"
+            )
+    return lines
+
+
 def noise_stop_lines(store: dict[str, dict[str, Any]]) -> list[str]:
     """Per task, projection method, demonstrations and budget (as :func:`summarise` groups
     them): where the noise stop would have ended each seed's run, its steps and mixture
@@ -1038,6 +1176,14 @@ def table(store: dict[str, dict[str, Any]], tasks: dict[str, Task], quick: bool)
                 "the end of the full run:",
                 "",
                 *noise_stop_lines(store),
+                "",
+                "Keeping pi_0 unless the mixture beats it beyond the noise "
+                f"(``keep_initial_within_noise={NOISE_STOP_Z}``), with and without the noise "
+                "stop, replayed from the stored runs: the mixture's normalised return minus "
+                "pi_0's (mean +- 95% over seeds; in brackets the seeds below pi_0 by more "
+                "than 0.01):",
+                "",
+                *guard_lines(store, tasks),
                 "",
                 "References (mean over seeds of the evaluation episodes):",
                 "",

@@ -30,7 +30,7 @@ def test_normalised_return_is_one_for_the_expert_and_zero_for_random() -> None:
 def test_every_task_of_the_table_is_built_with_its_budget() -> None:
     assert set(TASKS) == set(bench.TASK_NAMES)
     for name, task in TASKS.items():
-        assert task.budget == bench.BUDGETS[name]
+        assert task.budget == bench.BUDGETS[name.removesuffix("-noisy")]
         # the whole benchmark fits a 2-core machine: at most 100,000 steps per run
         assert task.budget.total <= 100_000
         assert task.budget.quick().total < task.budget.total
@@ -230,3 +230,61 @@ def test_a_cloned_pi_0_at_the_expert_level_does_not_count_as_reaching_it() -> No
     assert row["gain"][0] == pytest.approx(-0.03)
     assert row["reached"] == 1
     assert row["steps_to_level"][0] == pytest.approx(200.0)
+
+
+def test_noisy_tasks_demonstrate_nominally_and_perturb_everything_else() -> None:
+    from apprenticeship.envs.perturbations import ExecutionNoise, StartBounds
+
+    task = TASKS["mountaincar-noisy"]
+    nominal, perturbed = task.make(nominal=True), task.make()
+    assert not isinstance(nominal, ExecutionNoise)
+    assert isinstance(perturbed, ExecutionNoise) and perturbed.probability == 0.25
+    assert isinstance(perturbed.env, StartBounds) and (perturbed.env.low, perturbed.env.high) == (
+        -1.0,
+        0.0,
+    )
+    demos = bench.demonstrations(task, 3, seed=0)
+    plain = bench.demonstrations(TASKS["mountaincar"], 3, seed=0)  # the same nominal episodes
+    np.testing.assert_array_equal(demos.actions, plain.actions)
+    starts = [perturbed.reset(seed=s)[0][0] for s in range(30)]
+    assert min(starts) < -0.6 or max(starts) > -0.4  # outside the nominal start range
+    assert TASKS["highway-noisy"].start_bounds is None  # the highway has no start options
+
+
+def test_the_mixture_that_keeps_pi_0_is_replayed_from_the_stored_mus() -> None:
+    # mu_E midway between two responses; pi_0 far off: t_0 = 1, the hull reaches mu_E
+    base = {
+        "margins": [1.0, 0.5],
+        "returns": [9.0, 1.0],
+        "mixture_returns": [9.0, 5.0],
+        "environment_steps": [0.0, 100.0],
+        "feature_expectations": [[0.0, 0.0], [2.0, 0.0]],
+        "feature_expectation_standard_errors": [[0.1, 0.1], [0.1, 0.1]],
+        "expert_feature_expectations": [1.0, 0.0],
+        "margin_standard_errors": [0.1, 0.1],
+        "budget": [100, 1],
+    }
+    assert bench.replayed_mixture(base) == (1, pytest.approx(5.0))  # hull weights 1/2, 1/2
+    # 1 - 0 > 1.96 * 0.1: the mixture beats pi_0 beyond the noise and is kept
+    assert bench.replayed_mixture(base, keep_z=1.96) == (1, pytest.approx(5.0))
+    noisy = {**base, "margin_standard_errors": [0.6, 0.6]}
+    assert bench.replayed_mixture(noisy, keep_z=1.96) == (1, 9.0)  # 1 < 1.96 * 0.6
+    # mu_E's own error (0.6 on the first feature, which u = (1, 0) reads) widens se(t_0) to
+    # sqrt(0.1^2 + 0.6^2) = 0.608 (independent estimates): 1 < 1.96 * 0.608
+    assert bench.replayed_mixture(base, keep_z=1.96, expert_error=np.array([0.6, 0.0]))[1] == 9.0
+    assert bench.replayed_mixture(base, keep_z=1.96, expert_error=np.array([0.0, 5.0]))[1] == (
+        pytest.approx(5.0)
+    )
+    # a run stored without mu's compares projection's own t_0 - t_last instead
+    old = {k: v for k, v in noisy.items() if "feature" not in k}
+    assert bench.replayed_mixture(old, keep_z=1.96) == (1, 9.0)
+    assert bench.replayed_mixture(old) == (1, 5.0)
+    store = {
+        "reference": {"0": {"expert_return": 10.0, "random_return": 0.0}},
+        "runs": {bench.run_key("projection warm", 5, 0): noisy},
+    }
+    lines = bench.guard_lines({"cartpole": store})
+    assert lines[2].startswith(
+        "| cartpole | projection warm | 100 x 1 | 5 | 1 | 0.90 | -0.40 (1) |"
+    )
+    assert "| 0.00 (0) |" in lines[2]

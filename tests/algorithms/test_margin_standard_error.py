@@ -196,3 +196,35 @@ def test_a_result_stopped_within_noise_saves_and_loads(tmp_path: Path) -> None:
                             expert_standard_error=EXPERT_ERROR, stop_within_noise=1.96)  # fmt: skip
     loaded = ap.ApprenticeshipResult.load(stopped.save(tmp_path / "run"))
     assert loaded.stop_reason == "within noise" and loaded == stopped
+
+
+def test_the_mixture_keeps_pi_0_unless_it_beats_it_beyond_the_noise() -> None:
+    from apprenticeship.algorithms.mixing import mixture_or_initial_policy
+
+    # mu_E is the midpoint of the two responses: the hull reaches it (distance 0), while
+    # t_0 = ||(0.1, 0.1)|| = 0.1414; u = (1, 1) / sqrt 2, so se(t_0) = sum |u_f| se_f.
+    mus, expert = [[0.7, 0.5], [0.9, 0.7]], np.array([0.8, 0.6])
+
+    def result(errors: list[list[float]], z: float | None) -> ap.ApprenticeshipResult:
+        return ap.projection(expert, NoisyReplay(mus, errors), eps=0.0, max_iterations=1,
+                             seed=0, keep_initial_within_noise=z)  # fmt: skip
+
+    noisy = [[0.06, 0.06], [0.06, 0.06]]  # se(t_0) = 0.0849: t_0 = 1.667 se(t_0)
+    precise = [[0.01, 0.01], [0.01, 0.01]]  # se(t_0) = 0.0141: t_0 = 10 se(t_0)
+    assert result(noisy, 1.96).history[0].margin_standard_error == pytest.approx(0.12 / 2**0.5)
+    np.testing.assert_allclose(result(noisy, 1.96).mixture_weights, [1.0, 0.0])
+    np.testing.assert_allclose(result(noisy, None).mixture_weights, [0.5, 0.5], atol=1e-9)
+    np.testing.assert_allclose(result(precise, 1.96).mixture_weights, [0.5, 0.5], atol=1e-9)
+    # the threshold: z just above t_0 / se(t_0) = 5 / 3 keeps pi_0, z just below does not
+    np.testing.assert_allclose(result(noisy, 1.67).mixture_weights, [1.0, 0.0])
+    np.testing.assert_allclose(result(noisy, 1.66).mixture_weights, [0.5, 0.5], atol=1e-9)
+    default = ap.projection(expert, NoisyReplay(mus, noisy), eps=0.0, max_iterations=1, seed=0)
+    np.testing.assert_allclose(default.mixture_weights, [1.0, 0.0])
+    # exact responses (no standard errors): the hull's weights whatever z
+    exact = ap.projection(expert, ap.ReplayInnerLoop(mus[0], mus[1:]), eps=0.0, max_iterations=1)
+    np.testing.assert_allclose(exact.mixture_weights, [0.5, 0.5], atol=1e-9)
+    assert mixture_or_initial_policy([0.5, 0.5], expert, mus, None, 1.96).tolist() == [0.5, 0.5]
+    with pytest.raises(ValueError, match="one mu per weight"):
+        mixture_or_initial_policy([0.5, 0.5], expert, mus[:1], 0.1, 1.96)
+    with pytest.raises(ValueError, match="keep_initial_within_noise must be a z-score"):
+        result(noisy, -1.0)

@@ -33,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from apprenticeship._validation import as_float_vector, callback_stops, check_squarable
+from apprenticeship.algorithms.mixing import mixture_or_initial_policy
 from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord
 from apprenticeship.errors import NotImprovingWarning
 from apprenticeship.inner_loops.base import InnerLoop, InnerLoopResponse
@@ -141,6 +142,7 @@ def iterate_outer_loop(
     expert_standard_error: npt.ArrayLike | None = None,
     stop_within_noise: float | None = None,
     stop_not_improving: int | None = None,
+    keep_initial_within_noise: float | None = None,
 ) -> OuterLoopSteps:
     """The outer loop of ``rule`` against ``inner_loop`` as an iterator of its iterations.
 
@@ -172,6 +174,10 @@ def iterate_outer_loop(
             itself (:func:`margin_not_improving`); the same warning, without a stop, when
             ``pi_0`` already meets ``eps``, which features that cannot tell the expert from
             random actions also give.
+        keep_initial_within_noise: ``z``: the result's mixture puts all weight on ``pi_0``
+            unless it is nearer ``mu_E`` than ``pi_0`` by more than ``z`` standard errors of
+            ``t_0`` (:func:`~apprenticeship.algorithms.mixing.mixture_or_initial_policy`); needs
+            iteration 0's ``margin_standard_error``.
 
     Example:
         >>> import numpy as np
@@ -200,6 +206,7 @@ def iterate_outer_loop(
         expert_standard_error=expert_standard_error,
         stop_within_noise=stop_within_noise,
         stop_not_improving=stop_not_improving,
+        keep_initial_within_noise=keep_initial_within_noise,
     )
 
 
@@ -241,6 +248,7 @@ class OuterLoopSteps(Iterator[IterationStep]):
         expert_standard_error: npt.ArrayLike | None = None,
         stop_within_noise: float | None = None,
         stop_not_improving: int | None = None,
+        keep_initial_within_noise: float | None = None,
     ) -> None:
         self._start = time.perf_counter()
         self._expert_error: np.ndarray | None = None
@@ -259,6 +267,7 @@ class OuterLoopSteps(Iterator[IterationStep]):
         self._initial_policy = initial_policy
         self._stop_within_noise = stop_within_noise
         self._stop_not_improving = stop_not_improving
+        self._keep_initial = keep_initial_within_noise
         self._history: list[IterationRecord] = []
         self._policies: list[Any] = []
         self._reason: str | None = None
@@ -301,6 +310,14 @@ class OuterLoopSteps(Iterator[IterationStep]):
             exhausted = len(self._history) > rule.last_iteration
             reason = rule.exhausted_reason if exhausted else rule.in_progress_reason
         mixture_weights, projection_weights = rule.mixture()
+        if self._keep_initial is not None:
+            mixture_weights = mixture_or_initial_policy(
+                mixture_weights,
+                rule.mu_expert,
+                [record.feature_expectations for record in self._history],
+                self._history[0].margin_standard_error,
+                self._keep_initial,
+            )
         return ApprenticeshipResult(
             algorithm=rule.algorithm,
             mu_expert=rule.mu_expert,
@@ -421,6 +438,7 @@ def run_outer_loop(
     expert_standard_error: npt.ArrayLike | None = None,
     stop_within_noise: float | None = None,
     stop_not_improving: int | None = None,
+    keep_initial_within_noise: float | None = None,
 ) -> ApprenticeshipResult:
     """Drive ``rule`` against ``inner_loop`` until it stops or reaches its last iteration.
 
@@ -441,6 +459,7 @@ def run_outer_loop(
         expert_standard_error: as for :func:`iterate_outer_loop`.
         stop_within_noise: as for :func:`iterate_outer_loop`.
         stop_not_improving: as for :func:`iterate_outer_loop`.
+        keep_initial_within_noise: as for :func:`iterate_outer_loop`.
     """
     steps = iterate_outer_loop(
         rule,
@@ -452,6 +471,7 @@ def run_outer_loop(
         expert_standard_error=expert_standard_error,
         stop_within_noise=stop_within_noise,
         stop_not_improving=stop_not_improving,
+        keep_initial_within_noise=keep_initial_within_noise,
     )
     return steps.run(callback=callback, checkpoint=checkpoint)
 

@@ -72,6 +72,7 @@ def apprenticeship_learning(
     expert_standard_error: npt.ArrayLike | None = None,
     stop_within_noise: float | None = None,
     stop_not_improving: int | None = None,
+    keep_initial_within_noise: float | None = 1.96,
 ) -> ApprenticeshipResult:
     """Run the projection or max-margin algorithm against any inner loop.
 
@@ -108,6 +109,14 @@ def apprenticeship_learning(
             naming the likely fixes) and stop (``stop_reason="not improving"``) once ``k``
             iterations have not lowered the best margin by 1% of itself; ``None`` (default):
             never.
+        keep_initial_within_noise: ``z`` (e.g. 1.96): the mixture keeps all its weight on
+            ``pi_0`` unless it is nearer ``mu_E`` than ``pi_0`` by more than ``z`` standard
+            errors of ``t_0`` (:func:`~apprenticeship.algorithms.mixing.
+            mixture_or_initial_policy`), so that responses to ``w``'s the noise points
+            cannot pull a good ``pi_0`` (a cloned one) down. Acts only where ``t_0`` has a
+            standard error (Monte Carlo ``mu``, or ``expert_standard_error``; pass the latter
+            so that ``mu_E``'s noise counts); exact runs are unchanged. ``None``: the hull's
+            weights always.
 
     The run also stops when the inner loop returns a ``mu`` it returned before and the margin
     did not shrink (``stop_reason="stalled"``).
@@ -125,6 +134,7 @@ def apprenticeship_learning(
         expert_standard_error=expert_standard_error,
         stop_within_noise=stop_within_noise,
         stop_not_improving=stop_not_improving,
+        keep_initial_within_noise=keep_initial_within_noise,
     )
     return steps.run(callback=callback, checkpoint=checkpoint)
 
@@ -143,6 +153,7 @@ def apprenticeship_learning_steps(
     expert_standard_error: npt.ArrayLike | None = None,
     stop_within_noise: float | None = None,
     stop_not_improving: int | None = None,
+    keep_initial_within_noise: float | None = 1.96,
 ) -> OuterLoopSteps:
     """:func:`apprenticeship_learning` one iteration at a time: the same arguments (checked at
     once) but ``callback`` and ``checkpoint``, and an iterator of its
@@ -170,6 +181,13 @@ def apprenticeship_learning_steps(
         stop_within_noise = check_real(
             stop_within_noise, "stop_within_noise", minimum=0, wording="a z-score >= 0 (e.g. 1.96)"
         )
+    if keep_initial_within_noise is not None:
+        keep_initial_within_noise = check_real(
+            keep_initial_within_noise,
+            "keep_initial_within_noise",
+            minimum=0,
+            wording="a z-score >= 0 (e.g. 1.96)",
+        )
     rule_type = ProjectionRule if algorithm == "projection" else MaxMarginRule
     return iterate_outer_loop(
         rule_type(expert, eps=eps, max_iterations=max_iterations),
@@ -181,6 +199,7 @@ def apprenticeship_learning_steps(
         expert_standard_error=expert_standard_error,
         stop_within_noise=stop_within_noise,
         stop_not_improving=stop_not_improving,
+        keep_initial_within_noise=keep_initial_within_noise,
     )
 
 

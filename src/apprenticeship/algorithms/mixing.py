@@ -62,6 +62,49 @@ def nearest_point_in_hull(
     return HullProjection(weights, point, float(np.linalg.norm(goal - point)))
 
 
+def mixture_or_initial_policy(
+    weights: npt.ArrayLike,
+    mu_expert: npt.ArrayLike,
+    feature_expectations: npt.ArrayLike,
+    initial_standard_error: float | None,
+    z: float,
+) -> np.ndarray:
+    """Mixture ``weights``, or all weight on ``pi_0`` where they do not beat it beyond the noise.
+
+    With Monte Carlo ``mu``'s the hull's nearest point can lie closer to ``mu_E`` than ``mu_0``
+    only by the estimates' noise; the guarantee then says no more for the mixture than for
+    ``pi_0``, and a worse policy may carry weight. So the mixture is kept only where its
+    distance to ``mu_E`` is below ``t_0 = ||mu_E - mu_0||`` by more than ``z`` standard errors
+    of ``t_0`` (``initial_standard_error``, iteration 0's ``margin_standard_error``); otherwise
+    the weights become ``(1, 0, ..., 0)``. Without a standard error (exact ``mu``) the
+    weights are returned unchanged.
+
+    Example:
+        >>> mixture_or_initial_policy([0.5, 0.5], [1.0, 0.0], [[0.0, 0.0], [2.0, 0.0]], 0.6, 1.96)
+        array([1., 0.])
+        >>> mixture_or_initial_policy([0.5, 0.5], [1.0, 0.0], [[0.0, 0.0], [2.0, 0.0]], 0.1, 1.96)
+        array([0.5, 0.5])
+    """
+    lam = as_float_vector(weights, "weights")
+    goal = as_float_vector(mu_expert, "mu_expert")
+    mus = np.atleast_2d(as_real_array(feature_expectations, "feature_expectations"))
+    if mus.shape != (lam.shape[0], goal.shape[0]):
+        raise ValueError(
+            f"feature_expectations must be ({lam.shape[0]}, {goal.shape[0]}): one mu per "
+            f"weight, got {mus.shape}"
+        )
+    z = check_real(z, "z", minimum=0)
+    if initial_standard_error is None:
+        return lam
+    initial = float(np.linalg.norm(goal - mus[0]))
+    mixed = float(np.linalg.norm(goal - lam @ mus))
+    if initial - mixed > z * float(initial_standard_error):
+        return lam
+    kept = np.zeros_like(lam)
+    kept[0] = 1.0
+    return kept
+
+
 def _wolfe(points: np.ndarray, tol: float) -> np.ndarray:
     """Wolfe's min-norm-point algorithm on the rows of ``points``; returns simplex weights."""
     n_points = points.shape[0]
