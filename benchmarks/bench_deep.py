@@ -38,6 +38,16 @@ of seed ``s`` are reset with seeds ``1000 s + i``, evaluations with ``10_000 + 1
   relabelled for every ``w`` (:data:`HIGHWAY_DQN`); the true return is the style's reward.
   ``highway-long`` is the paper's setting: 1,200-step episodes (2 minutes at 10 Hz), gamma
   0.99, the same learner.
+* ``mountaincar-noisy``, ``acrobot-noisy``, ``highway-noisy``: covariate shift at test time
+  (:data:`NOISY`). The demonstrations come from the nominal task; every other environment
+  (the apprentice's training, its Monte Carlo ``mu``, GAIL's, the references and the
+  evaluation) executes a uniformly random action with probability 0.25
+  (:class:`~apprenticeship.envs.perturbations.ExecutionNoise`) and, on MountainCar and
+  Acrobot, starts from wider bounds (:class:`~apprenticeship.envs.perturbations.StartBounds`:
+  the position in [-1.0, 0.0] against [-0.6, -0.4]; every state variable in [-0.5, 0.5]
+  against [-0.1, 0.1]). Budgets, features and learners are the nominal tasks'. The expert's
+  own ``mu`` under the perturbation is 5-12 away from the nominal ``mu_E``
+  (``benchmarks/covariate_shift_gap.py``), so no margin closes there.
 
 Learner settings are our own dicts (:data:`LEARNER_SETTINGS`) written from the rl-zoo3's
 published tuned SB3 hyperparameters (``hyperparams/{ppo,dqn,sac}.yml`` of DLR-RM/rl-baselines3-zoo)
