@@ -916,7 +916,7 @@ def noise_stop(run: dict[str, Any], z: float = NOISE_STOP_Z) -> int | None:
     0) would have stopped this run: the first whose margin ``t <= z se(t)`` (the stored Monte
     Carlo standard error); ``None`` if none. The responses are a deterministic function of the
     call index, so a run with the stop repeats this run's first iterations exactly."""
-    from apprenticeship.algorithms.driver import margin_within_noise
+    from apprenticeship.algorithms.stopping import margin_within_noise
 
     errors = run.get("margin_standard_errors") or []
     for index, (margin, error) in enumerate(zip(run["margins"], errors, strict=False)):
@@ -950,8 +950,8 @@ def replayed_mixture(
     counts ``mu_E``'s noise too (the stored one is ``mu_0``'s alone), where the run stored
     ``mu_0``'s per-feature errors.
     """
-    from apprenticeship.algorithms.driver import margin_standard_error
     from apprenticeship.algorithms.mixing import mixture_or_initial_policy
+    from apprenticeship.algorithms.stopping import margin_standard_error
 
     last = len(run["margins"]) - 1
     if stop_z is not None:

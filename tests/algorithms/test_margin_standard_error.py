@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import apprenticeship as ap
-from apprenticeship.algorithms.driver import margin_standard_error
+from apprenticeship.algorithms.stopping import margin_standard_error
 from apprenticeship.inner_loops.base import InnerLoopResponse
 
 OLD_RESULT = Path(__file__).parent / "data" / "result_before_standard_errors"

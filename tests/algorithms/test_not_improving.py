@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import apprenticeship as ap
-from apprenticeship.algorithms.driver import margin_not_improving
+from apprenticeship.algorithms.stopping import margin_not_improving
 
 
 def _flat_responses(n: int) -> list[list[float]]:

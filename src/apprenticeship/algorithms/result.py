@@ -88,9 +88,10 @@ class IterationRecord:
         feature_standard_error: the standard error of each feature of ``mu_i`` where the inner
             loop estimated it (Monte Carlo); ``None`` where ``mu_i`` is exact.
         margin_standard_error: the standard error of ``t_i`` propagated from those of ``mu_E``
-            and the ``mu_j`` (see :func:`~apprenticeship.algorithms.driver.margin_standard_error`);
-            ``None`` where everything is exact or ``t_i`` is not a distance to a combination of
-            the ``mu_j`` (MWAL).
+            and the ``mu_j`` (see
+            :func:`~apprenticeship.algorithms.stopping.margin_standard_error`); ``None`` where
+            everything is exact or ``t_i`` is not a distance to a combination of the ``mu_j``
+            (MWAL).
     """
 
     iteration: int
