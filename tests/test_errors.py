@@ -31,6 +31,7 @@ ERRORS = {
     "SolverConvergenceError": (RuntimeError, ["apprenticeship._linear"]),
     "MissingExtraError": (ImportError, ["apprenticeship._extras"]),
     "MaxEntDivergenceWarning": (RuntimeWarning, ["apprenticeship.irl.maxent"]),
+    "MaxEntShiftWarning": (RuntimeWarning, ["apprenticeship.irl.maxent"]),
     "NotImprovingWarning": (RuntimeWarning, []),
 }
 NEEDS_GYMNASIUM = {"apprenticeship.inner_loops.sb3"}
