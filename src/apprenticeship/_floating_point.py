@@ -3,10 +3,10 @@
 The LU factors of ``I - gamma P_pi`` for a near-deterministic policy hold products of many
 transition probabilities along the policy's paths, and on large models those products fall
 below the smallest normal double (about 2.2e-308). Arithmetic on such subnormal numbers runs
-in microcode, tens of times slower than on normal ones: PARDISO's numeric factorisation of a
-1,024 x 1,024 gridworld's system under a planned policy took 10.6-11.7 s, against 2.8-3.2 s
-with the processor's flush-to-zero and denormals-are-zero modes on, and 3.4 s under a random
-policy (whose factor stays normal) either way. A flushed entry is below 2.2e-308 in absolute
+in microcode, tens of times slower than on normal ones, and makes PARDISO's numeric
+factorisation of a large gridworld's system under a planned policy several times slower than
+with the processor's flush-to-zero and denormals-are-zero modes on (timings:
+``docs/performance.md``). A flushed entry is below 2.2e-308 in absolute
 value, while the factors' other entries and every solution the library needs are of order
 ``1e-16`` relative to 1 or larger, so the solutions do not change beyond their round-off (the
 tests compare them).
@@ -45,9 +45,10 @@ _DENORMALS_ARE_ZERO = 1 << 6
 
 @contextlib.contextmanager
 def subnormals_flushed(*, when: bool = True) -> Iterator[None]:
-    """Run the block with subnormal results and operands taken as zero (see the module);
-    ``when=False`` runs it unchanged (setting and restoring the modes costs ~10-20 us, which
-    only pays on large systems).
+    """Run the block with subnormal results and operands taken as zero (see the module).
+
+    ``when=False`` runs it unchanged (setting and restoring the modes has a fixed cost per
+    call, which only pays on large systems).
 
     Example:
         >>> import numpy as np
@@ -78,7 +79,7 @@ def flushing_supported() -> bool:
 
 @functools.cache
 def _libm() -> Any:
-    """glibc's libm with ``fegetenv``/``fesetenv`` where the modes can be set, else None."""
+    """Glibc's libm with ``fegetenv``/``fesetenv`` where the modes can be set, else None."""
     if not sys.platform.startswith("linux") or platform.machine() not in ("x86_64", "AMD64"):
         return None
     if platform.libc_ver()[0] != "glibc":

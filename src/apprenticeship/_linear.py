@@ -10,15 +10,13 @@ Solvers (``method``), and what ``"auto"`` picks by the state count ``S`` (timing
   :data:`COLAMD_MAX_STATES` states with the COLAMD column ordering (the results of earlier
   releases, bit for bit, on small models), above with the minimum-degree ordering of
   ``A^T + A`` (``MMD_AT_PLUS_A``), which halves the fill of the gridworld systems and is
-  1.1-2x faster from 32 x 32 cells up, and without row pivoting (diagonal pivots in
-  SuperLU's symmetric mode). ``I - gamma M`` is strictly diagonally dominant by rows (its
+  faster from 32 x 32 cells up, and without row pivoting (diagonal pivots in SuperLU's
+  symmetric mode). ``I - gamma M`` is strictly diagonally dominant by rows (its
   diagonal ``1 - gamma M_ss`` exceeds ``gamma sum_{t != s} M_st``), so elimination in any
   symmetric order is stable without pivoting (the growth factor is at most 2); partial
-  pivoting adds nothing but fill, and on some policies a lot of it: on a 128 x 128
-  gridworld under uniformly random actions per cell it grew the factors from 0.66 M to 8.2 M
-  non-zeros and the factorisation from 0.14 s to 5.1 s.
-  ``"auto"`` uses it up to :data:`DIRECT_SOLVER_MAX_STATES` states (a 512 x 512 gridworld
-  factorises in ~0.6 GB).
+  pivoting adds nothing but fill, and on some policies a lot of it (a gridworld under
+  uniformly random actions per cell: ``docs/performance.md``).
+  ``"auto"`` uses it up to :data:`DIRECT_SOLVER_MAX_STATES` states.
 * ``"pardiso"``: Intel MKL PARDISO through ``pypardiso`` (the optional extra
   ``apprenticeship[fast]``), exact to round-off. ``"auto"`` uses it above
   :data:`DIRECT_SOLVER_MAX_STATES` states when it is installed. One factor
@@ -70,16 +68,15 @@ DIRECT_SOLVER_MAX_STATES = 300_000
 
 #: Smallest state count at which ``"auto"`` solves a chain of systems sharing one
 #: :class:`PardisoFactor` (an outer loop's policies, the soft planner's held factors) with
-#: PARDISO, when it is installed: with the symbolic analysis kept, a refactorisation is ~3x
-#: faster than SuperLU's from 128 x 128 gridworld cells up (0.10 s against 0.30 s at 16,384
-#: states, 1.4 s against 4.9 s at 262,144) for solves ~1-1.5x as slow; at 64 x 64 the two
-#: are even.
+#: PARDISO, when it is installed: with the symbolic analysis kept, a refactorisation is faster
+#: than SuperLU's from 128 x 128 gridworld cells up, for solves at most a little slower; at
+#: 64 x 64 the two are even (timings: ``docs/performance.md``).
 PARDISO_CHAIN_MIN_STATES = 10_000
 
 #: Smallest state count whose factorisations and solves run with subnormal numbers flushed to
 #: zero (:mod:`apprenticeship._floating_point`): subnormal factor entries need long paths (a
 #: 1,024 x 1,024 gridworld's planned policy has them, 256 x 256 not yet), and setting the modes
-#: costs ~10-20 us, a lot for the solves of small models.
+#: has a fixed cost per call, large next to the solves of small models.
 FLUSH_MIN_STATES = 10_000
 
 #: Largest state count factorised with the COLAMD ordering; larger ones use ``MMD_AT_PLUS_A``.
@@ -91,25 +88,23 @@ FIXED_POINT_SLACK = 0.1
 #: PARDISO's settings (``iparm``, 1-based) for the discounted systems, which are strictly
 #: diagonally dominant by rows (``I - gamma M``, ``M`` row-stochastic), so no pivot is ever
 #: perturbed: user values (1), nested-dissection ordering from METIS (2), no iterative
-#: refinement (8: MKL's default runs two steps per solve, which triples a solve's cost for a
-#: residual of 1e-14 instead of 7e-14), the nonsymmetric pivot threshold 1e-13 (10), no
-#: scaling and no weighted matching (11, 13: both serve matrices far from diagonal dominance),
-#: and sequential forward and backward substitution (25): the threaded one differs from run to
-#: run in the last bits (2e-14 at 65,536 states), and so would every MaxEnt fit; sequential,
-#: a solve repeats bit for bit and costs ~1.25x (MKL's reproducibility mode, ``iparm[34]``,
-#: also repeats but made solves 4-5x slower). The factorisation algorithm (24) is chosen per
-#: factor (:class:`PardisoFactor`'s ``two_level``).
+#: refinement (8: MKL's default runs two steps per solve, which multiplies a solve's cost for a
+#: residual hardly smaller), the nonsymmetric pivot threshold 1e-13 (10), no scaling and no
+#: weighted matching (11, 13: both serve matrices far from diagonal dominance), and sequential
+#: forward and backward substitution (25): the threaded one differs from run to run in the last
+#: bits, and so would every MaxEnt fit; sequential, a solve repeats bit for bit at a little more
+#: cost (MKL's reproducibility mode, ``iparm[34]``, also repeats but makes solves several times
+#: slower). The factorisation algorithm (24) is chosen per factor (:class:`PardisoFactor`'s
+#: ``two_level``). Timings: ``docs/performance.md``.
 PARDISO_SETTINGS = {1: 1, 2: 2, 8: 0, 10: 13, 11: 0, 13: 0, 25: 1}
 
 #: ``iparm[24]`` of a :class:`PardisoFactor` with ``two_level=True``: MKL's two-level parallel
-#: factorisation. On a gridworld's ``I - gamma P_pi`` (2 cores, load 3-5) it factorised in
-#: ~0.7x the classic algorithm's time from 256 x 256 cells up (0.26-0.30 s against 0.36-0.43 s
-#: at 256 x 256, 1.3-1.5 s against 2.0-2.1 s at 512 x 512, 7.7-10.0 s against 11.4-11.6 s at
-#: 1,024 x 1,024), results repeating bit for bit, but its solves took up to 2x as long (0.034
-#: -0.049 s against 0.020-0.023 s at 256 x 256): it serves factors solved a few times each (a
+#: factorisation. On a gridworld's ``I - gamma P_pi`` it factorises faster than the classic
+#: algorithm from 256 x 256 cells up, with results repeating bit for bit, but its solves are
+#: slower (timings: ``docs/performance.md``): it serves factors solved a few times each (a
 #: policy's values and occupancy), the classic one factors solved many times (the soft
-#: planner's chord steps). MKL's "improved" two-level variant (10) was faster still but
-#: crashed (a segmentation fault in a solve) once torch had been imported in the process.
+#: planner's chord steps). MKL's "improved" two-level variant (10) is not used: it crashed (a
+#: segmentation fault in a solve) once torch had been imported in the process.
 PARDISO_TWO_LEVEL = 1
 
 SolveMethod = Literal["auto", "direct", "iterative", "pardiso"]
@@ -157,8 +152,10 @@ def pardiso_available() -> bool:
 
 
 def auto_method(n_states: int, *, chained: bool = False) -> str:
-    """The solver ``method="auto"`` uses for ``n_states`` states (see the module docstring);
-    ``chained``: the system shares a :class:`PardisoFactor` with others."""
+    """The solver ``method="auto"`` uses for ``n_states`` states (see the module docstring).
+
+    ``chained``: the system shares a :class:`PardisoFactor` with others.
+    """
     if chained and n_states >= PARDISO_CHAIN_MIN_STATES and pardiso_available():
         return "pardiso"
     if n_states <= DIRECT_SOLVER_MAX_STATES:
@@ -167,8 +164,10 @@ def auto_method(n_states: int, *, chained: bool = False) -> str:
 
 
 def fixed_point_iteration_cap(gamma: float, first_bound: float, tol: float) -> int:
-    """Iterations within which the fixed point's error bound must fall from ``first_bound`` to
-    ``tol`` at contraction rate ``gamma``, plus :data:`FIXED_POINT_SLACK` for round-off.
+    """Iterations within which the fixed point's error bound must reach ``tol``.
+
+    The bound falls from ``first_bound`` at contraction rate ``gamma``;
+    :data:`FIXED_POINT_SLACK` iterations are added for round-off.
 
     Example:
         >>> from apprenticeship._linear import fixed_point_iteration_cap
@@ -268,8 +267,9 @@ class DiscountedSystem:
 
 
 class PardisoFactor:
-    """PARDISO's LU factor of a diagonally dominant sparse matrix, for solves with it and its
-    transpose.
+    """PARDISO's LU factor of a diagonally dominant sparse matrix.
+
+    For solves with it and with its transpose.
 
     :meth:`factorise` runs PARDISO's symbolic analysis (ordering and fill pattern) only when
     the sparsity pattern differs from the last matrix's, and its numeric factorisation every
@@ -471,8 +471,10 @@ def _fixed_point(
 
 
 def _iterations_to_reach(gamma: float, bound: float, tol: float) -> int:
-    """Iterations a bound shrinking by ``gamma`` per iteration needs from ``bound`` to ``tol``
-    (0 if ``gamma == 0`` or the bound is not finite)."""
+    """Iterations a bound shrinking by ``gamma`` per iteration needs from ``bound`` to ``tol``.
+
+    0 if ``gamma == 0`` or the bound is not finite.
+    """
     if gamma == 0.0 or not np.isfinite(bound) or bound <= tol:
         return 0
     return math.floor(math.log(tol / bound) / math.log(gamma))

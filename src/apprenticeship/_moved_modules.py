@@ -33,9 +33,11 @@ MOVED_MODULES: dict[str, str] = {
 
 
 def _caller_stacklevel() -> int:
-    """The ``stacklevel`` that points a warning at the first frame outside the import system and
-    this package's ``__getattr__`` (``warnings`` skips the frames of ``importlib._bootstrap``
-    without counting them)."""
+    """The ``stacklevel`` that points a warning at the caller's frame.
+
+    That is the first frame outside the import system and this package's ``__getattr__``
+    (``warnings`` skips the frames of ``importlib._bootstrap`` without counting them).
+    """
     frame: FrameType | None = sys._getframe(1)
     level = 1
     while frame is not None:
@@ -90,8 +92,11 @@ def register_moved_modules() -> None:
 
 
 def moved_module(name: str) -> ModuleType:
-    """``apprenticeship.<name>`` for an old top-level name, imported through its old path (so it
-    warns); raises ``AttributeError`` for any other name (the package's ``__getattr__``)."""
+    """The module ``apprenticeship.<name>`` for an old top-level name.
+
+    This is the package's ``__getattr__``: the module is imported through its old path, so it
+    warns; any other name raises ``AttributeError``.
+    """
     old_name = f"apprenticeship.{name}"
     if old_name not in MOVED_MODULES:
         raise AttributeError(f"module 'apprenticeship' has no attribute {name!r}")
