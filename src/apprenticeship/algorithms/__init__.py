@@ -1,11 +1,13 @@
-"""Apprenticeship-learning algorithms: the outer loops (projection, max-margin, MWAL) over one
-driver (:mod:`.driver`, which also steps them one iteration at a time; projection and
-max-margin in :mod:`.learner`, MWAL in :mod:`.multiplicative_weights`), their pure update steps
-(:mod:`.steps`), the mixture (nearest point of the hull, :mod:`.mixing`), LPAL
-(:mod:`.linear_program`) and the result types.
+"""Apprenticeship-learning algorithms: the outer loops, their steps, the mixture and LPAL.
+
+The outer loops (projection, max-margin, MWAL) run over one driver (:mod:`.driver`, which also steps
+them one iteration at a time; projection and max-margin in :mod:`.learner`, MWAL in
+:mod:`.multiplicative_weights`), with their pure update steps (:mod:`.steps`), the mixture (nearest
+point of the hull, :mod:`.mixing`), LPAL (:mod:`.linear_program`) and the result types.
 
 No submodule shares its name with a function, so ``apprenticeship.algorithms.<module>`` is
-always the module."""
+always the module.
+"""
 
 from apprenticeship.algorithms.driver import (
     IterationCallback,

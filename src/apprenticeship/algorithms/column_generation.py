@@ -167,8 +167,10 @@ def generate_columns(
     time_limit: float | None,
     callback: ColumnGenerationCallback | None = None,
 ) -> ColumnGenerationOutcome:
-    """Column generation to a certified gap of ``gap_tol`` (see the module docstring);
-    ``callback`` sees each pricing step that did not end the run, and ``True`` stops it."""
+    """Column generation to a certified gap of ``gap_tol`` (see the module docstring).
+
+    ``callback`` sees each pricing step that did not end the run; returning ``True`` stops it.
+    """
     start = time.perf_counter()
     # Plan to a quarter of the gap: the planner's bound enters the certified upper bound.
     planning_tol = 0.25 * gap_tol

@@ -1,5 +1,6 @@
-"""The full LPAL linear program handed to one solver: HiGHS (through
-:func:`scipy.optimize.linprog`) or Clarabel (the ``lp`` extra).
+"""The full LPAL linear program handed to one solver: HiGHS or Clarabel.
+
+HiGHS runs through :func:`scipy.optimize.linprog`; Clarabel needs the ``lp`` extra.
 
 :class:`FullProgram` is the LP over ``z = [x, B]`` that
 :func:`~apprenticeship.algorithms.linear_program.lpal` builds; :func:`solve_with_highs` and
@@ -21,8 +22,11 @@ from apprenticeship._extras import require_extra
 
 @dataclass(frozen=True)
 class FullProgram:
-    """The full LP over ``z = [x, B]``: minimise ``objective . z`` subject to
-    ``equality z = equality_rhs``, ``inequality z <= inequality_rhs`` and ``x >= 0``."""
+    """The full LP over ``z = [x, B]``, as matrices any solver takes.
+
+    Minimise ``objective . z`` subject to ``equality z = equality_rhs``, ``inequality z <=
+    inequality_rhs`` and ``x >= 0``.
+    """
 
     equality: sp.csc_matrix
     equality_rhs: np.ndarray
@@ -72,9 +76,12 @@ def solve_with_highs(
 
 
 def solve_with_clarabel(program: FullProgram, tol: float, time_limit: float | None) -> FullSolution:
-    """Clarabel's interior point (sparse LDL) on the conic form ``A z + s = b``: the flow rows in
-    the zero cone, the feature rows and ``-x <= 0`` in the non-negative cone. Its feasibility and
-    gap tolerances are ``tol``. ``RuntimeError`` unless Clarabel reports ``Solved``."""
+    """Solve with Clarabel's interior point (sparse LDL) on the conic form ``A z + s = b``.
+
+    The flow rows lie in the zero cone, the feature rows and ``-x <= 0`` in the non-negative
+    cone. Its feasibility and gap tolerances are ``tol``. ``RuntimeError`` unless Clarabel
+    reports ``Solved``.
+    """
     clarabel = require_extra("clarabel", "lpal(method='clarabel')")
     n_variables = program.objective.shape[0]
     n_pairs = n_variables - 1
