@@ -1,6 +1,9 @@
-"""Imitation baselines that learn no reward: the paper's tabular behavioural-cloning family
-(:mod:`.tabular`), and, with the ``deep`` extra, behavioural cloning with a policy network
-(:mod:`.cloning`) and GAIL (:mod:`.gail`), which import torch and are not imported here."""
+"""Imitation baselines that learn no reward: behavioural cloning and GAIL.
+
+The paper's tabular behavioural-cloning family (:mod:`.tabular`), and, with the ``deep`` extra,
+behavioural cloning with a policy network (:mod:`.cloning`) and GAIL (:mod:`.gail`), which import
+torch and are not imported here.
+"""
 
 from apprenticeship.baselines.tabular import (
     behavioral_cloning,

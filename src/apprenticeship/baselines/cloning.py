@@ -70,9 +70,11 @@ class CloningResult:
 def demonstration_standardizer(
     demonstrations: Demonstrations, observation_space: gym.Space[Any]
 ) -> ObservationNormalizer | None:
-    """The standardisation of ``observation_space``'s observations by the demonstrations' own
-    mean and variance (``VecNormalize``'s clip and epsilon), or ``None`` for a space that is not
-    a flat ``Box`` (a ``Discrete`` observation is one-hot encoded by the network itself)."""
+    """The standardisation of observations by the demonstrations' own mean and variance.
+
+    It uses ``VecNormalize``'s clip and epsilon; ``None`` for an ``observation_space`` that is
+    not a flat ``Box`` (a ``Discrete`` observation is one-hot encoded by the network itself).
+    """
     if not isinstance(observation_space, gym.spaces.Box) or len(observation_space.shape) != 1:
         return None
     observations = np.asarray(demonstrations.observations, dtype=np.float64)
@@ -226,8 +228,10 @@ def _held_out_losses(
     batch_size: int,
     seed: int,
 ) -> list[float]:
-    """The held-out mean negative log-likelihood after each of ``epochs`` epochs of fitting a
-    new network to ``fitted`` (one epoch at a time, same shuffling stream)."""
+    """The held-out mean negative log-likelihood after each of ``epochs`` epochs.
+
+    A new network is fitted to ``fitted`` one epoch at a time, with the same shuffling stream.
+    """
     import torch
 
     torch.manual_seed(seed)

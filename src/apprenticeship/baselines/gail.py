@@ -30,8 +30,10 @@ from apprenticeship.data.demonstrations import Demonstrations
 
 
 def encode(values: np.ndarray, space: gym.Space[Any]) -> np.ndarray:
-    """Rows of ``values`` as SB3's ``preprocess_obs`` encodes them for a policy network (one-hot
-    for ``Discrete`` spaces, floats for ``Box``; no image scaling), flattened: shape ``(n, d)``."""
+    """Rows of ``values`` as SB3's ``preprocess_obs`` encodes them, flattened: shape ``(n, d)``.
+
+    One-hot for ``Discrete`` spaces, floats for ``Box``; no image scaling.
+    """
     import torch
     from stable_baselines3.common.preprocessing import preprocess_obs
 
@@ -81,6 +83,7 @@ class Discriminator:
         self.gradient_penalty = float(gradient_penalty)
 
     def logits(self, inputs: np.ndarray) -> Any:
+        """The discriminator's logits for rows of ``inputs`` (a torch tensor, shape ``(n,)``)."""
         return self.network(self.torch.as_tensor(inputs, dtype=self.torch.float32)).squeeze(-1)
 
     def probability(self, inputs: np.ndarray) -> np.ndarray:
@@ -148,8 +151,11 @@ GailCallback = Callable[[GailRound], bool | None]
 
 @dataclass(frozen=True, eq=False)
 class GailResult:
-    """What :func:`gail` returns: the trained PPO model (``model.policy`` acts; ``model.save``
-    stores it), the discriminator and the per-round log."""
+    """What :func:`gail` returns: the trained model, the discriminator and the log.
+
+    ``model`` is the trained PPO model (``model.policy`` acts; ``model.save`` stores it);
+    ``log`` has one entry per round.
+    """
 
     model: Any
     discriminator: Discriminator
@@ -165,8 +171,11 @@ class GailResult:
 
 
 class DiscriminatorReward(VecEnvWrapper):
-    """Replaces a vector environment's rewards by ``-log(1 - D(s, a))`` of each step's
-    (observation, action); keeps the environment's own in ``infos[i]["env_reward"]``."""
+    """Replaces a vector environment's rewards by ``-log(1 - D(s, a))`` of each step.
+
+    ``D`` sees each step's (observation, action); the environment's own reward is kept in
+    ``infos[i]["env_reward"]``.
+    """
 
     def __init__(
         self,
@@ -182,14 +191,21 @@ class DiscriminatorReward(VecEnvWrapper):
         self.actions: np.ndarray = np.empty(0)
 
     def reset(self) -> Any:
+        """Reset the wrapped environments and remember their observations."""
         self.last = self.venv.reset()
         return self.last
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Send ``actions`` to the wrapped environments and remember them."""
         self.actions = actions
         self.venv.step_async(actions)
 
     def step_wait(self) -> Any:
+        """Step the wrapped environments, rewarding each pair by the discriminator.
+
+        Each (observation, action) pair gets ``-log(1 - D(s, a))``; the environment's own
+        reward goes into ``infos[i]["env_reward"]``.
+        """
         observations, rewards, dones, infos = self.venv.step_wait()
         observation_space, action_space = self.pair_spaces
         pairs = np.concatenate(
