@@ -119,8 +119,11 @@ def current_umask() -> int:
 def check_no_links_below(
     folder: Path, name: str, error: type[StoredFileError] = StoredFileError
 ) -> None:
-    """Refuse to write ``folder/name`` through a symbolic link someone planted: none of the
-    folders between ``folder`` and the file may be a link (``folder`` itself is the caller's)."""
+    """Refuse to write ``folder/name`` through a symbolic link someone planted.
+
+    None of the folders between ``folder`` and the file may be a link (``folder`` itself is the
+    caller's).
+    """
     current = folder
     for part in name.split("/")[:-1]:
         current = current / part
@@ -207,8 +210,11 @@ _R = TypeVar("_R")
 def holds_directory_lock(
     parameter: str, purpose: str
 ) -> Callable[[Callable[_P, _R]], Callable[_P, _R]]:
-    """Decorate a function that writes into the directory given as its argument ``parameter``
-    (``None``: writes nothing) so that it runs holding :func:`directory_lock` on it."""
+    """Make a function that writes into a directory run holding :func:`directory_lock` on it.
+
+    The directory is the decorated function's argument ``parameter`` (``None``: it writes
+    nothing, and no lock is taken).
+    """
 
     def decorate(function: Callable[_P, _R]) -> Callable[_P, _R]:
         signature = inspect.signature(function)

@@ -150,8 +150,11 @@ def save_minari(
         dataset_id: Minari's ``"namespace/name-v0"`` form, e.g. ``"highway/nice-v0"``.
         env: the environment (an id, ``EnvSpec`` or ``gym.Env``) recorded in the metadata;
             or give ``observation_space`` and ``action_space`` instead.
+        observation_space: the observation space, when ``env`` is not given.
+        action_space: the action space, when ``env`` is not given.
         root: the datasets directory (default: Minari's).
-        algorithm_name, description: stored in the dataset's metadata.
+        algorithm_name: stored in the dataset's metadata.
+        description: stored in the dataset's metadata.
 
     Example:
         >>> import tempfile, gymnasium as gym
@@ -214,8 +217,10 @@ _EPISODE_KEYS = ("observations", "actions", "rewards", "terminations", "truncati
 
 
 def minari_dataset_directory(dataset_id: str, root: str | os.PathLike[str] | None = None) -> Path:
-    """Where the local Minari dataset ``dataset_id`` lies: ``root/dataset_id`` (default root:
-    ``MINARI_DATASETS_PATH``, else ``~/.minari/datasets``, as Minari places it).
+    """Where the local Minari dataset ``dataset_id`` lies: ``root/dataset_id``.
+
+    The default root is ``MINARI_DATASETS_PATH``, else ``~/.minari/datasets``, as Minari places
+    it.
 
     Raises:
         DemonstrationFormatError: if ``dataset_id`` is not of the form ``namespace/name-vN``.
