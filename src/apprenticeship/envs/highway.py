@@ -72,13 +72,16 @@ def states_of(observations: npt.ArrayLike) -> np.ndarray:
 
 @dataclass(frozen=True)
 class HighwayFeatures:
-    """The highway's 15 features (:func:`~apprenticeship.worlds.highway.highway_features`) as a
-    feature map of observations of either type, so ``mu`` from the environment equals the
-    tabular model's."""
+    """The highway's 15 features as a feature map of observations of either type.
+
+    The features are :func:`~apprenticeship.worlds.highway.highway_features`, so ``mu`` from the
+    environment equals the tabular model's.
+    """
 
     n_features: int = highway.N_FEATURES
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """The features of a batch of observations, shape ``(n, 15)``."""
         return _FEATURES[states_of(observations)]
 
 
@@ -88,8 +91,9 @@ _FEATURES = highway.highway_features().toarray()
 def expert_policy(
     weights: npt.ArrayLike, *, spawn_probability: float = 0.2
 ) -> Callable[[np.ndarray], np.ndarray | int]:
-    """The optimal driver for ``R = weights . phi`` (planned exactly on the model), as a
-    function of observations of either type: one observation gives an int, a batch an array.
+    """The optimal driver for ``R = weights . phi``, planned exactly on the model.
+
+    A function of observations of either type: one observation gives an int, a batch an array.
 
     Example:
         >>> from apprenticeship.experiments.reproductions.highway import STYLES
@@ -163,11 +167,21 @@ class HighwayEnv(gym.Env[np.ndarray, np.int64]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode in a state drawn from the model's initial distribution."""
         super().reset(seed=seed)
         self._state = int(self.model.sample_initial_states(1, self.np_random)[0])
         return self._observation(), self._info()
 
     def step(self, action: np.int64 | int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Drive one step: the next state is drawn from the model.
+
+        The reward is ``reward_weights . phi`` of the new state (0 without weights);
+        ``info`` holds its features, its index and whether it is a collision. Episodes never
+        end by themselves.
+
+        Raises:
+            ValueError: ``action`` is not one of the five actions.
+        """
         if not self.action_space.contains(np.int64(action)):
             raise ValueError(f"action must be in 0..{highway.N_ACTIONS - 1}, got {action!r}")
         self._state = int(
@@ -184,6 +198,7 @@ class HighwayEnv(gym.Env[np.ndarray, np.int64]):
         return self._observation(), reward, False, False, info
 
     def render(self) -> np.ndarray | None:
+        """Draw the current state: an RGB array, or in a window with ``render_mode="human"``."""
         frame = render_state(self._state)
         if self.render_mode == "human":  # pragma: no cover - needs a display
             import matplotlib.pyplot as plt
@@ -196,6 +211,7 @@ class HighwayEnv(gym.Env[np.ndarray, np.int64]):
         return frame
 
     def close(self) -> None:
+        """Close the window a human-mode render opened, if any."""
         if self._figure is not None:  # pragma: no cover - needs a display
             import matplotlib.pyplot as plt
 

@@ -112,6 +112,7 @@ class HighwayFastFeatures:
 
     @property
     def n_features(self) -> int:
+        """The number of features: one per lane and seven more."""
         return self.lanes + 7
 
     @property
@@ -124,6 +125,7 @@ class HighwayFastFeatures:
         return (*lanes, "slow", "medium", "fast", "tailgating", "close", "free", "collision")
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """The features of a batch of observations, shape ``(n, n_features)``."""
         observations = _check_observations(observations)
         n = observations.shape[0]
         lane = ego_lanes(observations, self.lanes)
@@ -169,8 +171,10 @@ def _others(observations: np.ndarray, lanes: int) -> tuple[np.ndarray, np.ndarra
 
 
 def distance_ahead(observations: np.ndarray, lanes: int) -> np.ndarray:
-    """Centre-to-centre distance (m) to the nearest vehicle ahead in the ego's lane; ``inf``
-    where nobody is seen there."""
+    """Centre-to-centre distance (m) to the nearest vehicle ahead in the ego's lane.
+
+    ``inf`` where nobody is seen there.
+    """
     present, dx, dy = _others(observations, lanes)
     ahead = present & (dx > 0) & (np.abs(dy) < LANE_WIDTH / 2)
     return np.where(ahead, dx, np.inf).min(axis=1, initial=np.inf)
@@ -242,8 +246,10 @@ def _toward(view: TrafficView, lane: int) -> int:
 
 
 def nice_driver(observation: Any) -> int:
-    """Keep a free road ahead: overtake slower traffic through a safe gap, else drive fast and
-    brake before getting close."""
+    """Keep a free road ahead, overtaking slower traffic through a safe gap.
+
+    Else drive fast, and brake before getting close.
+    """
     view = read_traffic(observation)
     gap = view.ahead[view.lane]
     if gap < 45.0:
@@ -257,8 +263,10 @@ def nice_driver(observation: Any) -> int:
 
 
 def tailgating_driver(observation: Any) -> int:
-    """Close in on the vehicle ahead and aim to be 12 to 16 m behind it a second later; with
-    nobody ahead, change to a lane with someone to follow, else speed up."""
+    """Close in on the vehicle ahead and aim to be 12 to 16 m behind it a second later.
+
+    With nobody ahead, change to a lane with someone to follow, else speed up.
+    """
     view = read_traffic(observation)
     gap = view.ahead[view.lane]
     if math.isinf(gap):
@@ -276,8 +284,10 @@ def tailgating_driver(observation: Any) -> int:
 
 
 def right_lane_driver(observation: Any) -> int:
-    """Move to the rightmost lane through a safe gap and stay there at medium speed, at least
-    30 m behind the vehicle ahead; never overtake."""
+    """Move to the rightmost lane through a safe gap and stay there; never overtake.
+
+    Drive at medium speed there, at least 30 m behind the vehicle ahead.
+    """
     view = read_traffic(observation)
     right = view.lanes - 1
     gap = view.ahead[view.lane]
@@ -340,10 +350,12 @@ DEFAULT_CONFIG: Mapping[str, Any] = {"vehicles_count": 10}
 def make_highway_fast_env(
     config: Mapping[str, Any] | None = None, *, render: bool = False, numpy_observation: bool = True
 ) -> Any:
-    """``gym.make("highway-fast-v0", config=...)`` (default :data:`DEFAULT_CONFIG`); with
-    ``render``, frames come from ``env.render()`` as RGB arrays. With ``numpy_observation``
-    (default) the observation is computed with numpy instead of pandas: the same array
-    as highway-env's own, with a step 1.7 times as fast.
+    """Make ``highway-fast-v0`` with ``config`` (default :data:`DEFAULT_CONFIG`).
+
+    This is ``gym.make("highway-fast-v0", config=...)``. With ``render``, frames come from
+    ``env.render()`` as RGB arrays. With ``numpy_observation`` (default) the observation is
+    computed with numpy instead of pandas: the same array as highway-env's own, computed faster
+    (see :func:`_kinematics_observation`).
 
     Raises:
         MissingExtraError: highway-env is not installed (the ``highway`` extra).
@@ -363,8 +375,11 @@ def make_highway_fast_env(
 
 
 def _observe_with_numpy(base: Any) -> None:
-    """Make ``base`` (a highway-env environment) compute its default Kinematics observation
-    with :func:`_kinematics_observation` from now on, also after every ``reset``."""
+    """Make ``base`` compute its Kinematics observation with :func:`_kinematics_observation`.
+
+    ``base`` is a highway-env environment; the change holds from now on, also after every
+    ``reset``.
+    """
     original = base.define_spaces
 
     def define_spaces() -> None:
@@ -377,11 +392,13 @@ def _observe_with_numpy(base: Any) -> None:
 
 
 def _kinematics_observation(observation_type: Any) -> np.ndarray:
-    """highway-env's default ``KinematicObservation.observe()`` (presence, x, y, vx, vy of the
-    ego and its nearest vehicles ahead, relative to the ego, normalised and clipped, sorted),
-    computed with numpy: the same arithmetic in the same order, so the same float32 array,
-    without the per-step pandas frames and the vehicle attributes it does not use (lane
-    offsets, headings), which cost about 40% of a step."""
+    """highway-env's default ``KinematicObservation.observe()``, computed with numpy.
+
+    The observation holds presence, x, y, vx, vy of the ego and its nearest vehicles ahead,
+    relative to the ego, normalised and clipped, sorted. The arithmetic is the same and in the
+    same order, so the float32 array is the same, without the per-step pandas frames and the
+    vehicle attributes it does not use (lane offsets, headings).
+    """
     env = observation_type.env
     shape = observation_type.space().shape
     if not env.road:

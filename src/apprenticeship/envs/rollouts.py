@@ -93,7 +93,10 @@ def monte_carlo_feature_expectations_env(
             of ``horizon`` steps here).
         policy: maps a batch of observations to a batch of actions.
         features: ``(n, ...)`` observations to ``(n, k)`` features.
-        gamma, horizon: discount and episode cut-off.
+        gamma: the discount.
+        n_episodes: the episodes wanted; each sub-environment runs
+            ``ceil(n_episodes / len(env_fns))`` of them, so at least ``n_episodes`` are averaged.
+        horizon: the episode cut-off, in steps.
         seed: the vector environment is reset with it (sub-environment ``i`` gets ``seed + i``).
         autoreset_mode: ``NEXT_STEP`` (Gymnasium's default) or ``SAME_STEP`` (SB3's).
 

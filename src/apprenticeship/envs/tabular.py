@@ -33,12 +33,20 @@ class TabularEnv(gym.Env[np.int64, np.int64]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.int64, dict[str, Any]]:
+        """Start an episode in a state drawn from the model's initial distribution."""
         super().reset(seed=seed)
         self._state = np.int64(self.mdp.sample_initial_states(1, self.np_random)[0])
         self._steps = 0
         return self._state, {}
 
     def step(self, action: Any) -> tuple[np.int64, float, bool, bool, dict[str, Any]]:
+        """Take one step: the next state is drawn from the model; the reward is 0.
+
+        An episode is truncated after ``max_episode_steps`` steps, never terminated.
+
+        Raises:
+            ValueError: ``action`` is not one of the model's actions.
+        """
         if not self.action_space.contains(np.int64(action)):
             raise ValueError(f"action must be in 0..{self.mdp.n_actions - 1}, got {action!r}")
         next_state = self.mdp.sample_next_states(

@@ -20,8 +20,10 @@ def feature_rewards(
     *,
     gamma: float,
 ) -> np.ndarray:
-    """The rewards :class:`FeatureRewardWrapper` gives a batch of transitions ``o -> o'``:
-    ``w . phi(o)``, plus ``gamma * w . phi(o')`` where the transition terminated the episode.
+    """The rewards :class:`FeatureRewardWrapper` gives a batch of transitions ``o -> o'``.
+
+    The reward is ``w . phi(o)``, plus ``gamma * w . phi(o')`` where the transition terminated
+    the episode.
 
     Used to relabel stored transitions for new weights (an off-policy learner's replay buffer):
     the reward depends only on the observations and ``w``.
@@ -80,11 +82,21 @@ class FeatureRewardWrapper(gym.Wrapper[Any, Any, Any, Any]):
         return np.asarray(self.feature_map(np.asarray(observation)[None]))[0]
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Reset the environment; ``info["features"]`` holds the first observation's features."""
         observation, info = self.env.reset(**kwargs)
         self._features = self._phi(observation)
         return observation, {**info, "features": self._features}
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the environment with the reward ``w . phi`` of the observation left.
+
+        At a termination ``gamma * w . phi`` of the last observation is added (see
+        :func:`feature_rewards`). ``info`` gains ``env_reward`` (the environment's own
+        reward) and ``features`` (the new observation's).
+
+        Raises:
+            RuntimeError: ``reset`` was not called first.
+        """
         if self._features is None:
             raise RuntimeError("call reset() before step()")
         observation, env_reward, terminated, truncated, info = self.env.step(action)
