@@ -125,8 +125,10 @@ def expert_report(
 
 
 def format_expert_report(report: ExpertReport) -> str:
-    """The text report: the task, the expert, and its ``(1 - gamma)``-scaled ``mu`` three ways
-    on the features with a non-zero true weight."""
+    """The text report of the task, the expert, and its scaled ``mu`` three ways.
+
+    ``mu`` is ``(1 - gamma)``-scaled and shown on the features with a non-zero true weight.
+    """
     summary, weights = report.summary, report.true_weights
     info = summary["mdp"]
     scale = 1.0 - info["gamma"]

@@ -21,9 +21,11 @@ GAIL_RUN_KIND = "gail run"
 
 @dataclass(frozen=True)
 class GailSummary:
-    """What ``apprenticeship learn --algorithm gail`` reports (also its ``--json`` output):
-    per round, the environment steps so far, the discriminator's accuracy and the learner's
-    mean return."""
+    """What ``apprenticeship learn --algorithm gail`` reports (also its ``--json`` output).
+
+    Per round: the environment steps so far, the discriminator's accuracy and the learner's mean
+    return.
+    """
 
     environment: str
     algorithm: str
@@ -50,7 +52,11 @@ def learn_gail(
     Args:
         env_id: a registered Gymnasium id.
         demonstrations_path: the expert's demonstrations.
-        rounds, steps, n_envs, gamma, seed: :func:`~apprenticeship.baselines.gail.gail`'s.
+        rounds: GAIL's rounds (each PPO training, then discriminator updates).
+        steps: the environment steps of PPO per round.
+        n_envs: the parallel environments PPO collects from.
+        gamma: the discount.
+        seed: seeds the environments, PPO and the discriminator.
         demos_format: the format of the demonstrations (``"auto"``: told from the contents).
         out: commit ``policy.npz`` and ``summary.json`` there (``None``: save nothing).
     """

@@ -45,8 +45,10 @@ def save_figure(figure: Any, path: Path) -> Path:
 # ---------------------------------------------------------------------- a saved run
 @dataclass(frozen=True, eq=False)
 class RunTables:
-    """What :func:`plot_run_figures` draws for one apprenticeship run, already on the plotted
-    scale (the ``(1 - gamma)``-scaled one when the run knows its ``gamma``).
+    """What :func:`plot_run_figures` draws for one apprenticeship run.
+
+    Already on the plotted scale (the ``(1 - gamma)``-scaled one when the run knows its
+    ``gamma``).
 
     Attributes:
         algorithm: the outer loop's name (the margin plot's title).
@@ -69,8 +71,10 @@ class RunTables:
 
 
 def plot_run_figures(tables: RunTables, folder: Path) -> list[Path]:
-    """Write ``margins.png``, ``feature_expectations.png`` and, with heatmaps, ``heatmaps.png``
-    into ``folder``; return their paths.
+    """Write the run's figures into ``folder`` and return their paths.
+
+    The figures are ``margins.png``, ``feature_expectations.png`` and, with heatmaps,
+    ``heatmaps.png``.
 
     Args:
         tables: the run's numbers.
@@ -165,10 +169,13 @@ def _curves_over_m(
     dashed: Collection[str] = (),
     bounds: tuple[float | None, float | None] = (None, None),
 ) -> None:
-    """One error-bar line per series of ``labels`` present in ``series`` (``{str(m): cell}``),
-    against ``m`` on a log axis labelled at the ``m`` drawn; ``mean_error(cell)`` gives a
-    cell's ``(mean, error below, error above)``, the bars clipped to ``bounds``. A series keeps
-    its colour and marker (its position in ``labels``) in every panel."""
+    """Draw one error-bar line per series of ``labels`` present in ``series``.
+
+    ``series`` maps ``str(m)`` to a cell; lines run against ``m`` on a log axis labelled at the
+    ``m`` drawn. ``mean_error(cell)`` gives a cell's ``(mean, error below, error above)``, the
+    bars clipped to ``bounds``. A series keeps its colour and marker (its position in
+    ``labels``) in every panel.
+    """
     from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator, ScalarFormatter
 
     drawn: set[int] = set()
@@ -195,9 +202,11 @@ def _curves_over_m(
 
 
 def _interval_of(metric: str) -> Callable[[Mapping[str, Any]], tuple[float, float, float]]:
-    """Reads a summary cell's interval of ``metric``: its bootstrap interval
-    ``{metric}_bootstrap = [low, high]`` where the summary has one, else ``[mean, half_width]``
-    (no half-width: 0)."""
+    """A summary cell's interval of ``metric``.
+
+    Its bootstrap interval ``{metric}_bootstrap = [low, high]`` where the summary has one, else
+    ``[mean, half_width]`` (no half-width: 0).
+    """
 
     def interval(cell: Mapping[str, Any]) -> tuple[float, float, float]:
         mean, half = cell[metric]
@@ -221,10 +230,11 @@ def compare_figure(
     dashed: Collection[str] = (),
     backend: str | None = "Agg",
 ) -> Any:
-    """The figure of one metric against ``m`` (log x), one panel per task and one line per
-    algorithm with its 95% interval over seeds: the percentile bootstrap interval of the mean
-    where the table has one (it lies within the metric's range by construction), else the
-    t-interval clipped to the metric's range (:data:`METRIC_RANGES`).
+    """The figure of one metric against ``m``: one panel per task, one line per algorithm.
+
+    ``m`` is on a log axis; each line has its 95% interval over seeds: the percentile bootstrap
+    interval of the mean where the table has one (it lies within the metric's range by
+    construction), else the t-interval clipped to the metric's range (:data:`METRIC_RANGES`).
     EVD is drawn on a symmetric-log y axis (linear below 0.01), so that learners near 0 stay
     visible beside baselines one or two orders of magnitude above them.
 
@@ -288,8 +298,9 @@ def plot_performance_against_m(
     labels: Mapping[str, str],
     title: str,
 ) -> Path:
-    """The paper's Fig. 4: performance / expert (best policy in the set, with its standard
-    error) against the number of expert trajectories, one line per method.
+    """The paper's Fig. 4: performance / expert against the number of expert trajectories.
+
+    Performance is the best policy in the set's, with its standard error; one line per method.
 
     Args:
         fig4: ``fig4[method][str(m)]`` with ``best`` and ``best_se``.
@@ -309,8 +320,9 @@ def plot_performance_against_m(
 
 
 def plot_margin_curves(fig3: Mapping[str, Mapping[str, Any]], path: Path, *, title: str) -> Path:
-    """The paper's Fig. 3: the ``(1 - gamma)`` distance to ``mu_E`` per iteration (log y), one
-    line per algorithm with standard-error bars.
+    """The paper's Fig. 3: the ``(1 - gamma)`` distance to ``mu_E`` per iteration.
+
+    On a log y axis, one line per algorithm with standard-error bars.
 
     Args:
         fig3: ``fig3[algorithm][str(iteration)] = [mean, standard_error]``.

@@ -118,8 +118,11 @@ def _has_kind(value: Any, kind: str) -> bool:
 
 
 def check_result_fields(result: Mapping[str, Any], fields: Mapping[str, str], label: str) -> None:
-    """Raise :class:`~apprenticeship.data.storage.StoredFileError` unless ``result`` holds every
-    field of ``fields`` with its kind (see :data:`FIELD_KINDS`)."""
+    """Check that ``result`` holds every field of ``fields`` with its kind.
+
+    Raises :class:`~apprenticeship.data.storage.StoredFileError` otherwise (the kinds:
+    :data:`FIELD_KINDS`).
+    """
     for name, kind in fields.items():
         if kind.rstrip("?") not in FIELD_KINDS:
             raise ValueError(f"unknown field kind {kind!r}; use one of {sorted(FIELD_KINDS)}")
@@ -302,8 +305,10 @@ def _append(path: Path, entry: dict[str, Any]) -> None:
 
 
 def _end_with_newline(path: Path) -> None:
-    """Terminate a line cut short by an interruption, so new entries start on their own line
-    (the torn line then reads as damaged: it is cut off instead)."""
+    """Terminate a line cut short by an interruption, so new entries start on their own line.
+
+    The torn line then reads as damaged: it is cut off instead.
+    """
     if path.exists() and path.stat().st_size:
         with path.open("rb") as handle:
             handle.seek(-1, os.SEEK_END)

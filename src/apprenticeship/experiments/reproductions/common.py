@@ -40,8 +40,9 @@ class SweepOptions:
 
 @dataclass(frozen=True)
 class ReproductionRun:
-    """One reproduction run into ``out``: creates the directory, runs sweeps through its store
-    and times the whole run.
+    """One reproduction run into ``out``.
+
+    It creates the directory, runs sweeps through its store and times the whole run.
 
     Attributes:
         out: the output directory (created).
@@ -62,8 +63,11 @@ class ReproductionRun:
         description: str,
         fields: Mapping[str, str] | None = None,
     ) -> dict[str, dict[str, Any]]:
-        """Run every cell not already in the store; return all results by key (a stored
-        result must hold ``fields``: see :func:`~apprenticeship.experiments.sweep.run_sweep`)."""
+        """Run every cell not already in the store and return all results by key.
+
+        A stored result must hold ``fields``: see
+        :func:`~apprenticeship.experiments.sweep.run_sweep`.
+        """
         return run_sweep(
             function,
             cells,

@@ -1,6 +1,7 @@
-"""The driving-style experiment's report: the returns of every measured policy under each
-style's weights, normalised, and the Table-1-style comparison
-(:mod:`~apprenticeship.experiments.reproductions.driving_styles` runs it).
+"""The driving-style experiment's report: normalised returns and the Table-1-style comparison.
+
+The returns are those of every evaluated policy under each style's weights;
+:mod:`~apprenticeship.experiments.reproductions.driving_styles` runs the experiment.
 
 Example:
     >>> returns = {"expert": 3.0, "random": 1.0, "mixture": 2.5}
@@ -28,11 +29,13 @@ __all__ = [
 
 
 def style_returns(style: str, row: Mapping[str, Any]) -> dict[str, float]:
-    """The returns ``w . mu`` under the style's
-    :data:`~apprenticeship.envs.highway_fast.STYLE_WEIGHTS` of every policy measured on the
-    common evaluation episodes (``expert``, ``random``, ``bc N``; ``mixture``: the
-    ``lambda``-weighted sum of the responses' returns, ``nearest``: the response nearest to
-    ``mu_E``)."""
+    """The returns ``w . mu`` of every evaluated policy under the style's weights.
+
+    The weights are :data:`~apprenticeship.envs.highway_fast.STYLE_WEIGHTS`; every policy's
+    ``mu`` comes from the common evaluation episodes (``expert``, ``random``, ``bc N``;
+    ``mixture``: the ``lambda``-weighted sum of the responses' returns, ``nearest``: the
+    response nearest to ``mu_E``).
+    """
     from apprenticeship.envs.highway_fast import STYLE_WEIGHTS
 
     weights = np.asarray(STYLE_WEIGHTS[style])
@@ -47,10 +50,12 @@ def style_returns(style: str, row: Mapping[str, Any]) -> dict[str, float]:
 
 
 def mixture_returns_by_iteration(style: str, row: Mapping[str, Any]) -> list[float]:
-    """The mixture's return (:func:`style_returns`) after each iteration ``k``: the weights
-    of the point nearest to ``mu_E`` in the hull of the learner's ``mu`` of ``pi_0 .. pi_k``
-    (projection's mixture, had the run stopped there), applied to the responses' returns on
-    the common evaluation episodes. Empty for a row without ``feature_expectations``."""
+    """The mixture's return (:func:`style_returns`) after each iteration ``k``.
+
+    The weights of the point nearest to ``mu_E`` in the hull of the learner's ``mu`` of ``pi_0
+    .. pi_k`` (projection's mixture, had the run stopped there), applied to the responses'
+    returns on the common evaluation episodes. Empty for a row without ``feature_expectations``.
+    """
     from apprenticeship.algorithms.mixing import nearest_point_in_hull
     from apprenticeship.envs.highway_fast import STYLE_WEIGHTS
 
@@ -65,8 +70,10 @@ def mixture_returns_by_iteration(style: str, row: Mapping[str, Any]) -> list[flo
 
 
 def merge_summaries(summaries: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """One summary of the styles of several runs (each style from one run only), for one
-    :func:`format_table`; ``settings`` becomes each style's run settings, ``seconds`` the sum.
+    """One summary of the styles of several runs, for one :func:`format_table`.
+
+    Each style comes from one run only; ``settings`` becomes each style's run settings,
+    ``seconds`` the sum.
 
     Raises:
         ValueError: for no summaries, a style in two of them, or runs with other features or
@@ -101,10 +108,12 @@ def normalised(returns: Mapping[str, float], key: str) -> float:
 
 
 def format_table(summary: Mapping[str, Any]) -> str:
-    """The Table-1-style comparison as Markdown: ``(1 - gamma) mu`` per feature (discounted
-    time fractions), expert (the demonstrations) against learned (the inner loop's Monte
-    Carlo ``mu``), then margins and the returns of :func:`style_returns` (also
-    :func:`normalised`), steps and seconds."""
+    """The Table-1-style comparison as Markdown.
+
+    ``(1 - gamma) mu`` per feature (discounted time fractions), expert (the demonstrations)
+    against learned (the inner loop's Monte Carlo ``mu``), then margins and the returns of
+    :func:`style_returns` (also :func:`normalised`), steps and seconds.
+    """
     scale = 1.0 - float(summary["gamma"])
     names = summary["features"]
     lines = [

@@ -24,18 +24,16 @@ from the store):
    normalised returns of the report
    (:func:`~apprenticeship.experiments.reproductions.driving_style_table.style_returns`)
    compare them on common starts: with ``gamma = 0.8`` the first seconds of an episode
-   weigh most, and the starting lane alone moves a style's return a lot (right-lane's
-   expert: 6.89 on the demonstrations' five starts, 5.50 on the evaluation's);
+   weigh most, and the starting lane alone moves a style's return a lot;
 5. the response nearest to ``mu_E``, and the expert, each drive one episode into a GIF
    (``STYLE_learned.gif``, ``STYLE_expert.gif``; needs pillow).
 
 Needs the ``highway`` and ``deep`` extras (and ``plots`` for the GIFs). highway-env's own
-simulation costs about 22 ms of CPU per decision with the numpy observation of
-:func:`~apprenticeship.envs.highway_fast.make_highway_fast_env` (39 ms with highway-env's
-pandas one), DQN's update about 8 ms more, so a 2-core machine shared with other work
-trains at 10-25 steps per second: the default budget (4 x 6,000 DQN steps per style, 16-24
-minutes) is a small one, and ``docs/measurements/highway_env_styles.md`` says how close each
-style gets, feature by feature, and what each lever changed.
+simulation dominates the cost of a step (use the numpy observation of
+:func:`~apprenticeship.envs.highway_fast.make_highway_fast_env`), so the default budget (4 x
+6,000 DQN steps per style) is a small one: ``docs/performance.md`` has the timings, and
+``docs/measurements/highway_env_styles.md`` says how close each style gets, feature by feature,
+and what each lever changed.
 """
 
 from __future__ import annotations
@@ -57,7 +55,7 @@ if TYPE_CHECKING:
     from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
-#: PPO settings for highway-fast-v0 (issue 12): SB3's defaults (a [64, 64] actor and critic,
+#: PPO settings for highway-fast-v0: SB3's defaults (a [64, 64] actor and critic,
 #: the network behavioural cloning fits; rollouts as long as the inner loop's budget allows)
 #: with a lower step size and no entropy bonus, so that training continues the pretrained
 #: (cloned) actor instead of unlearning it; the loop's ``gamma`` is :data:`GAMMA`.
@@ -128,10 +126,12 @@ def style_cell(
     checkpoint_dir: str | None = None,
     report: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Demonstrate one style, learn it with projection over the deep inner loop, measure every
-    policy on common evaluation episodes, write the GIFs into ``gif_dir`` (a sweep cell; where
-    the GIFs go is not one of its parameters, so a store resumes wherever they are written, and
-    its ``gif`` is the learned GIF's file name, or None without pillow).
+    """Demonstrate one style, learn it with projection over the deep inner loop, draw GIFs.
+
+    Every policy is evaluated on common evaluation episodes and the GIFs are written into
+    ``gif_dir``. This is a sweep cell; where the GIFs go is not one of its parameters, so a
+    store resumes wherever they are written, and its ``gif`` is the learned GIF's file name, or
+    None without pillow.
 
     With ``checkpoint_dir`` the learning is saved there after every iteration (the result and
     the inner loop's model and replay buffer, in ``STYLE-DIGEST/``, the digest of all of the
@@ -271,10 +271,12 @@ def learn_style(
     gif: Path,
     report: Callable[[str], None] | None,
 ) -> tuple[ApprenticeshipResult, list[list[float]], str | None, float]:
-    """Projection for style ``name`` (``eps = 0``, ``parameters["iterations"]`` responses) over
-    ``inner``; return the result, every response's ``mu`` on the common evaluation episodes
-    (:func:`style_mu`), the file name of the nearest response's GIF (None without pillow) and
-    the seconds earlier processes spent on the run continued from ``folder`` (0 for a new one).
+    """Run projection for style ``name`` over ``inner``, continuing the run in ``folder``.
+
+    Projection runs with ``eps = 0`` for ``parameters["iterations"]`` responses. Returns the
+    result, every response's ``mu`` on the common evaluation episodes (:func:`style_mu`), the
+    file name of the nearest response's GIF (None without pillow) and the seconds earlier
+    processes spent on the run continued from ``folder`` (0 for a new one).
 
     Each response is measured, and the GIF redrawn when the nearest response changes, as the
     iteration is saved into ``folder`` (with the result and ``inner``'s checkpoint, as one
@@ -358,8 +360,11 @@ def learn_style(
 
 
 def style_mu(policy: Any, episodes: int, seed: int) -> np.ndarray:
-    """``mu`` of the batch ``policy`` from ``episodes`` common evaluation episodes (episode
-    ``i`` reset with seed ``RETURN_SEED + 100 seed + i``, as every policy of a style is)."""
+    """``mu`` of the batch ``policy`` from ``episodes`` common evaluation episodes.
+
+    Episode ``i`` is reset with seed ``RETURN_SEED + 100 seed + i``, as every policy of a style
+    is.
+    """
     from apprenticeship.envs.highway_fast import HighwayFastFeatures, make_highway_fast_env
     from apprenticeship.envs.rollouts import record_demonstrations
     from apprenticeship.feature_expectations import empirical_feature_expectations
@@ -376,8 +381,11 @@ def one_observation(policy: Any) -> Callable[[Any], int]:
 
 
 def write_drive_gif(path: Path, policy: Any, seed: int) -> str | None:
-    """One episode (reset seed ``seed + 10_000``) of the batch ``policy`` as an animated GIF
-    at ``path`` (64 colours, 4 frames a second); None without pillow (the plots extra)."""
+    """Write one episode of the batch ``policy`` as an animated GIF at ``path``.
+
+    The episode is reset with seed ``seed + 10_000``; 64 colours, 4 frames a second. None
+    without pillow (the plots extra).
+    """
     try:
         from PIL import Image
     except ImportError:
@@ -421,10 +429,11 @@ def reproduce_driving_styles(
     progress: bool = True,
     report: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Learn each style (one cell each, one at a time); return the summary (``styles``: per
-    style the expert's, the mixture's and the nearest response's ``mu``, the common
-    evaluation's ``mu`` of every policy, margins, steps and seconds; ``features``: the column
-    names; ``seconds``).
+    """Learn each style (one cell each, one at a time) and return the summary.
+
+    ``styles``: per style the expert's, the mixture's and the nearest response's ``mu``, the
+    common evaluation's ``mu`` of every policy, margins, steps and seconds; ``features``: the
+    column names; ``seconds``.
 
     Args:
         out: the output directory (its ``cells.jsonl`` is resumed from).

@@ -1,18 +1,19 @@
-"""Reproduce Abbeel & Ng (2004) Sec. 4.1: the gridworld's Fig. 3 (convergence) and Fig. 4
-(performance against the number of expert trajectories), with the behavioural-cloning baselines.
+"""Reproduce Abbeel & Ng (2004) Sec. 4.1, the gridworld's Fig. 3 and Fig. 4.
+
+Fig. 3 shows convergence, Fig. 4 performance against the number of expert trajectories, with the
+behavioural-cloning baselines.
 
 Settings follow the paper: 128 x 128 grid, 64 macrocell features, 30% noise, gamma 0.99,
 sparse random true weights. The paper does not give the length of its demonstrations; by default
 they are truncated at the 0.01-horizon (917 steps), and the ``paper`` preset
 (:meth:`GridworldReproduction.paper`) records 75-step demonstrations, the length at which Fig. 4's
-small-``m`` points come out as the paper's (0.55 and 0.70 at ``m = 1, 2`` for the
-all-features row, against its .54 and .74).
+small-``m`` points come out as the paper's (``docs/reproducing.md`` has the numbers).
 
 * Fig. 3: for each instance, projection and max-margin against the *exact* expert mu_E, 30
   iterations (eps = 0); the ``(1 - gamma)``-scaled margin per iteration (the distance to mu_E).
 * Fig. 4: for each instance and number ``m`` of expert trajectories, apprenticeship learning
-  (projection, up to 15 iterations, stopping at ``(1 - gamma) t <= 0.001``; in our runs the
-  best policy in the set gains under 0.005 between iterations 15 and 30) with all 64
+  (projection, up to 15 iterations, stopping at ``(1 - gamma) t <= 0.001``; the best policy
+  in the set hardly changes after iteration 15: ``docs/reproducing.md``) with all 64
   features and with only the features of non-zero true weight, and the three baselines.
   Performance is the true value of the best policy in the returned set divided by the expert's
   (the paper's measure), and also the mixture's.
@@ -138,8 +139,11 @@ class GridworldReproduction:
 
     @classmethod
     def paper(cls) -> GridworldReproduction:
-        """The paper's settings with 75-step demonstrations: the protocol whose Fig. 4 matches
-        the paper's at small ``m`` (the paper does not state its demonstration length)."""
+        """The paper's settings with 75-step demonstrations.
+
+        The protocol whose Fig. 4 matches the paper's at small ``m`` (the paper does not
+        state its demonstration length).
+        """
         return cls(demonstration_length=PAPER_DEMONSTRATION_LENGTH)
 
     @classmethod
@@ -158,16 +162,20 @@ PRESETS = {
 
 
 def demonstration_steps(settings: GridworldReproduction, gamma: float = 0.99) -> int:
-    """The length of each Fig. 4 demonstration under ``settings`` (the 0.01-horizon of
-    ``gamma`` unless ``demonstration_length`` is set)."""
+    """The length of each Fig. 4 demonstration under ``settings``.
+
+    The 0.01-horizon of ``gamma`` unless ``demonstration_length`` is set.
+    """
     if settings.demonstration_length is not None:
         return settings.demonstration_length
     return truncation_horizon(gamma, 0.01)
 
 
 def describe_protocol(settings: GridworldReproduction, gamma: float = 0.99) -> str:
-    """One paragraph saying which demonstrations Fig. 4 used and how that relates to the paper's
-    figure (printed at the top of the report)."""
+    """One paragraph saying which demonstrations Fig. 4 used.
+
+    It also says how that relates to the paper's figure; it is printed at the top of the report.
+    """
     steps = demonstration_steps(settings, gamma)
     if settings.demonstration_length is None:
         source = "the 0.01-horizon"

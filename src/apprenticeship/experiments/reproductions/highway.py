@@ -132,9 +132,10 @@ def reproduce_highway(
     address: str | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Learn every style (one sweep cell each); write a GIF per style of the expert and of the
-    learner (with pillow); return the summary (``styles``: Table 1's rows, ours and the
-    paper's; ``seconds``).
+    """Learn every style (one sweep cell each) and return the summary.
+
+    Writes a GIF per style of the expert and of the learner (with pillow). The summary holds
+    ``styles`` (Table 1's rows, ours and the paper's) and ``seconds``.
 
     Args:
         out: the output directory (created; its ``cells.jsonl`` is resumed from).
