@@ -1,5 +1,6 @@
-"""The replay buffer of an off-policy learner (SAC, DQN) when the reward ``w . phi`` changes,
-for :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop`.
+"""The replay buffer of an off-policy learner (SAC, DQN) when the reward ``w . phi`` changes.
+
+Used by :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop`.
 
 Stored rewards belong to the ``w`` they were collected under. :class:`ReplayBufferReuse` says
 what a warm-started learner's buffer becomes for a new ``w``: emptied (the default), or kept
@@ -33,8 +34,10 @@ __all__ = [
 
 
 def require_stored_next_observations(buffer: Any, purpose: str) -> None:
-    """Refuse a buffer that does not store next observations (a dict observation space, or
-    ``optimize_memory_usage``): ``purpose`` (e.g. ``"relabel"``) needs them.
+    """Refuse a buffer that does not store next observations.
+
+    A dict observation space or ``optimize_memory_usage`` stores none; ``purpose`` (e.g.
+    ``"relabel"``) needs them.
 
     Raises:
         ValueError: naming the buffer's type and what it needs.
@@ -54,10 +57,11 @@ def relabel_replay_buffer(
     *,
     gamma: float,
 ) -> None:
-    """Recompute every reward stored in an SB3 ``ReplayBuffer`` as ``w . phi`` under
-    ``weights``, as :class:`~apprenticeship.envs.wrappers.FeatureRewardWrapper` would give it
-    (:func:`~apprenticeship.envs.wrappers.feature_rewards` of the stored observations, next
-    observations and terminations; the buffer stores raw observations, also behind
+    """Recompute every reward stored in an SB3 ``ReplayBuffer`` as ``w . phi`` under ``weights``.
+
+    As :class:`~apprenticeship.envs.wrappers.FeatureRewardWrapper` would give it:
+    :func:`~apprenticeship.envs.wrappers.feature_rewards` of the stored observations, next
+    observations and terminations (the buffer stores raw observations, also behind
     ``VecNormalize``).
 
     Raises:
@@ -85,9 +89,11 @@ def relabel_replay_buffer(
 def _demonstrated_transitions(
     demonstrations: Demonstrations, action_space: Any
 ) -> dict[str, np.ndarray]:
-    """Every transition ``(o_t, a_t, o_{t+1})`` as SB3 stores its own steps: raw observations,
-    Box actions rescaled to [-1, 1], an episode's last step done and, where the episode was
-    truncated rather than terminated, a time-out."""
+    """Every transition ``(o_t, a_t, o_{t+1})`` as SB3 stores its own steps.
+
+    Raw observations, Box actions rescaled to [-1, 1], an episode's last step done and, where
+    the episode was truncated rather than terminated, a time-out.
+    """
     trajectory, time = demonstrations.observation_trajectory_index()
     lengths = demonstrations.lengths
     acting = time != lengths[trajectory]  # o_t with an action after it
@@ -111,11 +117,12 @@ def _demonstrated_transitions(
 def add_demonstrations_to_replay_buffer(
     buffer: Any, demonstrations: Demonstrations, action_space: Any
 ) -> int:
-    """Store every demonstrated transition ``(o_t, a_t, o_{t+1})`` in an SB3 ``ReplayBuffer``
-    as the learner's own steps would be stored (raw observations; Box actions rescaled to
-    [-1, 1] as SB3 stores them; an episode's last step done, and marked a time-out where the
-    episode was truncated rather than terminated), with zero rewards: call
-    :func:`relabel_replay_buffer` afterwards to give them ``w . phi``. Return the number of
+    """Store every demonstrated transition in an SB3 ``ReplayBuffer``, with zero rewards.
+
+    Each ``(o_t, a_t, o_{t+1})`` is stored as the learner's own steps would be (raw
+    observations; Box actions rescaled to [-1, 1] as SB3 stores them; an episode's last step
+    done, and marked a time-out where the episode was truncated rather than terminated). Call
+    :func:`relabel_replay_buffer` afterwards to give them ``w . phi``. Returns the number of
     buffer rows written.
 
     A buffer of ``n_envs`` columns takes ``n_envs`` transitions per row; a last, partial row is
@@ -193,10 +200,12 @@ class ReplayBufferReuse:
         )
 
     def prepare(self, buffer: Any, weights: np.ndarray) -> None:
-        """Make ``buffer`` ready to train on ``weights``: one that holds transitions (of an
-        earlier ``w``) is relabelled, or emptied; an empty one (a new model's, also a
-        pretrained one's) or an emptied one gets the demonstrations. ``buffer`` may be ``None``
-        (an on-policy learner): nothing happens."""
+        """Make ``buffer`` ready to train on ``weights``.
+
+        One that holds transitions (of an earlier ``w``) is relabelled, or emptied; an empty
+        one (a new model's, also a pretrained one's) or an emptied one gets the
+        demonstrations. ``buffer`` may be ``None`` (an on-policy learner): nothing happens.
+        """
         if buffer is None:
             return
         if buffer.size() > 0 and self.relabel:

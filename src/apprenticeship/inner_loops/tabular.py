@@ -77,13 +77,16 @@ class TabularInnerLoop:
 
     @property
     def n_features(self) -> int:
+        """The number of features of the model."""
         return self.mdp.n_features
 
     @property
     def gamma(self) -> float:
+        """The model's discount."""
         return self.mdp.gamma
 
     def initial_policy(self) -> TabularPolicy:
+        """``pi_0``: the policy given as ``initial``, else the uniformly random policy."""
         if self._initial is None:
             self._initial = TabularPolicy.uniform(self.mdp.n_states, self.mdp.n_actions)
         return self._initial
@@ -91,6 +94,7 @@ class TabularInnerLoop:
     def evaluate(
         self, policy: TabularPolicy, rng: np.random.Generator
     ) -> InnerLoopResponse[TabularPolicy]:
+        """``policy`` with its exact feature expectations (``rng`` is not used)."""
         start = time.perf_counter()
         system = DiscountedSystem(self.mdp.policy_transition_matrix(policy), self.mdp.gamma)
         mu = self._mu(system, policy)
@@ -99,6 +103,12 @@ class TabularInnerLoop:
     def best_response(
         self, weights: np.ndarray, rng: np.random.Generator
     ) -> InnerLoopResponse[TabularPolicy]:
+        """The exact optimal policy for ``R = weights . phi`` with its exact ``mu``.
+
+        With ``warm_start`` planning starts from the previous response's policy and values.
+        ``rng`` is not used; ``info`` holds the planning iterations and the seconds of
+        planning and of ``mu``.
+        """
         reward = FeatureWeights(weights)
         start = time.perf_counter()
         initial_policy = initial_values = None
