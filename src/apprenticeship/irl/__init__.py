@@ -1,5 +1,7 @@
-"""Successor inverse RL on tabular models: MaxEnt / maximum causal entropy IRL (linear rewards)
-and deep MaxEnt IRL (a numpy network reward)."""
+"""Successor inverse RL on tabular models: MaxEnt / MCE IRL and deep MaxEnt IRL.
+
+MaxEnt / maximum causal entropy IRL learns linear rewards; deep MaxEnt IRL a numpy network reward.
+"""
 
 from apprenticeship.irl.deep_maxent import DeepMaxEntResult, DeepMaxEntStep, deep_maxent_irl
 from apprenticeship.irl.maxent import MaxEntIterate, MaxEntResult, maxent_dual, maxent_irl

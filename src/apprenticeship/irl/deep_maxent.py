@@ -148,8 +148,10 @@ class _Network:
 
 
 def state_visitation(demonstrations: Demonstrations, n_states: int, gamma: float) -> np.ndarray:
-    """The demonstrations' empirical discounted state visitation ``rho_E``, shape ``(S,)``
-    (the mean over trajectories of ``sum_t gamma^t [s_t = s]``)."""
+    """The demonstrations' empirical discounted state visitation ``rho_E``, shape ``(S,)``.
+
+    The mean over trajectories of ``sum_t gamma^t [s_t = s]``.
+    """
     identity = sp.identity(n_states, format="csr")
     return empirical_feature_expectations(demonstrations, identity, gamma)
 
@@ -175,7 +177,8 @@ def deep_maxent_irl(
             ``D = mdp.initial``.
         hidden: the widths of the ReLU hidden layers.
         iterations: Adam steps (each one soft policy iteration and one occupancy solve).
-        learning_rate, weight_decay: Adam's step size and the L2 penalty on weight matrices.
+        learning_rate: Adam's step size.
+        weight_decay: the L2 penalty on the weight matrices.
         seed: initialises the network.
         callback: called after every Adam step with its :class:`DeepMaxEntStep`; returning
             ``True`` stops the run after that step (the result is then that of a run with

@@ -1,5 +1,7 @@
-"""The objective of MaxEnt / maximum causal entropy IRL: the dual ``g``, its gradient, and the
-demonstrations' discounted log-likelihood (the mathematics is in :mod:`apprenticeship.irl.maxent`).
+"""The objective of MaxEnt / maximum causal entropy IRL.
+
+The dual ``g``, its gradient, and the demonstrations' discounted log-likelihood (the mathematics is
+in :mod:`apprenticeship.irl.maxent`).
 """
 
 from __future__ import annotations
@@ -144,8 +146,10 @@ def start_values(planning: SoftPlanningResult) -> np.ndarray:
 def soft_feature_expectations(
     mdp: TabularMDP, occupancy: np.ndarray, planning: SoftPlanningResult
 ) -> np.ndarray:
-    """``mu`` of the soft policy from its state occupancy ``d`` (stationary with state-action
-    features; finite-horizon MaxEnt takes state features only)."""
+    """``mu`` of the soft policy from its state occupancy ``d``.
+
+    Stationary with state-action features; finite-horizon MaxEnt takes state features only.
+    """
     if not mdp.state_action_features:
         return mdp.expected_features(occupancy)
     return mdp.feature_table.expected_under_policy(occupancy, planning.policy.probabilities)

@@ -1,5 +1,8 @@
-"""What :func:`~apprenticeship.irl.maxent.maxent_irl` returns (:class:`MaxEntResult`) and shows
-its callback after every L-BFGS iteration (:class:`MaxEntIterate`)."""
+"""What :func:`~apprenticeship.irl.maxent.maxent_irl` returns and shows its callback.
+
+:class:`MaxEntResult` is the result; :class:`MaxEntIterate` what the callback sees after every
+L-BFGS iteration.
+"""
 
 from __future__ import annotations
 
@@ -13,8 +16,9 @@ from apprenticeship.tabular.policies import TabularPolicy
 
 @dataclass(frozen=True, eq=False, repr=False)
 class MaxEntIterate:
-    """One L-BFGS iteration of :func:`~apprenticeship.irl.maxent.maxent_irl`, as its
-    ``callback`` sees it.
+    """One L-BFGS iteration of :func:`~apprenticeship.irl.maxent.maxent_irl`.
+
+    As its ``callback`` sees it.
 
     Attributes:
         iteration: L-BFGS iterations done (1 for the first iterate after ``theta_0``).
