@@ -261,7 +261,7 @@ def policy_values(
 def _row_max(q_values: np.ndarray, out: np.ndarray) -> np.ndarray:
     """``q_values.max(axis=1)`` for an ``(S, A)`` array into ``out``, column by column.
 
-    NumPy's reduction along a short inner axis is ~25x slower than ``A - 1`` element-wise
+    NumPy's reduction along a short inner axis is much slower than ``A - 1`` element-wise
     maxima of the columns; this is the hot spot of every Bellman backup.
     """
     np.copyto(out, q_values[:, 0])
@@ -287,9 +287,11 @@ class _Greedy:
     def step(
         self, q_values: np.ndarray, best: np.ndarray, current: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """The greedy actions and the states whose action differs from ``current`` (None
-        without ``current``: every state is new). ``current`` itself is returned unchanged
-        when no state moves."""
+        """The greedy actions, and the states whose action differs from ``current``.
+
+        The states are None without ``current`` (every state is new). ``current`` itself is
+        returned unchanged when no state moves.
+        """
         threshold = np.subtract(best, self.tie_tolerance, out=self._threshold)
         if current is None:
             return _lowest_within(q_values, threshold), None
@@ -513,7 +515,9 @@ def _plan(
 def _centred(
     bounds: MacQueenBounds, backed_up: np.ndarray, q_values: np.ndarray, gamma: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``T V`` moved to the middle of the MacQueen bounds, and ``Q`` moved by ``gamma`` times
-    that shift."""
+    """``T V`` moved to the middle of the MacQueen bounds, and ``Q`` moved to match.
+
+    ``Q`` moves by ``gamma`` times that shift.
+    """
     shift = bounds.centre_shift
     return backed_up + shift, q_values + gamma * shift

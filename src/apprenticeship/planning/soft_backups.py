@@ -1,5 +1,6 @@
-"""The soft Bellman backups of :mod:`apprenticeship.planning.soft` and the matrices and
-forward passes built from them.
+"""The soft Bellman backups of :mod:`apprenticeship.planning.soft`.
+
+Also the matrices and forward passes built from them.
 
 * the causal backup ``Q = r + gamma P V`` and the non-causal (optimistic) one
   ``Q = r + gamma log P exp V`` (:func:`soft_backup`), with ``V = logsumexp_a Q``
@@ -24,8 +25,11 @@ from apprenticeship.tabular.transitions import average_over_actions
 
 
 def softmax_rows(log_probabilities: np.ndarray) -> np.ndarray:
-    """``exp(log pi)`` renormalised per row: with values of size ~1e12 the rounding of
-    ``Q - V`` alone can leave rows summing to 1 - 1e-4."""
+    """``exp(log pi)`` renormalised per row.
+
+    With values of size ~1e12 the rounding of ``Q - V`` alone can leave rows summing to 1 -
+    1e-4.
+    """
     probabilities = np.exp(log_probabilities - log_probabilities.max(axis=1, keepdims=True))
     return probabilities / probabilities.sum(axis=1, keepdims=True)
 
@@ -67,8 +71,10 @@ def _expectation(transitions: sp.csr_matrix, values: np.ndarray, causal: bool) -
 def soft_backup(
     transitions: sp.csr_matrix, rewards: np.ndarray, values: np.ndarray, gamma: float, causal: bool
 ) -> np.ndarray:
-    """``Q = r + gamma B(V)``, shape ``(S, A)``, in the expectation's own buffer; ``rewards``
-    is ``(S, 1)`` (state rewards, broadcast over the actions) or ``(S, A)``."""
+    """``Q = r + gamma B(V)``, shape ``(S, A)``, in the expectation's own buffer.
+
+    ``rewards`` is ``(S, 1)`` (state rewards, broadcast over the actions) or ``(S, A)``.
+    """
     q_values = _expectation(transitions, values, causal).reshape(values.shape[0], -1)
     q_values *= gamma
     q_values += rewards
@@ -76,9 +82,12 @@ def soft_backup(
 
 
 def logsumexp_rows(q_values: np.ndarray) -> np.ndarray:
-    """``log sum_a exp Q(s, a)`` per row, shape ``(S,)``: the row maximum is subtracted before
-    exponentiating. Column by column: rows are a few actions wide, where numpy's ``axis=1``
-    reductions (and :func:`scipy.special.logsumexp`) are slow."""
+    """``log sum_a exp Q(s, a)`` per row, shape ``(S,)``.
+
+    The row maximum is subtracted before exponentiating. Computed column by column: rows are a
+    few actions wide, where numpy's ``axis=1`` reductions (and :func:`scipy.special.logsumexp`)
+    are slow.
+    """
     columns = q_values.shape[1]
     largest = q_values[:, 0].copy()
     for action in range(1, columns):
@@ -106,6 +115,7 @@ def soft_scale(mdp: TabularMDP, rewards: np.ndarray) -> float:
 
 
 def starting_values(mdp: TabularMDP, initial_values: npt.ArrayLike | None) -> np.ndarray:
+    """The values a soft planner starts from: ``initial_values``, else zeros."""
     if initial_values is None:
         return np.zeros(mdp.n_states)
     return as_float_vector(initial_values, "initial_values", mdp.n_states)
@@ -114,8 +124,10 @@ def starting_values(mdp: TabularMDP, initial_values: npt.ArrayLike | None) -> np
 def soft_policy_transitions(
     transitions: sp.csr_matrix, log_probabilities: np.ndarray, tilt: np.ndarray | None
 ) -> sp.csr_matrix:
-    """``M_pi`` for ``pi = exp(log_probabilities)``: over ``P``, or over the tilted dynamics
-    of the non-causal model at values ``tilt``."""
+    """``M_pi`` for ``pi = exp(log_probabilities)``.
+
+    Over ``P``, or over the tilted dynamics of the non-causal model at values ``tilt``.
+    """
     stacked = transitions if tilt is None else tilted_transitions(transitions, tilt)
     return average_over_actions(stacked, np.exp(log_probabilities))
 
@@ -123,9 +135,12 @@ def soft_policy_transitions(
 def finite_horizon_occupancy(
     mdp: TabularMDP, log_probabilities: np.ndarray, values: np.ndarray, optimistic: bool
 ) -> np.ndarray:
-    """``sum_{t < H} gamma^t Pr(s_t = s)`` under time-indexed soft policies ``pi_t =
-    exp(log_probabilities[t])`` (shape ``(H, S, A)``) from ``s_0 ~ D``: a forward pass. With
-    ``optimistic`` the steps follow the tilted dynamics at ``values[t + 1]`` (``(H + 1, S)``)."""
+    """The forward pass ``sum_{t < H} gamma^t Pr(s_t = s)`` under time-indexed soft policies.
+
+    The policies are ``pi_t = exp(log_probabilities[t])`` (shape ``(H, S, A)``), from ``s_0 ~
+    D``. With ``optimistic`` the steps follow the tilted dynamics at ``values[t + 1]`` (``(H +
+    1, S)``).
+    """
     horizon = log_probabilities.shape[0]
     n_states = mdp.n_states
     transitions = mdp.transitions

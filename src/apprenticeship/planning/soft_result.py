@@ -1,6 +1,8 @@
-"""What the soft planners return (:class:`SoftPlanningResult`), and the checks on their
-arguments shared by :mod:`apprenticeship.planning.soft` and
-:mod:`apprenticeship.planning.soft_newton`."""
+"""What the soft planners return, and the checks on their arguments.
+
+:class:`SoftPlanningResult`; the checks are shared by :mod:`apprenticeship.planning.soft` and
+:mod:`apprenticeship.planning.soft_newton`.
+"""
 
 from __future__ import annotations
 
@@ -124,6 +126,11 @@ def result_policy_transitions(
 
 
 def check_causal(causal: object) -> bool:
+    """``causal`` as a bool.
+
+    Raises:
+        ValueError: ``causal`` is not a bool.
+    """
     if not isinstance(causal, bool | np.bool_):
         raise ValueError(
             f"causal must be True (maximum causal entropy) or False (MaxEnt 2008), got {causal!r}"
@@ -132,6 +139,12 @@ def check_causal(causal: object) -> bool:
 
 
 def check_result(mdp: TabularMDP, result: SoftPlanningResult) -> None:
+    """Check that ``result`` is a soft planning result of ``mdp``'s shape.
+
+    Raises:
+        TypeError: ``result`` is not a :class:`SoftPlanningResult`.
+        ValueError: its ``(S, A)`` differs from the model's.
+    """
     if not isinstance(result, SoftPlanningResult):
         raise TypeError(
             f"result must be a SoftPlanningResult, got {type(result).__name__}; get one from "
