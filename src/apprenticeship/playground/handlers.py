@@ -96,9 +96,12 @@ def demo_clear(session: Session, body: Body) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------- runs
 def run_start(session: Session, body: Body) -> dict[str, Any]:
-    """Start a run: ``algorithm``, ``eps``, ``max_iterations``, ``mode`` (step or run) and
-    ``stop_within_noise`` (default true: projection and max-margin also stop once the margin
-    is within ``mu_E``'s noise)."""
+    """Start a run.
+
+    The request gives ``algorithm``, ``eps``, ``max_iterations``, ``mode`` (step or run) and
+    ``stop_within_noise`` (default true: projection and max-margin also stop once the margin is
+    within ``mu_E``'s noise).
+    """
     session.require_idle()
     algorithm = get_choice(body, "algorithm", "projection", ALGORITHMS)
     cap = MAX_MAXENT_ITERATIONS if algorithm == "maxent" else MAX_ITERATIONS
@@ -206,8 +209,11 @@ def _mixture(session: Session) -> ap.MixturePolicy | ap.TabularPolicy:
 
 
 def scoring_mdp(session: Session) -> ap.TabularMDP:
-    """The grid the apprentice is scored on: started from the demonstrations' own starts (the
-    run's, else the current demonstrations'), or from the grid's uniform ``D`` without any."""
+    """The grid the apprentice is scored on.
+
+    It starts from the demonstrations' own starts (the run's, else the current demonstrations'),
+    or from the grid's uniform ``D`` without any.
+    """
     if session.run is not None:
         return session.run.mdp
     world = session.world

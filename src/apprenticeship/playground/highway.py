@@ -229,8 +229,10 @@ class HighwayWorld:
         return {**state_view(state), "t": 0}
 
     def step(self, body: Mapping[str, Any]) -> dict[str, Any]:
-        """One step of the drive: ``action`` 0..4 (left, middle, right lane; off-road left,
-        right); the next state is drawn from the model."""
+        """Take one step of the drive; the next state is drawn from the model.
+
+        ``action`` is 0..4: left, middle, right lane; off-road left, right.
+        """
         if self.current is None:
             raise BadRequestError("start a drive first", 409)
         action = get_int(body, "action", None, 0, highway.N_ACTIONS - 1)
@@ -285,8 +287,10 @@ class HighwayWorld:
 
     # ------------------------------------------------------------------ learning
     def learn(self, body: Mapping[str, Any]) -> HighwayLearning:
-        """Start a run on a kept drive: ``drive`` (index), ``algorithm``, ``eps``,
-        ``max_iterations``."""
+        """Start a run on a kept drive.
+
+        The request gives ``drive`` (index), ``algorithm``, ``eps`` and ``max_iterations``.
+        """
         self.drive(None)  # a 409 without any drive
         count = len(self.drives)
         index = get_int(body, "drive", count - 1, -count, count - 1)
@@ -299,8 +303,10 @@ class HighwayWorld:
         return self.learning
 
     def learned_drive(self, steps: int) -> dict[str, Any]:
-        """The learned mixture driving from the drive's first state (a component drawn at
-        ``t = 0``), with the Table 1 row of that episode."""
+        """The learned mixture driving from the drive's first state, with its Table 1 row.
+
+        A component is drawn at ``t = 0``; the row is that episode's.
+        """
         if self.learning is None or self.learning.result is None:
             raise BadRequestError("learn first", 409)
         start = np.zeros(highway.N_STATES)

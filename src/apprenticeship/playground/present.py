@@ -160,8 +160,11 @@ class Presenter:
         return event
 
     def maxent_iteration(self, iterate: ap.MaxEntIterate, seconds: float) -> dict[str, Any]:
-        """MaxEnt after ``iterate.iteration`` L-BFGS iterations; its margin is
-        ``||mu_E - mu(pi)||`` with ``mu`` of the soft policy under the true dynamics."""
+        """MaxEnt after ``iterate.iteration`` L-BFGS iterations.
+
+        Its margin is ``||mu_E - mu(pi)||`` with ``mu`` of the soft policy under the true
+        dynamics.
+        """
         occupancy = ap.soft_occupancy_measure(self.mdp, iterate.planning)
         value = float(occupancy @ self.true_rewards)
         mu = self.mdp.expected_features(occupancy)

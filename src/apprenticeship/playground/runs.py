@@ -82,8 +82,11 @@ class Run:
 
     # ------------------------------------------------------------------ control
     def step(self) -> int:
-        """Ask for one more step; returns how many steps are then asked for in all (the count
-        :meth:`wait_for` waits for)."""
+        """Ask for one more step.
+
+        Returns how many steps are then asked for in all (the count :meth:`wait_for` waits
+        for).
+        """
         with self._lock:
             if self._pending is not None and not self.finished:
                 self._pending += 1
@@ -113,8 +116,10 @@ class Run:
         return self.state in ("done", "cancelled", "error")
 
     def wait_for(self, steps: int, timeout: float) -> bool:
-        """Wait until ``steps`` steps are taken, the run is over or nothing computes any more;
-        whether that happened in time."""
+        """Wait until ``steps`` steps are taken, the run is over or nothing computes any more.
+
+        Returns whether that happened in time.
+        """
         deadline = time.monotonic() + timeout
         while self._taken < steps and not self.finished:
             worker = self._worker

@@ -51,8 +51,11 @@ class GridConfig:
 
     @classmethod
     def from_request(cls, body: Mapping[str, Any]) -> GridConfig:
-        """Validate ``size`` (up to 64), ``macrocell`` (dividing it), ``gamma``, ``slip``,
-        ``seed``."""
+        """The grid the request asks for, validated.
+
+        ``size`` is up to 64, ``macrocell`` divides it; ``gamma``, ``slip`` and ``seed`` are
+        checked too.
+        """
         size = get_int(body, "size", 16, MIN_GRID_SIZE, MAX_GRID_SIZE)
         macrocell = get_int(body, "macrocell", 4, 1, size)
         if size % macrocell:
@@ -82,8 +85,11 @@ class GridWorld:
 
     # ------------------------------------------------------------------ true reward
     def set_reward(self, body: Mapping[str, Any]) -> None:
-        """``mode``: ``random`` (the paper's sparse draw), ``cell`` (one macrocell's weight) or
-        ``weights`` (all of them)."""
+        """Set the true reward weights as the request's ``mode`` says.
+
+        ``mode`` is ``random`` (the paper's sparse draw), ``cell`` (one macrocell's weight)
+        or ``weights`` (all of them).
+        """
         mode = get_choice(body, "mode", "random", ("random", "cell", "weights"))
         k = self.mdp.n_features
         if mode == "random":
@@ -216,17 +222,21 @@ class GridWorld:
         return {"size": c.size, "macrocell": c.macrocell, "gamma": c.gamma, "slip": c.slip}
 
     def learner_mdp(self, demos: ap.Demonstrations) -> ap.TabularMDP:
-        """The model the apprentice is scored on: this grid's dynamics started from the
-        demonstrations' own start distribution (the empirical law of their first states), so
-        that ``mu_E`` and the apprentice's ``mu`` count the same starts wherever a person
-        clicked."""
+        """The model the apprentice is scored on.
+
+        This grid's dynamics started from the demonstrations' own start distribution (the
+        empirical law of their first states), so that ``mu_E`` and the apprentice's ``mu``
+        count the same starts wherever a person clicked.
+        """
         firsts = np.array([int(trajectory.observations[0]) for trajectory in demos])
         starts = np.bincount(firsts, minlength=self.mdp.n_states) / firsts.size
         return ap.TabularMDP(self.mdp.transitions, self.mdp.features, starts, self.mdp.gamma)
 
     def expert_standard_error(self, demos: ap.Demonstrations) -> np.ndarray | None:
-        """The standard error of each feature of ``mu_E`` (the per-trajectory discounted sums'
-        standard deviation over ``sqrt(m)``); ``None`` for a single trajectory."""
+        """The standard error of each feature of ``mu_E``; ``None`` for a single trajectory.
+
+        The per-trajectory discounted sums' standard deviation over ``sqrt(m)``.
+        """
         if len(demos) < 2:
             return None
         sums = ap.discounted_feature_sums(demos, self.mdp, self.mdp.gamma)
