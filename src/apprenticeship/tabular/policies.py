@@ -87,10 +87,12 @@ class TabularPolicy:
 
     @property
     def n_states(self) -> int:
+        """The number of states."""
         return int(self._probabilities.shape[0])
 
     @property
     def n_actions(self) -> int:
+        """The number of actions."""
         return int(self._probabilities.shape[1])
 
     @cached_property
@@ -126,9 +128,11 @@ class TabularPolicy:
 
 
 class MixturePolicy:
-    """A mixture of policies: draw component ``i`` with probability ``lambda_i`` ONCE at ``t = 0``
-    and follow it for the whole episode, as in Abbeel & Ng (2004). Its feature expectations are
-    ``sum_i lambda_i mu(pi_i)``, which is what makes the mixture match ``mu_E``.
+    """A mixture of policies: one component drawn at ``t = 0``, followed for the whole episode.
+
+    Component ``i`` is drawn with probability ``lambda_i`` ONCE, as in Abbeel & Ng (2004). Its
+    feature expectations are ``sum_i lambda_i mu(pi_i)``, which is what makes the mixture match
+    ``mu_E``.
 
     Components with zero weight are kept (so indices stay aligned with the policies an algorithm
     produced) but are never drawn.
@@ -167,6 +171,7 @@ class MixturePolicy:
 
     @property
     def policies(self) -> tuple[TabularPolicy, ...]:
+        """The component policies ``pi_i``."""
         return self._policies
 
     @property
@@ -176,16 +181,20 @@ class MixturePolicy:
 
     @property
     def n_states(self) -> int:
+        """The number of states."""
         return self._policies[0].n_states
 
     @property
     def n_actions(self) -> int:
+        """The number of actions."""
         return self._policies[0].n_actions
 
     def expectation(self, function: Callable[[TabularPolicy], np.ndarray]) -> np.ndarray:
-        """``sum_i lambda_i function(pi_i)`` over the components drawn with positive weight: the
-        mixture's value of any quantity linear in the episode's policy (occupancy, ``mu``,
-        ``V``)."""
+        """``sum_i lambda_i function(pi_i)`` over the components drawn with positive weight.
+
+        The mixture's value of any quantity linear in the episode's policy (occupancy,
+        ``mu``, ``V``).
+        """
         return np.asarray(
             sum(
                 weight * function(component)

@@ -80,8 +80,9 @@ def average_over_actions(stacked: sp.csr_matrix, probabilities: np.ndarray) -> s
 
 
 class ScaledPolicyMatrix:
-    """``scale * P_pi`` of a deterministic policy, kept in preallocated arrays and updated in
-    place when some states change action.
+    """``scale * P_pi`` of a deterministic policy, updated in place when states change action.
+
+    Kept in preallocated arrays.
 
     Row ``s`` holds row ``s * A + actions[s]`` of the stacked ``(S * A) x S`` matrix, times
     ``scale`` (the planners fold the discount in: ``gamma P_pi``). Each state owns a slot as
