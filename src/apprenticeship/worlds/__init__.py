@@ -1,5 +1,7 @@
-"""Builders of tabular MDPs: the paper's gridworld and highway, objectworld, random MDPs,
-Gymnasium toy text."""
+"""Builders of tabular MDPs.
+
+The paper's gridworld and highway, objectworld, random MDPs, Gymnasium toy text.
+"""
 
 from apprenticeship.worlds.gridworld import (
     gridworld,

@@ -184,8 +184,7 @@ def objectworld(
 ) -> Objectworld:
     """Build a random objectworld and its true reward (see the module docstring).
 
-    Building is vectorised (a Euclidean distance transform per colour): about 10 ms at the
-    default 32 x 32.
+    Building is vectorised: one Euclidean distance transform per colour.
 
     Args:
         size: the side ``N`` of the ``N x N`` grid.
