@@ -17,8 +17,10 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 def load_benchmark_script(name: str) -> ModuleType:
-    """``benchmarks/<name>.py`` imported as module ``name`` (registered in ``sys.modules``:
-    dataclasses look their module up by name)."""
+    """``benchmarks/<name>.py`` imported as module ``name``.
+
+    It is registered in ``sys.modules``: dataclasses look their module up by name.
+    """
     spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
@@ -48,7 +50,7 @@ def brute_force_policy_values(
 
 
 def brute_force_feature_expectations(mdp: ap.TabularMDP, probabilities: np.ndarray) -> np.ndarray:
-    """mu = Phi^T (I - gamma P_pi^T)^-1 D with a dense inverse."""
+    """Mu = Phi^T (I - gamma P_pi^T)^-1 D with a dense inverse."""
     P = dense_transitions(mdp)
     P_pi = np.einsum("sa,ast->st", probabilities, P)
     occupancy = np.linalg.inv(np.eye(mdp.n_states) - mdp.gamma * P_pi.T) @ mdp.initial

@@ -12,8 +12,10 @@ from apprenticeship.bounds import achieved_accuracy, bounds, iteration_bound, sa
 
 
 def hoeffding_failure_probability(k: int, gamma: float, eps: float, m: int) -> float:
-    """Union over k features of Hoeffding's two-sided tail for (1 - gamma) mu_i in [0, 1] at
-    deviation t = eps (1 - gamma) / (2 sqrt(k)): k * 2 exp(-2 m t^2)."""
+    """Union over k features of Hoeffding's two-sided tail: k * 2 exp(-2 m t^2).
+
+    For (1 - gamma) mu_i in [0, 1] at deviation t = eps (1 - gamma) / (2 sqrt(k)).
+    """
     return 2 * k * math.exp(-m * (eps * (1 - gamma)) ** 2 / (2 * k))
 
 

@@ -1,5 +1,8 @@
-"""The documentation site: it builds with warnings as errors (every gallery example executes),
-its API reference covers every public name, and the prose pages' Python blocks run."""
+"""The documentation site.
+
+It builds with warnings as errors (every gallery example executes), its API reference covers every
+public name, and the prose pages' Python blocks run.
+"""
 
 from __future__ import annotations
 
@@ -146,8 +149,11 @@ def _external_font_urls(css: str) -> list[str]:
 
 @pytest.mark.slow
 def test_no_page_loads_anything_from_the_network(built_site: Path) -> None:
-    """Offline, every page renders: no script, style sheet, icon or font from another host,
-    and the formulas' MathJax is the copy shipped with the site."""
+    """Offline, every page renders.
+
+    No script, style sheet, icon or font from another host, and the formulas' MathJax is the
+    copy shipped with the site.
+    """
     pages = [p for p in built_site.rglob("*.html") if ".doctrees" not in p.parts]
     assert len(pages) > 50
     offenders = []

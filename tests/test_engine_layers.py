@@ -1,5 +1,8 @@
-"""The engine's layers below the model: transitions, tabular features and rewards on plain arrays
-(tabular/rewards.py, tabular/_features.py, tabular/transitions.py), against dense brute force."""
+"""The engine's layers below the model.
+
+Transitions, tabular features and rewards on plain arrays (tabular/rewards.py, tabular/_features.py,
+tabular/transitions.py), against dense brute force.
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,8 @@
-"""Only regular files are read, within a budget checked first; writes follow no planted link,
-give files the umask's mode, and one writer at a time holds an output directory; re-signed
-result directories and sweep stores are checked field by field."""
+"""Only regular files are read, within a budget checked first.
+
+Writes follow no planted link, give files the umask's mode, and one writer at a time holds an output
+directory; re-signed result directories and sweep stores are checked field by field.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,8 @@
-"""Subnormals flushed to zero around the factorisations: only inside the block, only in the
-calling thread, and without changing any solution beyond the subnormal range."""
+"""Subnormals flushed to zero around the factorisations.
+
+Only inside the block, only in the calling thread, and without changing any solution beyond the
+subnormal range.
+"""
 
 from __future__ import annotations
 

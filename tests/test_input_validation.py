@@ -1,6 +1,8 @@
-"""Bad values never pass silently (issue 11, "Silent wrong answers"): the model owns copies of
-what it validated, non-real inputs are refused, overflowing scales and non-finite or huge feature
-expectations are named in a ValueError."""
+"""Bad values never pass silently.
+
+The model owns copies of what it validated, non-real inputs are refused, overflowing scales and
+non-finite or huge feature expectations are named in a ValueError.
+"""
 
 from __future__ import annotations
 
@@ -17,8 +19,10 @@ from apprenticeship.tabular.transitions import as_stacked_transitions
 
 
 def sparse_model_inputs() -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    """Stacked (S * A, S) transitions whose rows sum to 1 + 1e-8 (within tolerance, so they get
-    rescaled) and sparse features 0.5 I."""
+    """Stacked (S * A, S) transitions whose rows sum to 1 + 1e-8, and sparse features 0.5 I.
+
+    The sums are within tolerance, so they get rescaled.
+    """
     rows = np.tile(np.array([[0.5, 0.5 + 1e-8, 0.0]]), (6, 1))
     return sp.csr_matrix(rows), sp.csr_matrix(np.eye(3) * 0.5)
 

@@ -1,5 +1,8 @@
-"""Kill tests: SIGKILL ``learn --out`` and a small sweep at random moments; every directory
-left behind resumes to the uninterrupted history bit for bit, or is refused in one line."""
+"""Kill tests: SIGKILL ``learn --out`` and a small sweep at random moments.
+
+Every directory left behind resumes to the uninterrupted history bit for bit, or is refused in one
+line.
+"""
 
 from __future__ import annotations
 

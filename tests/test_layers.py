@@ -1,6 +1,9 @@
-"""The package's layer rules: the import-linter contracts in pyproject.toml, plus two checks that
-need no extra tool (no module reads another module's ``_private`` names; no import cycles between
-sibling modules), so they also run where import-linter is not installed."""
+"""The package's layer rules.
+
+The import-linter contracts in pyproject.toml, plus two checks that need no extra tool (no module
+reads another module's ``_private`` names; no import cycles between sibling modules), so they also
+run where import-linter is not installed.
+"""
 
 from __future__ import annotations
 
@@ -71,8 +74,11 @@ def parse(module: str) -> ast.Module:
 
 
 def names_read(importer: str, tree: ast.Module) -> Iterator[ImportedName]:
-    """Every name ``importer`` (parsed as ``tree``) reads from a package module: ``from m import x``
-    and ``alias.x`` where ``alias`` is bound to a package module by an import anywhere in it."""
+    """Every name ``importer`` (parsed as ``tree``) reads from a package module.
+
+    ``from m import x`` and ``alias.x`` where ``alias`` is bound to a package module by an
+    import anywhere in it.
+    """
     module_aliases: dict[str, str] = {}
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -106,8 +112,10 @@ def names_read(importer: str, tree: ast.Module) -> Iterator[ImportedName]:
 
 
 def private_class_members(tree: ast.Module) -> set[str]:
-    """The ``_private`` methods and attributes the module's classes define (in the class body or
-    as ``self._x = ...``)."""
+    """The ``_private`` methods and attributes the module's classes define.
+
+    In the class body or as ``self._x = ...``.
+    """
     members: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ClassDef):
@@ -131,8 +139,11 @@ def private_class_members(tree: ast.Module) -> set[str]:
 def private_member_uses(
     importer: str, tree: ast.Module, members_elsewhere: dict[str, str]
 ) -> Iterator[ImportedName]:
-    """``obj._x`` where ``_x`` is a private member of a class of another package module (named in
-    ``members_elsewhere``, member -> module) and of no class of ``importer`` itself."""
+    """``obj._x`` where ``_x`` is a private member of a class of another package module.
+
+    The member is named in ``members_elsewhere`` (member -> module) and is of no class of
+    ``importer`` itself.
+    """
     own = private_class_members(tree)
     for node in ast.walk(tree):
         if (
@@ -145,9 +156,11 @@ def private_member_uses(
 
 
 def private_name_uses() -> list[ImportedName]:
-    """Each read of another module's ``_private`` name or of a private member of one of its
-    classes. Imports of private modules are the private_modules contract's to judge: inside the
-    package, ``apprenticeship._validation`` and ``apprenticeship._linear`` are public."""
+    """Each read of another module's ``_private`` name or of a private member of one of its classes.
+
+    Imports of private modules are the private_modules contract's to judge: inside the package,
+    ``apprenticeship._validation`` and ``apprenticeship._linear`` are public.
+    """
     trees = {module: parse(module) for module in MODULE_PATHS}
     members = {
         member: module for module, tree in trees.items() for member in private_class_members(tree)
@@ -169,8 +182,10 @@ def private_name_uses() -> list[ImportedName]:
 
 
 def test_private_name_scanner_finds_both_spellings() -> None:
-    """``from m import _x``, relative ones included, and ``alias._x`` are found; public names,
-    dunders and modules (the package-private core modules included) are not."""
+    """``from m import _x``, relative ones included, and ``alias._x`` are found.
+
+    Public names, dunders and modules (the package-private core modules included) are not.
+    """
     source = """
 from apprenticeship.experiments.plots import _pyplot, __doc__
 from apprenticeship import _validation
@@ -213,8 +228,11 @@ def test_no_module_reads_another_modules_private_names() -> None:
 
 
 def sibling_edges(parent: str) -> dict[str, set[str]]:
-    """Imports between the children of ``parent``, each import charged to the two children that
-    contain its importer and its imported module (imports inside a child are ignored)."""
+    """Imports between the children of ``parent``.
+
+    Each import is charged to the two children that contain its importer and its imported module
+    (imports inside a child are ignored).
+    """
     children = {
         name for name in MODULE_PATHS if name.rpartition(".")[0] == parent and name != parent
     }
@@ -297,8 +315,11 @@ def lint_imports_command() -> list[str] | None:
 
 
 def test_import_linter_contracts_hold() -> None:
-    """``lint-imports`` keeps every contract in pyproject.toml (the layers, the engine, outer loops
-    that see the inner-loop protocol only, no cycles, private modules)."""
+    """``lint-imports`` keeps every contract in pyproject.toml.
+
+    The layers, the engine, outer loops that see the inner-loop protocol only, no cycles,
+    private modules.
+    """
     command = lint_imports_command()
     if command is None:
         if os.environ.get("CI", "").lower() in {"1", "true", "yes"}:

@@ -1,5 +1,8 @@
-"""The discounted sparse solves: every method against closed forms and dense solves, and the
-fixed point's contraction-derived iteration cap and non-convergence error."""
+"""The discounted sparse solves.
+
+Every method against closed forms and dense solves, and the fixed point's contraction-derived
+iteration cap and non-convergence error.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,8 @@
-"""Fuzzing the demonstration loaders: every damaged file is refused with a ValueError
-(``DemonstrationFormatError``), within a second and without exhausting memory."""
+"""Fuzzing the demonstration loaders.
+
+Every damaged file is refused with a ValueError (``DemonstrationFormatError``), within a second and
+without exhausting memory.
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,9 @@
-"""Fuzzing the Minari loader: every damaged local dataset is refused with a ValueError
-(``DemonstrationFormatError``), within a second and without exhausting memory; a dataset whose
-HDF5 file declares more data than the budget is refused before anything is read."""
+"""Fuzzing the Minari loader.
+
+Every damaged local dataset is refused with a ValueError (``DemonstrationFormatError``), within a
+second and without exhausting memory; a dataset whose HDF5 file declares more data than the budget
+is refused before anything is read.
+"""
 
 from __future__ import annotations
 

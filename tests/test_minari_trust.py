@@ -1,5 +1,8 @@
-"""A local Minari dataset runs no code: its spaces and arrays are read here, never rebuilt from
-the environment specification it stores; the directory reader refuses malformed metadata."""
+"""A local Minari dataset runs no code.
+
+Its spaces and arrays are read here, never rebuilt from the environment specification it stores; the
+directory reader refuses malformed metadata.
+"""
 
 from __future__ import annotations
 
@@ -37,8 +40,10 @@ def dataset(tmp_path: Path) -> Path:
 
 
 def plant_payload(directory: Path, marker: Path) -> None:
-    """The dataset names ``subprocess.run(["touch", marker])`` as its environment's entry point
-    and drops its observation space, so that a reader rebuilding the environment calls it."""
+    """A dataset whose environment's entry point is ``subprocess.run(["touch", marker])``.
+
+    It drops its observation space, so that a reader rebuilding the environment calls it.
+    """
     path = directory / "data" / "metadata.json"
     metadata = json.loads(path.read_text())
     for key in ("env_spec", "eval_env_spec"):

@@ -1,5 +1,8 @@
-"""The old module paths (``apprenticeship.mdp``, ...) stay importable for one release: each is the
-module at its new path, imported with a DeprecationWarning, and nothing is imported early."""
+"""The old module paths (``apprenticeship.mdp``, ...) stay importable for one release.
+
+Each is the module at its new path, imported with a DeprecationWarning, and nothing is imported
+early.
+"""
 
 from __future__ import annotations
 
@@ -68,8 +71,10 @@ def test_an_old_path_as_an_attribute_of_the_package(monkeypatch: pytest.MonkeyPa
 
 
 def test_the_finder_imports_nothing_until_an_old_path_is_imported() -> None:
-    """A fresh ``import apprenticeship`` warns about nothing and leaves the moved module that it
-    does not need (the network policies, which import gymnasium) unimported."""
+    """A fresh ``import apprenticeship`` warns about nothing and leaves unneeded moved modules out.
+
+    The network policies, which import gymnasium, stay unimported.
+    """
     code = (
         "import sys, apprenticeship\n"
         "print('apprenticeship.envs.policies' in sys.modules, 'gymnasium' in sys.modules)\n"

@@ -1,6 +1,8 @@
 """The top-level API of ``import apprenticeship as ap``: its version and the names it exports.
-(That the import stays light, numpy and scipy only, is tests/cli/test_cli.py's
-``test_import_stays_light``.)"""
+
+That the import stays light, numpy and scipy only, is tests/cli/test_cli.py's
+``test_import_stays_light``.
+"""
 
 from __future__ import annotations
 

@@ -1,7 +1,9 @@
-"""Results as Python users expect them: a readable repr, ``plot()`` returning the figure and
-``to_dataframe()``, for :class:`ApprenticeshipResult` and ``compare``'s :class:`CompareSummary`;
-and the compare figures' readability fixes (range-respecting intervals, distinct colours, tick
-labels at the ``m`` drawn)."""
+"""Results as Python users expect them.
+
+A readable repr, ``plot()`` returning the figure and ``to_dataframe()``, for
+:class:`ApprenticeshipResult` and ``compare``'s :class:`CompareSummary`; and the compare figures'
+readability fixes (range-respecting intervals, distinct colours, tick labels at the ``m`` drawn).
+"""
 
 from __future__ import annotations
 
@@ -91,8 +93,11 @@ def test_clipped_errors_respect_the_range() -> None:
 
 
 def test_compare_figure_is_readable() -> None:
-    """EVD bars stay >= 0 over two seeds (a t-interval reached far below 0), each algorithm has
-    its own colour, and the x ticks are labelled exactly at the m drawn."""
+    """EVD bars stay >= 0 over two seeds, colours are distinct, ticks sit at the m drawn.
+
+    A t-interval reached far below 0; each algorithm has its own colour, and the x ticks are
+    labelled exactly at the m drawn.
+    """
     import matplotlib.pyplot as plt
 
     rows = _rows()

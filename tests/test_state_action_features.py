@@ -43,7 +43,7 @@ def dense_policy_values(
 
 
 def dense_state_action_mu(mdp: ap.TabularMDP, probabilities: np.ndarray) -> np.ndarray:
-    """mu = sum_{s,a} d(s) pi(a|s) phi(s, a) with d from a dense solve."""
+    """Return mu = sum_{s,a} d(s) pi(a|s) phi(s, a) with d from a dense solve."""
     P_pi = np.einsum("sa,ast->st", probabilities, dense_transitions(mdp))
     occupancy = np.linalg.solve(np.eye(mdp.n_states) - mdp.gamma * P_pi.T, mdp.initial)
     phi = np.asarray(mdp.features).reshape(mdp.n_states, mdp.n_actions, -1)

@@ -1,5 +1,7 @@
-"""Hypothesis fuzzing of every loader with mutations of valid files, manifests re-signed after
-the change (so what is tested is the validation of the contents, not the digests).
+"""Hypothesis fuzzing of every loader with mutations of valid files.
+
+Manifests are re-signed after the change, so what is tested is the validation of the contents, not
+the digests.
 
 For each loader: a mutated file either loads into a consistent object or is refused with a
 ``ValueError``; no other exception, no case over ten seconds (a hang), and the process's peak
@@ -57,8 +59,10 @@ def peak_bytes() -> int:
 
 @pytest.fixture
 def memory() -> Iterator[None]:
-    """The campaign's memory bound: the peak grows by less than the budget over a test's cases
-    (measured after its fixtures, so an import of torch does not count)."""
+    """The campaign's memory bound: the peak grows by less than the budget over a test's cases.
+
+    Measured after its fixtures, so an import of torch does not count.
+    """
     before = peak_bytes()
     yield
     assert peak_bytes() - before < MEMORY_BUDGET

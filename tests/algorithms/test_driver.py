@@ -13,8 +13,10 @@ from apprenticeship.algorithms.driver import RuleUpdate, UpdateRule, run_outer_l
 
 
 class LastResponseRule:
-    """A toy outer loop: aim from the latest ``mu`` at ``mu_E`` (``w = mu_E - mu_i``) and
-    recommend the latest policy. It only shows what a rule implements."""
+    """A toy outer loop: aim from the latest ``mu`` at ``mu_E`` and recommend the latest policy.
+
+    ``w = mu_E - mu_i``. It only shows what a rule implements.
+    """
 
     algorithm = "last_response"
     in_progress_reason = exhausted_reason = "max_iterations"

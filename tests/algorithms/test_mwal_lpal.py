@@ -91,9 +91,12 @@ def dense_lpal_value(mdp: ap.TabularMDP, mu_expert: np.ndarray) -> float:
 
 
 def subset_world(gamma: float = 0.9) -> ap.TabularMDP:
-    """A 16 x 16 gridworld whose 3 features are 3 of its 16 macrocells: the rest of the grid
-    carries no feature, so a policy can gain on every feature at once (``v* > 0`` for weak
-    experts), unlike the full macrocell partition where ``sum(mu) = 1 / (1 - gamma)``."""
+    """A 16 x 16 gridworld whose 3 features are 3 of its 16 macrocells.
+
+    The rest of the grid carries no feature, so a policy can gain on every feature at once (``v*
+    > 0`` for weak experts), unlike the full macrocell partition where ``sum(mu) = 1 / (1 -
+    gamma)``.
+    """
     base = ap.gridworld(size=16, macrocell_size=4, gamma=gamma)
     features = base.features.toarray()[:, [0, 5, 15]]
     return ap.TabularMDP(base.transitions, features=features, initial=base.initial, gamma=gamma)
@@ -194,8 +197,10 @@ def test_lpal_value_is_the_game_value(seed: int) -> None:
 
 
 def two_absorbing_states() -> ap.TabularMDP:
-    """From the start state, action 0 leads to an absorbing state paying feature 0 and action 1
-    to one paying feature 1 (gamma 0.5)."""
+    """Two absorbing states, one per feature, reached by action 0 or 1 from the start (gamma 0.5).
+
+    Action 0 leads to the state paying feature 0, action 1 to the one paying feature 1.
+    """
     stay = np.eye(3)
     transitions = np.array([stay, stay])
     transitions[0, 0] = [0.0, 1.0, 0.0]
@@ -206,9 +211,12 @@ def two_absorbing_states() -> ap.TabularMDP:
 
 @pytest.mark.parametrize("method", ["auto", "clarabel"])
 def test_lpal_optimum_can_need_a_stochastic_policy(method: str) -> None:
-    """From the start state, action 0 leads to an absorbing state paying feature 0 and action 1
-    to one paying feature 1: every deterministic policy earns one feature only (min gap 0), the
-    50/50 policy earns both (min gap gamma / (2 (1 - gamma)) = 0.5); the vertices miss it."""
+    """The two-absorbing-states example: the vertices miss the 50/50 policy's min gap.
+
+    From the start state, action 0 leads to an absorbing state paying feature 0 and action 1 to
+    one paying feature 1: every deterministic policy earns one feature only (min gap 0), the
+    50/50 policy earns both (min gap gamma / (2 (1 - gamma)) = 0.5).
+    """
     mdp = two_absorbing_states()
     mu_expert = np.zeros(2)
     mus = deterministic_mus(mdp)
@@ -285,8 +293,11 @@ def test_lpal_errors(tiny, grid16) -> None:  # type: ignore[no-untyped-def]
 
 
 def check_clarabel(mdp: ap.TabularMDP, mu_expert: np.ndarray) -> None:
-    """Clarabel's full LP against HiGHS's (dual simplex): the same B, a feasible occupancy, and a
-    stationary policy whose exact mu (dense solve) has min gap B."""
+    """Clarabel's full LP against HiGHS's (dual simplex).
+
+    The same B, a feasible occupancy, and a stationary policy whose exact mu (dense solve) has
+    min gap B.
+    """
     pytest.importorskip("clarabel")
     full = lpal(mdp, mu_expert, method="highs-ds")
     result = lpal(mdp, mu_expert, method="clarabel")
@@ -352,7 +363,7 @@ def state_action_world(seed: int) -> ap.TabularMDP:
 
 
 def expert_mu(mdp: ap.TabularMDP, seed: int, noise: float) -> np.ndarray:
-    """mu of a random stochastic policy, shifted by Gaussian noise (``v*`` of either sign)."""
+    """Mu of a random stochastic policy, shifted by Gaussian noise (``v*`` of either sign)."""
     rng = np.random.default_rng(seed)
     probabilities = rng.dirichlet(np.ones(mdp.n_actions), size=mdp.n_states)
     mu = ap.feature_expectations(mdp, ap.TabularPolicy(probabilities))
@@ -360,8 +371,10 @@ def expert_mu(mdp: ap.TabularMDP, seed: int, noise: float) -> np.ndarray:
 
 
 def check_column_generation(mdp: ap.TabularMDP, mu_expert: np.ndarray, gap_tol: float) -> None:
-    """Column generation against the full LP: same B, a certified bound, a stationary policy
-    whose exact mu is the mixture's."""
+    """Column generation against the full LP.
+
+    Same B, a certified bound, a stationary policy whose exact mu is the mixture's.
+    """
     full = lpal(mdp, mu_expert, method="highs-ds")
     columns = lpal(mdp, mu_expert, method="column_generation", gap_tol=gap_tol)
     assert columns.method == "column_generation" and columns.status == 0
@@ -387,7 +400,7 @@ def dense_policy_mu(mdp: ap.TabularMDP, probabilities: np.ndarray) -> np.ndarray
 
 
 def dense_state_action_mu(mdp: ap.TabularMDP, probabilities: np.ndarray) -> np.ndarray:
-    """mu = sum_{s,a} d(s) pi(a|s) phi(s, a) with d from a dense solve."""
+    """Mu = sum_{s,a} d(s) pi(a|s) phi(s, a) with d from a dense solve."""
     P_pi = np.einsum("sa,ast->st", probabilities, dense_transitions(mdp))
     occupancy = np.linalg.solve(np.eye(mdp.n_states) - mdp.gamma * P_pi.T, mdp.initial)
     phi = dense_features(mdp).reshape(mdp.n_states, mdp.n_actions, -1)
@@ -429,8 +442,10 @@ def test_column_generation_bounds_bracket_the_game_value(seed: int) -> None:
 
 
 def test_column_generation_finds_a_stochastic_optimum() -> None:
-    """The two-absorbing-states example: no deterministic policy reaches B = 0.5; the mixture of
-    two does, and its stationary policy is 50/50 in the start state."""
+    """The two-absorbing-states example: no deterministic policy reaches B = 0.5, a mixture does.
+
+    The mixture of two does, and its stationary policy is 50/50 in the start state.
+    """
     mdp = two_absorbing_states()
     result = lpal(mdp, np.zeros(2), method="column_generation", gap_tol=1e-10)
     assert result.margin == pytest.approx(0.5, abs=1e-12)

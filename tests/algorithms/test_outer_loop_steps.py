@@ -1,5 +1,8 @@
-"""The outer loop as steps: the iterator gives the same run as the blocking call, record by
-record and policy by policy; a callback returning True stops it where a checkpoint would."""
+"""The outer loop as steps.
+
+The iterator gives the same run as the blocking call, record by record and policy by policy; a
+callback returning True stops it where a checkpoint would.
+"""
 
 from __future__ import annotations
 

@@ -44,8 +44,11 @@ def test_errors() -> None:
 
 
 def test_baselines_on_the_gridworld() -> None:
-    """Mimicking copies a deterministic expert wherever it has seen it, so with enough data it
-    matches the expert; per-macrocell rules cannot represent it and stay below."""
+    """Mimicking copies a deterministic expert wherever it has seen it, so it matches with data.
+
+    With enough data it matches the expert; per-macrocell rules cannot represent it and stay
+    below.
+    """
     mdp = ap.gridworld(size=32, macrocell_size=8)
     rng = np.random.default_rng(0)
     weights = ap.sample_sparse_weights(mdp.n_features, rng)

@@ -167,9 +167,11 @@ def test_progress_display_updates(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_import_stays_light() -> None:
-    """``import apprenticeship`` loads numpy and scipy only: no torch, SB3, Ray, matplotlib,
-    Minari, gymnasium or highway-env (the heavy extras are imported by the modules that use
-    them)."""
+    """``import apprenticeship`` loads numpy and scipy only.
+
+    No torch, SB3, Ray, matplotlib, Minari, gymnasium or highway-env (the heavy extras are
+    imported by the modules that use them).
+    """
     heavy = ["torch", "stable_baselines3", "ray", "matplotlib", "minari", "gymnasium", "rich"]
     heavy.append("highway_env")
     code = f"import sys, apprenticeship; print([name for name in {heavy!r} if name in sys.modules])"

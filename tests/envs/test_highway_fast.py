@@ -1,5 +1,8 @@
-"""highway-fast-v0 driving styles: readable features and scripted experts on hand-built
-Kinematics observations (closed forms), the lazy import of highway-env, and a short drive."""
+"""highway-fast-v0 driving styles.
+
+Readable features and scripted experts on hand-built Kinematics observations (closed forms), the
+lazy import of highway-env, and a short drive.
+"""
 
 from __future__ import annotations
 
@@ -31,8 +34,11 @@ NAMES = HighwayFastFeatures().names
 def observation(
     lane: int, speed: float, others: list[tuple[float, float, float]] = (), lanes: int = 3
 ) -> np.ndarray:
-    """A normalised Kinematics observation: the ego in ``lane`` at ``speed`` m/s; each other
-    vehicle at ``(dx, dy, dvx)`` (m, m, m/s) relative to it; absent rows are zeros."""
+    """A normalised Kinematics observation of the ego and the other vehicles.
+
+    The ego is in ``lane`` at ``speed`` m/s; each other vehicle at ``(dx, dy, dvx)`` (m, m, m/s)
+    relative to it; absent rows are zeros.
+    """
     rows = np.zeros((5, 5))
     rows[0] = [1.0, 1.0, lane * 4.0 / (4.0 * lanes), speed / 80.0, 0.0]
     for index, (dx, dy, dvx) in enumerate(others, start=1):
@@ -188,8 +194,11 @@ def test_module_does_not_import_highway_env() -> None:
 
 
 def test_collision_feature_fires_exactly_when_highway_env_reports_a_crash() -> None:
-    """Driving IDLE into traffic ends in a crash; the collision feature is on at that last
-    observation and nowhere before (and the features match the environment's own lane)."""
+    """Driving IDLE into traffic ends in a crash.
+
+    The collision feature is on at that last observation and nowhere before (and the features
+    match the environment's own lane).
+    """
     pytest.importorskip("highway_env")
     env = make_highway_fast_env()
     features = HighwayFastFeatures()
@@ -209,8 +218,11 @@ def test_collision_feature_fires_exactly_when_highway_env_reports_a_crash() -> N
 
 
 def test_numpy_observation_equals_highway_envs_own() -> None:
-    """The numpy Kinematics observation is highway-env's pandas one, bit for bit, along
-    episodes of random and expert actions, through resets, also with fewer vehicles than rows."""
+    """The numpy Kinematics observation is highway-env's pandas one, bit for bit.
+
+    Along episodes of random and expert actions, through resets, also with fewer vehicles than
+    rows.
+    """
     pytest.importorskip("highway_env")
     rng = np.random.default_rng(0)
     for config in (None, {"vehicles_count": 2}):

@@ -1,6 +1,9 @@
-"""The library's Gymnasium conventions: registration on ``import apprenticeship`` (in either
-import order, without importing gymnasium early), and Gymnasium's ``check_env`` passing for every
-registered environment, :class:`TabularEnv` and :class:`FeatureRewardWrapper`."""
+"""The library's Gymnasium conventions.
+
+Registration on ``import apprenticeship`` (in either import order, without importing gymnasium
+early), and Gymnasium's ``check_env`` passing for every registered environment, :class:`TabularEnv`
+and :class:`FeatureRewardWrapper`.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,8 @@
-"""The highway-fast-v0 driving-style experiment: its table (closed form), its input check, and
-tiny runs end to end, one of them killed and continued (slow: highway-env and DQN)."""
+"""The highway-fast-v0 driving-style experiment.
+
+Its table (closed form), its input check, and tiny runs end to end, one of them killed and continued
+(slow: highway-env and DQN).
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,8 @@
-"""The figures (:mod:`apprenticeship.experiments.plots`) from plain tables, and a saved run's
-tables (:func:`apprenticeship.experiments.learn.run_tables`)."""
+"""The figures from plain tables, and a saved run's tables.
+
+The figures are :mod:`apprenticeship.experiments.plots`'s; the tables
+:func:`apprenticeship.experiments.learn.run_tables`'s.
+"""
 
 from __future__ import annotations
 

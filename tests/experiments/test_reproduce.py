@@ -53,8 +53,10 @@ def test_quick_gridworld_reproduction(tmp_path: Path, capsys: pytest.CaptureFixt
 
 
 def test_the_presets_and_their_demonstration_lengths() -> None:
-    """The default records demonstrations of the 0.01-horizon, the paper preset 75 steps; the
-    protocol line says which ran and how it relates to the paper's Fig. 4."""
+    """Demonstrations: the 0.01-horizon by default, 75 steps with the paper preset.
+
+    The protocol line says which ran and how it relates to the paper's Fig. 4.
+    """
     assert set(PRESETS) == {"horizon", "paper", "quick"}
     default, paper = PRESETS["horizon"](), PRESETS["paper"]()
     assert demonstration_steps(default) == truncation_horizon(0.99, 0.01) == 917
@@ -72,9 +74,11 @@ def test_the_presets_and_their_demonstration_lengths() -> None:
 def test_the_demonstration_length_reaches_the_cells(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Fig. 4 only (--fig3-instances 0) with 1-step demonstrations: each shows the expert only
-    its start state, so mimicking it is the random policy almost everywhere, and a longer
-    demonstration of the same instance and m does better."""
+    """Fig. 4 only (--fig3-instances 0) with 1-step demonstrations.
+
+    Each shows the expert only its start state, so mimicking it is the random policy almost
+    everywhere, and a longer demonstration of the same instance and m does better.
+    """
     common = ["reproduce", "gridworld", "--quick", "--instances", "1", "--trajectories", "5",
               "--fig3-instances", "0", "--executor", "serial", "--json"]  # fmt: skip
     runs = {}

@@ -1,6 +1,8 @@
-"""A re-signed deep checkpoint is checked against the model its inner loop's settings build:
-version, every tensor's shape (an optimiser's moments against their parameters), counters,
-and the replay buffer's values; each failure is a ``CheckpointFormatError`` (a ValueError)."""
+"""A re-signed deep checkpoint is checked against the model its settings build.
+
+Version, every tensor's shape (an optimiser's moments against their parameters), counters, and the
+replay buffer's values; each failure is a ``CheckpointFormatError`` (a ValueError).
+"""
 
 from __future__ import annotations
 
@@ -59,8 +61,10 @@ def saved(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Path]:
 
 
 def resign(folder: Path, target: Path, change: Callable[[dict[str, Any]], None]) -> None:
-    """Copy ``folder`` to ``target`` with its files (JSON as a dict, each npz as
-    ``{"name.npz": arrays}``) changed by ``change``, committed under a fresh manifest."""
+    """Copy ``folder`` to ``target`` with its files changed by ``change``, under a fresh manifest.
+
+    ``change`` sees JSON as a dict and each npz as ``{"name.npz": arrays}``.
+    """
     committed = CommittedDirectory.open(folder, "sb3 checkpoint")
     files: dict[str, Any] = {}
     for name in committed.files:

@@ -1,5 +1,8 @@
-"""The deep inner loop's levers: pretraining, Monte Carlo standard errors with adaptive episodes,
-and the adaptive step budget. Tiny budgets: every test runs in seconds."""
+"""The deep inner loop's levers.
+
+Pretraining, Monte Carlo standard errors with adaptive episodes, and the adaptive step budget. Tiny
+budgets: every test runs in seconds.
+"""
 
 from __future__ import annotations
 
@@ -162,9 +165,11 @@ def test_dqn_pretraining_makes_the_demonstrated_actions_greedy() -> None:
 
 # ---------------------------------------------------------------------- Monte Carlo errors
 class CoinFlip(gym.Env[int, int]):
-    """Reset shows heads (1) or tails (0) with probability 1/2; one step ends the episode and
-    shows the same side again. With one-hot features and gamma 1/2 an episode's discounted
-    sum is 1.5 on the side shown: each feature is 1.5 * Bernoulli(1/2), sd 0.75."""
+    """A coin: reset shows heads (1) or tails (0) with probability 1/2; one step ends it.
+
+    The step shows the same side again. With one-hot features and gamma 1/2 an episode's
+    discounted sum is 1.5 on the side shown: each feature is 1.5 * Bernoulli(1/2), sd 0.75.
+    """
 
     observation_space = gym.spaces.Discrete(2)
     action_space = gym.spaces.Discrete(1)
@@ -243,8 +248,10 @@ def test_episodes_grow_until_the_standard_error_reaches_its_target() -> None:
 
 # ---------------------------------------------------------------------- adaptive budget
 def scripted(means: list[float], trend: RewardPlateau, window: int) -> Any:
-    """A fake ``learn(n)`` that feeds ``trend`` one window of reward ``means[i]`` per ``window``
-    steps; returns it and the step counter."""
+    """A fake ``learn(n)`` feeding ``trend`` one window of reward ``means[i]`` per ``window`` steps.
+
+    Returns it and the step counter.
+    """
     used = [0]
 
     def learn(steps: int) -> None:
@@ -389,8 +396,11 @@ def test_relabelling_refuses_ppo() -> None:
 
 # ---------------------------------------------------------------------- demonstrations, replayed
 def cartpole_demonstrations() -> ap.Demonstrations:
-    """One episode that terminates (always pushing right) and one truncated after 7 steps (the
-    balancing expert): 17 transitions, an odd number, so 2 columns leave a partial last row."""
+    """One terminated episode and one truncated after 7 steps: 17 transitions.
+
+    The first always pushes right, the second is the balancing expert's. 17 is odd, so 2 columns
+    leave a partial last row.
+    """
     env = gym.make("CartPole-v1")
     falling = record_demonstrations(env, lambda observation: 1, 1, seed=3)
     balancing = record_demonstrations(env, cartpole_expert, 1, seed=4, max_steps=7)

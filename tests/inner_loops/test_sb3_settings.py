@@ -1,5 +1,7 @@
-"""The SB3 inner loop's settings: validated when built, stored as JSON, compared on resume; the
-deprecated keyword form means what it meant."""
+"""The SB3 inner loop's settings: validated when built, stored as JSON, compared on resume.
+
+The deprecated keyword form means what it meant.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,8 @@
-"""Every iterative learner's callback: it sees each iterate, and returning True stops the
-learner there with exactly the iterates of the first k steps of an unstopped run."""
+"""Every iterative learner's callback.
+
+It sees each iterate, and returning True stops the learner there with exactly the iterates of the
+first k steps of an unstopped run.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,8 @@
-"""Maximum (causal) entropy IRL: brute force, gradients, recovery, identities (soft planning
-itself is tested in tests/planning/test_soft_planning.py)."""
+"""Maximum (causal) entropy IRL.
+
+Brute force, gradients, recovery, identities (soft planning itself is tested in
+tests/planning/test_soft_planning.py).
+"""
 
 from __future__ import annotations
 

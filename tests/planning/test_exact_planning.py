@@ -145,8 +145,11 @@ def test_iterative_and_direct_evaluation_agree() -> None:
 
 
 def _tie_broken(q: np.ndarray, current: np.ndarray | None, tie: float) -> np.ndarray:
-    """The documented tie rule, written plainly: per state, keep ``current`` if its Q-value is
-    within ``tie`` of the best, else take the lowest-index action within ``tie``."""
+    """The documented tie rule, written plainly.
+
+    Per state, keep ``current`` if its Q-value is within ``tie`` of the best, else take the
+    lowest-index action within ``tie``.
+    """
     best = q.max(axis=1)
     actions = np.empty(q.shape[0], dtype=np.int64)
     for state in range(q.shape[0]):
@@ -164,10 +167,12 @@ def _reference_planner(
     sweeps: int,
     initial: np.ndarray | None = None,
 ) -> list[np.ndarray]:
-    """Plain value iteration (``sweeps=0``) or modified policy iteration: the policy the
-    planner returns after each of ``steps`` iterations. Value iteration's is the tie-broken
-    greedy policy of that iteration's Q against ``initial`` (no history); modified policy
-    iteration's greedy step at each iteration is tie-broken against the previous one's."""
+    """The policy value iteration or modified policy iteration returns after each of ``steps``.
+
+    Plain value iteration is ``sweeps=0``. Value iteration's is the tie-broken greedy policy of
+    that iteration's Q against ``initial`` (no history); modified policy iteration's greedy step
+    at each iteration is tie-broken against the previous one's.
+    """
     n_states, n_actions = mdp.n_states, mdp.n_actions
     values = np.zeros(n_states)
     current = initial

@@ -1,5 +1,7 @@
-"""Soft (log-sum-exp) planning and the shared stopping rule: dense brute force, closed forms,
-and the MacQueen guarantees."""
+"""Soft (log-sum-exp) planning and the shared stopping rule.
+
+Dense brute force, closed forms, and the MacQueen guarantees.
+"""
 
 from __future__ import annotations
 
@@ -279,9 +281,12 @@ def test_the_column_wise_logsumexp_matches_scipys() -> None:
 def test_a_held_factor_gives_the_same_answers_for_nearby_and_distant_rewards(
     causal: bool,
 ) -> None:
-    """A sequence of rewards (as MaxEnt's L-BFGS makes) solved with one solver that keeps its
-    factor: every result within its error bound of a cold solve, every occupancy within the
-    l1 tolerance of a fresh direct one; close rewards need no new factorisation."""
+    """A sequence of rewards solved with one solver that keeps its factor, against cold solves.
+
+    As MaxEnt's L-BFGS makes them: every result within its error bound of a cold solve, every
+    occupancy within the l1 tolerance of a fresh direct one; close rewards need no new
+    factorisation.
+    """
     from apprenticeship.planning.soft import OCCUPANCY_TOLERANCE, SoftPolicyIterationSolver
 
     mdp = ap.random_mdp(60, 3, 5, branching=4, gamma=0.95, seed=2)
@@ -318,9 +323,12 @@ def test_a_held_factor_with_a_stalling_refinement_falls_back_to_a_fresh_factor()
 def test_a_held_pardiso_factor_gives_the_superlu_answers(
     causal: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """The PARDISO backend of the held factor (the default from 10,000 states with the fast
-    extra), forced on a small model: the same values and occupancies as the SuperLU one over
-    a sequence of near and far rewards, with one symbolic analysis for all of them."""
+    """The held factor's PARDISO backend, forced on a small model, agrees with SuperLU's.
+
+    PARDISO is the default from 10,000 states with the fast extra. The same values and
+    occupancies as the SuperLU one over a sequence of near and far rewards, with one symbolic
+    analysis for all of them.
+    """
     pytest.importorskip("pypardiso")
     from apprenticeship import _linear
     from apprenticeship.planning.soft import OCCUPANCY_TOLERANCE, SoftPolicyIterationSolver
@@ -347,9 +355,12 @@ def test_a_held_pardiso_factor_gives_the_superlu_answers(
 
 
 def test_chord_steps_stop_when_a_new_factor_is_cheaper() -> None:
-    """The cost rule: with contraction ``c`` per chord step, ``log(remaining) / -log(c)``
-    steps are left; a refactorisation is taken once that exceeds its cost in solves (SuperLU
-    40, PARDISO 12) plus the 3 steps after it."""
+    """The cost rule for refactorising the held factor.
+
+    With contraction ``c`` per chord step, ``log(remaining) / -log(c)`` steps are left; a
+    refactorisation is taken once that exceeds its cost in solves (SuperLU 40, PARDISO 12) plus
+    the 3 steps after it.
+    """
     from apprenticeship.planning.soft import SoftPolicyIterationSolver
 
     solver = SoftPolicyIterationSolver(ap.gridworld(size=8, macrocell_size=4, gamma=0.9))
