@@ -201,6 +201,7 @@ def run_child(src: Path, case: str, size: int, iterations: int, l2: float) -> di
 
 
 def main() -> None:
+    """Time each case on the landed checkout and on this one, and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("cases", nargs="+", choices=sorted(CASES))
     parser.add_argument("--baseline", type=Path, required=True, help="the landed checkout's src")

@@ -11,7 +11,7 @@ iteration on standard error), writes ``--out/summary.json`` and ``--out/table.md
 Table-1-style comparison) and a GIF per learned style in ``--gifs``. Needs the ``highway``,
 ``deep`` and ``plots`` extras. Run it niced on a shared machine; the learner uses one torch thread.
 
-The defaults (issue 12): 5 demonstrations per style; DQN, warm, its replay buffer relabelled
+The defaults: 5 demonstrations per style; DQN, warm, its replay buffer relabelled
 for every new ``w``, 4 x 6,000 steps per style (16-24 minutes per style on a shared 2-core
 machine); every policy measured on the same 16 evaluation episodes; behavioural cloning from
 1 and 5 demonstrations beside it. Measured (seed 0, normalised mixture / nearest;
@@ -49,6 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
+    """Parse the command line and run (or merge) the driving-style experiment."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/highway_env")
     parser.add_argument("--gifs", type=Path, default=ROOT / "docs/figures/highway_env")

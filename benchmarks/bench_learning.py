@@ -22,6 +22,7 @@ import apprenticeship as ap
 def run_once(
     mdp: ap.TabularMDP, seed: int, algorithm: str, warm: bool, iterations: int
 ) -> dict[str, float]:
+    """One apprenticeship run on ``mdp``: seconds by part, iterations, final scaled margin."""
     weights = ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(seed))
     expert = ap.policy_iteration(mdp, weights, evaluation_sweeps=20).policy
     mu_expert = ap.feature_expectations(mdp, expert)
@@ -48,6 +49,7 @@ def run_once(
 
 
 def main() -> None:
+    """Parse the command line, run the measurement and print its table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=30)
     parser.add_argument("--instances", type=int, default=3)

@@ -43,6 +43,7 @@ def macrocell_size(size: int) -> int:
 
 
 def timed(function, *args, **kwargs):  # type: ignore[no-untyped-def]
+    """``function(*args, **kwargs)`` with its wall-clock and CPU seconds."""
     wall, cpu = time.perf_counter(), time.process_time()
     value = function(*args, **kwargs)
     return value, time.perf_counter() - wall, time.process_time() - cpu
@@ -51,6 +52,7 @@ def timed(function, *args, **kwargs):  # type: ignore[no-untyped-def]
 def run_size(
     size: int, gamma: float, seed: int, eps: float, time_limit: float, max_iterations: int
 ) -> dict[str, str]:
+    """LPAL (full LP, column generation) against projection on one gridworld size."""
     mdp = ap.gridworld(size, macrocell_size(size), gamma=gamma)
     weights = ap.sample_sparse_weights(mdp.n_features, np.random.default_rng(seed))
     expert = ap.policy_iteration(mdp, weights, evaluation_sweeps=20).policy
@@ -114,6 +116,7 @@ def crossover_size(rows: list[dict[str, str]], key: str) -> str | None:
 
 
 def main() -> None:
+    """Parse the command line, run the measurement and print its table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[16, 32, 50, 64, 96, 128])
     parser.add_argument("--gamma", type=float, default=0.99)

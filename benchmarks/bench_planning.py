@@ -33,6 +33,7 @@ def _peak_rss_mib() -> float:
 
 
 def measure_ours(size: int) -> dict[str, float]:
+    """Build, plan, evaluate and re-plan one ``size x size`` gridworld: seconds and memory."""
     import apprenticeship as ap
 
     start = time.perf_counter()
@@ -66,6 +67,7 @@ def measure_ours(size: int) -> dict[str, float]:
 
 
 def measure_peer(size: int) -> dict[str, float]:
+    """The peer's (pymdptoolbox's) value iteration on the same gridworld: seconds, peak memory."""
     import mdptoolbox.mdp
 
     import apprenticeship as ap
@@ -97,6 +99,7 @@ def _run_worker(kind: str, size: int, timeout: float) -> dict[str, float] | None
 
 
 def main() -> None:
+    """Measure each size in a worker process (ours, then the peer's) and write the JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[32, 64, 128, 256, 512, 1024])
     parser.add_argument("--peer-sizes", type=int, nargs="*", default=[32, 64, 128])

@@ -95,6 +95,7 @@ def bench(client: Any, algorithm: str, size: int, iterations: int) -> dict[str, 
 
 
 def main() -> None:
+    """Parse the command line, run the measurement and print its table."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--iterations", type=int, default=10)
     parser.add_argument("--size", type=int, default=32)

@@ -25,6 +25,7 @@ with warnings.catch_warnings():  # Starlette >= 1.x suggests httpx2 for its test
 
 
 def main() -> None:
+    """Parse the command line, run the measurement and print its table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--algorithm", default="projection", choices=["projection", "max_margin", "mwal"]

@@ -46,9 +46,11 @@ from diagnose_highway_responses import exact_return_and_mu, optimal_actions, uni
 def policy_return(
     mdp: ap.TabularMDP, policy: ap.TabularPolicy, weights: Any, horizon: int
 ) -> float:
-    """A tabular policy's exact expected episode return: a deterministic one's
-    (:func:`~diagnose_highway_responses.exact_return_and_mu`) or, for the stochastic
-    ``pi_0``, uniform actions' (:func:`~diagnose_highway_responses.uniform_return`)."""
+    """A tabular policy's exact expected episode return.
+
+    A deterministic one's (:func:`~diagnose_highway_responses.exact_return_and_mu`) or, for the
+    stochastic ``pi_0``, uniform actions' (:func:`~diagnose_highway_responses.uniform_return`).
+    """
     actions = policy.deterministic_actions
     if actions is None:
         assert np.allclose(policy.probabilities, 1.0 / mdp.n_actions), "pi_0 is uniform"
@@ -59,9 +61,12 @@ def policy_return(
 def vector_ceiling(
     task: bench_deep.Task, count: int, seed: int, responses: Sequence[int] = (2, 5, 10, 30)
 ) -> dict[str, float]:
-    """Projection's exact-response mixture on ``task`` towards ``mu_E`` from ``count``
-    demonstrations of seed ``seed``: its normalised return and projection's margin ``t``
-    after each number of ``responses``, and ``||mu_E - mu_true||``."""
+    """Projection's exact-response mixture on ``task`` towards ``mu_E`` from demonstrations.
+
+    There are ``count`` demonstrations, of seed ``seed``. Returns the mixture's normalised
+    return and projection's margin ``t`` after each number of ``responses``, and
+    ``||mu_E - mu_true||``.
+    """
     from apprenticeship.experiments.reproductions.highway import STYLES
     from apprenticeship.worlds import highway
 
@@ -97,8 +102,10 @@ def vector_ceiling(
 def style_ceiling(
     style: str, episodes: int = 100, counts: Sequence[int] = (5, 20, 100)
 ) -> dict[str, float]:
-    """The normalised style return of ``mu_E`` from the first ``counts`` of ``episodes``
-    demonstrations, and one episode's standard deviation (see the module docstring)."""
+    """The normalised style return of ``mu_E`` from the first ``counts`` of ``episodes``.
+
+    Also one episode's standard deviation (see the module docstring).
+    """
     from apprenticeship.envs.highway_fast import (
         HIGHWAY_FAST_EXPERTS,
         STYLE_WEIGHTS,
@@ -129,6 +136,7 @@ def style_ceiling(
 
 
 def main(argv: Sequence[str] | None = None) -> None:
+    """Parse the command line, run the chosen parts and write their results into ``--out``."""
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument(
         "--part", nargs="+", default=["vector", "styles"], choices=["vector", "styles"]

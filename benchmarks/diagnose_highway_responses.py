@@ -141,6 +141,7 @@ def diagnose(
 
 
 def main(argv: Sequence[str] | None = None) -> None:
+    """Parse the command line, learn one task and grade each deep response on the tabular model."""
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--task", default="highway", choices=["highway", "highway-long"])
     parser.add_argument("--seed", type=int, default=0)

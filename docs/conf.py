@@ -111,9 +111,11 @@ html_theme_options = {"source_directory": "docs/", "navigation_with_keys": True}
 
 # --- two fixes of what the extensions emit
 def _command_objects(self: Any) -> Iterator[tuple[str, str, str, str, str, int]]:
-    """sphinx-argparse's commands for the search index under their names (``apprenticeship
-    demo``), not their descriptions: Sphinx escapes an object's display name and the search page
-    escapes it again, so a description's apostrophe showed as ``&#x27;``."""
+    """sphinx-argparse's commands for the search index under their names, not their descriptions.
+
+    A name is e.g. ``apprenticeship demo``. Sphinx escapes an object's display name and the
+    search page escapes it again, so a description's apostrophe showed as ``&#x27;``.
+    """
     for name, _description, kind, docname, anchor, priority in self.data["commands"]:
         yield name, name, kind, docname, anchor, priority
 
@@ -157,6 +159,7 @@ def _gallery_links_its_own_code(app: Any, docname: str, source: list[str]) -> No
 
 
 def setup(app: Any) -> None:
+    """Sphinx's extension hook: the gallery links, the command domain and the viewcode ids."""
     from sphinxarg.ext import ArgParseDomain
 
     app.connect("source-read", _gallery_links_its_own_code)

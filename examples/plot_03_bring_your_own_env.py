@@ -30,11 +30,13 @@ class Corridor(gym.Env):
         self.position = 0
 
     def reset(self, *, seed=None, options=None):
+        """Start at the left end."""
         super().reset(seed=seed)
         self.position = 0
         return self.position, {}
 
     def step(self, action):
+        """Move right for action 1, else left; the right end pays 1 and ends the episode."""
         self.position = int(np.clip(self.position + (1 if action == 1 else -1), 0, self.length - 1))
         at_goal = self.position == self.length - 1
         return self.position, float(at_goal), at_goal, False, {}

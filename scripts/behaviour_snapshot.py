@@ -52,6 +52,7 @@ def _run(name: str, out: Path) -> None:
 
 
 def record(out: Path) -> None:
+    """Run every snapshot command and store its outputs under ``out`` (replaced)."""
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
@@ -104,8 +105,10 @@ def _as_number(value: Any) -> float | None:
 
 
 def _largest_difference(old: Any, new: Any) -> float:
-    """The largest relative difference between matching numbers (inf where the structure or a
-    non-number differs)."""
+    """The largest relative difference between matching numbers.
+
+    inf where the structure or a non-number differs.
+    """
     if isinstance(old, dict) and isinstance(new, dict):
         if old.keys() != new.keys():
             return math.inf
@@ -123,6 +126,7 @@ def _largest_difference(old: Any, new: Any) -> float:
 
 
 def diff(before: Path, after: Path, rtol: float = 0.0) -> int:
+    """Compare two snapshots file by file within ``rtol``; 1 if any file differs, else 0."""
     names = sorted(
         str(path.relative_to(before))
         for path in before.rglob("*")
@@ -146,6 +150,7 @@ def diff(before: Path, after: Path, rtol: float = 0.0) -> int:
 
 
 def main() -> int:
+    """Parse the command line and record or compare snapshots; the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     commands.add_parser("record").add_argument("out", type=Path)

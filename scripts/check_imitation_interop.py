@@ -151,6 +151,7 @@ def vars_of(demos: object) -> dict[str, object]:
 
 
 def main() -> int:
+    """Run the check with imitation's interpreter (or be its side of it); the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument(
         "--imitation-python",

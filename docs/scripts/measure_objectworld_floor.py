@@ -35,6 +35,7 @@ def _mean_se(values: list[float]) -> dict[str, float]:
 
 
 def main() -> None:
+    """Parse the command line, run the measurement and print its table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--size", type=int, default=16)

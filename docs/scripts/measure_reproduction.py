@@ -38,6 +38,7 @@ def _instance(mdp: ap.TabularMDP, seed: int) -> tuple[np.ndarray, ap.TabularPoli
 
 
 def fig3(instances: int, iterations: int) -> dict[str, object]:
+    """Fig. 3's curves: per distance, the mean and standard error over ``instances``."""
     mdp = ap.gridworld(128, 16)
     scale = 1.0 - mdp.gamma
     curves: dict[str, list[list[float]]] = {"mu_bar": [], "hull": [], "max_margin": []}
@@ -81,6 +82,7 @@ def fig3(instances: int, iterations: int) -> dict[str, object]:
 
 
 def fig4(instances: int, lengths: list[int], ms: list[int], iterations: int) -> dict[str, object]:
+    """Fig. 4's performance / expert for each demonstration length and ``m``, over ``instances``."""
     mdp = ap.gridworld(128, 16)
     table: dict[str, dict[str, list[float]]] = {}
     for seed in range(instances):
@@ -111,8 +113,10 @@ def fig4(instances: int, lengths: list[int], ms: list[int], iterations: int) -> 
 
 
 def plot_fig3() -> Path:
-    """docs/figures/fig3_hull.png from fig3.json: both projection curves, max-margin's and the
-    paper's points."""
+    """Draw docs/figures/fig3_hull.png from fig3.json.
+
+    Both projection curves, max-margin's and the paper's points.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -146,6 +150,7 @@ def plot_fig3() -> Path:
 
 
 def main() -> None:
+    """Parse the command line and answer one question, writing its JSON (or print the plot)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("question", choices=("fig3", "fig4", "plot"))
     parser.add_argument("--instances", type=int, default=20)

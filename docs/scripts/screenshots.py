@@ -21,6 +21,7 @@ TYPESET = "() => window.MathJax?.startup?.promise ?? Promise.resolve()"
 
 
 def main() -> None:
+    """Take the screenshots named on the command line (or the default pages) into ``OUT_DIR``."""
     out = Path(sys.argv[1])
     out.mkdir(parents=True, exist_ok=True)
     pages = sys.argv[2:] or DEFAULT
