@@ -78,6 +78,7 @@ class DeprecatedAlias(argparse.Action):
         values: Any,
         option_string: str | None = None,
     ) -> None:
+        """Store ``values`` under the new option's destination and warn on stderr."""
         print(
             f"{parser.prog}: warning: {option_string} is deprecated, use {self.replacement} "
             "(the same value)",
@@ -101,8 +102,10 @@ def key_json(text: str) -> tuple[str, Any]:
 
 
 def writable_file(path: str, flag: str) -> Path:
-    """``path`` for a file a command will write, checked before any work starts: its folder
-    must exist and it must not be a folder itself."""
+    """``path`` for a file a command will write, checked before any work starts.
+
+    Its folder must exist and it must not be a folder itself.
+    """
     target = Path(path)
     if target.is_dir():
         raise ValueError(f"{flag} {path} is a directory; give a file name (e.g. {path}/out.npz)")
@@ -168,9 +171,10 @@ def _iteration_status(display: ProgressDisplay) -> IterationCallback | None:
 
 @contextmanager
 def learn_run(args: argparse.Namespace) -> Iterator[dict[str, Any]]:
-    """What both learn commands share while their run lasts: the progress display and the
-    keyword arguments taken from the command line (``algorithm``, ``scaled_eps``,
-    ``max_iterations``, ``callback``, ``out``, ``resume``).
+    """What both learn commands share while their run lasts.
+
+    The progress display and the keyword arguments taken from the command line (``algorithm``,
+    ``scaled_eps``, ``max_iterations``, ``callback``, ``out``, ``resume``).
 
     The experiments' learn functions take ``scaled_eps`` on the ``(1 - gamma)``-scaled axis,
     the command line's ``--scaled-eps``.

@@ -28,8 +28,10 @@ if TYPE_CHECKING:
 
 
 def run_learn_gymnasium(args: argparse.Namespace) -> int:
-    """``learn --env ENV_ID --demos FILE``: projection or max-margin with an SB3 inner loop,
-    or GAIL."""
+    """Run ``learn --env ENV_ID --demos FILE``: projection or max-margin over SB3, or GAIL.
+
+    Projection and max-margin run with an SB3 inner loop.
+    """
     if not args.demos:
         raise ValueError(f"--env {args.env} is a Gymnasium environment: pass --demos FILE")
     check_gymnasium_run(args)
@@ -70,8 +72,9 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
 
 
 def command_line_settings(args: argparse.Namespace) -> StableBaselinesSettings:
-    """The inner loop's settings from the generated options (the standard-error target on the
-    scaled axis, like ``--scaled-eps``); a refused value names its flag.
+    """The inner loop's settings from the generated options; a refused value names its flag.
+
+    The standard-error target is on the scaled axis, like ``--scaled-eps``.
 
     Raises:
         ValueError: from the settings' validation, with the fields spelled as flags.
@@ -88,8 +91,11 @@ def command_line_settings(args: argparse.Namespace) -> StableBaselinesSettings:
 
 
 def check_gymnasium_run(args: argparse.Namespace) -> None:
-    """Before any work: the deep extra is installed, ``--env`` is a registered Gymnasium id
-    and ``--demos`` an existing file (and ``--out`` can be created)."""
+    """Check the deep run's inputs before any work.
+
+    The deep extra is installed, ``--env`` is a registered Gymnasium id and ``--demos`` an
+    existing file (and ``--out`` can be created).
+    """
     import gymnasium
 
     if args.stop_not_improving < 0:

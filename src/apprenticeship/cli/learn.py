@@ -141,8 +141,10 @@ def add_commands(commands: Commands) -> None:
 
 
 def run_learn(args: argparse.Namespace) -> int:
-    """``apprenticeship learn``: refuse the other kind's options, then run the engine of
-    ``--env``'s kind."""
+    """Run ``apprenticeship learn`` on the engine of ``--env``'s kind.
+
+    The other kind's options, given with non-default values, are refused first.
+    """
     tabular_task = args.env in TABULAR_ENVIRONMENTS
     if args.max_iterations is None:
         args.max_iterations = TABULAR_MAX_ITERATIONS if tabular_task else GYMNASIUM_MAX_ITERATIONS
@@ -185,8 +187,7 @@ def refuse_gymnasium_options(args: argparse.Namespace) -> None:
 
 
 def refuse_tabular_options(args: argparse.Namespace) -> None:
-    """Refuse, on a Gymnasium environment, the tabular tasks' options given with non-default
-    values.
+    """Refuse, on a Gymnasium environment, the tabular tasks' options given with non-default values.
 
     Raises:
         ValueError: naming the first such option and what to do.

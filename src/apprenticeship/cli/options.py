@@ -32,9 +32,12 @@ def json_object(text: str) -> dict[str, Any]:
 
 
 def field_default(item: Field[Any]) -> Any:
-    """A field's default on the command line: its ``command_line_default`` where it has one
-    (:func:`~apprenticeship.inner_loops.sb3_settings.setting`), else its value (a fresh one
-    for a ``default_factory``)."""
+    """A field's default on the command line.
+
+    Its ``command_line_default`` where it has one
+    (:func:`~apprenticeship.inner_loops.sb3_settings.setting`), else its value (a fresh one for
+    a ``default_factory``).
+    """
     if "command_line_default" in item.metadata:
         return item.metadata["command_line_default"]
     if item.default_factory is not MISSING:
@@ -73,8 +76,10 @@ def _option_keywords(item: Field[Any], annotation: Any) -> dict[str, Any]:
 def add_settings_options(
     group: Any, settings_class: type[StableBaselinesSettings] = StableBaselinesSettings
 ) -> None:
-    """One option per field of ``settings_class``, in field order, to ``group`` (a parser or an
-    argument group)."""
+    """Add one option per field of ``settings_class`` to ``group``, in field order.
+
+    ``group`` is a parser or an argument group.
+    """
     hints = typing.get_type_hints(settings_class)
     for item in fields(settings_class):
         group.add_argument(*setting_flags(item), **_option_keywords(item, hints[item.name]))
@@ -103,8 +108,10 @@ def changed_settings(
 def with_flags(
     message: str, settings_class: type[StableBaselinesSettings] = StableBaselinesSettings
 ) -> str:
-    """``message`` (from the settings' validation) with each field name spelled as its flag,
-    so that the command line's error names the option to change."""
+    """``message`` (from the settings' validation) with each field name spelled as its flag.
+
+    The command line's error then names the option to change.
+    """
     for item in fields(settings_class):
         message = re.sub(
             rf"(?<![\w-]){re.escape(item.name)}(?![\w'])", setting_flags(item)[0], message

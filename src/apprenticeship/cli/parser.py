@@ -40,9 +40,12 @@ def _version() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one command. A user error ends in one line on stderr and exit status 2: a
-    ``ValueError`` from the library (its message), a missing optional extra (which one to
-    install: :mod:`apprenticeship._extras`), or a file that cannot be read or written."""
+    """Run one command; a user error ends in one line on stderr and exit status 2.
+
+    A user error is a ``ValueError`` from the library (its message), a missing optional extra
+    (which one to install: :mod:`apprenticeship._extras`), or a file that cannot be read or
+    written.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
