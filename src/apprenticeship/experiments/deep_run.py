@@ -126,8 +126,9 @@ def stage_deep_run(
 
 
 def load_deep_run(directory: str | os.PathLike[str]) -> DeepRun:
-    """Read a deep run saved with ``--out``: its result, every component rebuilt, its
-    description. No pickle; nothing from the original command is needed.
+    """Read a deep run saved with ``--out``: its result, every component rebuilt, its description.
+
+    No pickle; nothing from the original command is needed.
 
     Raises:
         ResultFormatError: the directory is not a committed deep run, or its files are damaged.

@@ -106,8 +106,10 @@ def _normalised(item: PolicyReturn, low: float, high: float | None) -> PolicyRet
 
 
 def evaluate_deep_run(run: DeepRun, *, episodes: int, seed: int = 0) -> Evaluation:
-    """Every component's, the mixture's and random actions' returns on the environment's
-    reward (see the module), normalised where the demonstrations carry rewards."""
+    """The returns of every component, the mixture and random actions on the environment's reward.
+
+    See the module; normalised where the demonstrations carry rewards.
+    """
     from apprenticeship.envs.policies import RandomPolicy
 
     episodes = check_positive_int(episodes, "episodes")
@@ -150,8 +152,10 @@ def evaluate_deep_run(run: DeepRun, *, episodes: int, seed: int = 0) -> Evaluati
 
 
 def record_gif(run: DeepRun, path: str | Path, *, seed: int = 0, fps: int = 30) -> int:
-    """Write one episode of the mixture (its component drawn with ``seed``) as an animated
-    GIF; returns the component that drove it."""
+    """Write one episode of the mixture as an animated GIF; returns the component that drove it.
+
+    The component is drawn with ``seed``.
+    """
     from PIL import Image
 
     mixture = run.mixture_policy()

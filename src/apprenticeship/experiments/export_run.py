@@ -1,5 +1,7 @@
-"""One component of a saved deep run as a stable-baselines3 ``model.zip`` (``apprenticeship
-export``), written by SB3's own ``save`` for users who deploy with SB3.
+"""One component of a saved deep run as a stable-baselines3 ``model.zip``.
+
+This is ``apprenticeship export``; the file is written by SB3's own ``save``, for users who deploy
+with SB3.
 
 The model is built with the component's network settings (layer sizes, activation, ...) as
 ``policy_kwargs`` on the run's environment, and its policy takes the component's parameters;
@@ -23,8 +25,9 @@ _ALGORITHM_LEVEL = ("observation_space", "action_space", "lr_schedule", "use_sde
 
 
 def export_component(run: DeepRun, path: str | Path, *, component: int | None = None) -> int:
-    """Write ``run``'s component ``component`` (default: the one of largest mixture weight)
-    to ``path`` as an SB3 model; returns its index.
+    """Write ``run``'s component ``component`` to ``path`` as an SB3 model; returns its index.
+
+    The default component is the one of largest mixture weight.
 
     Raises:
         ValueError: the index is out of range, the component is random actions, or it acts

@@ -53,8 +53,10 @@ class ProgressDisplay:
             self._progress.advance(self._task, steps)
 
     def status(self, text: str) -> None:
-        """Show ``description: text`` as the line's text (off a terminal with ``lines``: print
-        it as one line on standard error)."""
+        """Show ``description: text`` as the line's text.
+
+        Off a terminal with ``lines``, print it as one line on standard error.
+        """
         if self._lines:
             print(f"{self._description}: {text}", file=sys.stderr, flush=True)
         if self._progress is not None:
@@ -114,9 +116,10 @@ def _rich_progress(total: int | None) -> Any:
 
 
 def iteration_status(record: IterationRecord, steps: list[float]) -> str:
-    """One iteration's progress text: the margin with its 95% interval where known
-    (``t +/- 1.96 se``), the environment steps so far (``steps[0]`` keeps the running total)
-    and the return of the new policy on its ``w``, where the inner loop reports them.
+    """One iteration's progress text: margin, steps and return, where the inner loop reports them.
+
+    The margin with its 95% interval where known (``t +/- 1.96 se``), the environment steps so
+    far (``steps[0]`` keeps the running total) and the return of the new policy on its ``w``.
 
     Example:
         >>> import numpy as np

@@ -111,8 +111,10 @@ def run_tables(directory: str | Path, heatmaps: Heatmaps | None = None) -> RunTa
 
 
 def plot_run(directory: str | Path, heatmaps: Heatmaps | None = None) -> list[Path]:
-    """Write ``margins.png``, ``feature_expectations.png`` and, with ``heatmaps``,
-    ``heatmaps.png`` into ``directory``; return their paths (needs matplotlib)."""
+    """Write the run's figures into ``directory`` and return their paths (needs matplotlib).
+
+    ``margins.png``, ``feature_expectations.png`` and, with ``heatmaps``, ``heatmaps.png``.
+    """
     pyplot()  # without matplotlib, fail before any other work
     return plot_run_figures(run_tables(directory, heatmaps), Path(directory))
 
@@ -183,8 +185,10 @@ def learn_with_checkpoints(
     stop_within_noise: float | None = None,
     stop_not_improving: int | None = None,
 ) -> ApprenticeshipResult:
-    """Projection or max-margin from ``mu_expert``, checkpointed into ``directory`` after every
-    iteration and, with ``resume=True``, continuing the run saved there.
+    """Projection or max-margin from ``mu_expert``, checkpointed into ``directory``.
+
+    A checkpoint is written after every iteration; with ``resume=True`` the run saved there
+    continues.
 
     Args:
         mu_expert: the expert's feature expectations.

@@ -59,11 +59,8 @@ truncated ``mu_E`` (their known limitation, kept visible rather than patched).
   ``True``, L2 penalty ``maxent_l2``: without one the dual has no maximiser for an optimal
   expert and ``theta`` diverges); scored, as in the objectworld literature, by the policy that
   is optimal for the learned reward ``Phi theta`` (exact policy iteration). The learned soft
-  policy's EVD and performance are stored beside it (``evd_soft``, ``performance_soft``). In
-  our runs the soft policy is far worse on the gridworld and the objectworld (with this
-  ``l2`` it stays close to random) and better on FrozenLake, where MCE's learned reward also
-  pays for the start column in which the expert's cautious route lingers, and in some seeds
-  the optimal policy for it lingers there forever instead of going to the goal.
+  policy's EVD and performance are stored beside it (``evd_soft``, ``performance_soft``);
+  ``docs/compare.md`` says how the two compare on each task.
 * ``"deep_maxent"``: deep maximum causal entropy IRL (Wulfmeier et al. 2015,
   :func:`~apprenticeship.irl.deep_maxent.deep_maxent_irl`): a ReLU network of the
   features as the reward, the only nonlinear reward class here; scored like MaxEnt by the

@@ -1,5 +1,7 @@
-"""The algorithms of ``apprenticeship compare``, one registry entry each: how it learns from the
-demonstrations (never from the true reward), which settings it reads and which tasks it skips.
+"""The algorithms of ``apprenticeship compare``, one registry entry each.
+
+How it learns from the demonstrations (never from the true reward), which settings it reads and
+which tasks it skips.
 
 To add an algorithm: name it in :data:`~apprenticeship.experiments.compare.settings.ALGORITHMS`
 (and ``LABELS``, ``LEARNERS`` or ``BASELINES``), write a function ``(task, demonstrations,
@@ -39,8 +41,9 @@ from apprenticeship.tabular.policies import Policy, TabularPolicy
 
 @dataclass(frozen=True, eq=False)
 class Learned:
-    """What an algorithm produced: the scored policy, its iteration count and, for MaxEnt, MCE
-    and deep MaxEnt, the soft policy (reported beside the scored one).
+    """What an algorithm produced: the scored policy and its iteration count.
+
+    For MaxEnt, MCE and deep MaxEnt also the soft policy (reported beside the scored one).
 
     Attributes:
         policy: the policy the metrics score.
@@ -59,12 +62,15 @@ class Learned:
 
 
 class LearnFunction(Protocol):
-    """How one algorithm learns: from the task's model and the demonstrations, with its cell
-    parameters (those :attr:`ComparedAlgorithm.settings` names)."""
+    """How one algorithm learns from the task's model and the demonstrations.
+
+    With its cell parameters (those :attr:`ComparedAlgorithm.settings` names).
+    """
 
     def __call__(
         self, task: Task, demonstrations: Demonstrations, parameters: Mapping[str, Any]
-    ) -> Learned: ...
+    ) -> Learned:
+        """Learn from ``demonstrations`` on ``task`` with the cell's ``parameters``."""
 
 
 @dataclass(frozen=True, eq=False)

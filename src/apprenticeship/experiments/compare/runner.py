@@ -1,6 +1,8 @@
-"""Running ``apprenticeship compare``: one sweep cell per (task, seed, ``m``, algorithm)
-(:func:`compare_cells`, :func:`compare_cell`) and the whole run with its files
-(:func:`run_compare`)."""
+"""Running ``apprenticeship compare``: its sweep cells and the whole run with its files.
+
+One sweep cell per (task, seed, ``m``, algorithm) (:func:`compare_cells`, :func:`compare_cell`) and
+the whole run (:func:`run_compare`).
+"""
 
 from __future__ import annotations
 
@@ -196,8 +198,10 @@ def run_compare(
 
 
 def _row(settings: CompareSettings, cell: Cell, result: Mapping[str, Any]) -> dict[str, Any]:
-    """One row of ``compare.csv``: the cell's task label, algorithm, ``m`` and seed, then its
-    results."""
+    """One row of ``compare.csv``.
+
+    The cell's task label, algorithm, ``m`` and seed, then its results.
+    """
     parameters = cell.parameters
     name = parameters["task"]
     label = TaskSpec.from_parameters(

@@ -1,5 +1,8 @@
-"""What ``apprenticeship compare`` runs: the task and algorithm names, the run's constants and
-:class:`CompareSettings` (see :mod:`apprenticeship.experiments.compare` for what each means)."""
+"""What ``apprenticeship compare`` runs: names, constants and :class:`CompareSettings`.
+
+The task and algorithm names, the run's constants and :class:`CompareSettings` (see
+:mod:`apprenticeship.experiments.compare` for what each means).
+"""
 
 from __future__ import annotations
 
@@ -77,7 +80,7 @@ CSV_COLUMNS = (
 
 @dataclass(frozen=True)
 class CompareSettings:
-    """What :func:`run_compare` runs (defaults: the full comparison, ~15 minutes on 2 cores).
+    """What :func:`run_compare` runs (defaults: the full comparison).
 
     Args:
         tasks: task names, a subset of :data:`TASKS`.
@@ -175,16 +178,20 @@ class CompareSettings:
 
     @classmethod
     def quick(cls) -> CompareSettings:
-        """A small preset (124 cells, 236 s on 2 busy cores): a 16 x 16 gridworld, the 32 x 32
-        objectworld, ``m`` in (4, 64), 2 seeds, lower iteration caps."""
+        """A small preset of 124 cells.
+
+        A 16 x 16 gridworld, the 32 x 32 objectworld, ``m`` in (4, 64), 2 seeds, lower
+        iteration caps.
+        """
         return cls(demonstrations=(4, 64), seeds=2, gridworld_size=16, iterations=20,
                    mwal_iterations=50, maxent_iterations=100,
                    deep_maxent_iterations=200)  # fmt: skip
 
     def task_parameters(self, name: str) -> dict[str, Any]:
-        """The parameters these settings give task ``name``: the gridworld's ``size`` and
-        ``macrocell``, the objectworld's ``size`` (and ``horizon`` when one is set), FrozenLake's
-        ``terminal``.
+        """The parameters these settings give task ``name``.
+
+        The gridworld's ``size`` and ``macrocell``, the objectworld's ``size`` (and
+        ``horizon`` when one is set), FrozenLake's ``terminal``.
 
         Example:
             >>> from apprenticeship.experiments.compare import CompareSettings

@@ -1,6 +1,9 @@
-"""``compare``'s statistics and report: per-cell rows summarised over seeds (:func:`summarize`),
-the target check (:func:`target_check`), the Markdown tables (:func:`format_table`) and the
-returned summary object (:class:`CompareSummary`)."""
+"""``compare``'s statistics and report.
+
+Per-cell rows summarised over seeds (:func:`summarize`), the target check (:func:`target_check`),
+the Markdown tables (:func:`format_table`) and the returned summary object
+(:class:`CompareSummary`).
+"""
 
 from __future__ import annotations
 
@@ -266,8 +269,11 @@ def _task_tables(task: str, algorithms: Mapping[str, Mapping[str, Any]]) -> list
 def _footnotes(
     task: str, algorithms: Mapping[str, Mapping[str, Any]], ms: Sequence[int]
 ) -> list[str]:
-    """What each mark in one task's tables means, where it occurs, and why a method is known
-    to do poorly on the task (:data:`~apprenticeship.experiments.compare.settings.NOTES`)."""
+    """What each mark in one task's tables means, and where it occurs.
+
+    Also why a method is known to do poorly on the task
+    (:data:`~apprenticeship.experiments.compare.settings.NOTES`).
+    """
 
     def where(flagged: Any) -> str:
         cells = [
@@ -318,10 +324,11 @@ def _footnotes(
 
 
 class CompareSummary(dict[str, Any]):
-    """What :func:`~apprenticeship.experiments.compare.run_compare` returns: the summary dict
-    (``rows``, ``table``, ``target``, ``computed``, ``seconds``, ``settings``; exactly what
-    ``summary.json`` holds, so ``json.dumps`` and ``summary["table"]`` work as on a dict), with
-    a short ``repr``, :meth:`plot` and :meth:`to_dataframe`.
+    """What :func:`~apprenticeship.experiments.compare.run_compare` returns.
+
+    The summary dict (``rows``, ``table``, ``target``, ``computed``, ``seconds``, ``settings``;
+    exactly what ``summary.json`` holds, so ``json.dumps`` and ``summary["table"]`` work as on a
+    dict), with a short ``repr``, :meth:`plot` and :meth:`to_dataframe`.
 
     It subclasses ``dict`` rather than being a frozen dataclass so that every existing reader
     of the summary (the CLI's ``--json``, the tests, ``summary.json``) keeps working unchanged.
@@ -358,8 +365,10 @@ class CompareSummary(dict[str, Any]):
         )
 
     def plot(self, metric: str = "evd") -> Any:
-        """The figure of ``metric`` (``"evd"`` or ``"performance"``) against ``m``, one panel per
-        task (:func:`~apprenticeship.experiments.plots.compare_figure`); needs matplotlib.
+        """The figure of ``metric`` against ``m``, one panel per task; needs matplotlib.
+
+        ``metric`` is ``"evd"`` or ``"performance"``
+        (:func:`~apprenticeship.experiments.plots.compare_figure`).
 
         Returns:
             The ``matplotlib.figure.Figure`` (drawn with the session's backend).

@@ -1,5 +1,8 @@
-"""The tasks of ``apprenticeship compare``: which instance (:class:`TaskSpec`), and the built
-instance with its true reward, expert and what the learners may use (:class:`Task`)."""
+"""The tasks of ``apprenticeship compare``: their specs and built instances.
+
+Which instance (:class:`TaskSpec`), and the built instance with its true reward, expert and what the
+learners may use (:class:`Task`).
+"""
 
 from __future__ import annotations
 
@@ -54,8 +57,11 @@ class TaskSpec:
 
     @property
     def label(self) -> str:
-        """The task as the tables name it, e.g. ``"gridworld 32x32"`` (``", H = 8"`` appended
-        for demonstrations shorter than the default, ``", sink"`` for FrozenLake's sink model)."""
+        """The task as the tables name it, e.g. ``"gridworld 32x32"``.
+
+        ``", H = 8"`` is appended for demonstrations shorter than the default, ``", sink"``
+        for FrozenLake's sink model.
+        """
         if self.name == "frozenlake":
             return "frozenlake 4x4" + (", sink" if self.terminal == "sink" else "")
         name = f"{self.name} {self.size}x{self.size}"
@@ -63,9 +69,10 @@ class TaskSpec:
 
     @classmethod
     def from_parameters(cls, parameters: Mapping[str, Any]) -> TaskSpec:
-        """The task a sweep cell's parameters name: ``task`` and ``seed``, and ``size``,
-        ``macrocell``, ``horizon`` and ``terminal`` where the task has them (see
-        :meth:`CompareSettings.task_parameters`).
+        """The task a sweep cell's parameters name.
+
+        ``task`` and ``seed``, and ``size``, ``macrocell``, ``horizon`` and ``terminal``
+        where the task has them (see :meth:`CompareSettings.task_parameters`).
 
         Example:
             >>> from apprenticeship.experiments.compare import TaskSpec
@@ -158,9 +165,12 @@ def build_task(spec: TaskSpec) -> Task:
 
 
 def _frozenlake(terminal: TerminalMode) -> tuple[TabularMDP, np.ndarray]:
-    """FrozenLake 4 x 4 with absorbing terminal states (true reward ``1 - gamma`` per step in
-    the goal) or with the sink (``1`` once in the goal): the value of every policy is
-    ``E[gamma^T]``, ``T`` the step the goal is reached, in both."""
+    """FrozenLake 4 x 4 with absorbing terminal states or with the sink.
+
+    The true reward is ``1 - gamma`` per step in the goal (absorbing) or ``1`` once in the goal
+    (sink): the value of every policy is ``E[gamma^T]``, ``T`` the step the goal is reached, in
+    both.
+    """
     import gymnasium
 
     from apprenticeship.worlds.toy_text import from_gymnasium
@@ -192,8 +202,10 @@ def feature_groups(mdp: TabularMDP) -> np.ndarray | None:
 
 @functools.lru_cache(maxsize=4)
 def task_demonstrations(spec: TaskSpec, m: int) -> Demonstrations:
-    """The ``m`` expert demonstrations of task ``spec`` (once per process), drawn from
-    ``numpy.random.default_rng([seed, m])``: ``m`` trajectories of the task's horizon.
+    """The ``m`` expert demonstrations of task ``spec``, once per process.
+
+    ``m`` trajectories of the task's horizon, drawn from
+    ``numpy.random.default_rng([seed, m])``.
 
     Args:
         spec: the task.

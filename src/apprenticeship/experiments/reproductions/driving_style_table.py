@@ -52,9 +52,10 @@ def style_returns(style: str, row: Mapping[str, Any]) -> dict[str, float]:
 def mixture_returns_by_iteration(style: str, row: Mapping[str, Any]) -> list[float]:
     """The mixture's return (:func:`style_returns`) after each iteration ``k``.
 
-    The weights of the point nearest to ``mu_E`` in the hull of the learner's ``mu`` of ``pi_0
-    .. pi_k`` (projection's mixture, had the run stopped there), applied to the responses'
-    returns on the common evaluation episodes. Empty for a row without ``feature_expectations``.
+    The weights of the point nearest to ``mu_E`` in the hull of the learner's ``mu`` of
+    ``pi_0 .. pi_k`` (projection's mixture, had the run stopped there), applied to the
+    responses' returns on the common evaluation episodes. Empty for a row without
+    ``feature_expectations``.
     """
     from apprenticeship.algorithms.mixing import nearest_point_in_hull
     from apprenticeship.envs.highway_fast import STYLE_WEIGHTS
