@@ -1,7 +1,9 @@
-"""The checks of a saved result's fields (``result.json`` and ``arrays.npz``), for
-:func:`~apprenticeship.algorithms.result.result_from_storable`: each raises
-:class:`ResultFormatError` naming the first field that is missing, of the wrong type or shape,
-not finite, or inconsistent with the others."""
+"""The checks of a saved result's fields (``result.json`` and ``arrays.npz``).
+
+They serve :func:`~apprenticeship.algorithms.result.result_from_storable`: each raises
+:class:`ResultFormatError` naming the first field that is missing, of the wrong type or shape, not
+finite, or inconsistent with the others.
+"""
 
 from __future__ import annotations
 

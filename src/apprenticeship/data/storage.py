@@ -161,8 +161,9 @@ class DirectoryWriter:
         self.add_bytes(name, npz_bytes(arrays))
 
     def commit(self) -> None:
-        """Write every staged file as pending, replace the manifest, then rename into place
-        (holding the folder's :func:`directory_lock`).
+        """Write every staged file as pending, replace the manifest, then rename into place.
+
+        All of it holding the folder's :func:`directory_lock`.
 
         Raises:
             DirectoryLockedError: another process is writing the folder.

@@ -42,6 +42,7 @@ class ObservationNormalizer:
         return cls(statistics.mean, statistics.var, vec_normalize.clip_obs, vec_normalize.epsilon)
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """The observations standardised and clipped to ``[-clip, clip]``, as float32."""
         normalised = (np.asarray(observations, dtype=np.float64) - self.mean) / self.scale
         return np.clip(normalised, -self.clip, self.clip).astype(np.float32)
 
@@ -64,6 +65,7 @@ class FrozenPolicy:
         self.observation_normalizer = observation_normalizer
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """The network's actions for a batch of observations (normalised first, if it was)."""
         if self.observation_normalizer is not None:
             observations = self.observation_normalizer(observations)
         actions, _ = self.network.predict(observations, deterministic=self.deterministic)
@@ -74,9 +76,11 @@ class FrozenPolicy:
 
 
 def frozen_network_copy(network: Any) -> Any:
-    """A new SB3 policy network of the same class and constructor arguments, with equal weights,
-    in evaluation mode (``copy.deepcopy`` fails on SB3 policies whose tensors are not graph
-    leaves)."""
+    """A new SB3 policy network of the same class and arguments, with equal weights.
+
+    In evaluation mode. (``copy.deepcopy`` fails on SB3 policies whose tensors are not graph
+    leaves.)
+    """
     frozen = type(network)(**network._get_constructor_parameters())
     frozen.load_state_dict(network.state_dict())
     frozen.set_training_mode(False)
@@ -92,6 +96,7 @@ class RandomPolicy:
         self.action_space.seed(seed)
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """One uniformly random action per observation, from the action space's sampler."""
         return np.array([self.action_space.sample() for _ in range(len(observations))])
 
     def __repr__(self) -> str:
@@ -125,6 +130,7 @@ class EpisodeMixturePolicy:
         return self.current
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """The actions of the component drawn for the current episode."""
         return np.asarray(self.components[self.current](observations))
 
     def __repr__(self) -> str:
@@ -167,11 +173,12 @@ DEMONSTRATION_MARGIN = 0.8
 def action_margin_loss(
     network: Any, observations: Any, actions: Any, margin: float = DEMONSTRATION_MARGIN
 ) -> Any:
-    """DQfD's supervised large-margin loss of each (observation, action) pair under an SB3
-    ``DQNPolicy``: ``max_a [Q(o, a) + margin [a != a_E]] - Q(o, a_E)``, which is 0 exactly when
-    the demonstrated action's value exceeds every other's by ``margin``. Unlike a
-    log-likelihood it does not push the values apart without bound, so temporal-difference
-    learning can continue from them. Returns a tensor of one loss per pair.
+    """DQfD's supervised large-margin loss of each (observation, action) pair, one per pair.
+
+    Under an SB3 ``DQNPolicy`` the loss is ``max_a [Q(o, a) + margin [a != a_E]] - Q(o, a_E)``,
+    which is 0 exactly when the demonstrated action's value exceeds every other's by ``margin``.
+    Unlike a log-likelihood it does not push the values apart without bound, so
+    temporal-difference learning can continue from them. Returns a tensor of one loss per pair.
     """
     import torch
 

@@ -40,8 +40,10 @@ _SPACES = ("observation_space", "action_space")
 
 
 def stage_policies(writer: DirectoryWriter, policies: Sequence[Any], prefix: str) -> None:
-    """Stage every policy in ``writer``: ``{prefix}components.json`` and one
-    ``{prefix}{i}.npz`` per policy (its parameters, spaces and statistics).
+    """Stage every policy in ``writer``.
+
+    ``{prefix}components.json`` and one ``{prefix}{i}.npz`` per policy (its parameters, spaces
+    and statistics).
 
     Raises:
         TypeError: a policy that is neither a ``FrozenPolicy`` of a supported network nor a
@@ -161,8 +163,10 @@ def _rebuild(component: Any, arrays: dict[str, np.ndarray]) -> Any:
 
 
 def rebuild_network(name: str, settings: dict[str, Any], arrays: dict[str, np.ndarray]) -> Any:
-    """An SB3 policy network of class ``name`` built from stored ``settings``, holding the
-    stored parameters, in evaluation mode."""
+    """An SB3 policy network of class ``name`` built from stored ``settings``.
+
+    It holds the stored parameters and is in evaluation mode.
+    """
     import importlib
 
     import torch

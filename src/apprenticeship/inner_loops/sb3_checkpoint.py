@@ -108,8 +108,11 @@ def stage_checkpoint(inner: Any, writer: DirectoryWriter, prefix: str = "") -> N
 
 
 def _normalization_statistics(envs: Any) -> list[tuple[str, Any]]:
-    """``VecNormalize``'s running statistics by key: returns, and observations where it
-    normalises them (a ``Box`` space; a ``Discrete`` one has none)."""
+    """``VecNormalize``'s running statistics by key.
+
+    Returns, and observations where it normalises them (a ``Box`` space; a ``Discrete`` one has
+    none).
+    """
     keys = (("obs", "obs_rms"), ("ret", "ret_rms")) if envs.norm_obs else (("ret", "ret_rms"),)
     return [(key, getattr(envs, name)) for key, name in keys]
 
@@ -213,9 +216,11 @@ def restore_checkpoint(
 
 
 def _check_settings(inner: Any, stored: Any, label: str) -> None:
-    """Refuse a loop whose settings (or ``gamma``, ``seed``) differ from the checkpoint's,
-    naming the first field that differs; a checkpoint without settings (an older one) is
-    not compared."""
+    """Refuse a loop whose settings (or ``gamma``, ``seed``) differ from the checkpoint's.
+
+    The error names the first field that differs; a checkpoint without settings (an older one)
+    is not compared.
+    """
     if stored is None:
         return
     if not isinstance(stored, dict):
@@ -362,9 +367,12 @@ def check_tensor_like(name: str, stored: Any, target: Any) -> None:
 
 
 def check_state_dict(name: str, stored: Any, expected: Any, owner: Any) -> None:
-    """A stored state dictionary against the rebuilt model's: a module's tensors by name and
-    shape; an optimiser's groups, and each parameter's state (Adam's ``exp_avg`` and
-    ``exp_avg_sq``, RMSprop's ``square_avg``, ...) of that parameter's shape."""
+    """Check a stored state dictionary against the rebuilt model's.
+
+    A module's tensors by name and shape; an optimiser's groups, and each parameter's state
+    (Adam's ``exp_avg`` and ``exp_avg_sq``, RMSprop's ``square_avg``, ...) of that parameter's
+    shape.
+    """
     import torch
 
     if not isinstance(stored, dict):
@@ -418,8 +426,10 @@ def check_state_dict(name: str, stored: Any, expected: Any, owner: Any) -> None:
 
 
 def check_counter(name: str, value: Any) -> None:
-    """A counter: an integer in ``[0, MAX_COUNTER]`` or a finite float in that range (the
-    fractions of :data:`FRACTION_COUNTERS` in ``[0, 1]``)."""
+    """Check a counter: an integer in ``[0, MAX_COUNTER]`` or a finite float in that range.
+
+    The fractions of :data:`FRACTION_COUNTERS` lie in ``[0, 1]``.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise CheckpointFormatError(f"the checkpoint's counter {name!r} is not a number")
     if isinstance(value, int):
@@ -435,9 +445,12 @@ def check_counter(name: str, value: Any) -> None:
 
 
 def check_buffer_values(name: str, key: str, value: np.ndarray, buffer: Any) -> None:
-    """The replay buffer's values: finite; flags 0 or 1; discrete observations and actions
-    inside their spaces (they index embeddings and Q-values); continuous actions in [-1, 1]
-    (SB3's off-policy learners store them scaled)."""
+    """Check the replay buffer's values against the spaces.
+
+    They must be finite; flags 0 or 1; discrete observations and actions inside their spaces
+    (they index embeddings and Q-values); continuous actions in [-1, 1] (SB3's off-policy
+    learners store them scaled).
+    """
     if value.dtype.kind not in "biuf":
         raise CheckpointFormatError(f"{name}: {key} is not numeric")
     if value.dtype.kind == "f" and not np.isfinite(value).all():

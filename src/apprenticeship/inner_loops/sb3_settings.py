@@ -51,6 +51,7 @@ def setting(
         default: the field's default (or ``default_factory`` for a mutable one).
         flags: the command-line option strings (the first is the one messages name).
         help: the option's help text.
+        default_factory: builds the default of a field with a mutable one.
         metavar: the option's value name in the help.
         scaled: the command line gives the value on the ``(1 - gamma)``-scaled axis (like
             ``--scaled-eps``); the field holds it in the units of ``mu``.
@@ -273,8 +274,10 @@ class StableBaselinesSettings:
 
     @property
     def episode_cap(self) -> int:
-        """The most Monte Carlo episodes of one ``mu``: ``max_evaluation_episodes``, else
-        ``evaluation_episodes``."""
+        """The most Monte Carlo episodes of one ``mu``.
+
+        ``max_evaluation_episodes``, else ``evaluation_episodes``.
+        """
         if self.max_evaluation_episodes is None:
             return self.evaluation_episodes
         return self.max_evaluation_episodes
@@ -285,8 +288,11 @@ class StableBaselinesSettings:
         return self.pretrain or self.replay_demonstrations
 
     def description(self) -> dict[str, Any]:
-        """The settings as JSON values (what a checkpoint stores): ``learner_kwargs`` values
-        that JSON cannot hold (a class, a function) are kept as their ``repr``."""
+        """The settings as JSON values (what a checkpoint stores).
+
+        ``learner_kwargs`` values that JSON cannot hold (a class, a function) are kept as
+        their ``repr``.
+        """
         return {key: _plain(value) for key, value in asdict(self).items()}
 
     @classmethod
@@ -313,8 +319,9 @@ def check_replay_options(
     relabel: bool,
     replay_demonstrations: bool,
 ) -> None:
-    """Refuse, with the fix, the replay-buffer options a learner cannot honour: both need an
-    off-policy learner's buffer (PPO has none) with stored next observations (no
+    """Refuse, with the fix, the replay-buffer options a learner cannot honour.
+
+    Both need an off-policy learner's buffer (PPO has none) with stored next observations (no
     ``optimize_memory_usage``). ``relabel`` and ``replay_demonstrations`` say whether each
     option is asked for, so a caller can refuse before it records any demonstrations.
 
@@ -351,8 +358,9 @@ _KEYWORD_PRETRAIN_EPOCHS = 30
 def settings_from_keywords(
     keywords: Mapping[str, Any],
 ) -> tuple[StableBaselinesSettings, Demonstrations | None]:
-    """The settings and demonstrations that the deprecated keyword form of
-    :class:`StableBaselinesInnerLoop` meant.
+    """The settings and demonstrations that the deprecated keyword form meant.
+
+    The keyword form is that of :class:`StableBaselinesInnerLoop`'s constructor.
 
     There, ``pretrain=`` and ``replay_demonstrations=`` took the demonstrations themselves,
     ``pretrain_epochs`` (default 30) counted only with ``pretrain``, and

@@ -1,8 +1,9 @@
-"""Training helpers over a stable-baselines3 model, for
-:class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop`: the adaptive step budget
+"""Training helpers over a stable-baselines3 model, for the deep inner loop.
+
+For :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop`: the adaptive step budget
 (:class:`RewardPlateau`, :func:`train_adaptively`), a fresh critic for a warm-started actor
-(:func:`reinitialise_critic`) and a policy fitted to demonstrations (:func:`pretrain_policy`).
-The replay buffer's handling for a new ``w`` is in :mod:`~apprenticeship.inner_loops.sb3_replay`.
+(:func:`reinitialise_critic`) and a policy fitted to demonstrations (:func:`pretrain_policy`). The
+replay buffer's handling for a new ``w`` is in :mod:`~apprenticeship.inner_loops.sb3_replay`.
 
 Nothing here imports stable-baselines3, and torch only inside :func:`pretrain_policy`: the
 functions work on the model objects they are given.
@@ -21,10 +22,12 @@ from apprenticeship.envs.policies import fit_demonstrated_actions
 
 
 class RewardPlateau:
-    """An SB3 callback (the callable form ``callback(locals, globals) -> bool``) that ends
-    training once the mean reward per step has not improved by ``min_improvement`` (relative
-    to its scale) over ``patience`` consecutive windows of ``check_every`` steps (never, with
-    ``patience=None``), and tells :func:`train_adaptively` whether the reward is still climbing.
+    """An SB3 callback that ends training once the mean reward per step stops improving.
+
+    It is the callable form ``callback(locals, globals) -> bool``. Training ends once the mean
+    reward per step has not improved by ``min_improvement`` (relative to its scale) over
+    ``patience`` consecutive windows of ``check_every`` steps (never, with ``patience=None``);
+    it also tells :func:`train_adaptively` whether the reward is still climbing.
 
     ``normalized``, a ``VecNormalize`` or ``None``, gives the rewards before normalisation.
     """
@@ -47,6 +50,11 @@ class RewardPlateau:
         self.improved = False
 
     def __call__(self, local_variables: dict[str, Any], global_variables: dict[str, Any]) -> bool:
+        """Count the step's rewards; at the end of a window, decide whether training goes on.
+
+        Returns ``False`` (SB3's stop) once the reward has plateaued for ``patience``
+        windows.
+        """
         rewards = (
             self.normalized.get_original_reward()
             if self.normalized is not None
@@ -72,8 +80,10 @@ class RewardPlateau:
 
     @property
     def climbing(self) -> bool:
-        """Whether training should go on: the latest window improved on all earlier ones by
-        ``min_improvement`` (and at least two windows have finished)."""
+        """Whether training should go on: the latest window improved on all earlier ones.
+
+        By ``min_improvement``, and at least two windows have finished.
+        """
         return len(self.window_means) >= 2 and self.improved and not self.stopped_early
 
 
@@ -86,8 +96,9 @@ def train_adaptively(
     max_timesteps: int,
     chunk: int,
 ) -> int:
-    """Train ``timesteps`` steps, then ``chunk`` more at a time while ``trend`` is still
-    climbing, up to ``max_timesteps`` in all; return the number of extensions.
+    """Train ``timesteps`` steps, then ``chunk`` more at a time while ``trend`` is climbing.
+
+    Up to ``max_timesteps`` in all; returns the number of extensions.
 
     ``learn(n)`` trains ``n`` more steps (feeding ``trend``, an SB3 callback);
     ``steps_used()`` counts the steps trained so far in this iteration (a learner may overshoot
@@ -102,9 +113,11 @@ def train_adaptively(
 
 
 def reinitialise_critic(model: Any, learner: str) -> None:
-    """Fresh critic weights (from a new policy of the same constructor arguments) and a fresh
-    optimiser for a PPO or SAC ``model``; the actor keeps its weights. DQN has no separate
-    critic (nothing changes)."""
+    """Fresh critic weights and optimiser for a PPO or SAC ``model``; the actor keeps its own.
+
+    The weights come from a new policy of the same constructor arguments. DQN has no separate
+    critic (nothing changes).
+    """
     policy = model.policy
     fresh = type(policy)(**policy._get_constructor_parameters())
     if learner == "ppo":
@@ -132,11 +145,13 @@ def pretrain_policy(
     batch_size: int,
     rng: np.random.Generator,
 ) -> list[float]:
-    """Fit a ``model``'s policy to the demonstrated (observation, action) pairs
-    (:func:`~apprenticeship.envs.policies.fit_demonstrated_actions`, with a fresh Adam
-    optimiser, so the learner's own optimiser state is untouched) and return the mean loss per
-    epoch: PPO's and SAC's actor by maximum likelihood; DQN's Q-network by DQfD's large-margin
-    loss (:func:`~apprenticeship.envs.policies.action_margin_loss`: the greedy action is the
+    """Fit a ``model``'s policy to the demonstrated pairs and return the mean loss per epoch.
+
+    The pairs are (observation, action); fitting is
+    :func:`~apprenticeship.envs.policies.fit_demonstrated_actions` with a fresh Adam optimiser,
+    so the learner's own optimiser state is untouched. PPO's and SAC's actor are fitted by
+    maximum likelihood; DQN's Q-network by DQfD's large-margin loss
+    (:func:`~apprenticeship.envs.policies.action_margin_loss`: the greedy action is the
     demonstrated one), its target network then set equal to it.
 
     ``normalizer``, a ``VecNormalize`` or ``None``: its observation statistics are first
