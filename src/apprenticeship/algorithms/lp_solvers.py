@@ -24,8 +24,8 @@ from apprenticeship._extras import require_extra
 class FullProgram:
     """The full LP over ``z = [x, B]``, as matrices any solver takes.
 
-    Minimise ``objective . z`` subject to ``equality z = equality_rhs``, ``inequality z <=
-    inequality_rhs`` and ``x >= 0``.
+    Minimise ``objective . z`` subject to ``equality z = equality_rhs``,
+    ``inequality z <= inequality_rhs`` and ``x >= 0``.
     """
 
     equality: sp.csc_matrix

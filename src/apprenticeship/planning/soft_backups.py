@@ -137,9 +137,9 @@ def finite_horizon_occupancy(
 ) -> np.ndarray:
     """The forward pass ``sum_{t < H} gamma^t Pr(s_t = s)`` under time-indexed soft policies.
 
-    The policies are ``pi_t = exp(log_probabilities[t])`` (shape ``(H, S, A)``), from ``s_0 ~
-    D``. With ``optimistic`` the steps follow the tilted dynamics at ``values[t + 1]`` (``(H +
-    1, S)``).
+    The policies are ``pi_t = exp(log_probabilities[t])`` (shape ``(H, S, A)``), from
+    ``s_0 ~ D``. With ``optimistic`` the steps follow the tilted dynamics at ``values[t + 1]``
+    (``(H + 1, S)``).
     """
     horizon = log_probabilities.shape[0]
     n_states = mdp.n_states
