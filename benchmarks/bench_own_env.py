@@ -47,6 +47,7 @@ NOT_RUNNABLE = {"merge": "merge-v0: 25 observation numbers; rbf/tile grow as N^2
 
 
 def lunar_expert() -> Any:
+    """Gymnasium's heuristic LunarLander controller as a policy of observations."""
     import gymnasium
     from gymnasium.envs.box2d.lunar_lander import heuristic
 
@@ -76,12 +77,14 @@ def pendulum_expert(steps: int, folder: Path) -> Any:
 
 
 def run_cli(arguments: list[str]) -> dict[str, Any]:
+    """Run ``apprenticeship ARGUMENTS --json`` in a subprocess and return its JSON line."""
     command = [sys.executable, "-m", "apprenticeship", *arguments, "--json"]
     completed = subprocess.run(command, capture_output=True, text=True, check=True)
     return dict(json.loads(completed.stdout.splitlines()[-1]))
 
 
 def one_seed(task: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
+    """One seed of ``task``: record demonstrations, learn through the command line, score."""
     import gymnasium
 
     from apprenticeship.baselines.cloning import behavioral_cloning_network
@@ -126,6 +129,7 @@ def one_seed(task: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
 
 
 def interval(values: list[float]) -> str:
+    """``mean +- half-width`` of the 95% t-interval of ``values`` (the mean alone for one value)."""
     from scipy import stats
 
     mean = float(np.mean(values))
@@ -136,6 +140,7 @@ def interval(values: list[float]) -> str:
 
 
 def main() -> None:
+    """Parse the command line, run every task and seed and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", nargs="+", choices=list(TASKS), default=list(TASKS))
     parser.add_argument("--seeds", type=int, default=3)

@@ -102,8 +102,10 @@ def imitation_side(folder: Path, lr: float, iterations: int) -> None:
 
 
 def finite_horizon_value(problem: dict[str, Any], policy: np.ndarray) -> float:
-    """``sum_{t <= H} gamma^t E[r(s_t)]`` of a time-indexed policy ``(H, S, A)``, the last
-    step's state counted as imitation's occupancy counts it."""
+    """``sum_{t <= H} gamma^t E[r(s_t)]`` of a time-indexed policy ``(H, S, A)``.
+
+    The last step's state is counted as imitation's occupancy counts it.
+    """
     transitions, reward, gamma = problem["transitions"], problem["true_reward"], problem["gamma"]
     state = problem["initial"].copy()
     value = 0.0
@@ -220,6 +222,7 @@ def our_side(python: str, terminal: str, ms: list[int], seeds: list[int], lr: fl
 
 
 def main() -> int:
+    """Run the comparison with imitation's interpreter (or be its side of it); the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument(
         "--imitation-python",

@@ -1,5 +1,6 @@
-"""Why MaxEnt and MCE IRL scored 0.000 on ``compare``'s FrozenLake with the sink model, and how
-the absorbing model and the penalty change that (the measurements behind docs/compare.md).
+"""Why MaxEnt and MCE IRL scored 0.000 on ``compare``'s FrozenLake with the sink model.
+
+And how the absorbing model and the penalty change that (the measurements behind docs/compare.md).
 
 For each FrozenLake model (the featureless sink, the sink with a feature of its own, absorbing
 holes and goal: ``compare``'s default), ``l2`` and ``compare``'s demonstrations (seeds, ``m``),
@@ -30,8 +31,10 @@ MODELS = ("sink", "sink-feature", "absorbing")
 
 
 def model(name: str, seed: int) -> tuple[TabularMDP, TaskSpec]:
-    """The task's model (the sink model with an identity feature matrix for "sink-feature");
-    the spec whose demonstrations it uses."""
+    """The task's model and the spec whose demonstrations it uses.
+
+    The model is the sink model with an identity feature matrix for "sink-feature".
+    """
     spec = TaskSpec(
         "frozenlake", seed=seed, terminal="absorbing" if name == "absorbing" else "sink"
     )
@@ -43,6 +46,7 @@ def model(name: str, seed: int) -> tuple[TabularMDP, TaskSpec]:
 
 
 def main() -> None:
+    """Parse the command line and print the scores of each model and penalty."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--models", nargs="+", choices=MODELS, default=list(MODELS))
     parser.add_argument("--l2", type=float, nargs="+", default=[0.0, 0.1])

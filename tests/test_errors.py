@@ -1,6 +1,8 @@
-"""``apprenticeship.errors``: one base, one class per failure, the builtin bases kept, every class
-exported from the top level and still importable from its old home; and the shared type aliases
-of ``apprenticeship.type_aliases``."""
+"""The public errors (``apprenticeship.errors``) and the shared type aliases.
+
+One base, one class per failure, the builtin bases kept, every class exported from the top level and
+still importable from its old home; and the shared type aliases of ``apprenticeship.type_aliases``.
+"""
 
 from __future__ import annotations
 

@@ -1,7 +1,9 @@
-"""Redraw docs/figures/compare_evd.png (the full run, from docs/compare_table.md's means and
-t-intervals: its per-seed rows are not kept, so the bars are the t-intervals clipped to EVD >= 0)
-and docs/figures/compare_quick_evd.png (from a `compare --quick --out DIR` run's summary.json,
-with bootstrap intervals). Usage: python docs/scripts/redraw_compare_figures.py QUICK_DIR
+"""Redraw docs/figures/compare_evd.png and docs/figures/compare_quick_evd.png.
+
+compare_evd.png is the full run, from docs/compare_table.md's means and t-intervals: its per-seed
+rows are not kept, so the bars are the t-intervals clipped to EVD >= 0. compare_quick_evd.png comes
+from a `compare --quick --out DIR` run's summary.json, with bootstrap intervals. Usage: python
+docs/scripts/redraw_compare_figures.py QUICK_DIR
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ def full_run_table() -> dict[str, dict[str, dict[str, dict[str, list[float]]]]]:
 
 
 def main() -> None:
+    """Redraw both figures (the quick one from the run directory given)."""
     figure = compare_figure(full_run_table(), "evd", labels=LABELS, dashed=BASELINES)
     figure.savefig(DOCS / "figures" / "compare_evd.png", dpi=90, bbox_inches="tight")
     quick = CompareSummary.load(sys.argv[1])

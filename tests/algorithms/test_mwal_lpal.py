@@ -93,9 +93,9 @@ def dense_lpal_value(mdp: ap.TabularMDP, mu_expert: np.ndarray) -> float:
 def subset_world(gamma: float = 0.9) -> ap.TabularMDP:
     """A 16 x 16 gridworld whose 3 features are 3 of its 16 macrocells.
 
-    The rest of the grid carries no feature, so a policy can gain on every feature at once (``v*
-    > 0`` for weak experts), unlike the full macrocell partition where ``sum(mu) = 1 / (1 -
-    gamma)``.
+    The rest of the grid carries no feature, so a policy can gain on every feature at once
+    (``v* > 0`` for weak experts), unlike the full macrocell partition where
+    ``sum(mu) = 1 / (1 - gamma)``.
     """
     base = ap.gridworld(size=16, macrocell_size=4, gamma=gamma)
     features = base.features.toarray()[:, [0, 5, 15]]

@@ -13,8 +13,11 @@ from apprenticeship.algorithms.stopping import margin_not_improving
 
 
 def _flat_responses(n: int) -> list[list[float]]:
-    """Responses that all land next to pi_0: features that cannot tell the expert apart from
-    what the learner finds (each moves mu by 1e-4 towards mu_E = (1, 1))."""
+    """Responses that all land next to pi_0.
+
+    Features that cannot tell the expert apart from what the learner finds (each moves mu by
+    1e-4 towards mu_E = (1, 1)).
+    """
     return [[1e-4 * (i + 1), 1e-4 * (i + 1)] for i in range(n)]
 
 

@@ -1,7 +1,7 @@
 """Every user error on the command line: one line naming the problem and the fix, exit 2.
 
-Missing extras are simulated by blocking their import (``sys.modules[name] = None`` makes ``import
-name`` raise ``ModuleNotFoundError``).
+Missing extras are simulated by blocking their import (``sys.modules[name] = None`` makes
+``import name`` raise ``ModuleNotFoundError``).
 """
 
 from __future__ import annotations

@@ -1,5 +1,8 @@
-"""``learn``'s options: the Gymnasium group generated from the inner loop's settings (one flag
-per field, with help, values round-tripping), and the other kind's options refused in one line."""
+"""``learn``'s options: the generated Gymnasium group, and the other kind's refused.
+
+The Gymnasium group is generated from the inner loop's settings (one flag per field, with help,
+values round-tripping); the other kind's options are refused in one line.
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,8 @@
-"""``compare``'s FrozenLake task: absorbing terminal states (the sink model left MaxEnt's and
-MCE's greedy policies at performance 0) and the table's marks for fits that diverged, stopped
-short or score at the random policy's level."""
+"""``compare``'s FrozenLake task.
+
+Absorbing terminal states (the sink model left MaxEnt's and MCE's greedy policies at performance 0)
+and the table's marks for fits that diverged, stopped short or score at the random policy's level.
+"""
 
 from __future__ import annotations
 

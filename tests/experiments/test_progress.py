@@ -18,8 +18,11 @@ class Terminal(io.StringIO):
 
 
 def on_terminal(monkeypatch: pytest.MonkeyPatch) -> Terminal:
-    """Make standard error a terminal for the rest of the test (not in a fixture: pytest's
-    output capture sets ``sys.stderr`` again between a fixture's set-up and the test)."""
+    """Make standard error a terminal for the rest of the test.
+
+    Not in a fixture: pytest's output capture sets ``sys.stderr`` again between a fixture's
+    set-up and the test.
+    """
     pytest.importorskip("rich")
     stream = Terminal()
     monkeypatch.setattr(sys, "stderr", stream)

@@ -1,5 +1,8 @@
-"""MaxEnt IRL never reports a run-away theta as converged (issue 11): an optimal deterministic
-expert puts mu_E on the boundary of the achievable set, where the dual has no maximiser."""
+"""MaxEnt IRL never reports a run-away theta as converged.
+
+An optimal deterministic expert puts mu_E on the boundary of the achievable set, where the dual has
+no maximiser.
+"""
 
 from __future__ import annotations
 
