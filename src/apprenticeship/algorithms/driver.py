@@ -60,8 +60,10 @@ Checkpoint = Callable[[ApprenticeshipResult], None]
 
 @dataclass(frozen=True, eq=False)
 class RuleUpdate:
-    """What an update rule made of one inner-loop response: iteration ``i``'s record, less
-    the weights asked for (from :meth:`UpdateRule.next_weights`) and the timings.
+    """What an update rule made of one inner-loop response.
+
+    Iteration ``i``'s record, less the weights asked for (from :meth:`UpdateRule.next_weights`)
+    and the timings.
 
     Attributes:
         policy: the policy kept as ``pi_i`` (the response's, or an equal one kept before).
@@ -91,15 +93,9 @@ class UpdateRule(Protocol):
     * ``last_iteration``: the last iteration index the run may reach.
     * ``in_progress_reason``: the stop reason of checkpoints taken before the run ends;
       ``exhausted_reason``: the stop reason once ``last_iteration`` is reached.
-    * ``start(first)``: iteration 0 from the inner loop's evaluation of ``pi_0``;
-      ``restore(resume)``: check that an earlier result can be continued and rebuild the state
-      from it (instead of ``start``).
-    * ``stop_reason()``: why the run must stop now (``None`` to go on); asked after ``start``,
-      ``restore`` and every ``update``.
-    * ``next_weights()``: ``(recorded, asked)``: the weights the record keeps and those the
-      inner loop answers (they differ when MWAL folds features).
-    * ``update(iteration, response)``: fold the inner loop's response into the state.
-    * ``mixture()``: ``(mixture_weights, projection_weights)`` of the result so far.
+
+    The driver calls :meth:`start` (or :meth:`restore`), then :meth:`next_weights` and
+    :meth:`update` once per iteration, asking :meth:`stop_reason` after each.
     """
 
     algorithm: str
@@ -109,17 +105,32 @@ class UpdateRule(Protocol):
     in_progress_reason: str
     exhausted_reason: str
 
-    def start(self, first: InnerLoopResponse[Any]) -> RuleUpdate: ...
+    def start(self, first: InnerLoopResponse[Any]) -> RuleUpdate:
+        """Iteration 0, from the inner loop's evaluation of ``pi_0``."""
 
-    def restore(self, resume: ApprenticeshipResult) -> None: ...
+    def restore(self, resume: ApprenticeshipResult) -> None:
+        """Check that an earlier result can be continued, and rebuild the state from it.
 
-    def stop_reason(self) -> str | None: ...
+        Called instead of :meth:`start`.
+        """
 
-    def next_weights(self) -> tuple[np.ndarray, np.ndarray]: ...
+    def stop_reason(self) -> str | None:
+        """Why the run must stop now (``None`` to go on).
 
-    def update(self, iteration: int, response: InnerLoopResponse[Any]) -> RuleUpdate: ...
+        Asked after :meth:`start`, :meth:`restore` and every :meth:`update`.
+        """
 
-    def mixture(self) -> tuple[np.ndarray, np.ndarray | None]: ...
+    def next_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(recorded, asked)``: the weights the record keeps and those the inner loop answers.
+
+        They differ when MWAL folds features.
+        """
+
+    def update(self, iteration: int, response: InnerLoopResponse[Any]) -> RuleUpdate:
+        """Fold the inner loop's response of iteration ``iteration`` into the state."""
+
+    def mixture(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(mixture_weights, projection_weights)`` of the result so far."""
 
 
 def check_mu_expert(mu_expert: npt.ArrayLike, inner_loop: InnerLoop[Any]) -> np.ndarray:
@@ -237,8 +248,11 @@ class IterationStep:
 
 
 class OuterLoopSteps(Iterator[IterationStep]):
-    """The iterator :func:`iterate_outer_loop` returns: one :class:`IterationStep` per
-    ``next()``, and the result so far at any time (:meth:`result`)."""
+    """The iterator :func:`iterate_outer_loop` returns.
+
+    One :class:`IterationStep` per ``next()``, and the result so far at any time
+    (:meth:`result`).
+    """
 
     def __init__(
         self,
@@ -300,8 +314,10 @@ class OuterLoopSteps(Iterator[IterationStep]):
         return self._reason is not None or len(self._history) > self._rule.last_iteration
 
     def result(self) -> ApprenticeshipResult:
-        """The result so far: the final one once :attr:`finished`, else what a checkpoint
-        holds (the rule's in-progress stop reason, or its exhausted one at its last iteration).
+        """The result so far: the final one once :attr:`finished`, else a checkpoint's.
+
+        A checkpoint's holds the rule's in-progress stop reason, or its exhausted one at its
+        last iteration.
 
         Raises:
             RuntimeError: before the first step (there is no iteration 0 yet).

@@ -156,9 +156,10 @@ def apprenticeship_learning_steps(
     stop_not_improving: int | None = None,
     keep_initial_within_noise: float | None = 1.96,
 ) -> OuterLoopSteps:
-    """:func:`apprenticeship_learning` one iteration at a time: the same arguments (checked at
-    once) but ``callback`` and ``checkpoint``, and an iterator of its
-    :class:`~apprenticeship.algorithms.driver.IterationStep` s
+    """:func:`apprenticeship_learning` one iteration at a time.
+
+    The same arguments (checked at once) but ``callback`` and ``checkpoint``; returns an
+    iterator of its :class:`~apprenticeship.algorithms.driver.IterationStep` s
     (:func:`~apprenticeship.algorithms.driver.iterate_outer_loop`).
 
     Example:
@@ -207,18 +208,24 @@ def apprenticeship_learning_steps(
 def projection(
     mu_expert: npt.ArrayLike, inner_loop: InnerLoop[Any], **options: Any
 ) -> ApprenticeshipResult:
-    """Abbeel & Ng's projection algorithm: :func:`apprenticeship_learning` with
-    ``algorithm="projection"`` (the same arguments otherwise). It runs projection only: another
-    ``algorithm=`` is refused with a ``ValueError`` (call :func:`max_margin`)."""
+    """Abbeel & Ng's projection algorithm.
+
+    :func:`apprenticeship_learning` with ``algorithm="projection"`` (the same arguments
+    otherwise). It runs projection only: another ``algorithm=`` is refused with a ``ValueError``
+    (call :func:`max_margin`).
+    """
     return _run_fixed("projection", mu_expert, inner_loop, options)
 
 
 def max_margin(
     mu_expert: npt.ArrayLike, inner_loop: InnerLoop[Any], **options: Any
 ) -> ApprenticeshipResult:
-    """Abbeel & Ng's max-margin algorithm: :func:`apprenticeship_learning` with
-    ``algorithm="max_margin"`` (the same arguments otherwise). It runs max-margin only: another
-    ``algorithm=`` is refused with a ``ValueError`` (call :func:`projection`)."""
+    """Abbeel & Ng's max-margin algorithm.
+
+    :func:`apprenticeship_learning` with ``algorithm="max_margin"`` (the same arguments
+    otherwise). It runs max-margin only: another ``algorithm=`` is refused with a ``ValueError``
+    (call :func:`projection`).
+    """
     return _run_fixed("max_margin", mu_expert, inner_loop, options)
 
 
@@ -228,8 +235,10 @@ def _run_fixed(
     inner_loop: InnerLoop[Any],
     options: dict[str, Any],
 ) -> ApprenticeshipResult:
-    """:func:`apprenticeship_learning` for the function named after ``algorithm``, which runs
-    no other algorithm."""
+    """:func:`apprenticeship_learning` for the function named after ``algorithm``.
+
+    That function runs no other algorithm.
+    """
     asked = options.pop("algorithm", algorithm)
     if asked != algorithm:
         hint = f"call ap.{asked}(...) instead, or " if asked in ("projection", "max_margin") else ""
@@ -254,9 +263,11 @@ max_margin.__signature__ = _signature_without_algorithm()  # type: ignore[attr-d
 
 
 class _HullRule:
-    """What projection and max-margin share: the ``mu_j`` so far, the unit weights
-    ``w_hat = w / t``, the stop rules (``t <= eps``; a repeated ``mu`` with no shrinking
-    margin) and the mixture (the nearest point of the hull of the ``mu_j`` to ``mu_E``).
+    """What projection and max-margin share.
+
+    The ``mu_j`` so far, the unit weights ``w_hat = w / t``, the stop rules (``t <= eps``; a
+    repeated ``mu`` with no shrinking margin) and the mixture (the nearest point of the hull of
+    the ``mu_j`` to ``mu_E``).
 
     Subclasses set :attr:`algorithm` and :meth:`_advance`, which updates ``_weights`` (``w``)
     and ``_margin`` (``t``) from ``_mus`` and returns the record's ``(mu_bar, beta)``.
@@ -277,8 +288,11 @@ class _HullRule:
         self._repeated = False
 
     def _tolerance(self, mu_0: np.ndarray) -> float:
-        """``1e-10`` times the problem's scale (``||mu_E||``, ``||mu_0||``): a repeated ``mu``
-        and a margin that stopped shrinking are told apart at any scale of the inputs."""
+        """``1e-10`` times the problem's scale (``||mu_E||``, ``||mu_0||``).
+
+        A repeated ``mu`` and a margin that stopped shrinking are told apart at any scale of
+        the inputs.
+        """
         return 1e-10 * max(stable_norm(self.mu_expert), stable_norm(mu_0))
 
     def start(self, first: InnerLoopResponse[Any]) -> RuleUpdate:
@@ -326,8 +340,11 @@ class _HullRule:
 
 
 class ProjectionRule(_HullRule):
-    """Projection: ``mu_bar`` is the projection of ``mu_E`` onto successive segments
-    ``[mu_bar, mu_new]`` (:func:`~apprenticeship.projection_step`); ``w = mu_E - mu_bar``."""
+    """Projection's update rule: ``w = mu_E - mu_bar``.
+
+    ``mu_bar`` is the projection of ``mu_E`` onto successive segments ``[mu_bar, mu_new]``
+    (:func:`~apprenticeship.projection_step`).
+    """
 
     algorithm = "projection"
 
@@ -337,6 +354,7 @@ class ProjectionRule(_HullRule):
         self._projection_weights = np.ones(1)
 
     def restore(self, resume: ApprenticeshipResult) -> None:
+        """Rebuild the state from ``resume``: its ``mu_j``, ``mu_bar`` and projection weights."""
         super().restore(resume)
         last = resume.history[-1]
         self._mu_bar = last.feature_expectations if last.mu_bar is None else last.mu_bar
@@ -345,6 +363,7 @@ class ProjectionRule(_HullRule):
             self._projection_weights = resume.projection_weights
 
     def mixture(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """The hull weights, and projection's own weights of ``mu_bar`` on ``pi_0 .. pi_i``."""
         return super().mixture()[0], self._projection_weights
 
     def _advance(self) -> tuple[np.ndarray | None, float | None]:
@@ -365,12 +384,16 @@ class ProjectionRule(_HullRule):
 
 
 class MaxMarginRule(_HullRule):
-    """Max-margin: ``w`` and ``t`` solve the max-margin program over all ``mu_j`` so far
-    (:func:`~apprenticeship.max_margin_step`, the distance from ``mu_E`` to their hull)."""
+    """Max-margin's update rule: ``w`` and ``t`` solve the max-margin program.
+
+    The program is over all ``mu_j`` so far (:func:`~apprenticeship.max_margin_step`, the
+    distance from ``mu_E`` to their hull).
+    """
 
     algorithm = "max_margin"
 
     def restore(self, resume: ApprenticeshipResult) -> None:
+        """Rebuild the state from ``resume``: its ``mu_j``, then ``w`` and ``t`` solved again."""
         super().restore(resume)
         self._advance()
 

@@ -24,16 +24,15 @@ Three ways to solve it (``method=``):
 
 * **The full LP** with HiGHS through :func:`scipy.optimize.linprog`: its interior-point method
   (``"highs-ipm"``, which ends with a crossover to a vertex), ``"highs-ds"`` (dual simplex) or
-  ``"highs"`` (HiGHS chooses). Exact to the LP tolerance; its time grows about as ``S^2.3``
-  (``docs/performance.md``).
+  ``"highs"`` (HiGHS chooses). Exact to the LP tolerance; its time grows faster than ``S^2``
+  (timings: ``docs/performance.md``).
 * **The full LP with Clarabel** (``"clarabel"``, the ``lp`` extra: ``pip install
   'apprenticeship[lp]'``): an interior-point method with a sparse direct LDL factorisation, on
   the conic form of the same LP (flow rows in the zero cone, feature rows and ``x >= 0`` in the
   non-negative cone), to feasibility and gap tolerance ``tol``. No crossover: the result is a
   point of the optimal face (an equally optimal, possibly more stochastic policy). Equal to
-  HiGHS's ``B`` to about ``1e-10`` on small problems; 10 to 12 times faster than
-  ``"highs-ipm"`` on 64 x 64 and 96 x 96 gridworlds (16 s at 96 x 96), 203 s at 128 x 128
-  (``docs/performance.md``).
+  HiGHS's ``B`` to about ``1e-10`` on small problems, and faster than ``"highs-ipm"`` on
+  large ones (timings: ``docs/performance.md``).
 * **Column generation** (``"column_generation"``, Dantzig-Wolfe decomposition of the same LP).
   The flow polytope's vertices are the occupancies ``x_j`` of deterministic stationary policies,
   so ``v* = max_lambda min_i (sum_j lambda_j mu_j - mu_E)_i`` over mixture weights ``lambda`` on
@@ -89,12 +88,12 @@ LPMethod = Literal["auto", "highs-ipm", "highs-ds", "highs", "clarabel", "column
 FULL_LP_METHODS = ("highs-ipm", "highs-ds", "highs")
 
 #: ``"auto"`` solves the full LP with Clarabel (the ``lp`` extra, when installed) above this many
-#: state-action pairs ``S A`` and with ``"highs-ipm"`` at and below (measured:
+#: state-action pairs ``S A`` and with ``"highs-ipm"`` at and below (timings:
 #: ``docs/performance.md``), so results on small problems do not depend on the extra.
 CLARABEL_MIN_PAIRS = 10_000
 
 #: ``"auto"`` solves the full LP up to this many state-action pairs ``S A`` and uses column
-#: generation above (measured: ``docs/performance.md``).
+#: generation above (timings: ``docs/performance.md``).
 FULL_LP_MAX_PAIRS = 10_000
 
 #: Default HiGHS primal and dual feasibility tolerance (HiGHS's own default is ``1e-7``).
@@ -181,8 +180,10 @@ class LPALResult:
 
     @property
     def optimality_gap(self) -> float:
-        """``upper_bound - margin``: how far ``margin`` may be below ``v*`` (column generation);
-        0.0 for the full LP, exact to its tolerance."""
+        """``upper_bound - margin``: how far ``margin`` may be below ``v*``.
+
+        Column generation's certified gap; 0.0 for the full LP, exact to its tolerance.
+        """
         return 0.0 if self.upper_bound is None else self.upper_bound - self.margin
 
     @property
@@ -193,9 +194,11 @@ class LPALResult:
     def exact_feature_expectations(
         self, mdp: TabularMDP, *, tol: float = DEFAULT_TOLERANCE
     ) -> np.ndarray:
-        """``mu(policy)`` re-computed by the sparse engine
-        (:func:`~apprenticeship.feature_expectations`); it matches :attr:`feature_expectations`
-        to the LP's feasibility tolerance divided by ``1 - gamma``.
+        """``mu(policy)`` re-computed by the sparse engine.
+
+        By :func:`~apprenticeship.feature_expectations`; it matches
+        :attr:`feature_expectations` to the LP's feasibility tolerance divided by
+        ``1 - gamma``.
 
         Args:
             mdp: the MDP the LP was solved on.
@@ -212,8 +215,10 @@ class LPALResult:
 
 
 def lpal_constraints(mdp: TabularMDP) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    """The sparse blocks of the LP: ``E - gamma P^T`` (``S x SA``) and ``Phi^T E`` (``k x SA``;
-    ``Phi^T`` itself for state-action features ``phi(s, a)``).
+    """The sparse blocks of the LP: ``E - gamma P^T`` and ``Phi^T E``.
+
+    ``E - gamma P^T`` is ``S x SA``, ``Phi^T E`` is ``k x SA`` (``Phi^T`` itself for
+    state-action features ``phi(s, a)``).
 
     Column ``s * A + a`` is ``x(s, a)``, the row order of ``mdp.transitions``.
 
@@ -413,9 +418,11 @@ def _column_generation(
 
 
 def _auto_method(n_pairs: int) -> LPMethod:
-    """``"auto"``'s choice for ``S A`` state-action pairs: ``"clarabel"`` above
-    :data:`CLARABEL_MIN_PAIRS` when the ``lp`` extra is installed; otherwise ``"highs-ipm"`` up
-    to :data:`FULL_LP_MAX_PAIRS` and ``"column_generation"`` above."""
+    """``"auto"``'s choice for ``S A`` state-action pairs.
+
+    ``"clarabel"`` above :data:`CLARABEL_MIN_PAIRS` when the ``lp`` extra is installed;
+    otherwise ``"highs-ipm"`` up to :data:`FULL_LP_MAX_PAIRS` and ``"column_generation"`` above.
+    """
     if n_pairs > CLARABEL_MIN_PAIRS and extra_available("clarabel"):
         return "clarabel"
     return "highs-ipm" if n_pairs <= FULL_LP_MAX_PAIRS else "column_generation"
@@ -458,8 +465,10 @@ def _check_arguments(
 
 
 def _policy_of(table: np.ndarray) -> TabularPolicy:
-    """The policy of a state-action occupancy ``x(s, a)``: ``x(s, a) / sum_a x(s, a)``, uniform
-    in states that are never visited."""
+    """The policy of a state-action occupancy: ``x(s, a) / sum_a x(s, a)``.
+
+    Uniform in states that are never visited.
+    """
     n_states, n_actions = table.shape
     state_occupancy = table.sum(axis=1)
     probabilities = np.full((n_states, n_actions), 1.0 / n_actions)

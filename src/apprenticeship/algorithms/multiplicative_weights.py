@@ -200,8 +200,11 @@ class MWALGuarantee:
 
     @property
     def game_value_bounds(self) -> tuple[float, float]:
-        """``(worst_case_gap, worst_case_gap + slack)``, which brackets ``v*`` when the ``mu`` are
-        exact (the mixture is one of the policies ``v*`` maximises over)."""
+        """``(worst_case_gap, worst_case_gap + slack)``, a bracket of ``v*`` for exact ``mu``.
+
+        It brackets ``v*`` when the ``mu`` are exact: the mixture is one of the policies
+        ``v*`` maximises over.
+        """
         return self.worst_case_gap, self.worst_case_gap + self.slack
 
     def holds_for(self, game_value: float, *, atol: float = 1e-9) -> bool:
@@ -334,9 +337,10 @@ def mwal_steps(
     seed: SeedLike = None,
     resume: ApprenticeshipResult | None = None,
 ) -> OuterLoopSteps:
-    """:func:`mwal` one iteration at a time: the same arguments (checked at once) but
-    ``callback`` and ``checkpoint``, and an iterator of its
-    :class:`~apprenticeship.algorithms.driver.IterationStep` s
+    """:func:`mwal` one iteration at a time.
+
+    The same arguments (checked at once) but ``callback`` and ``checkpoint``; returns an
+    iterator of its :class:`~apprenticeship.algorithms.driver.IterationStep` s
     (:func:`~apprenticeship.algorithms.driver.iterate_outer_loop`; ``T`` is
     ``steps.rule.last_iteration``).
 
@@ -369,9 +373,11 @@ def mwal_steps(
 
 
 class MWALRule:
-    """MWAL's state for :func:`~apprenticeship.algorithms.driver.run_outer_loop`: the
-    multiplicative weights (as logarithms), the running sum of the ``mu_t`` and the policies
-    seen so far (repeats share one object). Its mixture is uniform over ``pi_1 .. pi_T``."""
+    """MWAL's state for :func:`~apprenticeship.algorithms.driver.run_outer_loop`.
+
+    The multiplicative weights (as logarithms), the running sum of the ``mu_t`` and the policies
+    seen so far (repeats share one object). Its mixture is uniform over ``pi_1 .. pi_T``.
+    """
 
     algorithm = "mwal"
     in_progress_reason = IN_PROGRESS
@@ -401,11 +407,20 @@ class MWALRule:
         self._iterations = 0
 
     def start(self, first: InnerLoopResponse[Any]) -> RuleUpdate:
+        """Iteration 0: ``pi_0``'s folded ``mu`` and game margin; MWAL makes no update for it."""
         mu = self._game_mu(first, "the initial policy's mu")
         self._seen[_key(mu, self._scale)] = first.policy
         return RuleUpdate(first.policy, mu, float((self.mu_expert - mu).max()), timed=False)
 
     def restore(self, resume: ApprenticeshipResult) -> None:
+        """Rebuild the weights and the sum of the ``mu_t`` from an ``ap.mwal`` result.
+
+        The result must be on the same game.
+
+        Raises:
+            ValueError: ``resume`` is not an MWAL result on the same folded ``mu_expert``,
+                or has more than ``T`` iterations.
+        """
         if (
             not isinstance(resume, ApprenticeshipResult)
             or resume.algorithm != "mwal"
@@ -430,9 +445,14 @@ class MWALRule:
         self._iterations = resume.iterations
 
     def stop_reason(self) -> str | None:
+        """Always ``None``: MWAL plays all its ``T`` rounds."""
         return None  # MWAL always plays its T rounds
 
     def next_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """The normalised multiplicative weights, and the real weights the inner loop answers.
+
+        With folded features the real weights are the differences of the two halves.
+        """
         weights = np.exp(self._log_weights - self._log_weights.max())
         weights /= weights.sum()
         weights.setflags(write=False)
@@ -441,6 +461,10 @@ class MWALRule:
         return weights, np.array(real_weights)
 
     def update(self, iteration: int, response: InnerLoopResponse[Any]) -> RuleUpdate:
+        """Multiply the weights by ``beta`` to the response's payoff; add its ``mu`` to the sum.
+
+        The margin is that of the mean ``mu`` of the responses so far.
+        """
         mu = self._game_mu(response, f"the response at iteration {iteration}")
         # Both mu and mu_E passed _check_range, so X lies in [1/4, 3/4] (up to the tolerance).
         payoff = _payoffs(mu[None, :], self.mu_expert, self._gamma)[0]
@@ -457,6 +481,7 @@ class MWALRule:
         return RuleUpdate(policy, mu, margin, repeated=repeated)
 
     def mixture(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """The uniform mixture over ``pi_1 .. pi_T`` (``pi_0`` alone before any response)."""
         t = self._iterations
         mixture = np.full(t + 1, 1.0 / t if t else 0.0)
         mixture[0] = 0.0 if t else 1.0

@@ -59,8 +59,10 @@ MAX_RESULT_BYTES = 2**30
 
 
 def _freeze(instance: object, names: tuple[str, ...]) -> None:
-    """Replace each array field (``None`` stays) by a read-only float copy: the record neither
-    shares memory with what it was built from nor can be edited in place."""
+    """Replace each array field (``None`` stays) by a read-only float copy.
+
+    The record neither shares memory with what it was built from nor can be edited in place.
+    """
     for name in names:
         value = getattr(instance, name)
         if value is not None:
@@ -111,8 +113,10 @@ class IterationRecord:
         object.__setattr__(self, "statistics", dict(self.statistics))
 
     def margin_interval(self, z: float = 1.96) -> tuple[float, float] | None:
-        """``t_i -/+ z * se(t_i)`` (a 95% interval for the default ``z``; the lower end is
-        clipped at 0), or ``None`` without a standard error."""
+        """``t_i -/+ z * se(t_i)``, or ``None`` without a standard error.
+
+        A 95% interval for the default ``z``; the lower end is clipped at 0.
+        """
         if self.margin_standard_error is None:
             return None
         half = z * self.margin_standard_error
@@ -190,8 +194,11 @@ class ApprenticeshipResult:
 
     @property
     def guarantee(self) -> float:
-        """``||mu(mixture) - mu_E||_2``: it bounds ``|J(mixture) - J(expert)|`` for every reward
-        ``w . phi`` with ``||w||_2 <= 1`` (Cauchy-Schwarz), relative to the ``mu_E`` given."""
+        """``||mu(mixture) - mu_E||_2``, relative to the ``mu_E`` given.
+
+        It bounds ``|J(mixture) - J(expert)|`` for every reward ``w . phi`` with
+        ``||w||_2 <= 1`` (Cauchy-Schwarz).
+        """
         return stable_norm(self.mixture_feature_expectations - self.mu_expert)
 
     @property
@@ -209,10 +216,11 @@ class ApprenticeshipResult:
         return MixturePolicy(list(self.policies), self.mixture_weights)
 
     def episode_mixture_policy(self) -> Any:
-        """The mixture of batch policies ``policy(observations) -> actions`` (the deep runs'),
-        one component drawn per episode: an
-        :class:`~apprenticeship.envs.policies.EpisodeMixturePolicy` (needs Gymnasium). A deep
-        run saved with ``--out`` reads back with its components by
+        """The mixture of the deep runs' batch policies, one component drawn per episode.
+
+        The policies map ``policy(observations) -> actions``; the mixture is an
+        :class:`~apprenticeship.envs.policies.EpisodeMixturePolicy` (needs Gymnasium). A
+        deep run saved with ``--out`` reads back with its components by
         :func:`~apprenticeship.experiments.deep_run.load_deep_run`.
 
         Raises:
@@ -228,8 +236,11 @@ class ApprenticeshipResult:
         return EpisodeMixturePolicy(self.policies, self.mixture_weights)
 
     def values(self, weights: npt.ArrayLike) -> np.ndarray:
-        """``J(pi_i) = w . mu_i`` of every policy for the reward ``w . phi`` (exact when the
-        inner loop's ``mu`` is); the mixture's is ``mixture_weights @ values(w)``."""
+        """``J(pi_i) = w . mu_i`` of every policy for the reward ``w . phi``.
+
+        Exact when the inner loop's ``mu`` is; the mixture's is
+        ``mixture_weights @ values(w)``.
+        """
         return np.asarray(self.feature_expectations @ np.asarray(weights, np.float64))
 
     def best_policy_index(self, true_weights: npt.ArrayLike) -> int:
@@ -258,9 +269,12 @@ class ApprenticeshipResult:
 
     # ------------------------------------------------------------------ persistence
     def save(self, directory: str | os.PathLike[str]) -> Path:
-        """Write ``result.json`` and ``arrays.npz`` into ``directory`` (created if needed),
-        committed together under ``manifest.json`` (see :mod:`apprenticeship.data.storage`): a
-        reader sees the previous result or this one, never a mix."""
+        """Write ``result.json`` and ``arrays.npz`` into ``directory``, committed together.
+
+        The directory is created if needed; the files are committed under ``manifest.json``
+        (see :mod:`apprenticeship.data.storage`): a reader sees the previous result or this
+        one, never a mix.
+        """
         folder = Path(directory)
         writer = DirectoryWriter(folder, "result")
         stage_result(writer, self)
@@ -317,9 +331,11 @@ class ApprenticeshipResult:
         return pd.DataFrame(rows).set_index("iteration")
 
     def plot(self) -> Any:
-        """The run at a glance (needs matplotlib): the margin per iteration (log scale) with
-        ``eps`` and the guarantee, and ``mu_E`` against the mixture's ``mu`` feature by feature
-        (both ``(1 - gamma)``-scaled when ``gamma`` is known).
+        """The run at a glance: margin per iteration, ``mu`` per feature (needs matplotlib).
+
+        The margin per iteration (log scale) with ``eps`` and the guarantee, and ``mu_E``
+        against the mixture's ``mu`` feature by feature (both ``(1 - gamma)``-scaled when
+        ``gamma`` is known).
 
         Returns:
             The ``matplotlib.figure.Figure`` (drawn with the session's backend).

@@ -42,8 +42,9 @@ class ProjectionStep:
 def projection_step(
     mu_expert: npt.ArrayLike, mu_bar: npt.ArrayLike, mu_new: npt.ArrayLike
 ) -> ProjectionStep:
-    """Project ``mu_E`` onto the segment ``[mu_bar, mu_new]``:
+    """Project ``mu_E`` onto the segment ``[mu_bar, mu_new]``.
 
+    The step is
     ``beta = clip((mu_new - mu_bar) . (mu_E - mu_bar) / ||mu_new - mu_bar||^2, 0, 1)`` and
     ``mu_bar' = mu_bar + beta (mu_new - mu_bar)``. When ``mu_new == mu_bar`` (a zero
     denominator) the segment is a point: ``beta = 0`` and ``mu_bar`` stays.

@@ -36,8 +36,10 @@ MIN_MARGIN_IMPROVEMENT = 0.01
 
 
 def margin_not_improving(margins: list[float], k: int) -> bool:
-    """Whether the last ``k`` of ``margins`` failed to lower the best one before them by
-    :data:`MIN_MARGIN_IMPROVEMENT` of it (the rule of ``stop_not_improving``).
+    """Whether the last ``k`` of ``margins`` failed to improve on the best one before them.
+
+    Improving means lowering it by :data:`MIN_MARGIN_IMPROVEMENT` of it: the rule of
+    ``stop_not_improving``.
 
         >>> margin_not_improving([1.0, 0.999, 0.998, 0.997], 3)
         True
@@ -64,8 +66,10 @@ def warn_not_improving(what: str) -> None:
 
 
 def margin_within_noise(margin: float, standard_error: float | None, eps: float, z: float) -> bool:
-    """Whether ``t - z se(t) <= eps``: the margin's confidence interval reaches ``eps`` (the
-    rule of ``stop_within_noise``). A margin without a standard error (exact, or 0) never is.
+    """Whether ``t - z se(t) <= eps``: the margin's confidence interval reaches ``eps``.
+
+    This is the rule of ``stop_within_noise``. A margin without a standard error (exact, or 0)
+    never is.
 
     Example:
         >>> margin_within_noise(1.0, 0.6, 0.0, 1.96), margin_within_noise(2.0, 0.6, 0.0, 1.96)
