@@ -59,28 +59,31 @@ class InnerLoopResponse(Generic[PolicyT]):
 class InnerLoop(Protocol[PolicyT]):
     """What the apprenticeship outer loop needs from the forward RL problem.
 
-    * ``n_features``: the dimension ``k`` of ``mu``.
-    * ``gamma``: the discount of ``mu`` (``None`` where unknown, e.g. replayed numbers; the
-      outer loop then reports no ``(1 - gamma)``-scaled figures and MWAL needs ``gamma=``).
-    * ``initial_policy()``: the default ``pi_0`` (the uniformly random policy where that exists).
-    * ``evaluate(policy, rng)``: ``mu(policy)``.
-    * ``best_response(weights, rng)``: a (near-)optimal policy for ``R = weights . phi`` and its
-      ``mu``. Implementations may keep state between calls, e.g. to warm-start from the
-      previous response.
-
     ``rng`` is the outer loop's generator, for inner loops that sample.
     """
 
     @property
-    def n_features(self) -> int: ...
+    def n_features(self) -> int:
+        """The dimension ``k`` of ``mu``."""
 
     @property
-    def gamma(self) -> float | None: ...
+    def gamma(self) -> float | None:
+        """The discount of ``mu``, ``None`` where unknown (e.g. replayed numbers).
 
-    def initial_policy(self) -> PolicyT: ...
+        Without it the outer loop reports no ``(1 - gamma)``-scaled figures and MWAL needs
+        ``gamma=``.
+        """
 
-    def evaluate(self, policy: PolicyT, rng: np.random.Generator) -> InnerLoopResponse[PolicyT]: ...
+    def initial_policy(self) -> PolicyT:
+        """The default ``pi_0`` (the uniformly random policy where that exists)."""
+
+    def evaluate(self, policy: PolicyT, rng: np.random.Generator) -> InnerLoopResponse[PolicyT]:
+        """``policy`` with its feature expectations ``mu(policy)``."""
 
     def best_response(
         self, weights: np.ndarray, rng: np.random.Generator
-    ) -> InnerLoopResponse[PolicyT]: ...
+    ) -> InnerLoopResponse[PolicyT]:
+        """A (near-)optimal policy for ``R = weights . phi``, with its ``mu``.
+
+        Implementations may keep state between calls, e.g. to warm-start from the previous response.
+        """

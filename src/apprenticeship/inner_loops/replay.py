@@ -48,16 +48,20 @@ class ReplayInnerLoop:
 
     @property
     def n_features(self) -> int:
+        """The length of the replayed ``mu``."""
         return int(self._initial.feature_expectations.shape[0])
 
     @property
     def gamma(self) -> float | None:
+        """The discount given (``None`` when none was)."""
         return self._gamma
 
     def initial_policy(self) -> int:
+        """Policy 0, whose ``mu`` is ``initial_mu``."""
         return 0
 
     def evaluate(self, policy: int, rng: np.random.Generator) -> InnerLoopResponse[int]:
+        """The replayed ``mu`` of policy ``policy`` (0: ``initial_mu``; ``i``: response ``i``)."""
         if policy == 0:
             return self._initial
         return InnerLoopResponse(policy, self._responses[policy - 1])
@@ -65,6 +69,11 @@ class ReplayInnerLoop:
     def best_response(
         self, weights: np.ndarray, rng: np.random.Generator
     ) -> InnerLoopResponse[int]:
+        """The next response in order, whatever ``weights`` is; ``weights`` is recorded.
+
+        Raises:
+            ValueError: every response has been given out.
+        """
         call = len(self.requested_weights)
         if call >= len(self._responses):
             raise ValueError(

@@ -34,7 +34,7 @@ consecutive windows of ``check_every`` environment steps; ``timesteps`` stays th
 The steps actually used are reported as the response's ``environment_steps``.
 
 Three levers for sample efficiency and for an outer loop that does not react to noise
-(issue 12; ``benchmarks/bench_deep.py`` measures each):
+(``benchmarks/bench_deep.py`` measures each):
 
 * ``pretrain_epochs > 0`` (with ``demonstrations=``): every new model's policy is first
   fitted to the demonstrated (observation, action) pairs (the fitting loop of network
@@ -274,15 +274,20 @@ class StableBaselinesInnerLoop:
 
     @property
     def n_features(self) -> int:
+        """The number of features of the feature map."""
         return self.features.n_features
 
     @property
     def gamma(self) -> float:
+        """The discount of ``mu`` and of the learner."""
         return self._gamma
 
     def initial_policy(self) -> Callable[[np.ndarray], np.ndarray]:
-        """Uniformly random actions; with ``pretrain``, the policy fitted to the
-        demonstrations (the model warm starts then continue)."""
+        """``pi_0``: uniformly random actions, or with ``pretrain`` the fitted policy.
+
+        With ``pretrain`` it is the policy fitted to the demonstrations (the model warm
+        starts then continue).
+        """
         if self.pretrain_demonstrations is None:
             return RandomPolicy(self.training_envs.action_space, self.seed)
         if self.model is None:
@@ -294,13 +299,16 @@ class StableBaselinesInnerLoop:
     def evaluate(
         self, policy: Callable[[np.ndarray], np.ndarray], rng: np.random.Generator
     ) -> InnerLoopResponse[Callable[[np.ndarray], np.ndarray]]:
+        """``mu(policy)`` by Monte Carlo on the evaluation environments (``rng`` is not used)."""
         return self._evaluate(policy, None)
 
     def _evaluate(
         self, policy: Callable[[np.ndarray], np.ndarray], weights: np.ndarray | None
     ) -> InnerLoopResponse[Callable[[np.ndarray], np.ndarray]]:
-        """``mu(policy)`` by Monte Carlo, in batches until the standard error the margin needs
-        is reached (see ``max_evaluation_episodes``)."""
+        """``mu(policy)`` by Monte Carlo, in batches until the margin's standard error is reached.
+
+        See ``max_evaluation_episodes``.
+        """
         start = time.perf_counter()
         estimate, error = monte_carlo_feature_expectations_to_target(
             self.env_fn,
@@ -336,9 +344,11 @@ class StableBaselinesInnerLoop:
         )
 
     def _start_model(self, at_call: int) -> Any:
-        """A new model (:meth:`new_model`), fitted to ``pretrain`` where given. With observation
-        normalisation the statistics start from the demonstrations' observations, so that
-        the fitted actor sees the inputs training will give it."""
+        """A new model (:meth:`new_model`), fitted to ``pretrain`` where given.
+
+        With observation normalisation the statistics start from the demonstrations'
+        observations, so that the fitted actor sees the inputs training will give it.
+        """
         model = self.new_model(at_call)
         if self.pretrain_demonstrations is None:
             return model
@@ -357,6 +367,11 @@ class StableBaselinesInnerLoop:
     def best_response(
         self, weights: np.ndarray, rng: np.random.Generator
     ) -> InnerLoopResponse[Callable[[np.ndarray], np.ndarray]]:
+        """Train the learner on ``R = weights . phi``; its policy with its Monte Carlo ``mu``.
+
+        Each call is a deterministic function of the model, ``weights`` and the call index,
+        so a run resumed from a checkpoint repeats exactly; ``rng`` is not used.
+        """
         from stable_baselines3.common.utils import set_random_seed
 
         start = time.perf_counter()
@@ -427,14 +442,19 @@ class StableBaselinesInnerLoop:
         )
 
     def relabel_rewards(self, weights: np.ndarray) -> None:
-        """Recompute every reward in the model's replay buffer as the training environments'
-        :class:`~apprenticeship.envs.wrappers.FeatureRewardWrapper` would give it under
-        ``weights`` (:func:`~apprenticeship.inner_loops.sb3_replay.relabel_replay_buffer`)."""
+        """Recompute every reward in the model's replay buffer under ``weights``.
+
+        As the training environments'
+        :class:`~apprenticeship.envs.wrappers.FeatureRewardWrapper` would give it
+        (:func:`~apprenticeship.inner_loops.sb3_replay.relabel_replay_buffer`).
+        """
         self.replay_buffer_reuse.relabel_rewards(self.model.replay_buffer, weights)
 
     def _reset_reward_statistics(self, observations_too: bool) -> None:
-        """Forget ``VecNormalize``'s return statistics (and, for a new model, its observation
-        statistics): they were gathered under the previous ``w``."""
+        """Forget ``VecNormalize``'s return statistics: they were gathered under the previous ``w``.
+
+        For a new model, its observation statistics too.
+        """
         from stable_baselines3.common.running_mean_std import RunningMeanStd
 
         self.training_envs.ret_rms = RunningMeanStd(shape=())
@@ -445,9 +465,11 @@ class StableBaselinesInnerLoop:
             )
 
     def save_checkpoint(self, path: str | Path) -> None:
-        """Save the model's tensors and counters, the normalisation statistics and the call
-        count to ``path``, committed under one manifest; nothing in it needs pickle (see
-        :mod:`apprenticeship.inner_loops.sb3_checkpoint`)."""
+        """Save the model, the normalisation statistics and the call count to ``path``.
+
+        The model's tensors and counters are committed under one manifest; nothing in it
+        needs pickle (see :mod:`apprenticeship.inner_loops.sb3_checkpoint`).
+        """
         writer = DirectoryWriter(path, CHECKPOINT_KIND)
         self.stage_checkpoint(writer)
         writer.commit()
@@ -509,8 +531,10 @@ class StableBaselinesInnerLoop:
 
 
 def check_action_space(learner: str, space: Any) -> None:
-    """Refuse a learner that cannot act in ``space`` (SB3 would fail an assertion): SAC needs
-    continuous (``Box``) actions, DQN discrete (``Discrete``) ones; PPO takes either."""
+    """Refuse a learner that cannot act in ``space`` (SB3 would fail an assertion).
+
+    SAC needs continuous (``Box``) actions, DQN discrete (``Discrete``) ones; PPO takes either.
+    """
     needs = {"sac": (gym.spaces.Box, "continuous (Box)"), "dqn": (gym.spaces.Discrete, "Discrete")}
     if learner in needs and not isinstance(space, needs[learner][0]):
         other = "dqn or ppo" if learner == "sac" else "sac or ppo"
