@@ -33,8 +33,10 @@ MAX_ARRAY_ENTRIES = 2**28
 
 
 def check_entries(count: int, what: str, fix: str) -> None:
-    """Refuse an allocation of more than :data:`MAX_ARRAY_ENTRIES` entries, before making it
-    (``count`` is a Python int: no overflow)."""
+    """Refuse an allocation of more than :data:`MAX_ARRAY_ENTRIES` entries, before making it.
+
+    ``count`` is a Python int: no overflow.
+    """
     if count > MAX_ARRAY_ENTRIES:
         raise ValueError(
             f"{what} would hold {count:,} entries, more than the {MAX_ARRAY_ENTRIES:,} "
@@ -94,8 +96,10 @@ def check_real(
     strict: bool = False,
     wording: str | None = None,
 ) -> float:
-    """Validate a finite real scalar in ``[minimum, maximum]`` (``minimum`` excluded when
-    ``strict``); the error says ``{name} must be {wording}``."""
+    """Validate a finite real scalar in ``[minimum, maximum]``.
+
+    ``minimum`` is excluded when ``strict``; the error says ``{name} must be {wording}``.
+    """
     if wording is None:
         if minimum == 0 and strict:
             wording = "a positive number"
@@ -132,8 +136,9 @@ def check_finite(array: npt.NDArray[np.floating], name: str) -> None:
 
 
 def check_real_dtype(array: Any, name: str) -> None:
-    """Raise unless ``array`` (a numpy array or scipy sparse matrix) holds real numbers (bool,
-    integer or float).
+    """Raise unless ``array`` holds real numbers (bool, integer or float).
+
+    ``array`` is a numpy array or a scipy sparse matrix.
 
     NumPy would otherwise parse strings (``"0.5"``) and silently drop imaginary parts.
     """
@@ -183,8 +188,10 @@ def as_real_array(values: object, name: str, *, copy: bool = False) -> np.ndarra
 
 
 def frozen(values: npt.ArrayLike, dtype: npt.DTypeLike | None = None) -> np.ndarray:
-    """A read-only copy of ``values``: what an object keeps or hands out this way neither
-    changes when the caller edits the array it came from nor can be edited in place.
+    """A read-only copy of ``values``.
+
+    What an object keeps or hands out this way neither changes when the caller edits the array
+    it came from nor can be edited in place.
 
     The caller's array is left as it was (still writable). Use it for every array a public
     object stores: copy on the way in, read-only on the way out.
@@ -198,8 +205,10 @@ def frozen(values: npt.ArrayLike, dtype: npt.DTypeLike | None = None) -> np.ndar
 
 
 def frozen_or_shared(array: np.ndarray) -> np.ndarray:
-    """``array`` itself when nothing can write to its memory (it and every array it is a view
-    of are read-only, e.g. a slice of another frozen object's array), else :func:`frozen`.
+    """``array`` itself when nothing can write to its memory, else :func:`frozen`.
+
+    Nothing can write to it when it and every array it is a view of are read-only, e.g. a slice
+    of another frozen object's array.
 
     This keeps views into frozen datasets cheap while caller-owned arrays are still copied.
     """
@@ -245,9 +254,11 @@ def check_squarable(array: np.ndarray, name: str) -> None:
 
 
 def stable_norm(values: npt.ArrayLike) -> float:
-    """``||x||_2`` computed after scaling by the largest magnitude, so that vectors of entries
-    near ``1e-160`` (whose squares underflow) or ``1e160`` (whose squares overflow) keep their
-    norm. ``numpy.linalg.norm`` squares first."""
+    """``||x||_2`` computed after scaling by the largest magnitude.
+
+    So vectors of entries near ``1e-160`` (whose squares underflow) or ``1e160`` (whose squares
+    overflow) keep their norm. ``numpy.linalg.norm`` squares first.
+    """
     vector = np.asarray(values, dtype=np.float64)
     largest = float(np.abs(vector).max()) if vector.size else 0.0
     if largest == 0.0 or not np.isfinite(largest):
@@ -258,8 +269,10 @@ def stable_norm(values: npt.ArrayLike) -> float:
 def as_float_vector(
     values: npt.ArrayLike, name: str, length: int | None = None, *, copy: bool = False
 ) -> np.ndarray:
-    """Convert to a finite 1-D float64 array, optionally of a given length (a new array, never a
-    view of the caller's, with ``copy=True``)."""
+    """Convert to a finite 1-D float64 array, optionally of a given length.
+
+    With ``copy=True`` it is a new array, never a view of the caller's.
+    """
     array = as_real_array(values, name, copy=copy)
     if array.ndim != 1:
         raise ValueError(f"{name} must be 1-D, got shape {array.shape}; flatten it or pass one row")
@@ -302,10 +315,11 @@ def as_distribution(values: npt.ArrayLike, name: str, length: int) -> np.ndarray
 
 
 def callback_stops(answer: object) -> bool:
-    """Whether a learner's callback asked it to stop: the one convention of every callback in
-    the package is that returning ``True`` (or numpy's ``True``) stops the learner after the
-    step it was shown, and that anything else (``None``, ``False``, a count that ``list.append``
-    or ``file.write`` happens to return) lets it go on.
+    """Whether a learner's callback asked it to stop.
+
+    The one convention of every callback in the package: returning ``True`` (or numpy's
+    ``True``) stops the learner after the step it was shown, and anything else (``None``,
+    ``False``, a count that ``list.append`` or ``file.write`` happens to return) lets it go on.
 
     Example:
         >>> callback_stops(True), callback_stops(None), callback_stops(1)

@@ -65,8 +65,10 @@ def sample_bound(n_features: int, gamma: float, eps: float, delta: float) -> int
 
 
 def achieved_accuracy(n_features: int, gamma: float, n_trajectories: int, delta: float) -> float:
-    """The ``eps`` that ``m`` trajectories guarantee with probability ``1 - delta``:
-    Theorem 2 solved for ``eps``, ``sqrt(2k log(2k / delta) / m) / (1 - gamma)``."""
+    """The ``eps`` that ``m`` trajectories guarantee with probability ``1 - delta``.
+
+    Theorem 2 solved for ``eps``: ``sqrt(2k log(2k / delta) / m) / (1 - gamma)``.
+    """
     k = _check_features(n_features)
     gamma = check_gamma(gamma)
     m = check_positive_int(n_trajectories, "n_trajectories")

@@ -80,20 +80,27 @@ class SolverConvergenceError(ApprenticeshipError, RuntimeError):
 
 
 class MaxEntDivergenceWarning(ApprenticeshipWarning, RuntimeWarning):
-    """``theta`` grew without bound: ``mu_E`` is (within round-off) on the boundary of the
-    achievable feature expectations, so ``g`` has no maximiser; pass ``l2 > 0``."""
+    """``theta`` grew without bound: ``g`` has no maximiser; pass ``l2 > 0``.
+
+    ``mu_E`` is (within round-off) on the boundary of the achievable feature expectations.
+    """
 
 
 class MaxEntShiftWarning(ApprenticeshipWarning, RuntimeWarning):
-    """``mu_E`` cannot be matched by any policy along a direction that changes no policy (the
-    features sum to a constant in every state, the demonstrations to something else);
-    ``maxent_irl`` fits it up to that constant shift of every feature."""
+    """``mu_E``'s features sum to another constant than every policy's; MaxEnt fits up to a shift.
+
+    The features sum to a constant in every state, the demonstrations to something else, so no
+    policy matches ``mu_E`` along that direction (which changes no policy); ``maxent_irl`` fits
+    it up to that constant shift of every feature.
+    """
 
 
 # ---------------------------------------------------------------------- environment
 class NotImprovingWarning(ApprenticeshipWarning, RuntimeWarning):
-    """An outer loop's margin stopped falling (or ``pi_0`` already met ``eps``): the features,
-    the inner loop's budget or ``pi_0`` need changing (``stop_not_improving``)."""
+    """An outer loop's margin stopped falling (or ``pi_0`` already met ``eps``).
+
+    The features, the inner loop's budget or ``pi_0`` need changing (``stop_not_improving``).
+    """
 
 
 class MissingExtraError(ApprenticeshipError, ImportError):

@@ -203,8 +203,10 @@ class MonteCarloEstimate:
     def from_episode_sums(
         cls, sums: npt.ArrayLike, horizon: int, truncation_bound: float
     ) -> MonteCarloEstimate:
-        """The mean of per-episode discounted sums ``(n, k)`` and its standard error, the
-        sample standard deviation (``ddof=1``) over ``sqrt(n)`` (0 for a single episode).
+        """The mean of per-episode discounted sums ``(n, k)`` and its standard error.
+
+        The standard error is the sample standard deviation (``ddof=1``) over ``sqrt(n)`` (0
+        for a single episode).
 
         Example:
             >>> est = MonteCarloEstimate.from_episode_sums([[0.0], [2.0]], 10, 0.0)
@@ -226,10 +228,13 @@ class MonteCarloEstimate:
         )
 
     def return_standard_error(self, weights: npt.ArrayLike) -> float:
-        """The standard error of the return ``weights . mu``: the sample standard deviation of
-        the per-episode returns ``weights . sums_e`` over ``sqrt(n)`` (exact under any
-        correlation between features). Without ``episode_sums``, the bound
-        ``sum_j |w_j| se_j``, which holds whatever the correlations."""
+        """The standard error of the return ``weights . mu``.
+
+        The sample standard deviation of the per-episode returns ``weights . sums_e`` over
+        ``sqrt(n)`` (exact under any correlation between features). Without
+        ``episode_sums``, the bound ``sum_j |w_j| se_j``, which holds whatever the
+        correlations.
+        """
         w = np.asarray(weights, dtype=np.float64)
         if self.episode_sums is None:
             return float(np.abs(w) @ self.standard_error)

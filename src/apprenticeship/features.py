@@ -37,9 +37,11 @@ class FeatureMap(Protocol):
     """Anything with ``n_features`` that maps ``(n, ...)`` observations to ``(n, k)`` features."""
 
     @property
-    def n_features(self) -> int: ...
+    def n_features(self) -> int:
+        """The number of features ``k``."""
 
-    def __call__(self, observations: np.ndarray) -> np.ndarray: ...
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """The features of a batch of observations: ``(n, ...)`` to ``(n, k)``."""
 
 
 @dataclass(frozen=True)
@@ -60,9 +62,15 @@ class OneHotFeatures:
 
     @property
     def n_features(self) -> int:
+        """The number of features: ``n``."""
         return self.n
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """One-hot rows of the integer observations, shape ``(n_observations, n)``.
+
+        Raises:
+            ValueError: an observation lies outside ``[0, n)``.
+        """
         index = np.asarray(observations).reshape(-1)
         if index.size and (index.min() < 0 or index.max() >= self.n):
             raise ValueError(f"one-hot observations must lie in [0, {self.n})")
@@ -76,8 +84,10 @@ MAX_FEATURES = 2**16
 
 
 def check_feature_count(count: int, what: str, dimensions: int) -> None:
-    """Refuse a feature map of more than :data:`MAX_FEATURES` features, before building it
-    (``count`` is a Python int: it cannot overflow)."""
+    """Refuse a feature map of more than :data:`MAX_FEATURES` features, before building it.
+
+    ``count`` is a Python int: it cannot overflow.
+    """
     if count > MAX_FEATURES:
         raise ValueError(
             f"{what} over {dimensions} dimensions make {count:,} features, more than the "
@@ -137,9 +147,14 @@ class RadialBasisFeatures:
 
     @property
     def n_features(self) -> int:
+        """The number of features: one per centre."""
         return int(self._centers.shape[0])
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """The Gaussian bumps of the observations, shape ``(n, n_features)``.
+
+        The observations are first rescaled to the unit cube.
+        """
         points = _unit_cube(observations, self.low, self.high)  # type: ignore[arg-type]
         assert self.sigma is not None
         centers = self._centers
@@ -155,8 +170,11 @@ class RadialBasisFeatures:
 
 @dataclass(frozen=True)
 class TileCoding:
-    """``n_tilings`` grids of ``tiles_per_dimension ** d`` tiles, each offset by a fraction of a
-    tile; one active tile per grid, scaled by ``1 / sqrt(n_tilings)`` (so ``||phi||_2 = 1``)."""
+    """``n_tilings`` offset grids of ``tiles_per_dimension ** d`` tiles, one active tile each.
+
+    Each grid is offset by a fraction of a tile; the active tiles are scaled by
+    ``1 / sqrt(n_tilings)`` (so ``||phi||_2 = 1``).
+    """
 
     low: npt.ArrayLike
     high: npt.ArrayLike
@@ -177,10 +195,12 @@ class TileCoding:
 
     @property
     def n_features(self) -> int:
+        """The number of features: ``n_tilings * tiles_per_dimension ** d``."""
         dimensions = np.asarray(self.low).size
         return int(self.n_tilings * self.tiles_per_dimension**dimensions)
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """The tile indicators of the observations, shape ``(n, n_features)``."""
         lower, upper = np.asarray(self.low), np.asarray(self.high)
         points = _unit_cube(observations, lower, upper)
         n_points, dimensions = points.shape
@@ -203,6 +223,7 @@ class CallableFeatures:
     n_features: int
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """``function(observations)`` as a float64 array."""
         return np.asarray(self.function(observations), dtype=np.float64)
 
 
@@ -252,8 +273,10 @@ def range_from_data(
 
 
 def parse_feature_range(text: str) -> tuple[np.ndarray, np.ndarray]:
-    """``LOW:HIGH`` (every dimension), ``L1:H1,L2:H2,...`` (one per dimension) or a JSON list of
-    ``[low, high]`` pairs, as ``(low, high)`` arrays (``inf``/``-inf`` keep a bound open).
+    """Bounds as ``(low, high)`` arrays, from ``LOW:HIGH``, ``L1:H1,L2:H2,...`` or JSON.
+
+    ``LOW:HIGH`` applies to every dimension, ``L1:H1,L2:H2,...`` gives one pair per dimension,
+    or a JSON list of ``[low, high]`` pairs; ``inf``/``-inf`` keep a bound open.
 
     Example:
         >>> parse_feature_range("-1:1,-3:3")

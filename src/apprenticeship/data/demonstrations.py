@@ -246,6 +246,7 @@ class Demonstrations(Sequence[Trajectory]):
 
     @property
     def n_transitions(self) -> int:
+        """The number of (observation, action) steps over all trajectories."""
         return int(self.actions.shape[0])
 
     @property
@@ -263,8 +264,10 @@ class Demonstrations(Sequence[Trajectory]):
 
     @property
     def acting_observations(self) -> np.ndarray:
-        """The observation each action was taken in (each trajectory's observations but its
-        last), aligned with :attr:`actions`."""
+        """The observation each action was taken in, aligned with :attr:`actions`.
+
+        Each trajectory's observations but its last.
+        """
         trajectory, time = self.observation_trajectory_index()
         return self.observations[time != self.lengths[trajectory]]
 
@@ -455,8 +458,9 @@ MAX_ROLLOUT_STEPS = 2**27
 def check_rollout_budget(
     n_episodes: int, horizon: int, max_steps: int = MAX_ROLLOUT_STEPS
 ) -> tuple[int, int]:
-    """``(n_episodes, horizon)``, checked to be counts whose rollout stays within
-    ``max_steps`` sampled states; checked before anything is allocated.
+    """``(n_episodes, horizon)``, checked before anything is allocated.
+
+    Both must be counts whose rollout stays within ``max_steps`` sampled states.
 
     Example:
         >>> from apprenticeship.data.demonstrations import check_rollout_budget

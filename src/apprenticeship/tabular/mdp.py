@@ -1,4 +1,4 @@
-"""The sparse tabular MDP without reward, ``MDP \\ R = (S, A, P, gamma, D)``, plus features.
+r"""The sparse tabular MDP without reward, ``MDP \ R = (S, A, P, gamma, D)``, plus features.
 
 Transitions are stored once, as a single ``(S * A) x S`` CSR matrix whose row ``s * A + a`` is
 ``P(. | s, a)`` (state-major). That layout makes a Bellman backup one sparse mat-vec followed by a
@@ -115,18 +115,22 @@ class TabularMDP:
 
     @property
     def n_states(self) -> int:
+        """The number of states ``S``."""
         return int(self._transitions.shape[1])
 
     @property
     def n_actions(self) -> int:
+        """The number of actions ``A``."""
         return self._n_actions
 
     @property
     def n_features(self) -> int:
+        """The number of features ``k``."""
         return self._feature_table.n_features
 
     @property
     def gamma(self) -> float:
+        """The discount ``gamma``."""
         return self._gamma
 
     @property
@@ -182,8 +186,10 @@ class TabularMDP:
         return self._transitions[rows]
 
     def check_policy(self, policy: TabularPolicy | MixturePolicy) -> None:
-        """Raise unless ``policy`` is a tabular policy (TypeError) of this MDP's ``(S, A)``
-        shape (ValueError)."""
+        """Raise unless ``policy`` is a tabular policy of this MDP's ``(S, A)`` shape.
+
+        A TypeError for another type, a ValueError for another shape.
+        """
         from apprenticeship.tabular.policies import MixturePolicy, TabularPolicy
 
         if not isinstance(policy, (TabularPolicy, MixturePolicy)):
@@ -298,8 +304,10 @@ class TabularMDP:
         return _rewards.policy_rewards(rewards, policy.probabilities, policy.deterministic_actions)
 
     def resolve_reward(self, reward: RewardLike) -> np.ndarray:
-        """Any accepted reward in compact form: ``(S,)`` if it depends on the state only, else
-        ``(S, A)`` (:func:`apprenticeship.tabular.rewards.resolve_reward`; the forms are those of
+        """Any accepted reward in compact form: ``(S,)`` or ``(S, A)``.
+
+        ``(S,)`` if it depends on the state only
+        (:func:`apprenticeship.tabular.rewards.resolve_reward`; the forms are those of
         :meth:`reward_table`).
 
         The planners keep their ``(S,)`` fast path with it; wrap the result with

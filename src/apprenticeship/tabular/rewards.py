@@ -75,8 +75,11 @@ class StateActionRewards:
 
 
 def _keep_copy(wrapper: object, name: str, label: str) -> None:
-    """Store a read-only float copy of the wrapped array: editing the caller's array later
-    must not change the reward, and the wrapper's array cannot be edited in place."""
+    """Store a read-only float copy of the wrapped array.
+
+    Editing the caller's array later must not change the reward, and the wrapper's array cannot
+    be edited in place.
+    """
     array = as_real_array(getattr(wrapper, name), label, copy=True)
     array.setflags(write=False)
     object.__setattr__(wrapper, name, array)
