@@ -39,7 +39,8 @@ def behavioral_cloning(
 
     Args:
         demonstrations: trajectories with integer state observations and actions.
-        n_states, n_actions: the MDP's sizes.
+        n_states: the MDP's number of states.
+        n_actions: the MDP's number of actions.
         groups: the group of every state, shape ``(S,)`` (default: each state its own group).
         rule: ``"frequencies"`` (empirical action distribution) or ``"majority"`` (most
             frequent action).

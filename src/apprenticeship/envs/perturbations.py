@@ -71,11 +71,16 @@ class ExecutionNoise(gym.Wrapper[Any, Any, Any, Any]):
         return self._rng.uniform(space.low, space.high).astype(space.dtype)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Reset the environment; a reset ``seed`` also restarts the noise generator from it."""
         if kwargs.get("seed") is not None:
             self._rng = _noise_generator(self.seed, int(kwargs["seed"]))
         return self.env.reset(**kwargs)
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step with ``action``, or with probability ``probability`` a uniformly random one.
+
+        ``info["random_action"]`` says which happened.
+        """
         replaced = bool(self._rng.random() < self.probability)
         executed = self._random_action() if replaced else action
         observation, reward, terminated, truncated, info = self.env.step(executed)
@@ -99,5 +104,6 @@ class StartBounds(gym.Wrapper[Any, Any, Any, Any]):
         self.low, self.high = float(low), float(high)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Reset with ``options={"low": low, "high": high}`` (the caller's options win)."""
         options = {"low": self.low, "high": self.high, **(kwargs.pop("options", None) or {})}
         return self.env.reset(options=options, **kwargs)

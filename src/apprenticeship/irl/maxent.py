@@ -330,10 +330,12 @@ def maxent_dual(
 
 # ---------------------------------------------------------------------- internals
 class _IterationWatcher:
-    """L-BFGS-B's callback: shows each iterate to the caller's callback, and stops (by scipy's
-    ``StopIteration``) when that asks to or once the policy shows divergence (no point in
-    going on, and ``theta`` would otherwise grow until the planners overflow). With ``l2 > 0``
-    the maximiser exists, so nothing diverges: a policy that near-deterministic is the answer."""
+    """L-BFGS-B's callback: show each iterate, and stop when asked or on divergence.
+
+    Each iterate goes to the caller's callback; it stops (by scipy's ``StopIteration``) when
+    that asks to or once the policy shows divergence (no point in going on, and ``theta`` would
+    otherwise grow until the planners overflow).
+    """
 
     def __init__(self, dual: MaxEntDual, callback: MaxEntCallback | None, start: float) -> None:
         self.dual = dual
@@ -366,8 +368,10 @@ class _IterationWatcher:
 
 
 def _diverged(planning: SoftPlanningResult, theta: np.ndarray, l2: float) -> bool:
-    """Whether ``theta`` ran off to infinity (module docstring; never with ``l2 > 0``); warns
-    if so."""
+    """Whether ``theta`` ran off to infinity; warns if so.
+
+    See the module docstring; never with ``l2 > 0``.
+    """
     smallest = float(planning.log_probabilities.min())
     if l2 > 0 or smallest >= DIVERGENCE_LOG_PROBABILITY:
         return False
@@ -484,8 +488,9 @@ def _expert_feature_expectations(
 def _matchable_part(
     mdp: TabularMDP, mu_expert: np.ndarray, horizon: int | None, l2: float, gtol: float
 ) -> Callable[[np.ndarray], np.ndarray]:
-    """The map that keeps ``theta`` (and the gradient) where the dual is bounded, after refusing
-    a ``mu_E`` that no reward could fit.
+    """The map that keeps ``theta`` (and the gradient) where the dual is bounded.
+
+    Built after refusing a ``mu_E`` that no reward could fit.
 
     * Features that are zero in every state are refused (every policy has ``mu = 0``), and so
       is a positive ``mu_E`` on a feature that is zero everywhere (no policy matches it and

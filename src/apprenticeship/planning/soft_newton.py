@@ -1,7 +1,9 @@
-"""Newton's method on the soft Bellman equation with held LU factors
-(:class:`SoftPolicyIterationSolver`), and the infinite-horizon loop it shares with soft value
-iteration (:func:`solve_infinite_horizon`); the method is described in
-:mod:`apprenticeship.planning.soft`."""
+"""Newton's method on the soft Bellman equation with held LU factors, and the shared loop.
+
+:class:`SoftPolicyIterationSolver` holds the factors; :func:`solve_infinite_horizon` is the
+infinite-horizon loop it shares with soft value iteration. The method is described in
+:mod:`apprenticeship.planning.soft`.
+"""
 
 from __future__ import annotations
 
@@ -45,9 +47,8 @@ OCCUPANCY_TOLERANCE = 1e-12
 #: Most refinement passes of an occupancy solve with a reused factor before a fresh one is made.
 OCCUPANCY_REFINEMENT_PASSES = 20
 
-#: What a refactorisation costs in solves with a held factor, by backend (measured on the
-#: gridworlds' systems from 128 x 128 to 512 x 512: SuperLU 40-65, PARDISO 12-20 with the
-#: classic factorisation this solver holds; the lower ends are taken). Chord steps (and
+#: What a refactorisation costs in solves with a held factor, by backend (the lower ends of
+#: the ranges measured on the gridworlds' systems: ``docs/performance.md``). Chord steps (and
 #: occupancy refinement passes) go on only while the count their observed contraction
 #: predicts stays below this plus :data:`STEPS_AFTER_REFACTORISATION`.
 REFACTORISATION_COST_IN_SOLVES = {"direct": 40.0, "pardiso": 12.0}
@@ -181,8 +182,10 @@ class SoftPolicyIterationSolver:
         return self._system is not None
 
     def _factorise(self, matrix: sp.csr_matrix) -> None:
-        """Hold ``I - gamma matrix`` (its factor is made on first solve); the old one goes
-        first, so that two large factors never coexist."""
+        """Hold ``I - gamma matrix``; its factor is made on first solve.
+
+        The old one goes first, so that two large factors never coexist.
+        """
         self._system = None
         self._system = DiscountedSystem(matrix, self.mdp.gamma, self._method, factor=self._pardiso)
         self.factorisations += 1
@@ -195,8 +198,10 @@ class SoftPolicyIterationSolver:
         return step
 
     def _keep_if_factor(self) -> None:
-        """Only a factor (SuperLU's or PARDISO's) is worth holding: the fixed point's next
-        solve would cost as much as a new one."""
+        """Only a factor (SuperLU's or PARDISO's) is worth holding.
+
+        The fixed point's next solve would cost as much as a new one.
+        """
         if self._system is not None and self._system.method not in ("direct", "pardiso"):
             self._system = None
 
@@ -204,8 +209,11 @@ class SoftPolicyIterationSolver:
         self._system = None
 
     def _chord_too_slow(self, contraction: float, remaining: float) -> bool:
-        """Whether reaching the target, ``remaining`` times below the present error, by steps
-        that shrink it ``contraction``-fold each costs more than refactorising."""
+        """Whether the steps to the target cost more than refactorising.
+
+        The target is ``remaining`` times below the present error, reached by steps that
+        shrink it ``contraction``-fold each.
+        """
         if remaining <= 1.0 or contraction <= 0.0:
             return False
         steps = math.log(remaining) / -math.log(contraction)
@@ -224,9 +232,11 @@ def refined_occupancy(
     tol: float,
     refactorisation_cost: float,
 ) -> np.ndarray | None:
-    """``(I - gamma M^T)^-1 D`` by iterative refinement with another matrix's factor, to an
-    l1 error of at most ``tol``; None if the refinement stalls (the factor is too far off) or
-    its contraction predicts more passes than ``refactorisation_cost`` (in solves)."""
+    """``(I - gamma M^T)^-1 D`` by iterative refinement with another matrix's factor.
+
+    To an l1 error of at most ``tol``; None if the refinement stalls (the factor is too far off)
+    or its contraction predicts more passes than ``refactorisation_cost`` (in solves).
+    """
     transposed = matrix.T
     occupancy = system.solve(initial, transpose=True).x
     previous = np.inf
@@ -263,8 +273,10 @@ def solve_infinite_horizon(
     values: np.ndarray,
     newton: SoftPolicyIterationSolver | None,
 ) -> SoftPlanningResult:
-    """Soft value iteration (``newton`` None) or Newton's method with chord steps, with the
-    MacQueen stopping rule."""
+    """Soft value iteration or Newton's method with chord steps, to the MacQueen stopping rule.
+
+    ``newton`` None gives soft value iteration.
+    """
     max_iterations = check_positive_int(max_iterations, "max_iterations")
     gamma = mdp.gamma
     largest = (float(np.abs(rewards).max()) + math.log(mdp.n_actions)) / (1.0 - gamma)

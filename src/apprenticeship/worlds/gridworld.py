@@ -42,7 +42,7 @@ def gridworld(
 ) -> TabularMDP:
     """Build the paper's gridworld as a sparse :class:`TabularMDP` (see the module docstring).
 
-    Building is vectorised: about 0.1 s for 128 x 128 and a few seconds for 1024 x 1024.
+    Building is vectorised (build times: ``docs/performance.md``).
 
     Example:
         >>> import apprenticeship as ap
@@ -96,8 +96,10 @@ def macrocell_features(size: int = 128, macrocell_size: int = 16) -> sp.csr_matr
 def sample_sparse_weights(
     n_features: int, rng: np.random.Generator, *, zero_probability: float = 0.9
 ) -> np.ndarray:
-    """The paper's true reward: each weight is 0 with probability ``zero_probability``, else
-    ``U[0, 1]``; then normalised to ``||w||_1 = 1``.
+    """The paper's true reward: sparse random weights with ``||w||_1 = 1``.
+
+    Each weight is 0 with probability ``zero_probability``, else ``U[0, 1]``; then the weights
+    are normalised.
 
     A draw with every weight zero (probability ``0.9^64 = 0.1%`` for 64 features) carries no
     reward and is redrawn, so the result always sums to 1.

@@ -29,7 +29,13 @@ def random_mdp(
     ``D`` is Dirichlet(1) over all states (or uniform with ``uniform_initial=True``).
 
     Args:
+        n_states: the number of states ``S``.
+        n_actions: the number of actions ``A``.
+        n_features: the number of features ``k``.
+        branching: the distinct next states of each ``(s, a)``.
+        gamma: the discount factor.
         seed: an int or a ``numpy.random.Generator``; the same seed gives the same MDP.
+        uniform_initial: a uniform ``D`` instead of a Dirichlet(1) one.
 
     Example:
         >>> import apprenticeship as ap
