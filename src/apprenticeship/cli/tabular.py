@@ -170,8 +170,10 @@ def run_demo(args: argparse.Namespace) -> int:
 
 
 def run_tabular_learn(args: argparse.Namespace) -> int:
-    """``apprenticeship learn`` on a tabular task (:mod:`apprenticeship.cli.learn` parses it and
-    has refused the Gymnasium options)."""
+    """Run ``apprenticeship learn`` on a tabular task.
+
+    :mod:`apprenticeship.cli.learn` parses it and has refused the Gymnasium options.
+    """
     from apprenticeship.experiments.learn import TaskConfig, learn, plot_run
 
     config = TaskConfig(

@@ -167,8 +167,9 @@ def learn(
     resume: bool = False,
     eps: float | None = None,
 ) -> LearnOutcome[LearnSummary]:
-    """Run one apprenticeship experiment; ``scaled_eps`` is on the ``(1 - gamma)``-scaled axis
-    (``eps``: its deprecated name).
+    """Run one apprenticeship experiment.
+
+    ``scaled_eps`` is on the ``(1 - gamma)``-scaled axis (``eps``: its deprecated name).
 
     With ``out``, the run is saved there after every iteration (so an interrupted run keeps its
     finished iterations), and with ``resume=True`` a run saved in ``out`` is continued.
@@ -261,8 +262,10 @@ def save_run(
     result: ApprenticeshipResult,
     artefacts: dict[str, Any],
 ) -> None:
-    """Write the result directory plus ``task.json`` and ``expert.npz`` (what the plots need),
-    committed together under one manifest."""
+    """Write the result directory plus ``task.json`` and ``expert.npz`` (what the plots need).
+
+    All are committed together under one manifest.
+    """
     writer = DirectoryWriter(directory, "learn run")
     stage_run(writer, summary, result, artefacts)
     writer.commit()
@@ -330,8 +333,10 @@ def _gridworld_heatmaps(folder: Path, result: ApprenticeshipResult) -> dict[str,
 
 
 def _read_task_files(folder: Path) -> tuple[Any, dict[str, np.ndarray]] | None:
-    """``task.json`` and ``expert.npz`` of a run (committed ones when there is a manifest),
-    or ``None`` when the run has none."""
+    """``task.json`` and ``expert.npz`` of a run, or ``None`` when the run has none.
+
+    The committed ones when there is a manifest.
+    """
     try:
         if (folder / MANIFEST_NAME).exists():
             committed = CommittedDirectory.open(folder, "learn run")
@@ -346,8 +351,9 @@ def _read_task_files(folder: Path) -> tuple[Any, dict[str, np.ndarray]] | None:
 
 
 def plot_run(directory: str | Path) -> list[Path]:
-    """Write ``margins.png``, ``feature_expectations.png`` and, for gridworld runs,
-    ``heatmaps.png`` into ``directory``; return their paths (needs matplotlib).
+    """Write the run's figures into ``directory`` and return their paths (needs matplotlib).
+
+    ``margins.png``, ``feature_expectations.png`` and, for gridworld runs, ``heatmaps.png``.
 
     Args:
         directory: a run directory (see :func:`run_tables`).

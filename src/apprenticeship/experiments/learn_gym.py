@@ -251,10 +251,11 @@ _KEYWORD_NAMES = {"inner": "learner", "mu_target": "mu_standard_error_target"}
 def settings_on_scaled_axis(
     values: Mapping[str, Any], *, gamma: float, scaled_eps: float
 ) -> StableBaselinesSettings:
-    """The inner loop's settings from ``values`` given as the command line gives them: the
-    fields marked ``scaled`` (``mu_standard_error_target``) on the ``(1 - gamma)``-scaled axis
-    like ``scaled_eps``, and ``mu_standard_error_target`` half of ``scaled_eps`` where
-    ``max_evaluation_episodes`` is set without it.
+    """The inner loop's settings from ``values`` given as the command line gives them.
+
+    The fields marked ``scaled`` (``mu_standard_error_target``) are on the
+    ``(1 - gamma)``-scaled axis like ``scaled_eps``, and ``mu_standard_error_target`` is half of
+    ``scaled_eps`` where ``max_evaluation_episodes`` is set without it.
 
     Args:
         values: settings fields by name (any left out keep their defaults).
@@ -299,8 +300,7 @@ def learn_gymnasium(
     resume: bool = False,
     **keywords: Any,
 ) -> LearnOutcome[GymLearnSummary]:
-    """Run one deep apprenticeship experiment; ``scaled_eps`` is on the ``(1 - gamma)``-scaled
-    axis.
+    """Run one deep apprenticeship experiment; ``scaled_eps`` is on the ``(1 - gamma)``-scaled axis.
 
     ``settings`` (:class:`~apprenticeship.inner_loops.sb3_settings.StableBaselinesSettings`)
     is what the inner loop (:class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop`)
@@ -446,8 +446,10 @@ def _settings_from_keywords(
 def _feature_map(
     env_id: str, spec: str, low: Any, high: Any, observations: np.ndarray
 ) -> FeatureMap:
-    """The feature map ``spec`` names, checked on the demonstrations' observations and on
-    samples of the observation space."""
+    """The feature map ``spec`` names, checked on observations.
+
+    On the demonstrations' observations and on samples of the observation space.
+    """
     import gymnasium
 
     probe = gymnasium.make(env_id)

@@ -20,9 +20,11 @@ if TYPE_CHECKING:
 def create_app(
     max_sessions: int | None = None, *, port: int | None = None, host: str | None = None
 ) -> Starlette:
-    """The playground's ASGI app (imports Starlette: needs the ``playground`` extra). It answers
-    only requests addressed to ``127.0.0.1``, ``localhost``, ``[::1]`` or ``host``, on ``port``
-    (any port when None)."""
+    """The playground's ASGI app (imports Starlette: needs the ``playground`` extra).
+
+    It answers only requests addressed to ``127.0.0.1``, ``localhost``, ``[::1]`` or ``host``,
+    on ``port`` (any port when None).
+    """
     from apprenticeship.playground.app import create_app as build
 
     return build(max_sessions, port=port, host=host)

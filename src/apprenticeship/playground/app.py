@@ -278,10 +278,12 @@ def routes() -> list[Route | Mount]:
 
 
 class HostAllowlist:
-    """ASGI middleware: answer only requests whose ``Host`` header names this machine's
-    loopback addresses (or the host it was bound to), on its port. A web page elsewhere can
-    point its own domain at 127.0.0.1 (DNS rebinding); its requests then carry that domain and
-    get a 400 before reaching any endpoint."""
+    """ASGI middleware: answer only requests addressed to this machine, on its port.
+
+    The ``Host`` header must name this machine's loopback addresses (or the host it was bound
+    to). A web page elsewhere can point its own domain at 127.0.0.1 (DNS rebinding); its
+    requests then carry that domain and get a 400 before reaching any endpoint.
+    """
 
     def __init__(self, app: Any, names: Sequence[str], port: int | None) -> None:
         self.app = app
@@ -289,6 +291,7 @@ class HostAllowlist:
         self.port = port
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        """Answer a request for another host with a 400; pass every other request to the app."""
         if scope["type"] in ("http", "websocket"):
             host = dict(scope["headers"]).get(b"host", b"").decode("latin-1")
             if not host_allowed(host, self.names, self.port):

@@ -84,8 +84,10 @@ def check_json_depth(value: Any, limit: int = MAX_JSON_DEPTH) -> None:
 
 
 def host_allowed(host: str, names: Sequence[str], port: int | None) -> bool:
-    """Whether a request's ``Host`` header names one of ``names`` (``[::1]`` in brackets) and,
-    when ``port`` is known, that port (80 when the header has none)."""
+    """Whether a request's ``Host`` header names one of ``names`` and, if known, ``port``.
+
+    ``[::1]`` is written in brackets; a header without a port means 80.
+    """
     if host.startswith("["):
         end = host.find("]")
         if end < 0:
