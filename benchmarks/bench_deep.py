@@ -281,9 +281,11 @@ class Budget:
 
     @property
     def total(self) -> int:
+        """The environment steps of the whole run: ``timesteps * iterations``."""
         return self.timesteps * self.iterations
 
     def quick(self) -> Budget:
+        """A budget for quick runs: a sixteenth of the steps (at least 256), two iterations."""
         return Budget(max(self.timesteps // 16, 256), 2)
 
 
@@ -318,8 +320,11 @@ class Task:
     start_bounds: tuple[float, float] | None = None
 
     def make(self, nominal: bool = False) -> Any:
-        """The task's environment: perturbed (training, ``mu``, evaluation) unless ``nominal``
-        (the demonstrations)."""
+        """The task's environment, perturbed unless ``nominal``.
+
+        Training, ``mu`` and evaluation use the perturbed one; the demonstrations the
+        nominal one.
+        """
         import gymnasium as gym
 
         import apprenticeship.envs  # noqa: F401 - registers the highway
@@ -513,8 +518,10 @@ def normalised_return(value: float, expert: float, random: float) -> float:
 
 
 def episode_returns(task: Task, policy: Callable[[Any], Any], episodes: int, seed: int) -> float:
-    """Mean undiscounted environment return of ``policy(observation)`` over ``episodes``
-    episodes reset with seeds ``seed, seed + 1, ...``."""
+    """Mean undiscounted environment return of ``policy(observation)`` over ``episodes`` episodes.
+
+    The episodes are reset with seeds ``seed, seed + 1, ...``.
+    """
     from apprenticeship.envs.rollouts import record_demonstrations
 
     env = task.make()
@@ -544,6 +551,7 @@ class Settings:
 
     @staticmethod
     def evaluation_seed(seed: int) -> int:
+        """The first reset seed of the evaluation episodes of run ``seed``."""
         return 10_000 + 100 * seed
 
 
@@ -575,8 +583,10 @@ def reference_returns(task: Task, settings: Settings, seed: int) -> dict[str, fl
 def learn_by_projection(
     mu_expert: np.ndarray, inner: Any, iterations: int, seed: int
 ) -> tuple[ap.ApprenticeshipResult, float]:
-    """Projection (``eps = 0``) for ``iterations`` outer steps over ``inner``: the
-    :class:`~apprenticeship.ApprenticeshipResult` and its wall seconds."""
+    """Projection (``eps = 0``) for ``iterations`` outer steps over ``inner``.
+
+    Returns the :class:`~apprenticeship.ApprenticeshipResult` and its wall seconds.
+    """
     start = time.perf_counter()
     result = ap.apprenticeship_learning(
         mu_expert, inner, algorithm="projection", eps=0.0, max_iterations=iterations, seed=seed
@@ -587,8 +597,10 @@ def learn_by_projection(
 def run_projection(
     task: Task, demos: ap.Demonstrations, settings: Settings, seed: int, **options: Any
 ) -> dict[str, Any]:
-    """Projection over the SB3 inner loop; ``options`` go to the inner loop (``warm_start``,
-    ``reset_critic``, ...)."""
+    """Projection over the SB3 inner loop.
+
+    ``options`` go to the inner loop (``warm_start``, ``reset_critic``, ...).
+    """
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
     mu_expert = ap.empirical_feature_expectations(demos, task.features, task.gamma)
@@ -644,6 +656,7 @@ def run_projection(
 
 
 def run_gail(task: Task, demos: ap.Demonstrations, settings: Settings, seed: int) -> dict[str, Any]:
+    """GAIL on ``task`` from ``demos`` with the run's budget: its returns and steps."""
     from apprenticeship.baselines.gail import gail
     from apprenticeship.envs.policies import FrozenPolicy, frozen_network_copy
 
@@ -677,10 +690,12 @@ def run_gail(task: Task, demos: ap.Demonstrations, settings: Settings, seed: int
 def run_bc(
     task: Task, demos: ap.Demonstrations, settings: Settings, seed: int, *, careful: bool = False
 ) -> dict[str, Any]:
-    """Behavioural cloning from ``demos``: with ``careful``, as a careful user would run it
-    (standardised observations, the epochs, at most ``settings.bc_epochs``, chosen on held-out
-    demonstrations); otherwise raw observations for ``settings.bc_epochs`` epochs (the stored
-    ``BC`` rows)."""
+    """Behavioural cloning from ``demos``, carefully tuned or as stored.
+
+    With ``careful``, as a careful user would run it (standardised observations, the epochs, at
+    most ``settings.bc_epochs``, chosen on held-out demonstrations); otherwise raw observations
+    for ``settings.bc_epochs`` epochs (the stored ``BC`` rows).
+    """
     from apprenticeship.baselines.cloning import behavioral_cloning_network
 
     env = task.make()
@@ -728,6 +743,7 @@ LEVER_OPTIONS: dict[str, Callable[[ap.Demonstrations, Settings], dict[str, Any]]
 
 
 def all_levers(task: Task, d: ap.Demonstrations, s: Settings, seed: int) -> dict[str, Any]:
+    """Projection over the SB3 inner loop with every lever of :data:`LEVER_OPTIONS` on."""
     options: dict[str, Any] = {}
     for lever in LEVER_OPTIONS.values():
         options.update(lever(d, s))
@@ -763,16 +779,20 @@ CLONING_METHODS = ("BC", "BC, standardised")
 
 
 def applies(method: str, task: Task) -> bool:
-    """Whether ``method`` runs on ``task``: replayed demonstrations need a replay buffer,
-    which PPO lacks."""
+    """Whether ``method`` runs on ``task``.
+
+    Replayed demonstrations need a replay buffer, which PPO lacks.
+    """
     return "replayed demonstrations" not in method or task.learner != "ppo"
 
 
 def run_key(method: str, n_demonstrations: int, seed: int) -> str:
+    """The store's key of one run."""
     return f"{method} | {n_demonstrations} demos | seed {seed}"
 
 
 def parse_key(key: str) -> tuple[str, int, int]:
+    """``(method, demonstrations, seed)`` of a store key (:func:`run_key`'s inverse)."""
     method, demos, seed = key.split(" | ")
     return method, int(demos.split()[0]), int(seed.split()[1])
 
@@ -894,8 +914,10 @@ WARM_STARTS = ("projection warm", "projection warm + BC pretraining")
 def warm_vs_cold(
     task_store: dict[str, Any], method: str = "projection warm"
 ) -> list[tuple[int, int, float | None]]:
-    """(seed, demonstrations, ``method``'s fraction of cold's steps) for each seed that has
-    both runs."""
+    """Each seed's ``method`` steps as a fraction of cold's, where the seed has both runs.
+
+    Tuples of (seed, demonstrations, fraction).
+    """
     runs = task_store.get("runs", {})
     pairs = []
     for key, warm in runs.items():
@@ -912,10 +934,13 @@ NOISE_STOP_Z = 1.96
 
 
 def noise_stop(run: dict[str, Any], z: float = NOISE_STOP_Z) -> int | None:
-    """The iteration at which ``apprenticeship_learning(..., stop_within_noise=z)`` (``eps``
-    0) would have stopped this run: the first whose margin ``t <= z se(t)`` (the stored Monte
-    Carlo standard error); ``None`` if none. The responses are a deterministic function of the
-    call index, so a run with the stop repeats this run's first iterations exactly."""
+    """The iteration at which ``stop_within_noise=z`` would have stopped this run.
+
+    For ``apprenticeship_learning(..., stop_within_noise=z)`` with ``eps`` 0: the first
+    iteration whose margin ``t <= z se(t)`` (the stored Monte Carlo standard error); ``None`` if
+    none. The responses are a deterministic function of the call index, so a run with the stop
+    repeats this run's first iterations exactly.
+    """
     from apprenticeship.algorithms.stopping import margin_within_noise
 
     errors = run.get("margin_standard_errors") or []
@@ -926,8 +951,11 @@ def noise_stop(run: dict[str, Any], z: float = NOISE_STOP_Z) -> int | None:
 
 
 def expert_feature_standard_error(demos: ap.Demonstrations, task: Task) -> np.ndarray | None:
-    """The standard error of each feature of ``mu_E`` estimated from ``demos`` (the
-    per-episode discounted sums' standard deviation over ``sqrt(m)``; ``None`` for one)."""
+    """The standard error of each feature of ``mu_E`` estimated from ``demos``.
+
+    The per-episode discounted sums' standard deviation over ``sqrt(m)``; ``None`` for one
+    episode.
+    """
     if len(demos) < 2:
         return None
     sums = ap.discounted_feature_sums(demos, task.features, task.gamma)
@@ -940,15 +968,17 @@ def replayed_mixture(
     keep_z: float | None = None,
     expert_error: np.ndarray | None = None,
 ) -> tuple[int, float]:
-    """(last iteration, mixture return) of this run replayed with ``stop_within_noise=stop_z``
-    and ``keep_initial_within_noise=keep_z``: the responses are those of the stored run (a
-    stopped run repeats its first iterations), the mixture the hull weights of the stored
-    ``mu``'s, put on ``pi_0`` where they do not beat it beyond ``keep_z`` standard errors of
-    ``t_0`` (:func:`apprenticeship.algorithms.mixing.mixture_or_initial_policy`). Runs stored
-    without their ``mu``'s compare projection's ``t_last`` (>= the mixture's distance) instead.
-    With ``expert_error`` (``mu_E``'s per-feature standard error), ``t_0``'s standard error
-    counts ``mu_E``'s noise too (the stored one is ``mu_0``'s alone), where the run stored
-    ``mu_0``'s per-feature errors.
+    """(last iteration, mixture return) of this run replayed with other stop and keep rules.
+
+    The rules are ``stop_within_noise=stop_z`` and ``keep_initial_within_noise=keep_z``: the
+    responses are those of the stored run (a stopped run repeats its first iterations), the
+    mixture the hull weights of the stored ``mu``'s, put on ``pi_0`` where they do not beat it
+    beyond ``keep_z`` standard errors of ``t_0``
+    (:func:`apprenticeship.algorithms.mixing.mixture_or_initial_policy`). Runs stored without
+    their ``mu``'s compare projection's ``t_last`` (>= the mixture's distance) instead. With
+    ``expert_error`` (``mu_E``'s per-feature standard error), ``t_0``'s standard error counts
+    ``mu_E``'s noise too (the stored one is ``mu_0``'s alone), where the run stored ``mu_0``'s
+    per-feature errors.
     """
     from apprenticeship.algorithms.mixing import mixture_or_initial_policy
     from apprenticeship.algorithms.stopping import margin_standard_error
@@ -998,11 +1028,14 @@ REPLAYED_VARIANTS: tuple[tuple[str, float | None, float | None, bool], ...] = (
 def guard_lines(
     store: dict[str, dict[str, Any]], tasks: dict[str, Task] | None = None
 ) -> list[str]:
-    """Per task, projection method, demonstrations and budget: the mixture's normalised return
-    minus ``pi_0``'s (mean +- 95% over seeds; seeds below ``pi_0`` by more than 0.01) for each
-    of :data:`REPLAYED_VARIANTS`, replayed from the stored runs (:func:`replayed_mixture`).
-    ``mu_E``'s standard errors come from the run (``expert_feature_standard_errors``) or, given
-    ``tasks``, from its demonstrations recorded again."""
+    """The mixture's normalised return minus ``pi_0``'s under each replayed variant.
+
+    Per task, projection method, demonstrations and budget: mean +- 95% over seeds, and the
+    seeds below ``pi_0`` by more than 0.01, for each of :data:`REPLAYED_VARIANTS`, replayed from
+    the stored runs (:func:`replayed_mixture`). ``mu_E``'s standard errors come from the run
+    (``expert_feature_standard_errors``) or, given ``tasks``, from its demonstrations recorded
+    again.
+    """
     from apprenticeship.experiments.report import confidence_interval, format_interval
 
     labels = [label for label, _, _, _ in REPLAYED_VARIANTS]
@@ -1060,9 +1093,11 @@ def guard_lines(
 
 
 def noise_stop_lines(store: dict[str, dict[str, Any]]) -> list[str]:
-    """Per task, projection method, demonstrations and budget (as :func:`summarise` groups
-    them): where the noise stop would have ended each seed's run, its steps and mixture
-    against the full run's."""
+    """Where the noise stop would have ended each seed's run, against the full run.
+
+    Per task, projection method, demonstrations and budget (as :func:`summarise` groups them):
+    the stop's iteration, steps and mixture against the full run's.
+    """
     lines = [
         "| task | method | steps x iterations | demos | seeds stopped | iteration "
         "| their env steps, stopped / full | their mixture / expert, stopped | full run |",
@@ -1278,13 +1313,16 @@ def plot(store: dict[str, dict[str, Any]], path: Path) -> None:
 
 
 def load_store(directory: Path, name: str) -> dict[str, Any]:
+    """The runs stored in ``directory/NAME.json`` (empty if there is none)."""
     path = directory / f"{name}.json"
     return json.loads(path.read_text()) if path.exists() else {}
 
 
 def save_entry(directory: Path, name: str, section: str, key: str, value: Any) -> None:
-    """Add one entry to ``directory/NAME.json``, re-reading the file first (other processes may
-    have added theirs) and replacing it atomically."""
+    """Add one entry to ``directory/NAME.json``, replacing the file atomically.
+
+    The file is re-read first: other processes may have added theirs.
+    """
     directory.mkdir(parents=True, exist_ok=True)
     stored = load_store(directory, name)
     stored.setdefault(section, {})[key] = value
@@ -1294,6 +1332,7 @@ def save_entry(directory: Path, name: str, section: str, key: str, value: Any) -
 
 
 def main(argv: Sequence[str] | None = None) -> None:
+    """Parse the command line, run the missing runs and print the summary tables."""
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--tasks", nargs="+", default=list(TASK_NAMES), choices=TASK_NAMES)
     parser.add_argument(

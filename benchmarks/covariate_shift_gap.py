@@ -23,6 +23,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Parse the command line, run every task and seed and print the gap table."""
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--tasks", nargs="+", default=["mountaincar-noisy", "acrobot-noisy"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])

@@ -80,6 +80,7 @@ def imitation_side(folder: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Parse the command line, run imitation's learners on every task and seed, print the table."""
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--tasks", nargs="+", default=["mountaincar", "mountaincar-noisy"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])

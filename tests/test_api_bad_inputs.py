@@ -1,5 +1,7 @@
-"""Inputs that used to give wrong answers or errors from deep inside numpy: scale-free outer
-loops, MaxEnt problems without a maximiser, soft values that lose all precision."""
+"""Inputs that used to give wrong answers or errors from deep inside numpy.
+
+Scale-free outer loops, MaxEnt problems without a maximiser, soft values that lose all precision.
+"""
 
 from __future__ import annotations
 

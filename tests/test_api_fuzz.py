@@ -1,8 +1,10 @@
-"""The public API under hostile arguments: each example takes one entry point's valid call and
-replaces one argument by a hostile value (NaN, infinities, huge and tiny scales, wrong shapes,
-wrong types, huge counts). The call may succeed; if it raises, the exception is a ValueError
-(the library's messages) or a TypeError (a wrong Python type), never anything else, and it
-comes quickly (budgets are checked before work)."""
+"""The public API under hostile arguments.
+
+Each example takes one entry point's valid call and replaces one argument by a hostile value (NaN,
+infinities, huge and tiny scales, wrong shapes, wrong types, huge counts). The call may succeed; if
+it raises, the exception is a ValueError (the library's messages) or a TypeError (a wrong Python
+type), never anything else, and it comes quickly (budgets are checked before work).
+"""
 
 from __future__ import annotations
 

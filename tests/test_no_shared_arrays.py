@@ -1,6 +1,8 @@
-"""No shared arrays: what the public objects keep is a copy of what they were given, and what
-they hand out is read-only. Editing the caller's array afterwards changes nothing, and the
-caller's array stays writable."""
+"""No shared arrays.
+
+What the public objects keep is a copy of what they were given, and what they hand out is read-only.
+Editing the caller's array afterwards changes nothing, and the caller's array stays writable.
+"""
 
 from __future__ import annotations
 

@@ -105,8 +105,10 @@ def test_a_margin_that_is_no_distance_to_the_combination_gets_no_standard_error(
 
 
 def test_the_interval_covers_the_true_margin_in_a_seeded_simulation() -> None:
-    """One noisy feature (where the bound is the delta method itself): t_hat +/- 1.96 se_hat
-    covers the true margin in about 95% of 4,000 draws."""
+    """One noisy feature, where the bound is the delta method itself.
+
+    t_hat +/- 1.96 se_hat covers the true margin in about 95% of 4,000 draws.
+    """
     rng = np.random.default_rng(0)
     mu_expert, mu_policy = np.array([3.0, 1.0]), np.array([1.0, 1.0])
     error = np.array([0.2, 0.0])

@@ -1,5 +1,7 @@
-"""Projection and max-margin: the tutorial's worked example, the pure steps, the QP, the
-guarantee."""
+"""Projection and max-margin: the tutorial's worked example, steps, QP and guarantee.
+
+The pure steps, the QP, the guarantee.
+"""
 
 from __future__ import annotations
 
@@ -82,7 +84,7 @@ def _qp_reference(target: np.ndarray, points: np.ndarray) -> float:
 
 
 def _socp_reference(target: np.ndarray, points: np.ndarray) -> float:
-    """max t s.t. w.(target - mu_j) >= t, ||w||^2 <= 1, by SLSQP over (w, t)."""
+    """Max t s.t. w.(target - mu_j) >= t, ||w||^2 <= 1, by SLSQP over (w, t)."""
     k = target.shape[0]
     gaps = target - points
     solution = minimize(

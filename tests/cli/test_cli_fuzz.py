@@ -1,7 +1,10 @@
-"""The command line under hypothesis-generated argv, in-process (``apprenticeship.cli.main``):
-a valid command exits 0, anything else exits 2 with one error line; never a traceback, never a
-hang. Each example starts from a small valid command and replaces one to three of its options by
-hostile values (huge, negative, NaN, infinite, tiny, malformed, deeply nested)."""
+"""The command line under hypothesis-generated argv: exit 0 or one error line and exit 2.
+
+In-process (``apprenticeship.cli.main``): a valid command exits 0, anything else exits 2 with one
+error line; never a traceback, never a hang. Each example starts from a small valid command and
+replaces one to three of its options by hostile values (huge, negative, NaN, infinite, tiny,
+malformed, deeply nested).
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,8 @@
-"""Command-line inputs that ended in a traceback, a MemoryError or a minutes-long allocation:
-each now ends in one line on stderr and exit status 2, quickly (budgets are checked first)."""
+"""Command-line inputs that once crashed or stalled end in one line and exit status 2.
+
+They ended in a traceback, a MemoryError or a minutes-long allocation; each now ends in one line on
+stderr and exit status 2, quickly (budgets are checked first).
+"""
 
 from __future__ import annotations
 

@@ -36,8 +36,11 @@ GRID = {"size": 8, "macrocell": 2, "gamma": 0.9, "slip": 0.3, "seed": 3}
 
 
 class TestClient(StarletteTestClient):
-    """Starlette's test client addressed as a browser addresses the playground: its ``Host``
-    header (``127.0.0.1``) passes the app's allowlist, which refuses ``testserver``."""
+    """Starlette's test client addressed as a browser addresses the playground.
+
+    Its ``Host`` header (``127.0.0.1``) passes the app's allowlist, which refuses
+    ``testserver``.
+    """
 
     __test__ = False  # not a test class for pytest
 
@@ -102,8 +105,11 @@ def exported_demonstrations(tab: Tab, tmp_path: Path) -> ap.Demonstrations:
 
 
 def learner_model(mdp: ap.TabularMDP, demos: ap.Demonstrations) -> ap.TabularMDP:
-    """The grid a run scores its apprentice on: ``mdp`` started from the demonstrations' first
-    states (their empirical start distribution), built here independently of the app."""
+    """The grid a run scores its apprentice on.
+
+    ``mdp`` started from the demonstrations' first states (their empirical start distribution),
+    built here independently of the app.
+    """
     starts = np.zeros(mdp.n_states)
     for trajectory in demos:
         starts[int(trajectory.observations[0])] += 1.0 / len(demos)

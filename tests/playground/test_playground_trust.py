@@ -1,7 +1,10 @@
-"""Hostile requests to the playground: zip bombs posted as demonstrations or results, JSON
-bodies nested thousands of levels deep, and requests whose ``Host`` header is not this machine
-(DNS rebinding). Each is planted and must be refused with a 4xx (never a 500) within a memory
-budget measured by tracemalloc (NumPy and zlib report their allocations to it)."""
+"""Hostile requests to the playground.
+
+Zip bombs posted as demonstrations or results, JSON bodies nested thousands of levels deep, and
+requests whose ``Host`` header is not this machine (DNS rebinding). Each is planted and must be
+refused with a 4xx (never a 500) within a memory budget measured by tracemalloc (NumPy and zlib
+report their allocations to it).
+"""
 
 from __future__ import annotations
 
@@ -39,8 +42,10 @@ def tab(client: TestClient) -> Tab:
 
 
 def npz_with_bomb(arrays: dict[str, np.ndarray], bomb_name: str, dtype: str = "<i8") -> bytes:
-    """An ``.npz`` holding ``arrays`` and, as ``bomb_name``, BOMB_BYTES of zeros, streamed
-    through deflate so that the test itself never holds them."""
+    """An ``.npz`` holding ``arrays`` and, as ``bomb_name``, BOMB_BYTES of zeros.
+
+    Streamed through deflate so that the test itself never holds them.
+    """
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
         for name, array in arrays.items():
