@@ -230,3 +230,27 @@ def test_the_mixture_keeps_pi_0_unless_it_beats_it_beyond_the_noise() -> None:
         mixture_or_initial_policy([0.5, 0.5], expert, mus[:1], 0.1, 1.96)
     with pytest.raises(ValueError, match="keep_initial_within_noise must be a z-score"):
         result(noisy, -1.0)
+
+
+@pytest.mark.parametrize("algorithm", ["projection", "max_margin"])
+def test_a_mixture_kept_on_pi_0_within_the_noise_saves_and_loads(
+    algorithm: str, tmp_path: Path
+) -> None:
+    # mu_0's error (0.5 per feature) dwarfs the hull's gain over pi_0: the mixture stays on
+    # pi_0, whose margin t_0 exceeds the last margin, and the saved result must still load
+    result = ap.apprenticeship_learning(
+        np.array([0.8, 0.6]),
+        NoisyReplay(MUS, [[0.5, 0.5], [0.01, 0.01], [0.01, 0.01]]),
+        algorithm=algorithm,  # type: ignore[arg-type]
+        eps=0.0,
+        max_iterations=2,
+        seed=0,
+        expert_standard_error=EXPERT_ERROR,
+    )
+    assert result.mixture_weights.tolist() == [1.0, 0.0, 0.0]
+    assert result.guarantee == pytest.approx(result.margins[0])
+    assert result.guarantee > result.margins[-1]
+    result.save(tmp_path / "run")
+    loaded = ap.ApprenticeshipResult.load(tmp_path / "run")
+    assert loaded.guarantee == pytest.approx(result.guarantee)
+    assert loaded.mixture_weights.tolist() == [1.0, 0.0, 0.0]

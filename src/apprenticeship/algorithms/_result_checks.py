@@ -162,7 +162,8 @@ def check_consistency(
     ``"margin <= eps"`` stop is a converged run. Projection and max-margin: the margins never
     grow (projection's ``mu_bar`` moves to the nearest point of a segment holding it, max-margin's
     margin is the distance to a growing hull) and the mixture's guarantee is at most the last
-    margin (the mixture is the hull's nearest point); projection: ``margin_i`` is
+    margin (the mixture is the hull's nearest point) or is ``pi_0``'s margin ``t_0`` (the mixture
+    kept on ``pi_0`` within the noise); projection: ``margin_i`` is
     ``||mu_E - mu_bar_i||``, the last ``mu_bar`` is ``projection_weights @ mu``, ``beta`` is
     unset at iteration 0 and in ``[0, 1]`` after; max-margin records no ``beta``.
     """
@@ -181,8 +182,14 @@ def check_consistency(
         return
     if (margins < -tolerance).any() or (np.diff(margins) > tolerance).any():
         raise fail(label, f"{algorithm}'s margins must be >= 0 and never grow")
-    if guarantee > margins[-1] + tolerance:
-        raise fail(label, f"the guarantee {guarantee} exceeds the last margin {margins[-1]}")
+    # the mixture is the hull's nearest point, or pi_0 alone where it did not beat pi_0 beyond
+    # the noise (``keep_initial_within_noise``): then the guarantee is pi_0's margin t_0
+    if guarantee > margins[-1] + tolerance and abs(guarantee - margins[0]) > tolerance:
+        raise fail(
+            label,
+            f"the guarantee {guarantee} exceeds the last margin {margins[-1]} and is not "
+            f"pi_0's margin {margins[0]}",
+        )
     betas = meta["betas"]
     if algorithm == "max_margin":
         if projection is not None or any(beta is not None for beta in betas):
