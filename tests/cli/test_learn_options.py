@@ -187,6 +187,10 @@ def cartpole_demos(tmp_path: Path) -> Path:
         (["--algorithm", "gail", "--pretrain-epochs", "3"],
          "--pretrain-epochs does not apply to --algorithm gail"),
         (["--algorithm", "gail", "--features", "rbf:2"], "--features does not apply"),
+        (["--algorithm", "gail", "--stop-within-noise", "0.5"],
+         "--stop-within-noise does not apply to --algorithm gail"),
+        (["--algorithm", "gail", "--stop-not-improving", "5"],
+         "--stop-not-improving does not apply to --algorithm gail"),
     ],
 )  # fmt: skip
 def test_a_gymnasium_run_refuses_tabular_options_and_bad_settings(

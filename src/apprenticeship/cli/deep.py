@@ -141,6 +141,11 @@ def _interval(summary: GymLearnSummary) -> str:
 #: are refused with ``--algorithm gail``.
 GAIL_OPTIONS = ("--timesteps", "--n-envs")
 
+#: The command line's defaults of the outer loop's stops for Gymnasium runs (``learn``'s
+#: ``--stop-within-noise`` and ``--stop-not-improving``; 0 turns either off).
+STOP_WITHIN_NOISE = 1.96
+STOP_NOT_IMPROVING = 3
+
 
 def run_gail(args: argparse.Namespace) -> int:
     """``learn --env ENV_ID --demos FILE --algorithm gail``: GAIL's rounds, one line each."""
@@ -149,7 +154,8 @@ def run_gail(args: argparse.Namespace) -> int:
     ignored = {
         "--features": args.features != "onehot",
         "--feature-range": args.feature_range is not None,
-        "--stop-within-noise": args.stop_within_noise is not None,
+        "--stop-within-noise": args.stop_within_noise not in (0.0, STOP_WITHIN_NOISE),
+        "--stop-not-improving": args.stop_not_improving not in (0, STOP_NOT_IMPROVING),
     }
     unused = [flag for flag in changed_settings(args) if flag not in GAIL_OPTIONS]
     unused += [flag for flag, given in ignored.items() if given]

@@ -67,12 +67,12 @@ GYMNASIUM_OPTIONS: tuple[tuple[str, tuple[str, ...], dict[str, Any]], ...] = (
         "range from the demonstrations (min/max plus a 5%% margin); write "
         "--feature-range=-1:1 when RANGE starts with a minus sign"}),
     ("stop_within_noise", ("--stop-within-noise",), {
-        "type": float, "default": 1.96, "metavar": "Z",
+        "type": float, "default": deep.STOP_WITHIN_NOISE, "metavar": "Z",
         "help": "also stop once the margin is within Z standard errors of --scaled-eps (1.96: "
         "its 95%% interval reaches eps; the errors of mu_E and of the Monte Carlo mu; later "
         "w's would point along that noise; 0: only t <= eps)"}),
     ("stop_not_improving", ("--stop-not-improving",), {
-        "type": int, "default": 3, "metavar": "K",
+        "type": int, "default": deep.STOP_NOT_IMPROVING, "metavar": "K",
         "help": "warn (naming the likely fixes) and stop once K iterations have not lowered the "
         "best margin by 1%% (3; 0: never)"}),
     ("learner_setting", ("--learner-setting",), {
