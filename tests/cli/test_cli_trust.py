@@ -177,13 +177,14 @@ def test_normalize_with_out_on_discrete_observations_checkpoints_and_resumes(
     demos = frozenlake_demonstrations(tmp_path / "f.npz")
     out = tmp_path / "run"
     argv = ["learn", "--env", "FrozenLake-v1", "--demos", str(demos), "--normalize",
-            "--out", str(out), "--no-plots", "--json", *DEEP_QUICK]  # fmt: skip
+            "--out", str(out), "--no-plots", "--json", "--stop-within-noise", "0",
+            "--stop-not-improving", "0", *DEEP_QUICK]  # fmt: skip
     assert main(argv) == 0  # was an AttributeError at the first checkpoint
     first = json.loads(capsys.readouterr().out)
     assert (out / "inner" / "normalization.npz.pending").exists() or (
         out / "inner" / "normalization.npz"
     ).exists()
-    resumed = [*argv[:-2], "--max-iterations", "2", "--resume"]
+    resumed = [*argv, "--max-iterations", "2", "--resume"]  # the later --max-iterations wins
     assert main(resumed) == 0
     second = json.loads(capsys.readouterr().out)
     assert second["iterations"] == first["iterations"] + 1
