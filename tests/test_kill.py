@@ -157,9 +157,10 @@ def test_killed_deep_learn_runs_resume_exactly_or_are_refused(tmp_path: Path, ca
     demos = record_demonstrations(gymnasium.make("FrozenLake-v1"), lambda obs: 1, 5, seed=0)
     demos.save(tmp_path / "expert.npz")
     deep = ["learn", "--env", "FrozenLake-v1", "--demos", str(tmp_path / "expert.npz"),
-            "--inner", "dqn", "--timesteps", "64", "--n-envs", "1", "--max-iterations", "3",
+            "--inner", "dqn", "--timesteps", "64", "--n-envs", "1", "--max-iterations", "6",
             "--evaluation-episodes", "2", "--scaled-eps", "1e-9", "--gamma", "0.95", "--json",
-            "--no-plots"]  # fmt: skip
+            "--no-plots", "--pretrain-epochs", "0", "--no-normalize", "--stop-within-noise", "0",
+            "--stop-not-improving", "0"]  # fmt: skip
     command = [sys.executable, "-m", "apprenticeship.cli", *deep]
     environment = {**os.environ, "PYTHONPATH": SRC}
     start = time.perf_counter()
