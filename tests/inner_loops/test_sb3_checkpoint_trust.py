@@ -115,7 +115,20 @@ def negative_action(files: dict[str, Any]) -> None:
     actions[0] = -(2**62)
 
 
+def huge_calls(files: dict[str, Any]) -> None:
+    files["inner_loop.json"]["calls"] = 10**30  # seeds SB3 with seed + calls: NumPy needs < 2**32
+
+
+def two_element_adam_step(files: dict[str, Any]) -> None:
+    state_dicts = files["inner_loop.json"]["model"]["state_dicts"]
+    state = dict(state_dicts["policy.optimizer"]["dict"])["state"]["dict"]
+    key = dict(state[0][1]["dict"])["step"]["tensor"]
+    files["parameters.npz"][key] = np.zeros(2, dtype=files["parameters.npz"][key].dtype)
+
+
 CASES: list[tuple[str, Callable[[dict[str, Any]], None], str]] = [
+    ("dqn", huge_calls, "valid call count"),
+    ("ppo", two_element_adam_step, "state step is not one number"),
     ("ppo", truncate_adam, "exp_avg of parameter"),
     ("ppo", huge_counter, "num_timesteps"),
     ("dqn", huge_counter, "num_timesteps"),

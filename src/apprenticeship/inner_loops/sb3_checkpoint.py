@@ -184,7 +184,8 @@ def restore_checkpoint(
             f"reads version {CHECKPOINT_VERSION}: start the run again"
         )
     stored_calls = description.get("calls")
-    if type(stored_calls) is not int or stored_calls < 0:
+    # each call seeds SB3 with ``seed + calls``, which NumPy's legacy seeding takes below 2**32
+    if type(stored_calls) is not int or not 0 <= stored_calls < 2**32 - max(inner.seed, 0):
         raise CheckpointFormatError(f"{label}: the checkpoint has no valid call count ('calls')")
     if calls is not None and stored_calls != calls:
         raise CheckpointFormatError(
@@ -416,7 +417,11 @@ def check_state_dict(name: str, stored: Any, expected: Any, owner: Any) -> None:
                 check_counter(f"{name} state {key}", value)
             elif not value.dtype.is_floating_point:
                 raise CheckpointFormatError(f"the checkpoint's {name} state {key} is not a float")
-            elif key == "step" and value.ndim == 0:
+            elif key == "step":
+                if value.ndim != 0:
+                    raise CheckpointFormatError(
+                        f"the checkpoint's {name} state step is not one number"
+                    )
                 check_counter(f"{name} state step", float(value))
             elif value.shape != shapes[index].shape or value.dtype != shapes[index].dtype:
                 raise CheckpointFormatError(
