@@ -42,6 +42,22 @@ def killed_run(arguments: list[str], delay: float) -> None:
     process.wait()
 
 
+def killed_after_first_checkpoint(arguments: list[str], folder: Path, delay: float) -> None:
+    """Start the command and SIGKILL it ``delay`` seconds after its first checkpoint in ``folder``.
+
+    Timed from the child's own progress, so a loaded machine's slower start does not move every
+    kill before the first checkpoint.
+    """
+    environment = {**os.environ, "PYTHONPATH": SRC}
+    process = subprocess.Popen(arguments, env=environment, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)  # fmt: skip
+    while process.poll() is None and not (folder / MANIFEST_NAME).exists():
+        time.sleep(0.005)
+    time.sleep(delay)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+
+
 def history(result: ap.ApprenticeshipResult) -> tuple[list[float], np.ndarray, np.ndarray]:
     probabilities = np.array([policy.probabilities for policy in result.policies])
     return result.margins, result.feature_expectations, probabilities
@@ -179,10 +195,12 @@ def test_killed_deep_learn_runs_resume_exactly_or_are_refused(tmp_path: Path, ca
     outcomes = {"resumed": 0, "refused": 0}
     for index in range(6):
         folder = tmp_path / f"killed{index}"
-        delay = rng.uniform(
-            0.8 * first_checkpoint, first_checkpoint + 0.9 * (duration - first_checkpoint)
-        )
-        killed_run([*command, "--out", str(folder)], float(delay))
+        if index < 2:  # from before the first checkpoint to after it, timed from the start
+            delay = rng.uniform(0.8 * first_checkpoint, 1.2 * first_checkpoint)
+            killed_run([*command, "--out", str(folder)], float(delay))
+        else:  # timed from the child's own first checkpoint, up to near the end
+            delay = rng.uniform(0.0, 0.9 * (duration - first_checkpoint))
+            killed_after_first_checkpoint([*command, "--out", str(folder)], folder, float(delay))
         try:
             code = main([*deep, "--out", str(folder), "--resume"])
         except SystemExit as stop:
