@@ -28,6 +28,7 @@ from apprenticeship.envs.policies import (
     FrozenPolicy,
     ObservationNormalizer,
     action_log_likelihood,
+    demonstrated_pair_tensors,
     fit_demonstrated_actions,
 )
 
@@ -237,12 +238,7 @@ def _held_out_losses(
     torch.manual_seed(seed)
     network = _new_network(observation_space, action_space, learning_rate)
     rng = np.random.default_rng(seed)
-    held_inputs = torch.as_tensor(np.asarray(held_out[0], dtype=np.float32))
-    held_actions = torch.as_tensor(np.array(held_out[1]))
-    if isinstance(action_space, gym.spaces.Discrete):
-        held_actions = held_actions.reshape(-1).long()
-    else:
-        held_actions = held_actions.reshape(len(held_actions), -1).float()
+    held_inputs, held_actions = demonstrated_pair_tensors(*held_out, action_space)
     losses = []
     for _ in range(epochs):
         fit_demonstrated_actions(

@@ -193,6 +193,23 @@ def action_margin_loss(
     return (q_values + penalties).max(dim=1).values - q_values.gather(1, chosen).squeeze(1)
 
 
+def demonstrated_pair_tensors(
+    observations: np.ndarray, actions: np.ndarray, action_space: gym.Space[Any]
+) -> tuple[Any, Any]:
+    """(Observation, action) pairs as the tensors an SB3 policy's likelihood or margin takes.
+
+    Observations become ``float32``; actions integer indices (``long``, one per pair) for a
+    ``Discrete`` space, else ``float`` vectors (one row per pair).
+    """
+    import torch
+
+    inputs = torch.as_tensor(np.asarray(observations, dtype=np.float32))
+    targets = torch.as_tensor(np.array(actions))
+    if isinstance(action_space, gym.spaces.Discrete):
+        return inputs, targets.reshape(-1).long()
+    return inputs, targets.reshape(len(targets), -1).float()
+
+
 def fit_demonstrated_actions(
     network: Any,
     observations: np.ndarray,
@@ -226,12 +243,7 @@ def fit_demonstrated_actions(
 
     import torch
 
-    inputs = torch.as_tensor(np.asarray(observations, dtype=np.float32))
-    targets = torch.as_tensor(np.array(actions))
-    if isinstance(network.action_space, gym.spaces.Discrete):
-        targets = targets.reshape(-1).long()
-    else:
-        targets = targets.reshape(len(targets), -1).float()
+    inputs, targets = demonstrated_pair_tensors(observations, actions, network.action_space)
     losses = []
     network.set_training_mode(True)
     for _ in range(epochs):
