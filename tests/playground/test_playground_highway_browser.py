@@ -64,9 +64,11 @@ def drive(page: Page, driver: Driver) -> float:
     page.select_option("#hw-length", str(SECONDS))
     page.focus("#hw-road")
     started = time.monotonic()
-    page.keyboard.press("Space")
-    page.wait_for_function("window.playground.highway.state !== null")
     last, steps = -1, PACE * SECONDS
+    # No drive is on the road, so no state is drawn (a kept drive's last state is cleared).
+    assert page.evaluate("window.playground.highway.state") is None
+    page.keyboard.press("Space")
+    page.wait_for_function(f"(window.playground.highway.state || {{t: {steps}}}).t < {steps}")
     while True:
         state = page.evaluate("window.playground.highway.state")
         if state["t"] >= steps:
@@ -78,7 +80,7 @@ def drive(page: Page, driver: Driver) -> float:
         target = driver(state)
         for _ in range(abs(target - state["target"])):
             page.keyboard.press("ArrowRight" if target > state["target"] else "ArrowLeft")
-    page.wait_for_function("window.playground.highway.driveFps !== undefined")
+    page.wait_for_function("window.playground.highway.driveFps !== undefined", timeout=60_000)
     fps = page.evaluate("window.playground.highway.driveFps")  # averaged over the drive
     print(f"drive: {fps:.1f} frames per second")
     assert fps >= 30  # the display's rate is 60

@@ -146,6 +146,7 @@ async function keep() {
   await settle();
   const info = await api("/api/highway/drive/keep", {});
   h.drive = null;
+  window.playground.highway.state = null;
   setInfo(info);
   h.selected = info.drives.length - 1;
   drawTable();
@@ -157,6 +158,7 @@ async function discard() {
   await settle();
   setInfo(await api("/api/highway/drive/discard", {}));
   h.drive = null;
+  window.playground.highway.state = null;
   drawRoad($("hw-road"), null, null, 0);
   status("drive discarded");
   controls();
