@@ -94,9 +94,18 @@ def test_inner_loops_declare_gamma() -> None:
 
 
 def test_step_modules_are_modules_and_the_outer_loops_functions() -> None:
-    names = ["driver", "learner", "linear_program", "mixing", "multiplicative_weights", "steps"]
+    names = [
+        "driver",
+        "learner",
+        "linear_program",
+        "mixing",
+        "multiplicative_weights",
+        "mwal_rule",
+        "steps",
+    ]
     for name in names:
         module = importlib.import_module(f"apprenticeship.algorithms.{name}")
         assert getattr(ap.algorithms, name) is module
     assert ap.algorithms.steps.projection_step is ap.projection_step
     assert ap.algorithms.multiplicative_weights.mwal is ap.mwal
+    assert ap.algorithms.multiplicative_weights.MWALRule is ap.algorithms.mwal_rule.MWALRule

@@ -2,8 +2,9 @@
 
 The outer loops (projection, max-margin, MWAL) run over one driver (:mod:`.driver`, which also steps
 them one iteration at a time; projection and max-margin in :mod:`.learner`, MWAL in
-:mod:`.multiplicative_weights`), with their pure update steps (:mod:`.steps`), the mixture (nearest
-point of the hull, :mod:`.mixing`), LPAL (:mod:`.linear_program`) and the result types.
+:mod:`.multiplicative_weights` with its game's state in :mod:`.mwal_rule`), with their pure update
+steps (:mod:`.steps`), the mixture (nearest point of the hull, :mod:`.mixing`), LPAL
+(:mod:`.linear_program`) and the result types.
 
 No submodule shares its name with a function, so ``apprenticeship.algorithms.<module>`` is
 always the module.
@@ -30,13 +31,13 @@ from apprenticeship.algorithms.linear_program import LPALResult, lpal, lpal_cons
 from apprenticeship.algorithms.mixing import HullProjection, nearest_point_in_hull
 from apprenticeship.algorithms.multiplicative_weights import (
     MWALGuarantee,
-    MWALRule,
     mwal,
     mwal_guarantee,
     mwal_iterations,
     mwal_regret,
     mwal_steps,
 )
+from apprenticeship.algorithms.mwal_rule import MWALRule
 from apprenticeship.algorithms.result import (
     ApprenticeshipResult,
     IterationRecord,
