@@ -76,6 +76,9 @@ probabilities far below that threshold. The default ``l2 = 0`` is kept, because 
 example (soft or sampled experts, whose ``mu_E`` lies inside the achievable set) converges with
 it and a positive default would move their answers by ``l2 theta``; pass e.g. ``l2=1e-3`` for
 optimal experts.
+
+This module runs the L-BFGS fit; its inputs are checked in :mod:`.maxent_inputs`, the dual is
+evaluated in :mod:`.maxent_objective` and the result is :mod:`.maxent_result`'s.
 """
 
 from __future__ import annotations
