@@ -86,8 +86,13 @@ def _comparable(path: Path) -> Any:
         except json.JSONDecodeError:
             return text
     if path.suffix == ".jsonl":
+        # a line's ``check`` is a checksum over the whole entry, timings included, so it
+        # changes on every run: drop it, and line the rows up by their cell key
         rows = [_strip(json.loads(line)) for line in path.read_text().splitlines() if line]
-        return sorted(rows, key=lambda row: json.dumps(row, sort_keys=True))
+        for row in rows:
+            if isinstance(row, dict):
+                row.pop("check", None)
+        return sorted(rows, key=lambda row: json.dumps(row.get("key", row), sort_keys=True))
     return None
 
 
