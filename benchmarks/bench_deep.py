@@ -1331,8 +1331,8 @@ def save_entry(directory: Path, name: str, section: str, key: str, value: Any) -
     temporary.replace(directory / f"{name}.json")
 
 
-def main(argv: Sequence[str] | None = None) -> None:
-    """Parse the command line, run the missing runs and print the summary tables."""
+def argument_parser() -> argparse.ArgumentParser:
+    """The command line of this script."""
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--tasks", nargs="+", default=list(TASK_NAMES), choices=TASK_NAMES)
     parser.add_argument(
@@ -1356,7 +1356,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads (1)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/deep"))
     parser.add_argument("--report-only", action="store_true")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Parse the command line, run the missing runs and print the summary tables."""
+    args = argument_parser().parse_args(argv)
 
     import torch
 
