@@ -37,11 +37,11 @@ of ``np.float64``). Torch runs on one thread.
   ``bench_deep.py``'s own GAIL does, so each is a run of its own.
 
 Returns are normalised with the benchmark's stored references (``--out/TASK.json``, read only)
-and stored in ``--out/imitation/TASK.json``, one entry per algorithm (``method``,
-``demonstrations``, ``command``, ``runs`` by seed); a finished (task, algorithm, seed) with
-the same method is skipped when the command runs again. A table (mean +- the 95% Student-t
-half-width over seeds, per-seed values, the command of each row) is printed and written to
-``--out/imitation/table.md``.
+and stored in ``--out/imitation/TASK.json`` as ``{"algorithms": {"gail": {"method",
+"demonstrations", "command", "runs": {seed: ...}}, ...}}``; a finished (task, algorithm,
+seed) with the same method is skipped when the command runs again. A table (mean +- the 95%
+Student-t half-width over seeds, per-seed values, the command of each row) is printed and
+written to ``--out/imitation/table.md``.
 """
 
 from __future__ import annotations
@@ -174,7 +174,7 @@ def imitation_side(folder: Path) -> None:
     if not hasattr(np, "float_"):
         # gymnasium 0.29's Acrobot integrates with ``np.float_``, an alias of ``np.float64``
         # that NumPy 2 (in imitation's virtualenv) removed: the same dtype, restored
-        np.float_ = np.float64  # type: ignore[attr-defined]
+        setattr(np, "float_", np.float64)  # noqa: B010 - the name NumPy 2 removed
     spec = json.loads((folder / "spec.json").read_text())
     torch.set_num_threads(1)
     torch.manual_seed(spec["seed"])
@@ -270,11 +270,14 @@ def train_adversarial(spec: dict[str, Any], trajectories: Any, perturb: Any) -> 
 
 
 def load_results(path: Path) -> dict[str, Any]:
-    """``path``'s entries by algorithm; a file in the earlier BC-only layout is its ``bc``."""
+    """``path``'s entries by algorithm; a file in the earlier BC-only layout is its ``bc``.
+
+    The file holds ``{"algorithms": {algorithm: entry}}``.
+    """
     if not path.exists():
         return {}
     stored = json.loads(path.read_text())
-    return {"bc": stored} if "method" in stored else stored
+    return {"bc": stored} if "method" in stored else dict(stored["algorithms"])
 
 
 def save_run(path: Path, algorithm: str, entry: dict[str, Any], seed: int, run: Any) -> None:
@@ -284,7 +287,7 @@ def save_run(path: Path, algorithm: str, entry: dict[str, Any], seed: int, run: 
     runs = previous.get("runs", {}) if previous.get("method") == entry["method"] else {}
     stored[algorithm] = {**entry, "runs": {**runs, str(seed): run}}
     temporary = path.with_name(f".{path.stem}.{os.getpid()}.json")
-    temporary.write_text(json.dumps(stored, indent=1))
+    temporary.write_text(json.dumps({"algorithms": stored}, indent=1))
     temporary.replace(path)
 
 

@@ -79,6 +79,7 @@ def test_the_store_keeps_other_algorithms_and_reads_the_bc_only_layout(tmp_path:
     reference.save_run(path, "gail", entry, 1, {"normalised": 0.5})
     reference.save_run(path, "gail", entry, 0, {"normalised": 0.25})
     stored = reference.load_results(path)
+    assert set(json.loads(path.read_text())) == {"algorithms"}
     assert stored["bc"] == old
     assert stored["gail"]["runs"] == {"0": {"normalised": 0.25}, "1": {"normalised": 0.5}}
     # other settings (another method) start the algorithm's runs afresh
@@ -94,7 +95,7 @@ def test_the_table_of_a_recorded_run_shows_mean_interval_seeds_and_command(
     shutil.copytree(FIXTURE, tmp_path / "imitation")
     reference.main(["--report-only", "--out", str(tmp_path)])
     text = (tmp_path / "imitation" / "table.md").read_text()
-    recorded = json.loads((FIXTURE / "pendulum.json").read_text())
+    recorded = json.loads((FIXTURE / "pendulum.json").read_text())["algorithms"]
     rows = {line.split(" | ")[1]: line for line in text.splitlines()[2:]}
     assert set(rows) == {recorded[a]["method"] for a in ("bc", "gail", "airl")}
     for algorithm in ("bc", "gail", "airl"):
