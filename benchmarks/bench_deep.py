@@ -145,7 +145,7 @@ from 20). What each lever showed:
   ``highway-long`` 0.71, 0.71, 0.72 (252-308 s), BC's level from 1 episode, below BC's 0.98
   from the same 5.
 * The demonstrations in DQN's replay buffer (``projection warm + replayed demonstrations``:
-  ``StableBaselinesInnerLoop(replay_demonstrations=demos)``, the 5 episodes' 6,000
+  ``StableBaselinesSettings(replay_demonstrations=True)``, the 5 episodes' 6,000
   transitions there from the first step, relabelled with every ``w``; kept in
   ``results/deep/replayed-demonstrations/``): ``highway-long`` seed 0 ended at 0.83 (the
   same run without them: 0.92; the responses' returns 198, 131, 236, 203, 208 against 198,
@@ -219,7 +219,7 @@ of each response from ``--evaluation-episodes`` Monte Carlo episodes):
   iterations, or trains a fresh one for each ``w``. Reported for the mixture (the guarantee's
   policy: ``sum_i lambda_i J(pi_i)`` with the hull weights of ``mu_E``) and the best policy.
 * ``projection warm + BC pretraining``: the same warm loop whose policy is first fitted to
-  the demonstrations (``StableBaselinesInnerLoop(pretrain=demos)``, ``--bc-epochs`` epochs:
+  the demonstrations (``StableBaselinesSettings(pretrain_epochs=...)``, ``--bc-epochs`` epochs:
   PPO's and SAC's actor by maximum likelihood, DQN's Q-network by DQfD's large-margin loss),
   so ``pi_0`` is the cloned policy and every ``w`` continues from it. No environment steps are
   spent on the fit.
@@ -263,6 +263,7 @@ from apprenticeship.envs.task_features import (  # the features of the tasks bel
     mountaincar_features,
     pendulum_features,
 )
+from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
 
 #: The normalised return a method must reach to count as expert-level.
 EXPERT_LEVEL = 0.95
@@ -305,7 +306,8 @@ class Task:
     normalize: bool = False
     learner_kwargs: dict[str, Any] = field(default_factory=dict)
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    #: Options of :class:`~apprenticeship.inner_loops.sb3.StableBaselinesInnerLoop` for this task.
+    #: Settings of the inner loop for this task (fields of
+    #: :class:`~apprenticeship.inner_loops.sb3_settings.StableBaselinesSettings`).
     inner_options: dict[str, Any] = field(default_factory=dict)
     #: ``projection warm``'s budget per number of demonstrations where it is not the task's
     #: :attr:`budget`; counts not among ``--demonstrations`` run too: the highway tasks' 20
@@ -594,12 +596,34 @@ def learn_by_projection(
     return result, time.perf_counter() - start
 
 
+def inner_settings(task: Task, timesteps: int, **options: Any) -> StableBaselinesSettings:
+    """The inner loop's settings for ``task`` at ``timesteps`` environment steps per iteration.
+
+    The task's learner, environments, normalisation, horizon, learner keywords and
+    :attr:`Task.inner_options`; ``options`` (``warm_start``, ``reset_critic``, ...) add to them
+    or replace them.
+    """
+    return StableBaselinesSettings(
+        **{
+            "learner": task.learner,
+            "n_envs": task.n_envs,
+            "timesteps": timesteps,
+            "normalize": task.normalize,
+            "horizon": task.horizon,
+            "learner_kwargs": task.learner_kwargs,
+            **task.inner_options,
+            **options,
+        }
+    )
+
+
 def run_projection(
     task: Task, demos: ap.Demonstrations, settings: Settings, seed: int, **options: Any
 ) -> dict[str, Any]:
     """Projection over the SB3 inner loop.
 
-    ``options`` go to the inner loop (``warm_start``, ``reset_critic``, ...).
+    ``options`` are inner-loop settings (``warm_start``, ``reset_critic``, ...); the inner loop
+    gets the demonstrations, for ``pretrain_epochs`` and ``replay_demonstrations``.
     """
     from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 
@@ -608,16 +632,15 @@ def run_projection(
     inner = StableBaselinesInnerLoop(
         task.make,
         task.features,
-        learner=task.learner,  # type: ignore[arg-type]
+        inner_settings(
+            task,
+            settings.budget.timesteps,
+            evaluation_episodes=settings.evaluation_episodes,
+            **options,
+        ),
         gamma=task.gamma,
-        n_envs=task.n_envs,
-        timesteps=settings.budget.timesteps,
-        normalize=task.normalize,
-        evaluation_episodes=settings.evaluation_episodes,
-        horizon=task.horizon,
         seed=seed,
-        learner_kwargs=task.learner_kwargs,
-        **{**task.inner_options, **options},
+        demonstrations=demos,
     )
     result, seconds = learn_by_projection(mu_expert, inner, settings.budget.iterations, seed)
     evaluation = settings.evaluation_seed(seed)
@@ -738,7 +761,7 @@ LEVER_OPTIONS: dict[str, Callable[[ap.Demonstrations, Settings], dict[str, Any]]
         "max_timesteps": 3 * s.budget.timesteps,
         "check_every": max(s.budget.timesteps // 3, 1),
     },
-    "BC pretraining": lambda d, s: {"pretrain": d, "pretrain_epochs": s.bc_epochs},
+    "BC pretraining": lambda d, s: {"pretrain_epochs": s.bc_epochs},
 }
 
 
@@ -758,9 +781,9 @@ METHODS["projection warm, adaptive steps"] = lambda t, d, s, seed: run_projectio
 )
 METHODS["projection warm, all levers"] = all_levers
 #: The off-policy learners' warm start from the demonstrations: their transitions in every
-#: replay buffer, relabelled with each ``w`` (``StableBaselinesInnerLoop(replay_demonstrations=)``).
+#: replay buffer, relabelled with each ``w`` (``StableBaselinesSettings(replay_demonstrations=)``).
 METHODS["projection warm + replayed demonstrations"] = lambda t, d, s, seed: run_projection(
-    t, d, s, seed, warm_start=True, replay_demonstrations=d
+    t, d, s, seed, warm_start=True, replay_demonstrations=True
 )
 
 #: What runs by default (the critic reset was measured by the previous version of this table:
@@ -1361,7 +1384,10 @@ def argument_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> None:
     """Parse the command line, run the missing runs and print the summary tables."""
-    args = argument_parser().parse_args(argv)
+    parser = argument_parser()
+    args = parser.parse_args(argv)
+    if args.bc_epochs < 1:
+        parser.error(f"--bc-epochs must be >= 1, got {args.bc_epochs}")
 
     import torch
 

@@ -160,7 +160,7 @@ def main(argv: Sequence[str] | None = None) -> None:
 
     import torch
 
-    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop, StableBaselinesSettings
 
     torch.set_num_threads(1)
     task = bench_deep.make_tasks()[args.task]
@@ -172,20 +172,19 @@ def main(argv: Sequence[str] | None = None) -> None:
     options = {**(task.inner_options if own else {}), **json.loads(args.options)}
     demos = bench_deep.demonstrations(task, args.demonstrations, args.seed)
     if args.bc_epochs:
-        options.update(pretrain=demos, pretrain_epochs=args.bc_epochs)
+        options.update(pretrain_epochs=args.bc_epochs)
     mu_expert = ap.empirical_feature_expectations(demos, task.features, task.gamma)
-    inner = StableBaselinesInnerLoop(
-        task.make,
-        task.features,
+    settings = StableBaselinesSettings(
         learner=learner,
-        gamma=task.gamma,
         n_envs=args.n_envs or (task.n_envs if own else 4),
         timesteps=args.timesteps or task.budget.timesteps,
         evaluation_episodes=args.evaluation_episodes,
         horizon=task.horizon,
-        seed=args.seed,
         learner_kwargs=learner_kwargs,
         **options,
+    )
+    inner = StableBaselinesInnerLoop(
+        task.make, task.features, settings, gamma=task.gamma, seed=args.seed, demonstrations=demos
     )
     result, seconds = bench_deep.learn_by_projection(
         mu_expert, inner, args.iterations or task.budget.iterations, args.seed

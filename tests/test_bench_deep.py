@@ -79,18 +79,12 @@ def test_learner_settings_build_sb3_models() -> None:
 
     for name in ("cartpole", "acrobot", "mountaincar", "pendulum", "highway"):
         task = TASKS[name]
-        inner = StableBaselinesInnerLoop(
-            task.make,
-            task.features,
-            learner=task.learner,
-            gamma=task.gamma,
-            n_envs=task.n_envs,
-            timesteps=task.budget.timesteps,
-            normalize=task.normalize,
-            horizon=task.horizon,
-            learner_kwargs=task.learner_kwargs,
-            **task.inner_options,
-        )
+        settings = bench.inner_settings(task, task.budget.timesteps, evaluation_episodes=3)
+        assert (settings.learner, settings.n_envs, settings.normalize, settings.horizon) == (
+            task.learner, task.n_envs, task.normalize, task.horizon
+        )  # fmt: skip
+        assert (settings.timesteps, settings.evaluation_episodes) == (task.budget.timesteps, 3)
+        inner = StableBaselinesInnerLoop(task.make, task.features, settings, gamma=task.gamma)
         for option, value in task.inner_options.items():
             assert getattr(inner, option) == value
         model = inner.new_model(0)

@@ -35,6 +35,7 @@ ERRORS = {
     "MaxEntDivergenceWarning": (RuntimeWarning, ["apprenticeship.irl.maxent"]),
     "MaxEntShiftWarning": (RuntimeWarning, ["apprenticeship.irl.maxent"]),
     "NotImprovingWarning": (RuntimeWarning, []),
+    "ApprenticeshipDeprecationWarning": (DeprecationWarning, []),
 }
 NEEDS_GYMNASIUM = {"apprenticeship.inner_loops.sb3"}
 
@@ -77,6 +78,25 @@ def test_the_bases_are_exported_and_apart() -> None:
     assert not issubclass(ap.ApprenticeshipWarning, ap.ApprenticeshipError)
     file_errors = ("DemonstrationFormatError", "ResultFormatError", "CheckpointFormatError")
     assert all(issubclass(getattr(ap, name), ap.StoredFileError) for name in file_errors)
+
+
+def test_every_deprecation_the_library_warns_of_has_the_package_class() -> None:
+    """A plain ``DeprecationWarning`` would escape the filter that makes ours errors in the tests.
+
+    (``pyproject.toml``'s ``filterwarnings``.)
+    """
+    plain = {"DeprecationWarning", "PendingDeprecationWarning", "FutureWarning"}
+    own, found = [], []
+    for path in sorted(Path(ap.__file__).parent.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if not (isinstance(node, ast.Call) and ast.unparse(node.func) == "warnings.warn"):
+                continue
+            categories = [*node.args[1:2], *(k.value for k in node.keywords if k.arg == "category")]
+            names = {ast.unparse(category) for category in categories}
+            if names & plain:
+                found.append(f"{path.name}:{node.lineno}")
+            own.extend(names & {"ApprenticeshipDeprecationWarning"})
+    assert own and not found
 
 
 def imported_modules(module: object) -> set[str]:
@@ -145,7 +165,7 @@ def test_the_old_learner_names_are_deprecated_aliases() -> None:
 
     assert sb3.Learner is type_aliases.SB3Algorithm and "SB3Algorithm" in sb3.__all__
     for module in (compare, learners):
-        with pytest.warns(DeprecationWarning, match="use ComparedAlgorithm"):
+        with pytest.warns(ap.ApprenticeshipDeprecationWarning, match="use ComparedAlgorithm"):
             assert module.Learner is compare.ComparedAlgorithm
     assert "Learner" not in compare.__all__ and "ComparedAlgorithm" in compare.__all__
     with pytest.raises(AttributeError):

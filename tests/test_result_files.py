@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import resource
 import time
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -94,6 +95,16 @@ def test_inconsistent_results_are_refused(saved, tmp_path: Path, change, match) 
     change(meta, arrays)
     with pytest.raises(ap.ResultFormatError, match=match):
         ap.ApprenticeshipResult.load(rewrite(folder, meta, arrays))
+
+
+def test_a_huge_mu_bar_is_refused_without_a_numpy_warning(saved, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    folder = copy(saved[1], tmp_path / "r")
+    meta, arrays = parts(folder)
+    arrays["mu_bar"][-1, 0] = 1e300  # finite, but its distance to mu_E overflows
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with pytest.raises(ap.ResultFormatError, match="margins are not the distances"):
+            ap.ApprenticeshipResult.load(rewrite(folder, meta, arrays))
 
 
 def test_a_small_arrays_file_cannot_ask_for_more_than_the_budget(saved, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]

@@ -119,8 +119,9 @@ def mutate_array(data: st.DataObject, array: np.ndarray) -> np.ndarray:
         changed = array.astype(np.float64) if array.dtype.kind in "biu" else array.copy()
         if changed.dtype.kind == "f":
             index = data.draw(st.integers(0, changed.size - 1))
-            changed.reshape(-1)[index] = data.draw(
-                st.sampled_from([np.nan, np.inf, -1.0, 1e300, -(2.0**62), 0.5, 7.0]))  # fmt: skip
+            value = data.draw(st.sampled_from([np.nan, np.inf, -1.0, 1e300, -(2.0**62), 0.5, 7.0]))
+            with np.errstate(over="ignore"):  # 1e300 in a float32 array is inf, on purpose
+                changed.reshape(-1)[index] = value
             return changed.astype(array.dtype) if array.dtype.kind == "f" else changed
     if kind == 1:  # another shape
         size = data.draw(st.integers(0, 4))
@@ -403,14 +404,15 @@ def test_sweep_stores_many(data: st.DataObject, store_lines, tmp_path: Path, mem
 # ---------------------------------------------------------------------- deep checkpoints
 def make_inner() -> Any:
     from apprenticeship.envs import TabularEnv
-    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop, StableBaselinesSettings
 
     mdp = ap.random_mdp(6, 2, 6, gamma=0.9, seed=0)
-    return StableBaselinesInnerLoop(
-        lambda: TabularEnv(mdp, max_episode_steps=20), ap.OneHotFeatures(6), learner="dqn",
-        gamma=0.9, n_envs=1, timesteps=64, evaluation_episodes=1, horizon=10, seed=0,
+    settings = StableBaselinesSettings(
+        learner="dqn", n_envs=1, timesteps=64, evaluation_episodes=1, horizon=10,
         learner_kwargs={"learning_starts": 16, "buffer_size": 200}, relabel_replay_buffer=True,
     )  # fmt: skip
+    return StableBaselinesInnerLoop(lambda: TabularEnv(mdp, max_episode_steps=20),
+                                    ap.OneHotFeatures(6), settings, gamma=0.9, seed=0)  # fmt: skip
 
 
 @pytest.fixture(scope="module")

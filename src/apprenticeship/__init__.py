@@ -54,6 +54,7 @@ from apprenticeship.data.demonstrations import (
     save_demonstrations,
 )
 from apprenticeship.errors import (
+    ApprenticeshipDeprecationWarning,
     ApprenticeshipError,
     ApprenticeshipWarning,
     CheckpointFormatError,
@@ -142,6 +143,7 @@ except _PackageNotFoundError:  # run from a source tree that was never installed
     __version__ = "0+unknown"
 
 __all__ = [
+    "ApprenticeshipDeprecationWarning",
     "ApprenticeshipError",
     "ApprenticeshipResult",
     "ApprenticeshipWarning",

@@ -2,8 +2,9 @@
 
 ``import apprenticeship.mdp`` (or ``from apprenticeship.mdp import TabularMDP``) still works: a
 small finder on ``sys.meta_path`` maps the old name to the new module, warns with a
-:class:`DeprecationWarning` naming the new path, and hands back the new module itself, so the
-two names give one module object (one ``TabularMDP`` class, one set of module globals).
+:class:`~apprenticeship.errors.ApprenticeshipDeprecationWarning` (a ``DeprecationWarning``)
+naming the new path, and hands back the new module itself, so the two names give one module
+object (one ``TabularMDP`` class, one set of module globals).
 Registering the finder imports nothing: the new module is imported only when an old path is.
 The old paths go away in the next release.
 """
@@ -17,6 +18,8 @@ import sys
 import warnings
 from collections.abc import Sequence
 from types import FrameType, ModuleType
+
+from apprenticeship.errors import ApprenticeshipDeprecationWarning
 
 #: Old module path -> new module path.
 MOVED_MODULES: dict[str, str] = {
@@ -61,7 +64,7 @@ class _MovedModuleLoader(importlib.abc.Loader):
         warnings.warn(
             f"{spec.name} moved to {self.new_name}; import it from there (the old path goes "
             "away in the next release)",
-            DeprecationWarning,
+            ApprenticeshipDeprecationWarning,
             stacklevel=_caller_stacklevel(),
         )
         module = importlib.import_module(self.new_name)

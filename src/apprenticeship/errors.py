@@ -21,7 +21,9 @@ category) so that one filter can silence or escalate them all.
   (``stop_not_improving``).
 * :class:`MaxEntShiftWarning` (``RuntimeWarning``): MaxEnt IRL fits ``mu_E`` up to a constant
   shift of every feature that no policy can make (truncated demonstrations, features with a
-  constant sum).
+  constant sum);
+* :class:`ApprenticeshipDeprecationWarning` (``DeprecationWarning``): a deprecated spelling
+  (an old module path, keyword or name) was used; the message names its replacement.
 
 Bad arguments (a wrong shape, a negative count) raise a plain ``ValueError`` naming the problem
 and the fix. This module imports nothing, so every other module may import it.
@@ -30,6 +32,7 @@ and the fix. This module imports nothing, so every other module may import it.
 from __future__ import annotations
 
 __all__ = [
+    "ApprenticeshipDeprecationWarning",
     "ApprenticeshipError",
     "ApprenticeshipWarning",
     "CheckpointFormatError",
@@ -105,3 +108,13 @@ class NotImprovingWarning(ApprenticeshipWarning, RuntimeWarning):
 
 class MissingExtraError(ApprenticeshipError, ImportError):
     """An optional dependency is not installed; the message says which extra to install."""
+
+
+# ---------------------------------------------------------------------- the interface
+class ApprenticeshipDeprecationWarning(ApprenticeshipWarning, DeprecationWarning):
+    """A deprecated spelling was used; the message names the one to use instead.
+
+    Old module paths, keywords and names keep working for a release with this warning. Like
+    every ``DeprecationWarning`` it is shown by default only where ``__main__`` triggers it;
+    ``-W error::apprenticeship.ApprenticeshipDeprecationWarning`` turns it into an error.
+    """

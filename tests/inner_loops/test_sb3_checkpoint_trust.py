@@ -24,20 +24,22 @@ from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter, rea
 from apprenticeship.envs import TabularEnv
 from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
 from apprenticeship.inner_loops.sb3_checkpoint import CheckpointFormatError
+from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
 
 MDP = ap.random_mdp(6, 2, 6, gamma=0.9, seed=0)
 
 
 def make_inner(learner: str) -> StableBaselinesInnerLoop:
     options: dict[str, Any] = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
-    extra: dict[str, Any] = {}
     if learner == "dqn":
         options = {"learning_starts": 16, "buffer_size": 500}
-        extra = {"relabel_replay_buffer": True}
+    settings = StableBaselinesSettings(
+        learner=learner, n_envs=1, timesteps=64, evaluation_episodes=1, horizon=10,  # type: ignore[arg-type]
+        learner_kwargs=options, relabel_replay_buffer=learner == "dqn",
+    )  # fmt: skip
     return StableBaselinesInnerLoop(
-        lambda: TabularEnv(MDP, max_episode_steps=20), ap.OneHotFeatures(6), learner=learner,  # type: ignore[arg-type]
-        gamma=0.9, n_envs=1, timesteps=64, evaluation_episodes=1, horizon=10, seed=0,
-        learner_kwargs=options, **extra,
+        lambda: TabularEnv(MDP, max_episode_steps=20), ap.OneHotFeatures(6), settings,
+        gamma=0.9, seed=0,
     )  # fmt: skip
 
 

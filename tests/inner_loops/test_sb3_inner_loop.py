@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -13,25 +14,27 @@ pytest.importorskip("stable_baselines3")
 torch = pytest.importorskip("torch")
 
 from apprenticeship.envs import TabularEnv  # noqa: E402
-from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop  # noqa: E402
+from apprenticeship.inner_loops.sb3 import (  # noqa: E402
+    StableBaselinesInnerLoop,
+    StableBaselinesSettings,
+)
 from apprenticeship.inner_loops.sb3_training import reinitialise_critic  # noqa: E402
 
 
 def make_inner(warm: bool) -> tuple[ap.TabularMDP, StableBaselinesInnerLoop]:
     mdp = ap.random_mdp(6, 2, 6, gamma=0.9, seed=0)
     one_hot = ap.OneHotFeatures(6)
-    inner = StableBaselinesInnerLoop(
-        lambda: TabularEnv(mdp, max_episode_steps=30),
-        one_hot,
+    settings = StableBaselinesSettings(
         learner="ppo",
-        gamma=0.9,
         n_envs=2,
         timesteps=128,
         warm_start=warm,
         evaluation_episodes=8,
         horizon=30,
-        seed=0,
         learner_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 2},
+    )
+    inner = StableBaselinesInnerLoop(
+        lambda: TabularEnv(mdp, max_episode_steps=30), one_hot, settings, gamma=0.9, seed=0
     )
     return mdp, inner
 
@@ -156,17 +159,16 @@ def make_cartpole_inner(**options: object) -> StableBaselinesInnerLoop:
     features = ap.RadialBasisFeatures(
         low=[-2.4, -3.0, -0.21, -3.0], high=[2.4, 3.0, 0.21, 3.0], centers_per_dimension=2
     )
-    return StableBaselinesInnerLoop(
-        lambda: gym.make("CartPole-v1"),
-        features,
-        gamma=0.95,
+    settings = StableBaselinesSettings(
         n_envs=2,
         timesteps=256,
         evaluation_episodes=2,
         horizon=20,
-        seed=0,
         learner_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
         **options,  # type: ignore[arg-type]
+    )
+    return StableBaselinesInnerLoop(
+        lambda: gym.make("CartPole-v1"), features, settings, gamma=0.95, seed=0
     )
 
 
@@ -196,7 +198,7 @@ def test_vec_normalize_reward_statistics_restart_for_each_w() -> None:
 def test_early_stop_ends_training_when_the_return_stops_improving() -> None:
     # An improvement threshold no run can meet: training stops after 1 + patience windows.
     inner = make_cartpole_inner(patience=1, check_every=64, min_improvement=1e9)
-    inner.timesteps = 10_000
+    inner.settings = dataclasses.replace(inner.settings, timesteps=10_000)
     response = inner.best_response(np.full(inner.n_features, 0.1), np.random.default_rng(0))
     assert response.statistics["stopped_early"] == 1.0
     assert response.statistics["environment_steps"] <= 2 * 64 + 2
@@ -222,17 +224,16 @@ def test_off_policy_warm_start_keeps_the_model_and_empties_the_replay_buffer(
         high=np.minimum(probe.observation_space.high, 3.0),
         centers_per_dimension=2,
     )
-    inner = StableBaselinesInnerLoop(
-        lambda: gym.make(environment),
-        features,
+    settings = StableBaselinesSettings(
         learner=learner,  # type: ignore[arg-type]
-        gamma=0.9,
         n_envs=1,
         timesteps=150,
         evaluation_episodes=1,
         horizon=10,
-        seed=0,
         learner_kwargs={"learning_starts": 50, "buffer_size": 1_000},
+    )
+    inner = StableBaselinesInnerLoop(
+        lambda: gym.make(environment), features, settings, gamma=0.9, seed=0
     )
     rng = np.random.default_rng(0)
     first = inner.best_response(np.full(inner.n_features, 0.2), rng)
@@ -250,12 +251,12 @@ def test_off_policy_warm_start_keeps_the_model_and_empties_the_replay_buffer(
 
 def test_warm_start_resets_the_critic_but_keeps_the_actor() -> None:
     _, inner = make_inner(warm=True)
-    inner.reset_critic = True
+    inner.settings = dataclasses.replace(inner.settings, reset_critic=True)
     inner.best_response(np.eye(6)[0], np.random.default_rng(0))
     policy = inner.model.policy
     actor = [p.detach().clone() for p in policy.mlp_extractor.policy_net.parameters()]
     critic = [p.detach().clone() for p in policy.value_net.parameters()]
-    reinitialise_critic(inner.model, inner.learner)
+    reinitialise_critic(inner.model, inner.settings.learner)
     assert inner.model.policy is policy
     assert all(
         torch.equal(a, b)

@@ -6,6 +6,7 @@ budgets: every test runs in seconds.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -33,6 +34,7 @@ from apprenticeship.inner_loops.sb3_replay import (  # noqa: E402
     add_demonstrations_to_replay_buffer,
     relabel_replay_buffer,
 )
+from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings  # noqa: E402
 
 
 def cartpole_expert(observation: np.ndarray) -> int:
@@ -54,16 +56,16 @@ def test_pretraining_fits_the_demonstrations_and_is_pi_0(monkeypatch: pytest.Mon
     torch.set_num_threads(1)
     demos = record_demonstrations(gym.make("CartPole-v1"), cartpole_expert, 2, seed=0,
                                   max_steps=150)  # fmt: skip
-    options: dict[str, Any] = dict(
-        n_envs=2, timesteps=64, evaluation_episodes=2, horizon=50, seed=0,
+    settings = StableBaselinesSettings(
+        n_envs=2, timesteps=64, evaluation_episodes=2, horizon=50,
         learner_kwargs={"n_steps": 32, "batch_size": 32, "n_epochs": 1},
     )  # fmt: skip
     plain = StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
-                                     **options)  # fmt: skip
+                                     settings, seed=0)  # fmt: skip
     untrained = plain.new_model(0)
+    pretraining = dataclasses.replace(settings, pretrain_epochs=40, pretrain_batch_size=32)
     inner = StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
-                                     pretrain=demos, pretrain_epochs=40, pretrain_batch_size=32,
-                                     **options)  # fmt: skip
+                                     pretraining, seed=0, demonstrations=demos)  # fmt: skip
     pi_0 = inner.initial_policy()
     # The likelihood of the demonstrated actions rose, and the fitted policy agrees with them.
     losses = inner.pretrain_losses
@@ -92,15 +94,16 @@ def test_sac_pretraining_fits_the_actor_mean() -> None:
         env, lambda o: np.clip([-2.0 * o[2]], -2.0, 2.0).astype(np.float32), 2, seed=0,
         max_steps=60,
     )  # fmt: skip
-    options: dict[str, Any] = dict(
-        learner="sac", n_envs=1, timesteps=64, evaluation_episodes=1, horizon=20, seed=0,
+    settings = StableBaselinesSettings(
+        learner="sac", n_envs=1, timesteps=64, evaluation_episodes=1, horizon=20,
         learner_kwargs={"learning_starts": 16, "buffer_size": 500},
     )  # fmt: skip
     features = ap.RadialBasisFeatures(low=[-1, -1, -8], high=[1, 1, 8], centers_per_dimension=2)
-    untrained = StableBaselinesInnerLoop(lambda: gym.make("Pendulum-v1"), features, **options)
-    inner = StableBaselinesInnerLoop(lambda: gym.make("Pendulum-v1"), features, pretrain=demos,
-                                     pretrain_epochs=60, pretrain_learning_rate=3e-3,
-                                     **options)  # fmt: skip
+    untrained = StableBaselinesInnerLoop(lambda: gym.make("Pendulum-v1"), features, settings,
+                                         seed=0)  # fmt: skip
+    pretraining = dataclasses.replace(settings, pretrain_epochs=60, pretrain_learning_rate=3e-3)
+    inner = StableBaselinesInnerLoop(lambda: gym.make("Pendulum-v1"), features, pretraining,
+                                     seed=0, demonstrations=demos)  # fmt: skip
     fitted = inner.initial_policy()
     random_actor = FrozenPolicy(untrained.new_model(0).policy)
     observations, actions = demos.acting_observations, demos.actions.reshape(-1)
@@ -136,14 +139,15 @@ def test_margin_loss_is_dqfds_closed_form() -> None:
 def test_dqn_pretraining_makes_the_demonstrated_actions_greedy() -> None:
     torch.set_num_threads(1)
     demos = record_demonstrations(gym.make("CartPole-v1"), cartpole_expert, 2, seed=0)
-    options: dict[str, Any] = dict(
-        learner="dqn", n_envs=1, timesteps=64, evaluation_episodes=1, horizon=20, seed=0,
+    settings = StableBaselinesSettings(
+        learner="dqn", n_envs=1, timesteps=64, evaluation_episodes=1, horizon=20,
         learner_kwargs={"learning_starts": 16, "buffer_size": 500},
     )  # fmt: skip
     untrained = StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
-                                         **options)  # fmt: skip
+                                         settings, seed=0)  # fmt: skip
     inner = StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
-                                     pretrain=demos, pretrain_epochs=30, **options)  # fmt: skip
+                                     dataclasses.replace(settings, pretrain_epochs=30), seed=0,
+                                     demonstrations=demos)  # fmt: skip
     fitted = inner.initial_policy()
     observations, actions = demos.acting_observations, demos.actions.reshape(-1)
 
@@ -220,9 +224,13 @@ def test_the_coin_flip_standard_error_is_the_closed_form() -> None:
     assert bound.return_standard_error([1.0, 1.0]) == pytest.approx(1.5 / math.sqrt(800), rel=0.05)
 
 
+def coin_settings(**options: Any) -> StableBaselinesSettings:
+    return StableBaselinesSettings(n_envs=2, evaluation_episodes=10, horizon=5, **options)
+
+
 def coin_inner(**options: Any) -> StableBaselinesInnerLoop:
-    return StableBaselinesInnerLoop(CoinFlip, ap.OneHotFeatures(2), gamma=0.5, n_envs=2,
-                                    evaluation_episodes=10, horizon=5, **options)  # fmt: skip
+    return StableBaselinesInnerLoop(CoinFlip, ap.OneHotFeatures(2), coin_settings(**options),
+                                    gamma=0.5)  # fmt: skip
 
 
 def test_episodes_grow_until_the_standard_error_reaches_its_target() -> None:
@@ -243,7 +251,7 @@ def test_episodes_grow_until_the_standard_error_reaches_its_target() -> None:
     assert fixed.statistics["mu_episodes"] == 10
     assert fixed.standard_error is not None and fixed.standard_error.shape == (2,)
     with pytest.raises(ValueError, match="needs mu_standard_error_target"):
-        coin_inner(max_evaluation_episodes=40)
+        coin_settings(max_evaluation_episodes=40)
 
 
 # ---------------------------------------------------------------------- adaptive budget
@@ -285,19 +293,19 @@ def test_the_budget_extends_while_climbing_and_stops_on_a_plateau(
 def test_the_inner_loop_reports_the_extended_steps() -> None:
     torch.set_num_threads(1)
     mdp = ap.random_mdp(6, 2, 6, gamma=0.9, seed=0)
-    inner = StableBaselinesInnerLoop(
-        lambda: TabularEnv(mdp, max_episode_steps=30), ap.OneHotFeatures(6), gamma=0.9,
+    settings = StableBaselinesSettings(
         n_envs=2, timesteps=128, max_timesteps=512, check_every=64, min_improvement=0.0,
-        evaluation_episodes=2, horizon=30, seed=0,
+        evaluation_episodes=2, horizon=30,
         learner_kwargs={"n_steps": 32, "batch_size": 64, "n_epochs": 1},
     )  # fmt: skip
+    inner = StableBaselinesInnerLoop(lambda: TabularEnv(mdp, max_episode_steps=30),
+                                     ap.OneHotFeatures(6), settings, gamma=0.9, seed=0)  # fmt: skip
     response = inner.best_response(np.eye(6)[0], np.random.default_rng(0))
     steps, extensions = response.statistics["environment_steps"], response.statistics["extensions"]
     assert 128 <= steps <= 512 and steps == 128 + 64 * extensions
     assert response.statistics["return_on_w"] == pytest.approx(response.feature_expectations[0])
     with pytest.raises(ValueError, match="max_timesteps"):
-        StableBaselinesInnerLoop(lambda: TabularEnv(mdp), ap.OneHotFeatures(6), timesteps=100,
-                                 max_timesteps=50)  # fmt: skip
+        dataclasses.replace(settings, timesteps=100, max_timesteps=50)
 
 
 # ---------------------------------------------------------------------- command line
@@ -328,13 +336,21 @@ def test_learn_command_exposes_the_levers(tmp_path, capsys) -> None:  # type: ig
 
 
 # ---------------------------------------------------------------------- relabelled replay buffer
-def relabelling_dqn(**options: Any) -> StableBaselinesInnerLoop:
-    """DQN on CartPole (episodes terminate) that only collects: learning starts after 10,000."""
-    return StableBaselinesInnerLoop(
-        lambda: gym.make("CartPole-v1"), cartpole_features(), learner="dqn", gamma=0.9, n_envs=2,
-        timesteps=200, evaluation_episodes=1, horizon=10, seed=0,
-        learner_kwargs={"learning_starts": 10_000, "buffer_size": 1_000}, **options,
+def relabelling_dqn(
+    demonstrations: ap.Demonstrations | None = None, **options: Any
+) -> StableBaselinesInnerLoop:
+    """DQN on CartPole (episodes terminate) that only collects: learning starts after 10,000.
+
+    ``demonstrations`` are replayed (``replay_demonstrations``) in every new buffer.
+    """
+    settings = StableBaselinesSettings(
+        learner="dqn", n_envs=2, timesteps=200, evaluation_episodes=1, horizon=10,
+        learner_kwargs={"learning_starts": 10_000, "buffer_size": 1_000},
+        replay_demonstrations=demonstrations is not None, **options,
     )  # fmt: skip
+    return StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
+                                    settings, gamma=0.9, seed=0,
+                                    demonstrations=demonstrations)  # fmt: skip
 
 
 def buffer_rewards_under(inner: StableBaselinesInnerLoop, weights: np.ndarray) -> np.ndarray:
@@ -390,8 +406,7 @@ def test_a_relabelling_checkpoint_restores_the_buffer(tmp_path) -> None:  # type
 
 def test_relabelling_refuses_ppo() -> None:
     with pytest.raises(ValueError, match="PPO has none"):
-        StableBaselinesInnerLoop(lambda: gym.make("CartPole-v1"), cartpole_features(),
-                                 learner="ppo", relabel_replay_buffer=True)  # fmt: skip
+        StableBaselinesSettings(learner="ppo", relabel_replay_buffer=True)
 
 
 # ---------------------------------------------------------------------- demonstrations, replayed
@@ -416,7 +431,7 @@ def test_demonstrations_enter_the_buffer_as_transitions_with_w_rewards() -> None
     n = demos.n_transitions
     rows = (n + 1) // 2
     for relabel in (True, False):
-        inner = relabelling_dqn(replay_demonstrations=demos, relabel_replay_buffer=relabel)
+        inner = relabelling_dqn(demos, relabel_replay_buffer=relabel)
         first_w = np.linspace(-1.0, 1.0, inner.n_features)
         inner.best_response(first_w, np.random.default_rng(0))
         buffer = inner.model.replay_buffer
@@ -521,27 +536,17 @@ def test_learn_command_pretrains_dqn_and_replays_demonstrations_in_a_relabelled_
 
 def test_replay_demonstrations_refuse_ppo() -> None:
     with pytest.raises(ValueError, match="PPO has none"):
-        StableBaselinesInnerLoop(
-            lambda: gym.make("CartPole-v1"),
-            cartpole_features(),
-            learner="ppo",
-            replay_demonstrations=cartpole_demonstrations(),
-        )
+        StableBaselinesSettings(learner="ppo", replay_demonstrations=True)
 
 
 def test_buffers_without_next_observations_are_refused_by_name() -> None:
     from stable_baselines3 import DQN
 
     demos = cartpole_demonstrations()
-    for option in ({"relabel_replay_buffer": True}, {"replay_demonstrations": demos}):
-        name = next(iter(option))
+    for name in ("relabel_replay_buffer", "replay_demonstrations"):
         with pytest.raises(ValueError, match=f"{name} needs the stored next observations"):
-            StableBaselinesInnerLoop(
-                lambda: gym.make("CartPole-v1"),
-                cartpole_features(),
-                learner="dqn",
-                learner_kwargs={"optimize_memory_usage": True},
-                **option,
+            StableBaselinesSettings(
+                learner="dqn", learner_kwargs={"optimize_memory_usage": True}, **{name: True}
             )
     env = gym.make("CartPole-v1")
     buffer = DQN(

@@ -158,18 +158,50 @@ def test_the_inner_loop_takes_the_settings_and_refuses_a_resume_that_changes_one
         loop(settings, gamma=0.8).load_checkpoint(tmp_path / "inner")
     with pytest.raises(ValueError, match="need the demonstrations: pass demonstrations="):
         loop(dataclasses.replace(settings, pretrain_epochs=2))
-    # The keyword form still builds the same loop, with a deprecation warning.
-    with pytest.warns(DeprecationWarning, match="settings=StableBaselinesSettings"):
-        legacy = StableBaselinesInnerLoop(
-            lambda: TabularEnv(mdp), ap.OneHotFeatures(6), n_envs=2, timesteps=64,
-            evaluation_episodes=2, gamma=0.9, seed=3,
-        )  # fmt: skip
-    assert legacy.settings == settings
-    with pytest.warns(DeprecationWarning, match=r"use \.settings\.timesteps"):
-        assert legacy.timesteps == 64  # type: ignore[attr-defined]
-    with pytest.warns(DeprecationWarning):
-        legacy.timesteps = 256  # type: ignore[attr-defined]
-    assert legacy.settings == dataclasses.replace(settings, timesteps=256)
     with pytest.raises(TypeError, match="not both"):
         StableBaselinesInnerLoop(lambda: TabularEnv(mdp), ap.OneHotFeatures(6), settings,
                                  timesteps=64)  # fmt: skip
+
+
+# ---------------------------------------------------------------------- the deprecated forms
+# The only tests that use them: anywhere else the ApprenticeshipDeprecationWarning is an error
+# (pyproject.toml's filterwarnings).
+def test_the_deprecated_keyword_form_builds_the_same_loop_and_warns() -> None:
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("torch")
+    from apprenticeship.envs import TabularEnv
+    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+
+    mdp = ap.random_mdp(6, 2, 6, gamma=0.9, seed=0)
+    demos = ap.Demonstrations.from_trajectories([ap.Trajectory([0, 1, 2], [0, 1])])
+    with pytest.warns(
+        ap.ApprenticeshipDeprecationWarning, match="settings=StableBaselinesSettings"
+    ):
+        legacy = StableBaselinesInnerLoop(
+            lambda: TabularEnv(mdp), ap.OneHotFeatures(6), learner="dqn", n_envs=2, timesteps=64,
+            evaluation_episodes=2, gamma=0.9, seed=3, pretrain=demos,
+        )  # fmt: skip
+    assert legacy.settings == StableBaselinesSettings(
+        learner="dqn", n_envs=2, timesteps=64, evaluation_episodes=2, pretrain_epochs=30
+    )
+    assert legacy.pretrain_demonstrations is demos and (legacy.gamma, legacy.seed) == (0.9, 3)
+
+
+def test_the_deprecated_attributes_read_and_replace_the_settings_and_warn() -> None:
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("torch")
+    from apprenticeship.envs import TabularEnv
+    from apprenticeship.inner_loops.sb3 import StableBaselinesInnerLoop
+
+    mdp = ap.random_mdp(6, 2, 6, gamma=0.9, seed=0)
+    settings = StableBaselinesSettings(n_envs=2, timesteps=64, evaluation_episodes=2)
+    inner = StableBaselinesInnerLoop(lambda: TabularEnv(mdp), ap.OneHotFeatures(6), settings)
+    with pytest.warns(ap.ApprenticeshipDeprecationWarning, match=r"use \.settings\.timesteps"):
+        assert inner.timesteps == 64  # type: ignore[attr-defined]
+    with pytest.warns(ap.ApprenticeshipDeprecationWarning, match=r"replace\(inner\.settings"):
+        inner.reset_critic = True  # type: ignore[attr-defined]
+    assert inner.settings == dataclasses.replace(settings, reset_critic=True)
+    # A write is validated like the settings it replaces.
+    with pytest.warns(ap.ApprenticeshipDeprecationWarning), pytest.raises(ValueError, match=">= 1"):
+        inner.timesteps = 0  # type: ignore[attr-defined]
+    assert inner.settings.timesteps == 64

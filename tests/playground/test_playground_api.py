@@ -320,7 +320,9 @@ def test_maxent_steps_are_the_library_s(tab: Tab, tmp_path: Path) -> None:
     mdp = learner_model(grid, demos)
     iterates: list[ap.MaxEntIterate] = []
     with warnings.catch_warnings():
+        # Expected: the exported episodes are finite (a shift) and the expert deterministic.
         warnings.simplefilter("ignore", ap.MaxEntDivergenceWarning)
+        warnings.simplefilter("ignore", ap.MaxEntShiftWarning)
         fitted = ap.maxent_irl(mdp, demos, max_iterations=20, callback=iterates.append)
     assert len(iterates) == fitted.iterations > 3
     assert [event["iteration"] for event in iterations] == list(range(fitted.iterations + 1))

@@ -199,7 +199,8 @@ def check_consistency(
         raise fail(label, "a projection result records projection_weights and mu_bar")
     if betas[0] is not None or any(beta is None or not 0.0 <= beta <= 1.0 for beta in betas[1:]):
         raise fail(label, "projection's beta is null at iteration 0 and in [0, 1] after")
-    distances = np.linalg.norm(mu_expert - mu_bars, axis=1)
+    with np.errstate(over="ignore"):  # a damaged file's huge values give inf: refused below
+        distances = np.linalg.norm(mu_expert - mu_bars, axis=1)
     if not np.allclose(distances, margins, rtol=1e-7, atol=tolerance):
         raise fail(label, "projection's margins are not the distances ||mu_E - mu_bar||")
     if not np.allclose(projection @ mus, mu_bars[-1], rtol=1e-7, atol=tolerance):

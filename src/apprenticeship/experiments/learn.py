@@ -30,6 +30,7 @@ from apprenticeship.data.storage import (
     read_json,
     read_npz,
 )
+from apprenticeship.errors import ApprenticeshipDeprecationWarning
 from apprenticeship.experiments import runs
 from apprenticeship.experiments.plots import RunTables, log_occupancy
 from apprenticeship.experiments.runs import (
@@ -180,7 +181,7 @@ def learn(
     if eps is not None:
         warnings.warn(
             "learn(eps=) is deprecated: it is on the (1 - gamma)-scaled axis, pass scaled_eps=",
-            DeprecationWarning,
+            ApprenticeshipDeprecationWarning,
             stacklevel=2,
         )
         scaled_eps = eps

@@ -47,6 +47,7 @@ from apprenticeship.data.storage import (
     open_regular,
     read_json,
 )
+from apprenticeship.errors import ApprenticeshipDeprecationWarning
 from apprenticeship.experiments.deep_run import (
     COMPONENTS_PREFIX,
     RUN_KIND,
@@ -429,7 +430,7 @@ def _settings_from_keywords(
     warnings.warn(
         "learn_gymnasium's keyword settings are deprecated: pass "
         "settings=StableBaselinesSettings(...) (or settings_on_scaled_axis(...)) and scaled_eps=",
-        DeprecationWarning,
+        ApprenticeshipDeprecationWarning,
         stacklevel=3,
     )
     options = {_KEYWORD_NAMES.get(name, name): value for name, value in keywords.items()}

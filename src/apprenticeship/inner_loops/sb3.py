@@ -82,6 +82,7 @@ from apprenticeship.envs.policies import (
 )
 from apprenticeship.envs.rollouts import monte_carlo_feature_expectations_to_target
 from apprenticeship.envs.wrappers import FeatureRewardWrapper
+from apprenticeship.errors import ApprenticeshipDeprecationWarning
 from apprenticeship.features import FeatureMap
 from apprenticeship.inner_loops.base import InnerLoopResponse
 from apprenticeship.inner_loops.sb3_checkpoint import (
@@ -132,7 +133,7 @@ def _warn_attribute(name: str) -> None:
     warnings.warn(
         f"StableBaselinesInnerLoop.{name} is deprecated: use .settings.{name} (and "
         f"dataclasses.replace(inner.settings, {name}=...) to change it)",
-        DeprecationWarning,
+        ApprenticeshipDeprecationWarning,
         stacklevel=3,
     )
 
@@ -181,7 +182,7 @@ class StableBaselinesInnerLoop:
                 "StableBaselinesInnerLoop's keyword settings are deprecated: pass "
                 "settings=StableBaselinesSettings(...) (and demonstrations= to pretrain or "
                 "replay them)",
-                DeprecationWarning,
+                ApprenticeshipDeprecationWarning,
                 stacklevel=2,
             )
             settings, demonstrations = settings_from_keywords(keywords)

@@ -114,6 +114,7 @@ from __future__ import annotations
 import warnings
 from typing import Any
 
+from apprenticeship.errors import ApprenticeshipDeprecationWarning
 from apprenticeship.experiments.compare.learners import (
     LEARNER_REGISTRY,
     ComparedAlgorithm,
@@ -190,7 +191,7 @@ def __getattr__(name: str) -> Any:
     if name == "Learner":
         warnings.warn(
             "Learner is deprecated: use ComparedAlgorithm (the same class)",
-            DeprecationWarning,
+            ApprenticeshipDeprecationWarning,
             stacklevel=2,
         )
         return ComparedAlgorithm

@@ -28,6 +28,7 @@ from apprenticeship.baselines import (
     parameterized_stochastic,
 )
 from apprenticeship.data.demonstrations import Demonstrations
+from apprenticeship.errors import ApprenticeshipDeprecationWarning
 from apprenticeship.experiments.compare.settings import ALGORITHMS, SCALED_EPS, CompareSettings
 from apprenticeship.experiments.compare.tasks import Task
 from apprenticeship.feature_expectations import empirical_feature_expectations
@@ -256,7 +257,7 @@ def __getattr__(name: str) -> Any:
     if name == "Learner":
         warnings.warn(
             "Learner is deprecated: use ComparedAlgorithm (the same class)",
-            DeprecationWarning,
+            ApprenticeshipDeprecationWarning,
             stacklevel=2,
         )
         return ComparedAlgorithm
