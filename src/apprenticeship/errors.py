@@ -116,5 +116,7 @@ class ApprenticeshipDeprecationWarning(ApprenticeshipWarning, DeprecationWarning
 
     Old module paths, keywords and names keep working for a release with this warning. Like
     every ``DeprecationWarning`` it is shown by default only where ``__main__`` triggers it;
-    ``-W error::apprenticeship.ApprenticeshipDeprecationWarning`` turns it into an error.
+    ``warnings.simplefilter("error", ApprenticeshipDeprecationWarning)``, or pytest's
+    ``filterwarnings = ["error::apprenticeship.ApprenticeshipDeprecationWarning"]``, turns it
+    into an error.
     """
