@@ -150,3 +150,24 @@ def test_a_fifo_in_place_of_the_hdf5_file_is_refused_without_blocking(dataset: P
     os.mkfifo(data)
     with pytest.raises(ap.DemonstrationFormatError, match="not a regular file"):
         load_minari(DATASET, root=dataset.parent.parent)
+
+
+def test_an_array_larger_than_its_stored_bytes_is_refused_before_reading(dataset: Path) -> None:
+    """A header that declares more rows than the file holds would read as fill values."""
+    import h5py
+
+    path = dataset / "data" / "main_data.hdf5"
+    with h5py.File(path, "a") as file:
+        episode = file["episode_0"]
+        del episode["rewards"]
+        # declared, never written: 64 MiB of fill values from a file of kilobytes
+        episode.create_dataset("rewards", shape=(2**23,), dtype="f8")
+    assert path.stat().st_size < 2**20
+    with pytest.raises(ap.DemonstrationFormatError, match=r"declares 67,108,864 bytes but the "
+                       r"file stores 0 of them; the file is truncated or damaged"):  # fmt: skip
+        load_minari(DATASET, root=dataset.parents[1])
+    # a genuine file (every array written in full) still reads
+    with h5py.File(path, "a") as file:
+        del file["episode_0"]["rewards"]
+        file["episode_0"].create_dataset("rewards", data=np.array([0, 0, 0, 0, 0, 1.0]))
+    assert len(load_minari(DATASET, root=dataset.parents[1])) == 3

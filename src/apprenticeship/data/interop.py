@@ -352,8 +352,31 @@ def _read_minari_hdf5(path: Path, dataset_id: str, episodes: int, max_bytes: int
                 raise DemonstrationFormatError(
                     f"Minari dataset {dataset_id!r}: {group.name} has no {', '.join(missing)}"
                 )
+        for group in groups:
+            for key in _EPISODE_KEYS:
+                _check_stored(group[key], dataset_id)
         read = [{key: np.asarray(group[key][()]) for key in _EPISODE_KEYS} for group in groups]
     return _from_minari_episodes(dataset_id, read)
+
+
+def _check_stored(item: Any, dataset_id: str) -> None:
+    """Refuse an unfiltered array that stores fewer bytes than its shape declares.
+
+    HDF5 returns fill values for the part of a dataset that was never written, so a damaged
+    header (a dimension grown by a flipped bit) would otherwise make a file of kilobytes read as
+    up to ``max_bytes`` of zeros. A compressed dataset may store fewer bytes; its declared size
+    is still bounded by ``max_bytes``.
+    """
+    declared = math.prod(item.shape) * item.dtype.itemsize
+    if not declared or item.id.get_create_plist().get_nfilters():
+        return
+    stored = int(item.id.get_storage_size())
+    if stored < declared:
+        raise DemonstrationFormatError(
+            f"local Minari dataset {dataset_id!r}: {item.name} declares {declared:,} bytes but "
+            f"the file stores {stored:,} of them; the file is truncated or damaged (write it "
+            "again with save_minari or Minari)"
+        )
 
 
 def _from_minari_episodes(dataset_id: str, episodes: list[dict[str, np.ndarray]]) -> Demonstrations:
