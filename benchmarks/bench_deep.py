@@ -208,6 +208,18 @@ from 20). What each lever showed:
   replayed from the stored runs (:func:`noise_stop`: the runs are deterministic per call, so
   a run with the stop repeats their first iterations): see the table's last section.
 
+* One demonstration of ``highway-long`` (``--demonstrations 1 --timesteps 6000 --iterations
+  10``; 12-20 minutes per seed at load 5-6): projection over warm DQN from random actions ends
+  at 0.94, 0.91, 0.92 (seeds 0-2), careful cloning of that one episode at 0.71, 0.71, 0.72 and
+  GAIL at the same 60,000 steps at 0.71, 0.71, 0.72. Exact best responses towards the same
+  one-episode ``mu_E`` reach 0.94, 0.95, 0.95 after 10 responses and 0.95 after 30 (that
+  ``mu_E`` is 1.7-2.3 from the expert's exact ``mu``): the DQN responses are within 0.01-0.04
+  of what the one demonstration allows.
+* Careful cloning (``BC, standardised``) where the raw one was the only row: Pendulum 0.07 +-
+  0.78 from 5 episodes (0.87 +- 0.20 from 20), the short highway 0.72 +- 0.04, CartPole 1.00:
+  the raw and the careful fit agree except on MountainCar (0.00 against 0.98).
+  ``benchmarks/beyond_cloning.py`` sets each regime's apprentice beside them.
+
 The ceilings above come from ``apprenticeship_learning(mu_E, TabularInnerLoop(highway_mdp(
 gamma=...)), algorithm="projection", eps=0.0, max_iterations=30)`` with each policy's
 episode return computed exactly (:func:`diagnose_highway_responses.exact_return_and_mu`).
