@@ -36,6 +36,8 @@ from typing import Any
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+import numpy as np  # noqa: E402
+
 import bench_deep  # noqa: E402
 from apprenticeship.experiments.report import confidence_interval, format_interval  # noqa: E402
 
@@ -291,6 +293,82 @@ def table(out: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def curves(
+    task_store: dict[str, Any], method: str, demonstrations: int
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Environment steps and the per-seed normalised return curves (seeds x points).
+
+    The apprentice's curve is its mixture after each iteration (``pi_0`` at 0 steps), GAIL's
+    its own per-round estimate; seeds whose curves differ in length are left out.
+    """
+    found: list[tuple[list[float], list[float]]] = []
+    for key, run in sorted(task_store.get("runs", {}).items()):
+        name, demos, seed = bench_deep.parse_key(key)
+        scale = normaliser(task_store, seed)
+        if name != method or demos != demonstrations or scale is None:
+            continue
+        if "environment_steps" not in run:
+            continue
+        values = [bench_deep.normalised_return(v, *scale) for v in bench_deep.curve(run)]
+        found.append(([float(x) for x in run["environment_steps"]], values))
+    if not found:
+        return None
+    steps = found[0][0]
+    kept = [values for x, values in found if x == steps and len(values) == len(steps)]
+    return np.asarray(steps), np.asarray(kept)
+
+
+def plot(out: Path, path: Path) -> None:
+    """The regimes where cloning falls short: return against environment steps, 95% bands."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy import stats
+
+    shown = [regime for regime in REGIMES if regime.cloning_fails]
+    columns = 2
+    rows_ = -(-len(shown) // columns)
+    figure, grid = plt.subplots(rows_, columns, figsize=(9.0, 3.3 * rows_), sharey=True)
+    axes = list(np.ravel(grid))[: len(shown)]
+    for axis, regime in zip(axes, shown, strict=True):
+        store = bench_deep.load_store(out, regime.task)
+        for method, colour in ((regime.method, "tab:blue"), ("GAIL", "tab:red")):
+            found = curves(store, method, regime.demonstrations)
+            if found is None:
+                continue
+            steps, values = found
+            mean = values.mean(axis=0)
+            label = f"{'projection' if method == regime.method else method} ({len(values)} seeds)"
+            axis.plot(steps, mean, marker="o", markersize=3, color=colour, label=label)
+            if len(values) > 1:
+                half = stats.t.ppf(0.975, len(values) - 1) * values.std(axis=0, ddof=1)
+                half /= np.sqrt(len(values))
+                axis.fill_between(steps, mean - half, mean + half, color=colour, alpha=0.2)
+        cloning = [
+            final
+            for _, final in per_seed(
+                store, "BC, standardised", regime.demonstrations, None
+            ).values()
+        ]
+        if cloning:
+            mean, half = confidence_interval(cloning)
+            axis.axhline(mean, color="tab:gray", linestyle="--", label="careful BC (no steps)")
+            if half is not None:
+                axis.axhspan(mean - half, mean + half, color="tab:gray", alpha=0.15)
+        axis.axhline(1.0, color="black", linewidth=0.8)
+        axis.set_title(regime.label, fontsize=10)
+        axis.set_xlabel("environment steps")
+        axis.set_ylim(-0.4, 1.15)
+        axis.grid(alpha=0.3)
+    for axis in axes[::columns]:
+        axis.set_ylabel("return (random 0, expert 1)")
+    axes[0].legend(loc="lower right", fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Print the table and write it beside the runs (``beyond_cloning.md``)."""
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
@@ -299,6 +377,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     text = table(args.out)
     print(text)
     (args.out / "beyond_cloning.md").write_text(text)
+    plot(args.out, args.out / "beyond_cloning.png")
 
 
 if __name__ == "__main__":

@@ -100,3 +100,19 @@ def test_the_table_reads_stored_runs_and_says_what_is_missing(tmp_path: Path) ->
     highway = next(line for line in text.splitlines() if line.startswith("| highway (200"))
     assert "| - | - | - | - |" in highway  # nothing stored: no numbers, no verdict
     assert "**where cloning falls short**" in text
+
+
+def test_curves_are_per_seed_normalised_and_aligned_on_the_steps() -> None:
+    runs = {
+        f"projection warm | 5 demos | seed {s}": {
+            "mixture_returns": [0.0, 5.0 + s, 9.0],
+            "environment_steps": [0, 100, 200],
+        }
+        for s in range(3)
+    }
+    # a seed with another schedule is left out rather than averaged at the wrong steps
+    runs["projection warm | 5 demos | seed 2"]["environment_steps"] = [0, 50, 200]
+    steps, values = report.curves(store(runs), "projection warm", 5)
+    assert steps.tolist() == [0, 100, 200]
+    assert values.tolist() == [[0.0, 0.5, 0.9], [0.0, 0.6, 0.9]]
+    assert report.curves(store(runs), "GAIL", 5) is None
