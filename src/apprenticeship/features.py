@@ -6,7 +6,9 @@ apprenticeship guarantee). Built in:
 
 * :class:`OneHotFeatures` for ``Discrete`` spaces;
 * :class:`RadialBasisFeatures` for bounded ``Box`` spaces: Gaussian bumps on a grid of centres,
-  normalised to unit length;
+  normalised to unit length (``N ** d`` features: a product over the ``d`` dimensions);
+* :class:`PerDimensionRadialBasisFeatures` for bounded ``Box`` spaces of many dimensions: ``N``
+  Gaussian bumps along each dimension, concatenated (``N * d`` features);
 * :class:`TileCoding` for bounded ``Box`` spaces: several offset grids, one active tile each,
   scaled by ``1 / sqrt(n_tilings)``;
 * :class:`CallableFeatures` for a user function.
@@ -135,15 +137,11 @@ class RadialBasisFeatures:
         lower, upper = _bounds(self.low, self.high)
         count = check_positive_int(self.centers_per_dimension, "centers_per_dimension")
         check_feature_count(count**lower.size, f"{count} RBF centres per dimension", lower.size)
-        grid = np.linspace(0.0, 1.0, count) if count > 1 else np.array([0.5])
-        centers = np.array(list(itertools.product(grid, repeat=lower.size)))
+        centers = np.array(list(itertools.product(_centre_grid(count), repeat=lower.size)))
         object.__setattr__(self, "low", lower)
         object.__setattr__(self, "high", upper)
         object.__setattr__(self, "_centers", centers)
-        width = self.sigma if self.sigma is not None else 1.0 / max(count - 1, 1)
-        if not width > 0:
-            raise ValueError(f"sigma must be positive, got {self.sigma}")
-        object.__setattr__(self, "sigma", float(width))
+        object.__setattr__(self, "sigma", _width(self.sigma, count))
 
     @property
     def n_features(self) -> int:
@@ -157,15 +155,86 @@ class RadialBasisFeatures:
         """
         points = _unit_cube(observations, self.low, self.high)  # type: ignore[arg-type]
         assert self.sigma is not None
-        centers = self._centers
-        bumps = np.empty((points.shape[0], centers.shape[0]))
-        # In chunks of rows: the (rows, centres, d) differences stay within about 128 MiB.
-        rows = max(1, 2**24 // max(1, centers.size))
-        for start in range(0, points.shape[0], rows):
-            chunk = points[start : start + rows]
-            squared = ((chunk[:, None, :] - centers[None, :, :]) ** 2).sum(axis=2)
-            bumps[start : start + rows] = np.exp(-squared / (2.0 * self.sigma**2))
+        bumps = _bumps(points, self._centers, self.sigma)
         return np.asarray(bumps / np.linalg.norm(bumps, axis=1, keepdims=True))
+
+
+def _bumps(points: np.ndarray, centers: np.ndarray, sigma: float) -> np.ndarray:
+    """``exp(-||x - c||^2 / (2 sigma^2))`` for each point and centre, in chunks of rows.
+
+    ``points`` is ``(n, d)``, ``centers`` ``(k, d)``; the ``(rows, k, d)`` differences stay
+    within about 128 MiB.
+    """
+    bumps = np.empty((points.shape[0], centers.shape[0]))
+    rows = max(1, 2**24 // max(1, centers.size))
+    for start in range(0, points.shape[0], rows):
+        chunk = points[start : start + rows]
+        squared = ((chunk[:, None, :] - centers[None, :, :]) ** 2).sum(axis=2)
+        bumps[start : start + rows] = np.exp(-squared / (2.0 * sigma**2))
+    return bumps
+
+
+def _centre_grid(count: int) -> np.ndarray:
+    """``count`` evenly spaced centres on ``[0, 1]`` (one at ``0.5``)."""
+    return np.linspace(0.0, 1.0, count) if count > 1 else np.array([0.5])
+
+
+def _width(sigma: float | None, count: int) -> float:
+    """``sigma``, or the grid spacing of ``count`` centres; refused unless positive."""
+    width = sigma if sigma is not None else 1.0 / max(count - 1, 1)
+    if not width > 0:
+        raise ValueError(f"sigma must be positive, got {sigma}")
+    return float(width)
+
+
+@dataclass(frozen=True)
+class PerDimensionRadialBasisFeatures:
+    """``centers_per_dimension`` Gaussian bumps along each dimension, concatenated.
+
+    Each dimension is rescaled to ``[0, 1]`` by ``[low, high]`` and gets the one-dimensional
+    bumps of :class:`RadialBasisFeatures` (the same centres and width ``sigma``), normalised to
+    unit length; the ``d`` blocks are divided by ``sqrt(d)``, so ``||phi||_2 = 1`` and every
+    entry lies in ``(0, 1 / sqrt(d)]``. ``N * d`` features instead of ``N ** d``: a reward
+    ``w . phi`` is then a sum of one function per dimension (no interactions between
+    dimensions), which is what keeps it small on observations of many numbers. On one
+    dimension it is :class:`RadialBasisFeatures` with the same arguments.
+
+    Example:
+        >>> import apprenticeship as ap
+        >>> ap.PerDimensionRadialBasisFeatures([0.0] * 25, [1.0] * 25, 5).n_features
+        125
+    """
+
+    low: npt.ArrayLike
+    high: npt.ArrayLike
+    centers_per_dimension: int = 5
+    sigma: float | None = None
+
+    def __post_init__(self) -> None:
+        lower, upper = _bounds(self.low, self.high)
+        count = check_positive_int(self.centers_per_dimension, "centers_per_dimension")
+        check_feature_count(count * lower.size, f"{count} RBF centres along each", lower.size)
+        object.__setattr__(self, "low", lower)
+        object.__setattr__(self, "high", upper)
+        object.__setattr__(self, "sigma", _width(self.sigma, count))
+
+    @property
+    def n_features(self) -> int:
+        """The number of features: ``centers_per_dimension * d``."""
+        return int(self.centers_per_dimension * np.asarray(self.low).size)
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        """The bumps of every dimension, shape ``(n, n_features)``, dimension by dimension.
+
+        Columns ``j * N .. (j + 1) * N - 1`` are dimension ``j``'s ``N`` centres.
+        """
+        lower, upper = np.asarray(self.low), np.asarray(self.high)
+        points = _unit_cube(observations, lower, upper)
+        assert self.sigma is not None
+        grid = _centre_grid(self.centers_per_dimension)
+        bumps = _bumps(points.reshape(-1, 1), grid[:, None], self.sigma)
+        bumps /= np.linalg.norm(bumps, axis=1, keepdims=True)
+        return np.asarray(bumps.reshape(points.shape[0], -1) / math.sqrt(lower.size))
 
 
 @dataclass(frozen=True)
@@ -304,13 +373,43 @@ def parse_feature_range(text: str) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
+#: The most features the default map of a ``Box`` space may have as a product over dimensions
+#: (:class:`RadialBasisFeatures`); beyond it the default is
+#: :class:`PerDimensionRadialBasisFeatures`. Apprenticeship learning's iteration bound grows as
+#: ``k log k`` in the number of features ``k`` and the demonstrations its sample bound asks for
+#: grow linearly in ``k`` (Abbeel & Ng 2004, Theorems 1 and 2), while a deep run makes about ten
+#: iterations from about ten demonstrations: a default past a few hundred features cannot be
+#: estimated or matched there. With the default 5 centres, products fit up to 3 dimensions (125
+#: features; 4 would make 625).
+PRODUCT_FEATURE_LIMIT = 256
+
+#: The RBF centres per dimension of the default ``Box`` map.
+DEFAULT_CENTERS = 5
+
+
+def product_fits(dimensions: int, centers_per_dimension: int = DEFAULT_CENTERS) -> bool:
+    """Whether ``centers_per_dimension ** dimensions`` is at most :data:`PRODUCT_FEATURE_LIMIT`.
+
+    The rule of the default ``Box`` map (:func:`features_for_space`, ``learn --features auto``).
+    """
+    return int(centers_per_dimension) ** int(dimensions) <= PRODUCT_FEATURE_LIMIT
+
+
 def features_for_space(
     space: Any, *, observations: npt.ArrayLike | None = None, **options: Any
 ) -> FeatureMap:
     """The default map for a space: one-hot for ``Discrete``, RBF for a ``Box``.
 
-    A ``Box`` with unbounded dimensions needs ``observations`` (e.g. the demonstrations'): those
-    dimensions take their range from the data (:func:`range_from_data`).
+    For a ``Box`` of ``d`` dimensions: :class:`RadialBasisFeatures` (``N ** d`` features, ``N``
+    the ``centers_per_dimension`` option, default :data:`DEFAULT_CENTERS`) while that is at
+    most :data:`PRODUCT_FEATURE_LIMIT`, else :class:`PerDimensionRadialBasisFeatures` (``N * d``);
+    ``options`` go to either. A ``Box`` with unbounded dimensions needs ``observations`` (e.g.
+    the demonstrations'): those dimensions take their range from the data
+    (:func:`range_from_data`).
+
+    Raises:
+        ValueError: a space that is neither ``Discrete`` nor ``Box`` (the message names the fix),
+            or unbounded dimensions without ``observations``.
     """
     if hasattr(space, "n") and not hasattr(space, "nvec"):
         return OneHotFeatures(int(space.n))
@@ -318,9 +417,20 @@ def features_for_space(
         low, high = space.low, space.high
         if observations is not None:
             low, high = range_from_data(low, high, observations)
-        return RadialBasisFeatures(low, high, **options)
-    raise ValueError(
-        f"no default feature map for {space!r}; pass a FeatureMap (e.g. CallableFeatures)"
+        count = options.setdefault("centers_per_dimension", DEFAULT_CENTERS)
+        if product_fits(np.asarray(low).size, count):
+            return RadialBasisFeatures(low, high, **options)
+        return PerDimensionRadialBasisFeatures(low, high, **options)
+    raise ValueError(unsupported_space_message(space))
+
+
+def unsupported_space_message(space: Any) -> str:
+    """Why ``space`` has no built-in feature map, and the fixes."""
+    return (
+        f"no built-in feature map for the observation space {space!r}: the built-in maps need "
+        "a Discrete space (onehot) or a Box (rbf, rbf-each, tile); flatten a Dict, Tuple or "
+        "MultiDiscrete space into a Box with gymnasium.wrappers.FlattenObservation, or pass "
+        "your own FeatureMap (e.g. CallableFeatures)"
     )
 
 

@@ -8,6 +8,7 @@ settings) and hands a non-tabular ``--env`` to :func:`run_learn_gymnasium`. The 
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -43,11 +44,12 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
 
     settings = command_line_settings(args)
     low, high = parse_feature_range(args.feature_range) if args.feature_range else (None, None)
+    features = chosen_features(args)
     with learn_run(args) as options:
         outcome = learn_gymnasium(
             args.env,
             args.demos,
-            args.features,
+            features,
             settings,
             low=low,
             high=high,
@@ -69,6 +71,25 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
         ),
         plot=plot_run,
     )
+
+
+def chosen_features(args: argparse.Namespace) -> str:
+    """``--features``, with ``auto`` resolved for ``--env``'s observation space and said on stderr.
+
+    Raises:
+        ValueError: ``auto`` on an observation space no built-in map covers (naming the fixes).
+    """
+    from apprenticeship.experiments.learn_gym import (
+        AUTO_FEATURES,
+        auto_feature_spec,
+        observation_space_of,
+    )
+
+    if args.features != AUTO_FEATURES:
+        return str(args.features)
+    choice = auto_feature_spec(observation_space_of(args.env))
+    print(f"--features auto: {choice.spec} ({choice.reason})", file=sys.stderr)
+    return choice.spec
 
 
 def command_line_settings(args: argparse.Namespace) -> StableBaselinesSettings:
@@ -118,7 +139,7 @@ def check_gymnasium_run(args: argparse.Namespace) -> None:
 def _learn_lines(summary: GymLearnSummary) -> list[str]:
     return [
         f"{summary.environment}: {summary.demonstrations} demonstrations, {summary.features} "
-        f"features; {summary.algorithm} with {summary.inner} "
+        f"features ({summary.feature_spec}); {summary.algorithm} with {summary.inner} "
         f"({'warm' if summary.warm_start else 'cold'} starts)",
         f"{summary.iterations} iterations ({summary.stop_reason}), {summary.environment_steps:,} "
         f"environment steps, {summary.seconds:.1f} s",
@@ -141,6 +162,10 @@ def _interval(summary: GymLearnSummary) -> str:
 #: are refused with ``--algorithm gail``.
 GAIL_OPTIONS = ("--timesteps", "--n-envs")
 
+#: ``learn --features`` when it is not given: the observation space chooses
+#: (:func:`~apprenticeship.experiments.learn_gym.auto_feature_spec`).
+FEATURES_DEFAULT = "auto"
+
 #: The command line's defaults of the outer loop's stops for Gymnasium runs (``learn``'s
 #: ``--stop-within-noise`` and ``--stop-not-improving``; 0 turns either off).
 STOP_WITHIN_NOISE = 1.96
@@ -152,7 +177,7 @@ def run_gail(args: argparse.Namespace) -> int:
     from apprenticeship.experiments.learn_gail import learn_gail
 
     ignored = {
-        "--features": args.features != "onehot",
+        "--features": args.features != FEATURES_DEFAULT,
         "--feature-range": args.feature_range is not None,
         "--stop-within-noise": args.stop_within_noise not in (0.0, STOP_WITHIN_NOISE),
         "--stop-not-improving": args.stop_not_improving not in (0, STOP_NOT_IMPROVING),

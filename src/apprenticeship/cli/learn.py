@@ -24,6 +24,7 @@ from apprenticeship.cli.common import (
     key_json,
 )
 from apprenticeship.cli.options import add_settings_options, changed_settings
+from apprenticeship.features import PRODUCT_FEATURE_LIMIT
 
 if TYPE_CHECKING:
     from apprenticeship.cli.common import Commands
@@ -57,12 +58,17 @@ GYMNASIUM_OPTIONS: tuple[tuple[str, tuple[str, ...], dict[str, Any]], ...] = (
         "choices": ["auto", "ours", "imitation", "minari"], "default": "auto",
         "help": "the format of --demos (default: told from its contents)"}),
     ("features", ("--features",), {
-        "metavar": "SPEC", "default": "onehot",
-        "help": "onehot (default), rbf[:N], tile[:TILINGS:TILES] or a named set (cartpole, "
-        "acrobot, mountaincar, pendulum)"}),
+        "metavar": "SPEC", "default": deep.FEATURES_DEFAULT,
+        "help": "the reward's features: auto (default: onehot on a Discrete observation, "
+        "rbf:5 on a Box of up to 3 numbers, rbf-each:5 beyond, where rbf:5 would exceed "
+        f"{PRODUCT_FEATURE_LIMIT} features: too many to estimate and match from a few "
+        "demonstrations in about ten iterations; the choice is printed), onehot, rbf[:N] (N "
+        "Gaussian centres per dimension, N^d features), rbf-each[:N] (N centres along each "
+        "dimension, N*d features), tile[:TILINGS:TILES] or a named set (cartpole, acrobot, "
+        "mountaincar, pendulum)"}),
     ("feature_range", ("--feature-range",), {
         "metavar": "RANGE", "default": None,
-        "help": "rbf/tile range: LOW:HIGH for every dimension, L1:H1,L2:H2,... or a JSON list "
+        "help": "rbf/rbf-each/tile range: LOW:HIGH for every dimension, L1:H1,L2:H2,... or a JSON list "
         "of [low, high] pairs (inf leaves a bound open); dimensions still unbounded take their "
         "range from the demonstrations (min/max plus a 5%% margin); write "
         "--feature-range=-1:1 when RANGE starts with a minus sign"}),
@@ -96,7 +102,7 @@ def add_commands(commands: Commands) -> None:
         "--env",
         default="gridworld",
         help="gridworld (default), random or frozenlake (tabular, with a known true reward), or "
-        "a Gymnasium id (needs --demos and --features; deep inner loop)",
+        "a Gymnasium id (needs --demos; deep inner loop)",
     )
     tabular_group = learn.add_argument_group("tabular tasks (gridworld, random, frozenlake)")
     for dest, flags, keywords in TABULAR_OPTIONS:

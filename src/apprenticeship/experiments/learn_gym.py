@@ -5,11 +5,14 @@ estimate ``mu_E`` from the demonstrations with the feature map, then run project
 max-margin with the stable-baselines3 inner loop (the ``deep`` extra) and its
 :class:`~apprenticeship.inner_loops.sb3_settings.StableBaselinesSettings`.
 
-Feature specifications: ``onehot`` (``Discrete`` observations), ``rbf`` or ``rbf:N`` (``N``
-centres per dimension, default 5), ``tile`` or ``tile:T:N`` (``T`` tilings of ``N`` tiles per
-dimension, default 8 and 8), or the name of a feature set written for a known task
-(:mod:`apprenticeship.envs.task_features`: ``cartpole``, ``acrobot``, ``mountaincar``,
-``pendulum``). ``rbf`` and ``tile`` need a range per dimension: the
+Feature specifications: ``auto`` (the default: what :func:`auto_feature_spec` picks for the
+observation space), ``onehot`` (``Discrete`` observations), ``rbf`` or ``rbf:N`` (``N`` centres
+per dimension, default 5, ``N ** d`` features), ``rbf-each`` or ``rbf-each:N`` (``N`` centres
+along each dimension, ``N * d`` features:
+:class:`~apprenticeship.features.PerDimensionRadialBasisFeatures`), ``tile`` or ``tile:T:N``
+(``T`` tilings of ``N`` tiles per dimension, default 8 and 8), or the name of a feature set
+written for a known task (:mod:`apprenticeship.envs.task_features`: ``cartpole``, ``acrobot``,
+``mountaincar``, ``pendulum``). ``rbf``, ``rbf-each`` and ``tile`` need a range per dimension: the
 observation space's bounds, then ``low``/``high`` where given (``inf`` keeps a bound open), and
 the bounds still infinite are taken from the demonstrations' observations
 (:func:`~apprenticeship.features.range_from_data`).
@@ -66,12 +69,17 @@ from apprenticeship.feature_expectations import (
     empirical_feature_expectations,
 )
 from apprenticeship.features import (
+    DEFAULT_CENTERS,
+    PRODUCT_FEATURE_LIMIT,
     FeatureMap,
     OneHotFeatures,
+    PerDimensionRadialBasisFeatures,
     RadialBasisFeatures,
     TileCoding,
     check_feature_map,
+    product_fits,
     range_from_data,
+    unsupported_space_message,
 )
 from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
 
@@ -162,6 +170,67 @@ def _load_minari_directory(location: Path) -> Demonstrations:
     return load_minari(dataset_id, root=root)
 
 
+#: The feature specification that lets the observation space choose (:func:`auto_feature_spec`).
+AUTO_FEATURES = "auto"
+
+
+@dataclass(frozen=True)
+class FeatureChoice:
+    """The feature specification ``auto`` resolved to for a space, and why.
+
+    Attributes:
+        spec: a concrete specification (``onehot``, ``rbf:5`` or ``rbf-each:5``).
+        reason: one sentence saying why (shown by ``learn``).
+    """
+
+    spec: str
+    reason: str
+
+
+def auto_feature_spec(observation_space: Any) -> FeatureChoice:
+    """What ``--features auto`` means for ``observation_space``.
+
+    ``onehot`` for a ``Discrete`` space; for a ``Box`` of ``d`` dimensions, ``rbf:5`` (``5 ** d``
+    features) while that is at most
+    :data:`~apprenticeship.features.PRODUCT_FEATURE_LIMIT`, else ``rbf-each:5`` (``5 d``): the
+    rule of :func:`~apprenticeship.features.features_for_space`.
+
+    Raises:
+        ValueError: any other space, naming the fixes.
+    """
+    if hasattr(observation_space, "n") and not hasattr(observation_space, "nvec"):
+        return FeatureChoice("onehot", f"a Discrete({int(observation_space.n)}) observation")
+    if not (hasattr(observation_space, "low") and hasattr(observation_space, "high")):
+        raise ValueError(unsupported_space_message(observation_space))
+    dimensions = int(np.asarray(observation_space.low).size)
+    product = DEFAULT_CENTERS**dimensions
+    if product_fits(dimensions):
+        return FeatureChoice(
+            f"rbf:{DEFAULT_CENTERS}",
+            f"{dimensions} observation numbers: a grid of {product:,} centres (at most "
+            f"{PRODUCT_FEATURE_LIMIT})",
+        )
+    return FeatureChoice(
+        f"rbf-each:{DEFAULT_CENTERS}",
+        f"{dimensions} observation numbers: rbf:{DEFAULT_CENTERS} would make {product:,} "
+        f"features, more than {PRODUCT_FEATURE_LIMIT}; {DEFAULT_CENTERS} centres along each "
+        f"number make {DEFAULT_CENTERS * dimensions:,}",
+    )
+
+
+def observation_space_of(env_id: str) -> Any:
+    """The observation space of ``gymnasium.make(env_id)`` (the environment made and closed)."""
+    import gymnasium
+
+    import apprenticeship.envs  # noqa: F401 - registers the package's environments
+
+    probe = gymnasium.make(env_id)
+    try:
+        return probe.observation_space
+    finally:
+        probe.close()
+
+
 def parse_feature_spec(
     spec: str,
     observation_space: Any,
@@ -170,15 +239,18 @@ def parse_feature_spec(
     *,
     observations: Any = None,
 ) -> FeatureMap:
-    """Build a feature map from ``onehot``, ``rbf[:N]`` or ``tile[:T:N]`` (see the module).
+    """Build a feature map from ``auto``, ``onehot``, ``rbf[:N]``, ``rbf-each[:N]`` or ``tile[:T:N]``.
 
-    ``rbf``/``tile`` bounds: ``low``/``high`` where finite, else the space's, and the ones still
-    infinite from ``observations`` (when given).
+    See the module for the specifications. ``rbf``/``rbf-each``/``tile`` bounds: ``low``/``high``
+    where finite, else the space's, and the ones still infinite from ``observations`` (when
+    given).
     """
     from apprenticeship.envs.task_features import NAMED_FEATURES, named_features
 
     if spec in NAMED_FEATURES:
         return named_features(spec)
+    if spec == AUTO_FEATURES:
+        spec = auto_feature_spec(observation_space).spec
     name, *numbers = spec.split(":")
     try:
         values = [int(number) for number in numbers]
@@ -188,27 +260,30 @@ def parse_feature_spec(
         if not hasattr(observation_space, "n"):
             raise ValueError(
                 "onehot features need a Discrete observation space; for a Box space use rbf "
-                "(e.g. rbf:5), tile (e.g. tile:8:8) or a named feature set "
-                f"({', '.join(NAMED_FEATURES)})"
+                "(e.g. rbf:5), rbf-each (e.g. rbf-each:5, for many dimensions), tile (e.g. "
+                f"tile:8:8), auto or a named feature set ({', '.join(NAMED_FEATURES)})"
             )
         return OneHotFeatures(int(observation_space.n))
-    if name in ("rbf", "tile"):
-        lower, upper = _range(observation_space, low, high, observations)
+    if name in ("rbf", "rbf-each", "tile"):
+        lower, upper = _range(name, observation_space, low, high, observations)
         if name == "rbf" and len(values) <= 1:
-            return RadialBasisFeatures(lower, upper, *(values or [5]))
+            return RadialBasisFeatures(lower, upper, *(values or [DEFAULT_CENTERS]))
+        if name == "rbf-each" and len(values) <= 1:
+            return PerDimensionRadialBasisFeatures(lower, upper, *(values or [DEFAULT_CENTERS]))
         if name == "tile" and len(values) in (0, 2):
             tilings, tiles = values or [8, 8]
             return TileCoding(lower, upper, n_tilings=tilings, tiles_per_dimension=tiles)
     raise ValueError(
-        f"unknown feature spec {spec!r}: use onehot, rbf, rbf:N, tile, tile:TILINGS:TILES or a "
-        f"named feature set ({', '.join(NAMED_FEATURES)})"
+        f"unknown feature spec {spec!r}: use auto, onehot, rbf, rbf:N, rbf-each, rbf-each:N, "
+        f"tile, tile:TILINGS:TILES or a named feature set ({', '.join(NAMED_FEATURES)})"
     )
 
 
-def _range(space: Any, low: Any, high: Any, observations: Any) -> tuple[Any, Any]:
+def _range(name: str, space: Any, low: Any, high: Any, observations: Any) -> tuple[Any, Any]:
     """The given bounds over the space's, the open ones then taken from ``observations``."""
     if not (hasattr(space, "low") and hasattr(space, "high")):
-        raise ValueError("rbf and tile features need a Box observation space")
+        fix = "use onehot there" if hasattr(space, "n") else unsupported_space_message(space)
+        raise ValueError(f"{name} features need a Box observation space; {fix}")
     lower = np.array(space.low, dtype=np.float64).reshape(-1)
     upper = np.array(space.high, dtype=np.float64).reshape(-1)
     for given, bound in ((low, lower), (high, upper)):
@@ -239,6 +314,7 @@ class GymLearnSummary(RunOutcome):
     environment_steps: int
     seconds: float
     margin_standard_error: float | None = None
+    feature_spec: str = ""
     pretrain_epochs: int = 0
     relabel_replay_buffer: bool = False
     replay_demonstrations: bool = False
@@ -283,7 +359,7 @@ def settings_on_scaled_axis(
 def learn_gymnasium(
     env_id: str,
     demonstrations_path: str | Path,
-    feature_spec: str,
+    feature_spec: str = AUTO_FEATURES,
     settings: StableBaselinesSettings | None = None,
     *,
     algorithm: Literal["projection", "max_margin"] = "projection",
@@ -326,6 +402,9 @@ def learn_gymnasium(
     ``**keywords`` is deprecated: the settings as keywords (``inner=``, ``timesteps=``,
     ``mu_target=`` on the scaled axis, ...) and ``eps=`` for ``scaled_eps``.
 
+    ``feature_spec`` ``auto`` (the default) is resolved for the environment's observation space
+    by :func:`auto_feature_spec`; the summary and ``run.json`` hold the resolved specification.
+
     Returns:
         The summary, the result and the artefacts (``features``, ``settings``, ``mu_expert``).
     """
@@ -339,7 +418,9 @@ def learn_gymnasium(
         settings, scaled_eps = _settings_from_keywords(keywords, settings, gamma, scaled_eps)
     settings = StableBaselinesSettings() if settings is None else settings
     demonstrations = load_demonstrations_file(demonstrations_path, demos_format)
-    features = _feature_map(env_id, feature_spec, low, high, demonstrations.observations)
+    features, feature_spec = _feature_map(
+        env_id, feature_spec, low, high, demonstrations.observations
+    )
     expert = MonteCarloEstimate.from_episode_sums(
         discounted_feature_sums(demonstrations, features, gamma), 0, 0.0
     )
@@ -402,6 +483,7 @@ def learn_gymnasium(
         pretrain_epochs=settings.pretrain_epochs,
         relabel_replay_buffer=settings.relabel_replay_buffer,
         replay_demonstrations=settings.replay_demonstrations,
+        feature_spec=feature_spec,
     )
     if out is not None:
         writer = DirectoryWriter(out, RUN_KIND)
@@ -446,8 +528,8 @@ def _settings_from_keywords(
 
 def _feature_map(
     env_id: str, spec: str, low: Any, high: Any, observations: np.ndarray
-) -> FeatureMap:
-    """The feature map ``spec`` names, checked on observations.
+) -> tuple[FeatureMap, str]:
+    """The feature map ``spec`` names, checked on observations, and ``spec`` with ``auto`` resolved.
 
     On the demonstrations' observations and on samples of the observation space.
     """
@@ -460,9 +542,11 @@ def _feature_map(
         if spec in NAMED_FEATURES:
             named_features(spec, env_id)  # refuses a set written for another task
         space = probe.observation_space
+        if spec == AUTO_FEATURES:
+            spec = auto_feature_spec(space).spec
         features = parse_feature_spec(spec, space, low, high, observations=observations)
         check_feature_map(features, observations)
         check_feature_map(features, space)
     finally:
         probe.close()
-    return features
+    return features, spec
