@@ -8,14 +8,17 @@ library was chosen on them):
 * ``InvertedDoublePendulum-v5`` (``gymnasium[mujoco]``): expert an SAC policy this script
   trains once for ``--expert-steps`` steps on the environment's reward (kept as arrays under
   the results folder, read back without pickle); features ``rbf:2`` (512);
-* highway-env's ``merge-v0``: fixed too, but not runnable with the command line's feature
-  specifications: its observation holds 25 numbers and ``rbf``/``tile`` features grow as
-  ``N^25``; the table says so instead of running it (a feature set written for it would be
-  tuned on it).
+* highway-env's ``merge-v0``: expert a DQN policy this script trains once for
+  ``--merge-expert-steps`` steps on the environment's reward, with highway-env's published DQN
+  settings for its scenarios (kept as arrays under the results folder); no ``--features`` on the
+  command line: its observation holds 25 numbers, so the default ``auto`` picks ``rbf-each:5``
+  (125 features; ``rbf:2`` would make ``2^25``). The threshold of that choice was fixed from the
+  paper's bounds before this task ran, not on it.
 
 For every task and seed ``s`` (at least 3): ``--demos`` demonstrations recorded from reset
 seeds ``1000 s + i``, then ``apprenticeship learn --env ENV --demos FILE --features SPEC --seed
-s --out DIR`` with nothing else on the command line (the defaults), then ``apprenticeship
+s --out DIR`` with nothing else on the command line (the defaults; ``--features SPEC`` only
+where the table names one), then ``apprenticeship
 evaluate DIR --episodes 20 --seed 50000``; beside it, network behavioural cloning
 (:func:`~apprenticeship.baselines.cloning.behavioral_cloning_network`, its defaults) from the
 same demonstrations, evaluated on the same episodes. Normalised returns: random actions 0, the
@@ -37,13 +40,19 @@ from typing import Any
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results" / "own_env"
-#: The held-out tasks: (environment id, feature specification).
-TASKS = {
+#: The held-out tasks: (environment id, feature specification; ``None``: the default).
+TASKS: dict[str, tuple[str, str | None]] = {
     "lunarlander": ("LunarLander-v3", "rbf:2"),
     "double-pendulum": ("InvertedDoublePendulum-v5", "rbf:2"),
+    "merge": ("highway_env:merge-v0", None),  # the module registers the environment
 }
-#: Not runnable with the command line's feature specifications (module docstring).
-NOT_RUNNABLE = {"merge": "merge-v0: 25 observation numbers; rbf/tile grow as N^25"}
+#: highway-env's DQN settings for its scenarios (its documentation's DQN example): the merge
+#: expert's learner, not a setting of the run under test.
+HIGHWAY_DQN = {
+    "policy_kwargs": {"net_arch": [256, 256]}, "learning_rate": 5e-4, "buffer_size": 15_000,
+    "learning_starts": 200, "batch_size": 32, "gamma": 0.8, "train_freq": 1,
+    "gradient_steps": 1, "target_update_interval": 50, "exploration_fraction": 0.7,
+}  # fmt: skip
 
 
 def lunar_expert() -> Any:
@@ -55,25 +64,38 @@ def lunar_expert() -> Any:
     return lambda observation: int(heuristic(env, observation))
 
 
-def pendulum_expert(steps: int, folder: Path) -> Any:
-    """An SAC policy trained on the environment's reward (cached as our own arrays)."""
+def trained_expert(env_id: str, learner: str, steps: int, cache: Path, **settings: Any) -> Any:
+    """An SB3 policy trained on the environment's reward (cached as our own arrays)."""
     import gymnasium
-    from stable_baselines3 import SAC
+    import stable_baselines3
 
+    import apprenticeship.envs  # noqa: F401 - registers highway-env's environments
     from apprenticeship.data.storage import CommittedDirectory, DirectoryWriter
     from apprenticeship.envs.policies import FrozenPolicy, frozen_network_copy
     from apprenticeship.envs.policy_files import load_policies, stage_policies
 
-    cache = folder / f"expert-sac-{steps}"
     if not (cache / "manifest.json").exists():
-        model = SAC("MlpPolicy", gymnasium.make("InvertedDoublePendulum-v5"), seed=0,
-                    device="cpu", verbose=0)  # fmt: skip
+        algorithm = getattr(stable_baselines3, learner.upper())
+        model = algorithm("MlpPolicy", gymnasium.make(env_id), seed=0, device="cpu", verbose=0,
+                          **settings)  # fmt: skip
         model.learn(steps)
         writer = DirectoryWriter(cache, "expert")
         stage_policies(writer, [FrozenPolicy(frozen_network_copy(model.policy))], "")
         writer.commit()
     (policy,) = load_policies(CommittedDirectory.open(cache, "expert"), "")
     return lambda observation: policy(np.asarray(observation)[None])[0]
+
+
+def expert_of(task: str, args: argparse.Namespace) -> Any:
+    """The expert of ``task`` (module docstring)."""
+    if task == "lunarlander":
+        return lunar_expert()
+    if task == "double-pendulum":
+        return trained_expert("InvertedDoublePendulum-v5", "sac", args.expert_steps,
+                              RESULTS / f"expert-sac-{args.expert_steps}")  # fmt: skip
+    steps = args.merge_expert_steps
+    cache = RESULTS / f"expert-dqn-merge-{steps}"
+    return trained_expert("highway_env:merge-v0", "dqn", steps, cache, **HIGHWAY_DQN)
 
 
 def run_cli(arguments: list[str]) -> dict[str, Any]:
@@ -95,15 +117,14 @@ def one_seed(task: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
     env_id, features = TASKS[task]
     folder = RESULTS / task / f"seed-{seed}"
     folder.mkdir(parents=True, exist_ok=True)
-    expert = (
-        lunar_expert() if task == "lunarlander" else pendulum_expert(args.expert_steps, RESULTS)
-    )
+    expert = expert_of(task, args)
     env = gymnasium.make(env_id)
     demos = record_demonstrations(env, expert, args.demos, seed=1000 * seed)
     save_demonstrations(demos, folder / "demos.npz")
     start = time.perf_counter()
-    learn = ["learn", "--env", env_id, "--demos", str(folder / "demos.npz"), "--features",
-             features, "--seed", str(seed), "--out", str(folder / "run"), "--no-plots"]  # fmt: skip
+    learn = ["learn", "--env", env_id, "--demos", str(folder / "demos.npz"),
+             *(["--features", features] if features else []), "--seed", str(seed),
+             "--out", str(folder / "run"), "--no-plots"]  # fmt: skip
     if args.smoke:
         learn += ["--timesteps", "256", "--max-iterations", "1", "--mu-episodes", "2"]
     summary = run_cli(learn)
@@ -122,6 +143,7 @@ def one_seed(task: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
         "seed": seed,
         "mixture": evaluation["mixture"]["normalised"],
         "bc": (float(cloning.mean()) - low) / (high - low),
+        "features": summary["feature_spec"],
         "iterations": summary["iterations"],
         "stop_reason": summary["stop_reason"],
         "seconds": seconds,
@@ -146,10 +168,15 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--demos", type=int, default=10)
     parser.add_argument("--expert-steps", type=int, default=50_000)
+    parser.add_argument("--merge-expert-steps", type=int, default=20_000)
     parser.add_argument("--smoke", action="store_true")
     args = parser.parse_args()
     rows = [one_seed(task, seed, args) for task in args.tasks for seed in range(args.seeds)]
-    (RESULTS / "rows.json").write_text(json.dumps(rows, indent=2))
+    saved = RESULTS / "rows.json"  # other tasks' and seeds' rows kept
+    kept = json.loads(saved.read_text()) if saved.exists() else []
+    ran = {(row["task"], row["seed"]) for row in rows}
+    kept = [row for row in kept if (row["task"], row["seed"]) not in ran]
+    saved.write_text(json.dumps(kept + rows, indent=2))
     print("| task | mixture (per seed) | mixture, 95% | BC (per seed) | BC, 95% | wall s |")
     print("| --- | --- | --- | --- | --- | --- |")
     for task in args.tasks:
@@ -159,8 +186,6 @@ def main() -> None:
         print(f"| {task} | {', '.join(f'{v:.2f}' for v in mixture)} | {interval(mixture)} | "
               f"{', '.join(f'{v:.2f}' for v in bc)} | {interval(bc)} | "
               f"{', '.join(f'{seconds:.0f}' for seconds in times)} |")  # fmt: skip
-    for name, reason in NOT_RUNNABLE.items():
-        print(f"| {name} | not run: {reason} | | | | |")
 
 
 if __name__ == "__main__":

@@ -91,6 +91,11 @@ def test_learn_rbf_on_cartpole_from_recorded_demos(
     assert json.loads(capsys.readouterr().out)["features"] == 2**4
     assert main([*common, "--features", "tile:2:3", "--feature-range=-3:3"]) == 0
     assert json.loads(capsys.readouterr().out)["features"] == 2 * 3**4
+    assert main(common) == 0  # --features auto: 5**4 > 256, so 5 centres along each number
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)
+    assert summary["features"] == 5 * 4 and summary["feature_spec"] == "rbf-each:5"
+    assert "--features auto: rbf-each:5" in captured.err
     with pytest.raises(SystemExit) as exit_info:
         main([*common, "--demos", __file__])
     assert exit_info.value.code == 2

@@ -24,7 +24,7 @@ from apprenticeship.cli.common import (
 from apprenticeship.cli.options import changed_settings, settings_values, with_flags
 
 if TYPE_CHECKING:
-    from apprenticeship.experiments.learn_gym import GymLearnSummary
+    from apprenticeship.experiments.learn_gym import FeatureChoice, GymLearnSummary
     from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
 
 
@@ -44,12 +44,11 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
 
     settings = command_line_settings(args)
     low, high = parse_feature_range(args.feature_range) if args.feature_range else (None, None)
-    features = chosen_features(args)
     with learn_run(args) as options:
         outcome = learn_gymnasium(
             args.env,
             args.demos,
-            features,
+            args.features,
             settings,
             low=low,
             high=high,
@@ -58,6 +57,7 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
             seed=args.seed,
             stop_within_noise=args.stop_within_noise or None,
             stop_not_improving=args.stop_not_improving or None,
+            on_auto_features=say_feature_choice,
             **options,
         )
     return report_learn_run(
@@ -73,23 +73,9 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
     )
 
 
-def chosen_features(args: argparse.Namespace) -> str:
-    """``--features``, with ``auto`` resolved for ``--env``'s observation space and said on stderr.
-
-    Raises:
-        ValueError: ``auto`` on an observation space no built-in map covers (naming the fixes).
-    """
-    from apprenticeship.experiments.learn_gym import (
-        AUTO_FEATURES,
-        auto_feature_spec,
-        observation_space_of,
-    )
-
-    if args.features != AUTO_FEATURES:
-        return str(args.features)
-    choice = auto_feature_spec(observation_space_of(args.env))
+def say_feature_choice(choice: FeatureChoice) -> None:
+    """Say on stderr what ``--features auto`` chose, and why (once the demonstrations are read)."""
     print(f"--features auto: {choice.spec} ({choice.reason})", file=sys.stderr)
-    return choice.spec
 
 
 def command_line_settings(args: argparse.Namespace) -> StableBaselinesSettings:
@@ -114,8 +100,9 @@ def command_line_settings(args: argparse.Namespace) -> StableBaselinesSettings:
 def check_gymnasium_run(args: argparse.Namespace) -> None:
     """Check the deep run's inputs before any work.
 
-    The deep extra is installed, ``--env`` is a registered Gymnasium id and ``--demos`` an
-    existing file (and ``--out`` can be created).
+    The deep extra is installed, ``--env`` is a registered Gymnasium id (``module:EnvId`` imports
+    ``module`` first, as ``gymnasium.make`` does) and ``--demos`` an existing file (and ``--out``
+    can be created).
     """
     import gymnasium
 
@@ -125,8 +112,19 @@ def check_gymnasium_run(args: argparse.Namespace) -> None:
     require_extra("stable_baselines3", f"learn --env {args.env} (the deep inner loop)", "deep")
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
 
+    module, _, env_name = args.env.rpartition(":")  # Gymnasium's module:EnvId form
+    if module:
+        import importlib
+
+        try:
+            importlib.import_module(module)
+        except ImportError as error:
+            raise ValueError(
+                f"--env {args.env}: cannot import {module!r} ({error}); install the package "
+                "that registers the environment"
+            ) from None
     try:
-        gymnasium.spec(args.env)
+        gymnasium.spec(env_name)
     except gymnasium.error.Error as error:
         raise ValueError(
             f"--env {args.env} is neither a tabular task ({', '.join(TABULAR_ENVIRONMENTS)}) nor a "

@@ -68,9 +68,9 @@ GYMNASIUM_OPTIONS: tuple[tuple[str, tuple[str, ...], dict[str, Any]], ...] = (
         "mountaincar, pendulum)"}),
     ("feature_range", ("--feature-range",), {
         "metavar": "RANGE", "default": None,
-        "help": "rbf/rbf-each/tile range: LOW:HIGH for every dimension, L1:H1,L2:H2,... or a JSON list "
-        "of [low, high] pairs (inf leaves a bound open); dimensions still unbounded take their "
-        "range from the demonstrations (min/max plus a 5%% margin); write "
+        "help": "rbf/rbf-each/tile range: LOW:HIGH for every dimension, L1:H1,L2:H2,... or a "
+        "JSON list of [low, high] pairs (inf leaves a bound open); dimensions still unbounded "
+        "take their range from the demonstrations (min/max plus a 5%% margin); write "
         "--feature-range=-1:1 when RANGE starts with a minus sign"}),
     ("stop_within_noise", ("--stop-within-noise",), {
         "type": float, "default": deep.STOP_WITHIN_NOISE, "metavar": "Z",

@@ -27,7 +27,7 @@ from __future__ import annotations
 import io
 import warnings
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
@@ -218,19 +218,6 @@ def auto_feature_spec(observation_space: Any) -> FeatureChoice:
     )
 
 
-def observation_space_of(env_id: str) -> Any:
-    """The observation space of ``gymnasium.make(env_id)`` (the environment made and closed)."""
-    import gymnasium
-
-    import apprenticeship.envs  # noqa: F401 - registers the package's environments
-
-    probe = gymnasium.make(env_id)
-    try:
-        return probe.observation_space
-    finally:
-        probe.close()
-
-
 def parse_feature_spec(
     spec: str,
     observation_space: Any,
@@ -239,11 +226,10 @@ def parse_feature_spec(
     *,
     observations: Any = None,
 ) -> FeatureMap:
-    """Build a feature map from ``auto``, ``onehot``, ``rbf[:N]``, ``rbf-each[:N]`` or ``tile[:T:N]``.
+    """Build a feature map from a specification (``auto``, ``rbf-each:5``, ...: see the module).
 
-    See the module for the specifications. ``rbf``/``rbf-each``/``tile`` bounds: ``low``/``high``
-    where finite, else the space's, and the ones still infinite from ``observations`` (when
-    given).
+    ``rbf``/``rbf-each``/``tile`` bounds: ``low``/``high`` where finite, else the space's, and
+    the ones still infinite from ``observations`` (when given).
     """
     from apprenticeship.envs.task_features import NAMED_FEATURES, named_features
 
@@ -375,6 +361,7 @@ def learn_gymnasium(
     callback: IterationCallback | None = None,
     out: Path | None = None,
     resume: bool = False,
+    on_auto_features: Callable[[FeatureChoice], None] | None = None,
     **keywords: Any,
 ) -> LearnOutcome[GymLearnSummary]:
     """Run one deep apprenticeship experiment; ``scaled_eps`` is on the ``(1 - gamma)``-scaled axis.
@@ -403,7 +390,9 @@ def learn_gymnasium(
     ``mu_target=`` on the scaled axis, ...) and ``eps=`` for ``scaled_eps``.
 
     ``feature_spec`` ``auto`` (the default) is resolved for the environment's observation space
-    by :func:`auto_feature_spec`; the summary and ``run.json`` hold the resolved specification.
+    by :func:`auto_feature_spec` (``on_auto_features`` is then told the choice, once the map is
+    built and checked on the demonstrations); the summary and ``run.json`` hold the resolved
+    specification.
 
     Returns:
         The summary, the result and the artefacts (``features``, ``settings``, ``mu_expert``).
@@ -418,9 +407,10 @@ def learn_gymnasium(
         settings, scaled_eps = _settings_from_keywords(keywords, settings, gamma, scaled_eps)
     settings = StableBaselinesSettings() if settings is None else settings
     demonstrations = load_demonstrations_file(demonstrations_path, demos_format)
-    features, feature_spec = _feature_map(
-        env_id, feature_spec, low, high, demonstrations.observations
-    )
+    features, choice = _feature_map(env_id, feature_spec, low, high, demonstrations.observations)
+    if choice is not None and on_auto_features is not None:
+        on_auto_features(choice)
+    feature_spec = feature_spec if choice is None else choice.spec
     expert = MonteCarloEstimate.from_episode_sums(
         discounted_feature_sums(demonstrations, features, gamma), 0, 0.0
     )
@@ -528,8 +518,8 @@ def _settings_from_keywords(
 
 def _feature_map(
     env_id: str, spec: str, low: Any, high: Any, observations: np.ndarray
-) -> tuple[FeatureMap, str]:
-    """The feature map ``spec`` names, checked on observations, and ``spec`` with ``auto`` resolved.
+) -> tuple[FeatureMap, FeatureChoice | None]:
+    """The feature map ``spec`` names, checked on observations, and what ``auto`` chose.
 
     On the demonstrations' observations and on samples of the observation space.
     """
@@ -542,11 +532,11 @@ def _feature_map(
         if spec in NAMED_FEATURES:
             named_features(spec, env_id)  # refuses a set written for another task
         space = probe.observation_space
-        if spec == AUTO_FEATURES:
-            spec = auto_feature_spec(space).spec
+        choice = auto_feature_spec(space) if spec == AUTO_FEATURES else None
+        spec = spec if choice is None else choice.spec
         features = parse_feature_spec(spec, space, low, high, observations=observations)
         check_feature_map(features, observations)
         check_feature_map(features, space)
     finally:
         probe.close()
-    return features, spec
+    return features, choice
