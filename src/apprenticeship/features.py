@@ -375,12 +375,12 @@ def parse_feature_range(text: str) -> tuple[np.ndarray, np.ndarray]:
 
 #: The most features the default map of a ``Box`` space may have as a product over dimensions
 #: (:class:`RadialBasisFeatures`); beyond it the default is
-#: :class:`PerDimensionRadialBasisFeatures`. Apprenticeship learning's iteration bound grows as
-#: ``k log k`` in the number of features ``k`` and the demonstrations its sample bound asks for
-#: grow linearly in ``k`` (Abbeel & Ng 2004, Theorems 1 and 2), while a deep run makes about ten
-#: iterations from about ten demonstrations: a default past a few hundred features cannot be
-#: estimated or matched there. With the default 5 centres, products fit up to 3 dimensions (125
-#: features; 4 would make 625).
+#: :class:`PerDimensionRadialBasisFeatures`. Apprenticeship learning's iteration bound and the
+#: demonstrations its sample bound asks for both grow as ``k log k`` in the number of features
+#: ``k`` (Abbeel & Ng 2004, Theorems 1 and 2), while a deep run makes about ten iterations from
+#: about ten demonstrations: a default past a few hundred features cannot be estimated or
+#: matched there. With the default 5 centres, products fit up to 3 dimensions (125
+#: features; 4 would make 625): any limit from 125 to 624 makes the same choice.
 PRODUCT_FEATURE_LIMIT = 256
 
 #: The RBF centres per dimension of the default ``Box`` map.
@@ -411,7 +411,7 @@ def features_for_space(
         ValueError: a space that is neither ``Discrete`` nor ``Box`` (the message names the fix),
             or unbounded dimensions without ``observations``.
     """
-    if hasattr(space, "n") and not hasattr(space, "nvec"):
+    if is_discrete_space(space):
         return OneHotFeatures(int(space.n))
     if hasattr(space, "low") and hasattr(space, "high"):
         low, high = space.low, space.high
@@ -422,6 +422,11 @@ def features_for_space(
             return RadialBasisFeatures(low, high, **options)
         return PerDimensionRadialBasisFeatures(low, high, **options)
     raise ValueError(unsupported_space_message(space))
+
+
+def is_discrete_space(space: Any) -> bool:
+    """Whether ``space`` is like ``Discrete(n)``: one integer of ``n`` values (not MultiBinary)."""
+    return hasattr(space, "n") and tuple(getattr(space, "shape", None) or ()) == ()
 
 
 def unsupported_space_message(space: Any) -> str:

@@ -105,6 +105,8 @@ def test_unsupported_spaces_name_the_fix() -> None:
             build(tuple_space)
     with pytest.raises(ValueError, match="FlattenObservation"):
         parse_feature_spec("rbf-each:2", gymnasium.spaces.MultiDiscrete([2, 3]))
+    with pytest.raises(ValueError, match="FlattenObservation"):
+        auto_feature_spec(gymnasium.spaces.MultiBinary(4))  # has n, but is not one integer
     with pytest.raises(ValueError, match="rbf-each:N"):
         parse_feature_spec("rbf-each:2:2", box(2))
 

@@ -77,6 +77,7 @@ from apprenticeship.features import (
     RadialBasisFeatures,
     TileCoding,
     check_feature_map,
+    is_discrete_space,
     product_fits,
     range_from_data,
     unsupported_space_message,
@@ -198,7 +199,7 @@ def auto_feature_spec(observation_space: Any) -> FeatureChoice:
     Raises:
         ValueError: any other space, naming the fixes.
     """
-    if hasattr(observation_space, "n") and not hasattr(observation_space, "nvec"):
+    if is_discrete_space(observation_space):
         return FeatureChoice("onehot", f"a Discrete({int(observation_space.n)}) observation")
     if not (hasattr(observation_space, "low") and hasattr(observation_space, "high")):
         raise ValueError(unsupported_space_message(observation_space))
