@@ -12,8 +12,8 @@ library was chosen on them):
   ``--merge-expert-steps`` steps on the environment's reward, with highway-env's published DQN
   settings for its scenarios (kept as arrays under the results folder); no ``--features`` on the
   command line: its observation holds 25 numbers, so the default ``auto`` picks ``rbf-each:5``
-  (125 features; ``rbf:2`` would make ``2^25``). The threshold of that choice was fixed from the
-  paper's bounds before this task ran, not on it.
+  (125 features; ``rbf:2`` would make ``2^25``). The threshold of that choice comes from the
+  paper's bounds, not from this environment.
 
 For every task and seed ``s`` (at least 3): ``--demos`` demonstrations recorded from reset
 seeds ``1000 s + i``, then ``apprenticeship learn --env ENV --demos FILE --features SPEC --seed
