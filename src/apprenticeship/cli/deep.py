@@ -8,6 +8,7 @@ settings) and hands a non-tabular ``--env`` to :func:`run_learn_gymnasium`. The 
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -23,7 +24,7 @@ from apprenticeship.cli.common import (
 from apprenticeship.cli.options import changed_settings, settings_values, with_flags
 
 if TYPE_CHECKING:
-    from apprenticeship.experiments.learn_gym import GymLearnSummary
+    from apprenticeship.experiments.learn_gym import FeatureChoice, GymLearnSummary
     from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
 
 
@@ -56,6 +57,7 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
             seed=args.seed,
             stop_within_noise=args.stop_within_noise or None,
             stop_not_improving=args.stop_not_improving or None,
+            on_auto_features=say_feature_choice,
             **options,
         )
     return report_learn_run(
@@ -69,6 +71,11 @@ def run_learn_gymnasium(args: argparse.Namespace) -> int:
         ),
         plot=plot_run,
     )
+
+
+def say_feature_choice(choice: FeatureChoice) -> None:
+    """Say on stderr what ``--features auto`` chose, and why (once the demonstrations are read)."""
+    print(f"--features auto: {choice.spec} ({choice.reason})", file=sys.stderr)
 
 
 def command_line_settings(args: argparse.Namespace) -> StableBaselinesSettings:
@@ -93,8 +100,9 @@ def command_line_settings(args: argparse.Namespace) -> StableBaselinesSettings:
 def check_gymnasium_run(args: argparse.Namespace) -> None:
     """Check the deep run's inputs before any work.
 
-    The deep extra is installed, ``--env`` is a registered Gymnasium id and ``--demos`` an
-    existing file (and ``--out`` can be created).
+    The deep extra is installed, ``--env`` is a registered Gymnasium id (``module:EnvId`` imports
+    ``module`` first, as ``gymnasium.make`` does) and ``--demos`` an existing file (and ``--out``
+    can be created).
     """
     import gymnasium
 
@@ -104,8 +112,19 @@ def check_gymnasium_run(args: argparse.Namespace) -> None:
     require_extra("stable_baselines3", f"learn --env {args.env} (the deep inner loop)", "deep")
     import apprenticeship.envs  # noqa: F401 - registers the package's environments
 
+    module, _, env_name = args.env.rpartition(":")  # Gymnasium's module:EnvId form
+    if module:
+        import importlib
+
+        try:
+            importlib.import_module(module)
+        except ImportError as error:
+            raise ValueError(
+                f"--env {args.env}: cannot import {module!r} ({error}); install the package "
+                "that registers the environment"
+            ) from None
     try:
-        gymnasium.spec(args.env)
+        gymnasium.spec(env_name)
     except gymnasium.error.Error as error:
         raise ValueError(
             f"--env {args.env} is neither a tabular task ({', '.join(TABULAR_ENVIRONMENTS)}) nor a "
@@ -118,7 +137,7 @@ def check_gymnasium_run(args: argparse.Namespace) -> None:
 def _learn_lines(summary: GymLearnSummary) -> list[str]:
     return [
         f"{summary.environment}: {summary.demonstrations} demonstrations, {summary.features} "
-        f"features; {summary.algorithm} with {summary.inner} "
+        f"features ({summary.feature_spec}); {summary.algorithm} with {summary.inner} "
         f"({'warm' if summary.warm_start else 'cold'} starts)",
         f"{summary.iterations} iterations ({summary.stop_reason}), {summary.environment_steps:,} "
         f"environment steps, {summary.seconds:.1f} s",
@@ -141,6 +160,10 @@ def _interval(summary: GymLearnSummary) -> str:
 #: are refused with ``--algorithm gail``.
 GAIL_OPTIONS = ("--timesteps", "--n-envs")
 
+#: ``learn --features`` when it is not given: the observation space chooses
+#: (:func:`~apprenticeship.experiments.learn_gym.auto_feature_spec`).
+FEATURES_DEFAULT = "auto"
+
 #: The command line's defaults of the outer loop's stops for Gymnasium runs (``learn``'s
 #: ``--stop-within-noise`` and ``--stop-not-improving``; 0 turns either off).
 STOP_WITHIN_NOISE = 1.96
@@ -152,7 +175,7 @@ def run_gail(args: argparse.Namespace) -> int:
     from apprenticeship.experiments.learn_gail import learn_gail
 
     ignored = {
-        "--features": args.features != "onehot",
+        "--features": args.features != FEATURES_DEFAULT,
         "--feature-range": args.feature_range is not None,
         "--stop-within-noise": args.stop_within_noise not in (0.0, STOP_WITHIN_NOISE),
         "--stop-not-improving": args.stop_not_improving not in (0, STOP_NOT_IMPROVING),
