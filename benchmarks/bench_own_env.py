@@ -18,7 +18,8 @@ library was chosen on them):
 For every task and seed ``s`` (at least 3): ``--demos`` demonstrations recorded from reset
 seeds ``1000 s + i``, then ``apprenticeship learn --env ENV --demos FILE --features SPEC --seed
 s --out DIR`` with nothing else on the command line (the defaults; ``--features SPEC`` only
-where the table names one), then ``apprenticeship
+where the table names one; ``--default-features`` leaves it off everywhere, so the default
+``auto`` chooses), then ``apprenticeship
 evaluate DIR --episodes 20 --seed 50000``; beside it, network behavioural cloning
 (:func:`~apprenticeship.baselines.cloning.behavioral_cloning_network`, its defaults) from the
 same demonstrations, evaluated on the same episodes. Normalised returns: random actions 0, the
@@ -115,7 +116,10 @@ def one_seed(task: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
     from apprenticeship.experiments.evaluate_run import episode_returns
 
     env_id, features = TASKS[task]
-    folder = RESULTS / task / f"seed-{seed}"
+    name = task
+    if args.default_features and features is not None:
+        features, name = None, f"{task} (auto)"  # the CLI's own default, ``--features auto``
+    folder = RESULTS / name.replace(" (auto)", "-auto") / f"seed-{seed}"
     folder.mkdir(parents=True, exist_ok=True)
     expert = expert_of(task, args)
     env = gymnasium.make(env_id)
@@ -139,7 +143,7 @@ def one_seed(task: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
     low = evaluation["random"]["mean"]
     high = evaluation["demonstrations"]["mean"]
     return {
-        "task": task,
+        "task": name,
         "seed": seed,
         "mixture": evaluation["mixture"]["normalised"],
         "bc": (float(cloning.mean()) - low) / (high - low),
@@ -170,6 +174,11 @@ def main() -> None:
     parser.add_argument("--expert-steps", type=int, default=50_000)
     parser.add_argument("--merge-expert-steps", type=int, default=20_000)
     parser.add_argument("--smoke", action="store_true")
+    parser.add_argument(
+        "--default-features",
+        action="store_true",
+        help="no --features for any task (the CLI's default, auto); rows as 'TASK (auto)'",
+    )
     args = parser.parse_args()
     rows = [one_seed(task, seed, args) for task in args.tasks for seed in range(args.seeds)]
     saved = RESULTS / "rows.json"  # other tasks' and seeds' rows kept
@@ -179,7 +188,7 @@ def main() -> None:
     saved.write_text(json.dumps(kept + rows, indent=2))
     print("| task | mixture (per seed) | mixture, 95% | BC (per seed) | BC, 95% | wall s |")
     print("| --- | --- | --- | --- | --- | --- |")
-    for task in args.tasks:
+    for task in sorted({row["task"] for row in rows}):
         mine = [row for row in rows if row["task"] == task]
         mixture, bc = [row["mixture"] for row in mine], [row["bc"] for row in mine]
         times = [row["seconds"] for row in mine]
