@@ -9,7 +9,7 @@ import pytest
 import apprenticeship as ap
 from apprenticeship.envs.experts import scripted_expert
 from apprenticeship.envs.rollouts import record_demonstrations
-from apprenticeship.experiments.learn_gym import parse_feature_spec
+from apprenticeship.experiments.feature_specs import parse_feature_spec
 from apprenticeship.features import parse_feature_range, range_from_data
 
 

@@ -170,7 +170,7 @@ def test_recorded_frozenlake_episodes_match_the_sink_model() -> None:
 
 
 def test_feature_specs() -> None:
-    from apprenticeship.experiments.learn_gym import parse_feature_spec
+    from apprenticeship.experiments.feature_specs import parse_feature_spec
 
     box = gymnasium.make("MountainCar-v0").observation_space
     assert parse_feature_spec("rbf:3", box).n_features == 9

@@ -10,7 +10,7 @@ import pytest
 
 import apprenticeship as ap
 from apprenticeship.cli import main
-from apprenticeship.experiments.learn_gym import auto_feature_spec, parse_feature_spec
+from apprenticeship.experiments.feature_specs import auto_feature_spec, parse_feature_spec
 from apprenticeship.features import (
     DEFAULT_CENTERS,
     PRODUCT_FEATURE_LIMIT,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from apprenticeship.envs.task_features import NAMED_FEATURES, named_features
-from apprenticeship.experiments.learn_gym import parse_feature_spec
+from apprenticeship.experiments.feature_specs import parse_feature_spec
 from apprenticeship.inner_loops.sb3_training import ppo_rollout
 
 

@@ -24,7 +24,8 @@ from apprenticeship.cli.common import (
 from apprenticeship.cli.options import changed_settings, settings_values, with_flags
 
 if TYPE_CHECKING:
-    from apprenticeship.experiments.learn_gym import FeatureChoice, GymLearnSummary
+    from apprenticeship.experiments.feature_specs import FeatureChoice
+    from apprenticeship.experiments.learn_gym import GymLearnSummary
     from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
 
 
@@ -161,7 +162,7 @@ def _interval(summary: GymLearnSummary) -> str:
 GAIL_OPTIONS = ("--timesteps", "--n-envs")
 
 #: ``learn --features`` when it is not given: the observation space chooses
-#: (:func:`~apprenticeship.experiments.learn_gym.auto_feature_spec`).
+#: (:func:`~apprenticeship.experiments.feature_specs.auto_feature_spec`).
 FEATURES_DEFAULT = "auto"
 
 #: The command line's defaults of the outer loop's stops for Gymnasium runs (``learn``'s

@@ -5,17 +5,7 @@ estimate ``mu_E`` from the demonstrations with the feature map, then run project
 max-margin with the stable-baselines3 inner loop (the ``deep`` extra) and its
 :class:`~apprenticeship.inner_loops.sb3_settings.StableBaselinesSettings`.
 
-Feature specifications: ``auto`` (the default: what :func:`auto_feature_spec` picks for the
-observation space), ``onehot`` (``Discrete`` observations), ``rbf`` or ``rbf:N`` (``N`` centres
-per dimension, default 5, ``N ** d`` features), ``rbf-each`` or ``rbf-each:N`` (``N`` centres
-along each dimension, ``N * d`` features:
-:class:`~apprenticeship.features.PerDimensionRadialBasisFeatures`), ``tile`` or ``tile:T:N``
-(``T`` tilings of ``N`` tiles per dimension, default 8 and 8), or the name of a feature set
-written for a known task (:mod:`apprenticeship.envs.task_features`: ``cartpole``, ``acrobot``,
-``mountaincar``, ``pendulum``). ``rbf``, ``rbf-each`` and ``tile`` need a range per dimension: the
-observation space's bounds, then ``low``/``high`` where given (``inf`` keeps a bound open), and
-the bounds still infinite are taken from the demonstrations' observations
-(:func:`~apprenticeship.features.range_from_data`).
+Feature specifications: :mod:`apprenticeship.experiments.feature_specs`.
 
 Demonstration files (:func:`load_demonstrations_file`): the library's ``.npz``, imitation's
 ``.npz`` layout or a local Minari dataset directory, told apart by their contents or named by
@@ -36,7 +26,7 @@ import numpy as np
 
 from apprenticeship._validation import check_gamma
 from apprenticeship.algorithms.driver import IterationCallback
-from apprenticeship.algorithms.result import ApprenticeshipResult, stage_result
+from apprenticeship.algorithms.result import ApprenticeshipResult, IterationRecord, stage_result
 from apprenticeship.data.demonstrations import (
     DemonstrationFormatError,
     Demonstrations,
@@ -57,6 +47,11 @@ from apprenticeship.experiments.deep_run import (
     RunDescription,
     stage_deep_run,
 )
+from apprenticeship.experiments.feature_specs import (
+    AUTO_FEATURES,
+    FeatureChoice,
+    feature_map_for_environment,
+)
 from apprenticeship.experiments.runs import (
     LearnOutcome,
     RunDirectory,
@@ -67,20 +62,6 @@ from apprenticeship.feature_expectations import (
     MonteCarloEstimate,
     discounted_feature_sums,
     empirical_feature_expectations,
-)
-from apprenticeship.features import (
-    DEFAULT_CENTERS,
-    PRODUCT_FEATURE_LIMIT,
-    FeatureMap,
-    OneHotFeatures,
-    PerDimensionRadialBasisFeatures,
-    RadialBasisFeatures,
-    TileCoding,
-    check_feature_map,
-    is_discrete_space,
-    product_fits,
-    range_from_data,
-    unsupported_space_message,
 )
 from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings
 
@@ -169,123 +150,6 @@ def _load_minari_directory(location: Path) -> Demonstrations:
             f"Minari dataset {dataset_id!r} must sit at ROOT/{dataset_id}, not {str(location)!r}"
         )
     return load_minari(dataset_id, root=root)
-
-
-#: The feature specification that lets the observation space choose (:func:`auto_feature_spec`).
-AUTO_FEATURES = "auto"
-
-
-@dataclass(frozen=True)
-class FeatureChoice:
-    """The feature specification ``auto`` resolved to for a space, and why.
-
-    Attributes:
-        spec: a concrete specification (``onehot``, ``rbf:5`` or ``rbf-each:5``).
-        reason: one sentence saying why (shown by ``learn``).
-    """
-
-    spec: str
-    reason: str
-
-
-def auto_feature_spec(observation_space: Any) -> FeatureChoice:
-    """What ``--features auto`` means for ``observation_space``.
-
-    ``onehot`` for a ``Discrete`` space; for a ``Box`` of ``d`` dimensions, ``rbf:5`` (``5 ** d``
-    features) while that is at most
-    :data:`~apprenticeship.features.PRODUCT_FEATURE_LIMIT`, else ``rbf-each:5`` (``5 d``): the
-    rule of :func:`~apprenticeship.features.features_for_space`.
-
-    Raises:
-        ValueError: any other space, naming the fixes.
-    """
-    if is_discrete_space(observation_space):
-        return FeatureChoice("onehot", f"a Discrete({int(observation_space.n)}) observation")
-    if not (hasattr(observation_space, "low") and hasattr(observation_space, "high")):
-        raise ValueError(unsupported_space_message(observation_space))
-    dimensions = int(np.asarray(observation_space.low).size)
-    product = DEFAULT_CENTERS**dimensions
-    if product_fits(dimensions):
-        return FeatureChoice(
-            f"rbf:{DEFAULT_CENTERS}",
-            f"{dimensions} observation numbers: a grid of {product:,} centres (at most "
-            f"{PRODUCT_FEATURE_LIMIT})",
-        )
-    return FeatureChoice(
-        f"rbf-each:{DEFAULT_CENTERS}",
-        f"{dimensions} observation numbers: rbf:{DEFAULT_CENTERS} would make {product:,} "
-        f"features, more than {PRODUCT_FEATURE_LIMIT}; {DEFAULT_CENTERS} centres along each "
-        f"number make {DEFAULT_CENTERS * dimensions:,}",
-    )
-
-
-def parse_feature_spec(
-    spec: str,
-    observation_space: Any,
-    low: Any = None,
-    high: Any = None,
-    *,
-    observations: Any = None,
-) -> FeatureMap:
-    """Build a feature map from a specification (``auto``, ``rbf-each:5``, ...: see the module).
-
-    ``rbf``/``rbf-each``/``tile`` bounds: ``low``/``high`` where finite, else the space's, and
-    the ones still infinite from ``observations`` (when given).
-    """
-    from apprenticeship.envs.task_features import NAMED_FEATURES, named_features
-
-    if spec in NAMED_FEATURES:
-        return named_features(spec)
-    if spec == AUTO_FEATURES:
-        spec = auto_feature_spec(observation_space).spec
-    name, *numbers = spec.split(":")
-    try:
-        values = [int(number) for number in numbers]
-    except ValueError as error:
-        raise ValueError(f"feature spec {spec!r}: numbers must be integers") from error
-    if name == "onehot" and not values:
-        if not hasattr(observation_space, "n"):
-            raise ValueError(
-                "onehot features need a Discrete observation space; for a Box space use rbf "
-                "(e.g. rbf:5), rbf-each (e.g. rbf-each:5, for many dimensions), tile (e.g. "
-                f"tile:8:8), auto or a named feature set ({', '.join(NAMED_FEATURES)})"
-            )
-        return OneHotFeatures(int(observation_space.n))
-    if name in ("rbf", "rbf-each", "tile"):
-        lower, upper = _range(name, observation_space, low, high, observations)
-        if name == "rbf" and len(values) <= 1:
-            return RadialBasisFeatures(lower, upper, *(values or [DEFAULT_CENTERS]))
-        if name == "rbf-each" and len(values) <= 1:
-            return PerDimensionRadialBasisFeatures(lower, upper, *(values or [DEFAULT_CENTERS]))
-        if name == "tile" and len(values) in (0, 2):
-            tilings, tiles = values or [8, 8]
-            return TileCoding(lower, upper, n_tilings=tilings, tiles_per_dimension=tiles)
-    raise ValueError(
-        f"unknown feature spec {spec!r}: use auto, onehot, rbf, rbf:N, rbf-each, rbf-each:N, "
-        f"tile, tile:TILINGS:TILES or a named feature set ({', '.join(NAMED_FEATURES)})"
-    )
-
-
-def _range(name: str, space: Any, low: Any, high: Any, observations: Any) -> tuple[Any, Any]:
-    """The given bounds over the space's, the open ones then taken from ``observations``."""
-    if not (hasattr(space, "low") and hasattr(space, "high")):
-        fix = "use onehot there" if hasattr(space, "n") else unsupported_space_message(space)
-        raise ValueError(f"{name} features need a Box observation space; {fix}")
-    lower = np.array(space.low, dtype=np.float64).reshape(-1)
-    upper = np.array(space.high, dtype=np.float64).reshape(-1)
-    for given, bound in ((low, lower), (high, upper)):
-        if given is None:
-            continue
-        values = np.asarray(given, dtype=np.float64).reshape(-1)
-        if values.size not in (1, bound.size):
-            raise ValueError(
-                f"the feature range has {values.size} dimensions; the observations have "
-                f"{bound.size}: give one LOW:HIGH for all or one per dimension"
-            )
-        bound[:] = np.where(np.isfinite(values), values, bound)
-    if observations is not None and not (np.isfinite(lower).all() and np.isfinite(upper).all()):
-        lower, upper = range_from_data(lower, upper, observations)
-    return lower, upper
 
 
 @dataclass(frozen=True)
@@ -391,8 +255,8 @@ def learn_gymnasium(
     ``mu_target=`` on the scaled axis, ...) and ``eps=`` for ``scaled_eps``.
 
     ``feature_spec`` ``auto`` (the default) is resolved for the environment's observation space
-    by :func:`auto_feature_spec` (``on_auto_features`` is then told the choice, once the map is
-    built and checked on the demonstrations); the summary and ``run.json`` hold the resolved
+    by :func:`auto_feature_spec` (``on_auto_features`` is then told the choice, once the run has
+    started: at its first iteration's record); the summary and ``run.json`` hold the resolved
     specification.
 
     Returns:
@@ -408,9 +272,10 @@ def learn_gymnasium(
         settings, scaled_eps = _settings_from_keywords(keywords, settings, gamma, scaled_eps)
     settings = StableBaselinesSettings() if settings is None else settings
     demonstrations = load_demonstrations_file(demonstrations_path, demos_format)
-    features, choice = _feature_map(env_id, feature_spec, low, high, demonstrations.observations)
-    if choice is not None and on_auto_features is not None:
-        on_auto_features(choice)
+    features, choice = feature_map_for_environment(
+        env_id, feature_spec, low, high, demonstrations.observations
+    )
+    announce = _Announcement(choice, on_auto_features)
     feature_spec = feature_spec if choice is None else choice.spec
     expert = MonteCarloEstimate.from_episode_sums(
         discounted_feature_sums(demonstrations, features, gamma), 0, 0.0
@@ -451,13 +316,14 @@ def learn_gymnasium(
         gamma=gamma,
         max_iterations=max_iterations,
         seed=seed,
-        callback=callback,
+        callback=announce.before(callback),
         directory=RunDirectory(out, holding=RUN_KIND, save=save, restore=restore),
         resume=resume,
         expert_standard_error=expert.standard_error if len(demonstrations) > 1 else None,
         stop_within_noise=stop_within_noise,
         stop_not_improving=stop_not_improving,
     )
+    announce()
     summary = GymLearnSummary(
         environment=env_id,
         algorithm=algorithm,
@@ -488,6 +354,35 @@ def learn_gymnasium(
     return LearnOutcome(summary, result, artefacts)
 
 
+class _Announcement:
+    """Tell ``listener`` the automatic feature choice once, when the run has started.
+
+    That is at the first iteration's record (or at the end of a resumed run that had none to
+    add), so a run refused before it starts (a resume that does not match, a damaged
+    checkpoint) still ends in its one error line.
+    """
+
+    def __init__(
+        self, choice: FeatureChoice | None, listener: Callable[[FeatureChoice], None] | None
+    ) -> None:
+        self._pending = choice if listener is not None else None
+        self._listener = listener
+
+    def __call__(self) -> None:
+        if self._pending is not None and self._listener is not None:
+            choice, self._pending = self._pending, None
+            self._listener(choice)
+
+    def before(self, callback: IterationCallback | None) -> IterationCallback:
+        """``callback`` (or nothing) after the announcement."""
+
+        def announced(record: IterationRecord) -> bool | None:
+            self()
+            return None if callback is None else callback(record)
+
+        return announced
+
+
 def _settings_from_keywords(
     keywords: Mapping[str, Any],
     settings: StableBaselinesSettings | None,
@@ -515,29 +410,3 @@ def _settings_from_keywords(
     if unknown:
         raise TypeError(f"learn_gymnasium got unexpected keyword arguments {unknown}")
     return settings_on_scaled_axis(options, gamma=gamma, scaled_eps=scaled_eps), scaled_eps
-
-
-def _feature_map(
-    env_id: str, spec: str, low: Any, high: Any, observations: np.ndarray
-) -> tuple[FeatureMap, FeatureChoice | None]:
-    """The feature map ``spec`` names, checked on observations, and what ``auto`` chose.
-
-    On the demonstrations' observations and on samples of the observation space.
-    """
-    import gymnasium
-
-    probe = gymnasium.make(env_id)
-    try:
-        from apprenticeship.envs.task_features import NAMED_FEATURES, named_features
-
-        if spec in NAMED_FEATURES:
-            named_features(spec, env_id)  # refuses a set written for another task
-        space = probe.observation_space
-        choice = auto_feature_spec(space) if spec == AUTO_FEATURES else None
-        spec = spec if choice is None else choice.spec
-        features = parse_feature_spec(spec, space, low, high, observations=observations)
-        check_feature_map(features, observations)
-        check_feature_map(features, space)
-    finally:
-        probe.close()
-    return features, choice
