@@ -77,3 +77,19 @@ def brute_force_optimum(
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+def cli_user_error(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
+    """Run the command line on ``argv``: exit status 2 and one ``apprenticeship: error:`` line.
+
+    Returns that line (no traceback, nothing else on stderr).
+    """
+    from apprenticeship.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    assert stop.value.code == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("apprenticeship: error: ") and "\n" not in error, error
+    assert "Traceback" not in error
+    return error

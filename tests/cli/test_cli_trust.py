@@ -16,20 +16,18 @@ import pytest
 
 import apprenticeship as ap
 from apprenticeship.cli import main
+from conftest import cli_user_error
 
 SMALL_GRID = ["--size", "8", "--macrocell", "4", "--max-iterations", "1", "--json"]
 DEEP_QUICK = ["--timesteps", "64", "--max-iterations", "1", "--n-envs", "1", "--mu-episodes", "1"]
 
 
 def one_line_error(capsys: pytest.CaptureFixture[str], argv: list[str], seconds: float = 30) -> str:
+    """:func:`cli_user_error`, within ``seconds``."""
     start = time.perf_counter()
-    with pytest.raises(SystemExit) as exit_info:
-        main(argv)
-    assert exit_info.value.code == 2
+    error = cli_user_error(capsys, argv)
     assert time.perf_counter() - start < seconds
-    err = capsys.readouterr().err.strip()
-    assert err.startswith("apprenticeship: error: ") and "\n" not in err, err
-    return err
+    return error
 
 
 @pytest.mark.parametrize(

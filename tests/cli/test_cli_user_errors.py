@@ -15,6 +15,7 @@ import pytest
 import apprenticeship as ap
 from apprenticeship._extras import MissingExtraError, missing_extra, require_extra
 from apprenticeship.cli import main
+from conftest import cli_user_error
 
 
 def block_modules(monkeypatch: pytest.MonkeyPatch, *names: str) -> None:
@@ -26,15 +27,7 @@ def block_modules(monkeypatch: pytest.MonkeyPatch, *names: str) -> None:
         monkeypatch.setitem(sys.modules, name, None)
 
 
-def user_error(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
-    """Run ``argv``, expect exit status 2, return the one line on stderr."""
-    with pytest.raises(SystemExit) as exit_info:
-        main(argv)
-    assert exit_info.value.code == 2
-    err = capsys.readouterr().err.strip()
-    assert err.startswith("apprenticeship: error: ") and "\n" not in err, err
-    assert "Traceback" not in err
-    return err
+user_error = cli_user_error
 
 
 def cartpole_demonstrations(path: Path) -> Path:

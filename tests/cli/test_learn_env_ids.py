@@ -4,16 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from apprenticeship.cli import main
+from conftest import cli_user_error
 
-
-def one_line_error(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
-    with pytest.raises(SystemExit) as stop:
-        main(argv)
-    assert stop.value.code == 2
-    error = capsys.readouterr().err.strip()
-    assert error.startswith("apprenticeship: error: ") and "\n" not in error, error
-    return error
+one_line_error = cli_user_error
 
 
 def test_the_module_is_imported_before_the_id_is_checked(

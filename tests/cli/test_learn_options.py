@@ -20,6 +20,7 @@ from apprenticeship.cli import main
 from apprenticeship.cli.options import settings_values, with_flags
 from apprenticeship.cli.parser import build_parser
 from apprenticeship.inner_loops.sb3_settings import StableBaselinesSettings, setting_flags
+from conftest import cli_user_error
 
 
 def learn_parser() -> argparse.ArgumentParser:
@@ -32,13 +33,7 @@ def learn_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def user_error(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
-    with pytest.raises(SystemExit) as stop:
-        main(argv)
-    assert stop.value.code == 2
-    error = capsys.readouterr().err.strip()
-    assert error.startswith("apprenticeship: error: ") and "\n" not in error, error
-    return error
+user_error = cli_user_error
 
 
 # ---------------------------------------------------------------------- the generated group

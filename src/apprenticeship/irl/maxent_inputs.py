@@ -17,7 +17,6 @@ import scipy.sparse as sp
 
 from apprenticeship._validation import (
     as_float_vector,
-    check_entries,
     check_positive_int,
     check_real,
 )
@@ -25,6 +24,7 @@ from apprenticeship.data.demonstrations import Demonstrations
 from apprenticeship.errors import MaxEntShiftWarning
 from apprenticeship.feature_expectations import empirical_feature_expectations
 from apprenticeship.irl.maxent_objective import SoftPlannerName, feature_sum_bound
+from apprenticeship.planning.soft import checked_horizon
 from apprenticeship.tabular.mdp import TabularMDP
 
 __all__ = [
@@ -37,18 +37,6 @@ __all__ = [
 
 #: Default ``gtol`` in units of ``sum_t gamma^t``, the largest possible component of ``mu``.
 GRADIENT_RELATIVE_TOLERANCE = 1e-8
-
-
-def checked_horizon(mdp: TabularMDP, horizon: int | None) -> int | None:
-    """``H`` checked (a positive int whose ``(H + 1) S A`` soft values fit), or ``None``."""
-    if horizon is not None:
-        horizon = check_positive_int(horizon, "horizon")
-        check_entries(
-            (horizon + 1) * mdp.n_states * mdp.n_actions,
-            f"the soft values of {horizon:,} steps",
-            "ask for a shorter horizon",
-        )
-    return horizon
 
 
 def checked_options(

@@ -97,6 +97,7 @@ __all__ = [
     "SoftMethod",
     "SoftPlanningResult",
     "SoftPolicyIterationSolver",
+    "checked_horizon",
     "soft_occupancy_measure",
     "soft_policy_iteration",
     "soft_value_iteration",
@@ -105,6 +106,18 @@ __all__ = [
 #: Default ``tol`` in units of ``(max|r| + log A) / (1 - gamma)``, the largest soft value
 #: (:data:`apprenticeship.planning.tolerance.SOFT_DEFAULT_RELATIVE_TOLERANCE`).
 DEFAULT_RELATIVE_TOLERANCE = SOFT_DEFAULT_RELATIVE_TOLERANCE
+
+
+def checked_horizon(mdp: TabularMDP, horizon: int | None) -> int | None:
+    """``H`` checked (a positive int whose ``(H + 1) S A`` soft values fit), or ``None``."""
+    if horizon is not None:
+        horizon = check_positive_int(horizon, "horizon")
+        check_entries(
+            (horizon + 1) * mdp.n_states * mdp.n_actions,
+            f"the soft values of {horizon:,} steps",
+            "ask for a shorter horizon",
+        )
+    return horizon
 
 
 def soft_value_iteration(
@@ -144,13 +157,8 @@ def soft_value_iteration(
     """
     causal = check_causal(causal)
     rewards = compact_rewards(mdp, reward)
+    horizon = checked_horizon(mdp, horizon)
     if horizon is not None:
-        horizon = check_positive_int(horizon, "horizon")
-        check_entries(
-            (horizon + 1) * mdp.n_states * mdp.n_actions,
-            f"the soft values of {horizon:,} steps",
-            "ask for a shorter horizon",
-        )
         return _backward_induction(mdp, rewards, horizon, causal)
     tol = default_tolerance(tol, SOFT_DEFAULT_RELATIVE_TOLERANCE, soft_scale(mdp, rewards))
     values = starting_values(mdp, initial_values)
