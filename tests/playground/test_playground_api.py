@@ -8,6 +8,7 @@ import json
 import time
 import warnings
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,17 @@ from playground_helpers import (
 
 import apprenticeship as ap
 from apprenticeship.playground import create_app, sessions
+
+
+@pytest.fixture
+def client() -> Iterator[TestClient]:
+    with TestClient(create_app()) as test_client:
+        yield test_client
+
+
+@pytest.fixture
+def tab(client: TestClient) -> Tab:
+    return Tab(client)
 
 
 # ---------------------------------------------------------------------- page and sessions

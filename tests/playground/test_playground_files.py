@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -12,9 +13,21 @@ import pytest
 pytest.importorskip("starlette")
 pytest.importorskip("httpx")
 
-from playground_helpers import GRID, Tab, grid_tab
+from playground_helpers import GRID, Tab, TestClient, grid_tab
 
 import apprenticeship as ap
+from apprenticeship.playground import create_app
+
+
+@pytest.fixture
+def client() -> Iterator[TestClient]:
+    with TestClient(create_app()) as test_client:
+        yield test_client
+
+
+@pytest.fixture
+def tab(client: TestClient) -> Tab:
+    return Tab(client)
 
 
 # ---------------------------------------------------------------------- files

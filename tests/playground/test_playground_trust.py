@@ -12,7 +12,7 @@ import io
 import json
 import tracemalloc
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,17 @@ from apprenticeship.playground.limits import MAX_DEMONSTRATION_BYTES, MAX_RESULT
 BOMB_BYTES = 96 * 2**20
 #: What refusing one may cost: a small multiple of the upload, far below the bomb.
 MEMORY_BUDGET = 24 * 2**20
+
+
+@pytest.fixture
+def client() -> Iterator[TestClient]:
+    with TestClient(create_app()) as test_client:
+        yield test_client
+
+
+@pytest.fixture
+def tab(client: TestClient) -> Tab:
+    return Tab(client)
 
 
 def npz_with_bomb(arrays: dict[str, np.ndarray], bomb_name: str, dtype: str = "<i8") -> bytes:
